@@ -1,0 +1,159 @@
+"""Videos (overlapping windows of frames), splits with no shared frame, and the normaliser.
+
+Each region's series is cut into ``blocks`` equal time blocks; block ``i`` goes to split
+``pattern[i]`` (default ``A,B,V,A,T,B,V,A``: every split sees every season). Inside a block,
+videos of ``length`` frames start every ``length - overlap`` frames. Videos never cross a
+block edge, so no frame is in two splits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import xarray as xr
+
+from oceanlab.forecast import Video
+
+SPLITS = ("A", "B", "val", "test")
+DEFAULT_PATTERN = ("A", "B", "val", "A", "test", "B", "val", "A")
+
+
+@dataclass(frozen=True)
+class SplitConfig:
+    """How to cut videos and splits. Frames are the data set's own time steps."""
+
+    length: int = 200
+    overlap: int = 150
+    blocks: int = 8
+    pattern: tuple[str, ...] = DEFAULT_PATTERN
+
+    def __post_init__(self):
+        if self.length < 2 or not 0 <= self.overlap < self.length:
+            raise ValueError(f"need length >= 2 and 0 <= overlap < length, got {self}")
+        if len(self.pattern) != self.blocks:
+            raise ValueError(f"pattern has {len(self.pattern)} entries for {self.blocks} blocks")
+        unknown = set(self.pattern) - set(SPLITS)
+        if unknown:
+            raise ValueError(f"unknown split names {sorted(unknown)}; use {SPLITS}")
+
+    @property
+    def stride(self) -> int:
+        return self.length - self.overlap
+
+    def videos_per_block(self, block_len: int) -> int:
+        return 0 if block_len < self.length else (block_len - self.length) // self.stride + 1
+
+
+@dataclass(frozen=True)
+class VideoSet:
+    """The videos of one split, as (region, start) indices into an ocean Dataset.
+
+    Frames are materialised on demand, so a split costs no memory of its own.
+    """
+
+    ocean: xr.Dataset
+    region_index: np.ndarray  # (video,) int
+    start: np.ndarray  # (video,) int, first frame in the region's series
+    length: int
+
+    def __len__(self) -> int:
+        return len(self.start)
+
+    def __getitem__(self, i: int) -> Video:
+        r, s = int(self.region_index[i]), int(self.start[i])
+        sst = self.ocean["sst"]
+        return Video(
+            frames=np.asarray(sst.values[r, s:s + self.length], dtype=np.float32),
+            times=self.ocean["time"].values[s:s + self.length],
+            mask=self.ocean["mask"].values[r],
+            lat=self.ocean["lat"].values[r],
+            lon=self.ocean["lon"].values[r],
+            region=str(self.ocean["region"].values[r]),
+            start=s,
+        )
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self)))
+
+    def frames(self) -> np.ndarray:
+        """All videos stacked: (video, time, y, x) float32 degC, NaN on land."""
+        sst = self.ocean["sst"].values
+        return np.stack([sst[r, s:s + self.length] for r, s in zip(self.region_index, self.start)])
+
+    def masks(self) -> np.ndarray:
+        """Water masks of all videos: (video, y, x) bool."""
+        return self.ocean["mask"].values[self.region_index]
+
+    def frame_ids(self) -> set[tuple[int, int]]:
+        """Every (region, frame) pair any video of this split uses."""
+        return {(int(r), int(f)) for r, s in zip(self.region_index, self.start)
+                for f in range(s, s + self.length)}
+
+
+def make_splits(ocean: xr.Dataset, config: SplitConfig = SplitConfig()) -> dict[str, VideoSet]:
+    """Cut ``ocean`` into videos and assign them to the splits A, B, val, test."""
+    n_time = ocean.sizes["time"]
+    block_len = n_time // config.blocks
+    per_block = config.videos_per_block(block_len)
+    if per_block == 0:
+        fits_length = block_len
+        fits_blocks = n_time // config.length
+        raise ValueError(
+            f"{n_time} frames make {config.blocks} blocks of {block_len} frames, too short for "
+            f"videos of {config.length} frames; use videos of at most {fits_length} frames, "
+            f"or at most {fits_blocks} blocks (with a pattern of that length)"
+        )
+    missing = [s for s in SPLITS if s not in config.pattern]
+    if missing:
+        raise ValueError(f"the split pattern gives no block to {missing}")
+    regions, starts, names = [], [], []
+    for r in range(ocean.sizes["region"]):
+        for b, split in enumerate(config.pattern):
+            for k in range(per_block):
+                regions.append(r)
+                starts.append(b * block_len + k * config.stride)
+                names.append(split)
+    regions, starts, names = np.array(regions), np.array(starts), np.array(names)
+    return {s: VideoSet(ocean, regions[names == s], starts[names == s], config.length)
+            for s in SPLITS}
+
+
+@dataclass(frozen=True)
+class Normaliser:
+    """Affine map of degC to [0, 1] fitted on Training Set A; land (NaN) becomes ``fill``."""
+
+    lo: float
+    hi: float
+
+    @classmethod
+    def fit(cls, frames: np.ndarray) -> Normaliser:
+        """Fit on an array of degC frames (any shape); NaN (land) is ignored."""
+        water = frames[np.isfinite(frames)]
+        if water.size == 0:
+            raise ValueError("cannot fit a normaliser on frames that are all land (NaN)")
+        lo, hi = float(water.min()), float(water.max())
+        if hi <= lo:
+            hi = lo + 1.0
+        return cls(lo, hi)
+
+    @property
+    def scale(self) -> float:
+        """degC per normalised unit."""
+        return self.hi - self.lo
+
+    def transform(self, celsius: np.ndarray, fill: float | None = 0.0) -> np.ndarray:
+        """degC -> [0, 1]; NaN land becomes ``fill`` (kept NaN when ``fill`` is None)."""
+        out = (np.asarray(celsius, dtype=np.float32) - self.lo) / self.scale
+        return out if fill is None else np.where(np.isfinite(out), out, np.float32(fill))
+
+    def inverse(self, normalised: np.ndarray) -> np.ndarray:
+        """[0, 1] -> degC."""
+        return np.asarray(normalised, dtype=np.float32) * self.scale + self.lo
+
+    def to_dict(self) -> dict:
+        return {"lo": self.lo, "hi": self.hi}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Normaliser:
+        return cls(float(d["lo"]), float(d["hi"]))

@@ -1,0 +1,160 @@
+"""The ``Forecast`` type and the ``Forecaster`` protocol: where models meet metrics and planning.
+
+Conventions (every forecaster follows them):
+
+- A ``Video`` holds true frames ``(time, y, x)`` in degrees Celsius, NaN on land.
+- An *init* is the index ``t`` of the last observed frame: the forecaster may use frames
+  ``0..t`` and nothing later. Lead ``k`` (1-based) is the forecast of frame ``t + k``.
+- ``Forecast.mean`` and ``Forecast.std`` are ``(init, lead, y, x)`` float32 arrays in Celsius,
+  NaN on land; ``std`` is the 1-sigma (68%) band half-width.
+- ``Forecast.samples``, when present, is ``(init, member, lead, y, x)``: whole trajectories
+  (e.g. each ensemble member's rollout) that a scenario planner can draw from.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+import xarray as xr
+
+DEFAULT_LEADS = 10
+
+
+@dataclass(frozen=True)
+class Video:
+    """A stretch of true frames of one region.
+
+    frames: (time, y, x) float32, degC, NaN on land.
+    times: (time,) datetime64[ns].
+    mask: (y, x) bool, True on water.
+    lat, lon: (y, x) float degrees north / east.
+    region: name of the region (or tile) the video was cut from.
+    start: index of the video's first frame in the region's full series.
+    """
+
+    frames: np.ndarray
+    times: np.ndarray
+    mask: np.ndarray
+    lat: np.ndarray
+    lon: np.ndarray
+    region: str = ""
+    start: int = 0
+
+    def __post_init__(self):
+        if self.frames.ndim != 3:
+            raise ValueError(f"Video.frames must be (time, y, x), got shape {self.frames.shape}")
+        if self.times.shape != (self.frames.shape[0],):
+            raise ValueError("Video.times must have one entry per frame")
+        if self.mask.shape != self.frames.shape[1:]:
+            raise ValueError("Video.mask must be (y, x) like the frames")
+
+    @property
+    def n_frames(self) -> int:
+        return self.frames.shape[0]
+
+    def to_xarray(self) -> xr.DataArray:
+        """The frames as a CF-annotated ``(time, y, x)`` DataArray with lat/lon coords."""
+        return xr.DataArray(
+            self.frames,
+            dims=("time", "y", "x"),
+            coords={"time": self.times, "lat": (("y", "x"), self.lat),
+                    "lon": (("y", "x"), self.lon)},
+            name="sst",
+            attrs={"units": "degC", "standard_name": "sea_surface_temperature",
+                   "region": self.region},
+        )
+
+
+def valid_inits(n_frames: int, leads: int = DEFAULT_LEADS, first: int = 10) -> np.ndarray:
+    """Every init ``t >= first`` whose ``leads`` future frames lie inside a video of ``n_frames``."""
+    last = n_frames - 1 - leads
+    if last < first:
+        raise ValueError(
+            f"a video of {n_frames} frames has no init from frame {first} with {leads} leads; "
+            f"it needs at least {first + leads + 1} frames"
+        )
+    return np.arange(first, last + 1)
+
+
+@dataclass
+class Forecast:
+    """Gaussian forecasts of a video for several inits and leads (see module doc for shapes)."""
+
+    mean: np.ndarray
+    std: np.ndarray
+    inits: np.ndarray
+    model: str
+    samples: np.ndarray | None = None
+    times: np.ndarray | None = None
+    lat: np.ndarray | None = None
+    lon: np.ndarray | None = None
+    attrs: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.mean = np.asarray(self.mean, dtype=np.float32)
+        self.std = np.asarray(self.std, dtype=np.float32)
+        self.inits = np.asarray(self.inits, dtype=np.int64)
+        if self.mean.ndim != 4 or self.mean.shape != self.std.shape:
+            raise ValueError(
+                f"Forecast mean/std must both be (init, lead, y, x); got {self.mean.shape} "
+                f"and {self.std.shape}"
+            )
+        if self.inits.shape != (self.mean.shape[0],):
+            raise ValueError("Forecast.inits must have one entry per init")
+        if self.samples is not None:
+            self.samples = np.asarray(self.samples, dtype=np.float32)
+            n_init, n_lead, ny, nx = self.mean.shape
+            if self.samples.ndim != 5 or self.samples.shape[0] != n_init or \
+                    self.samples.shape[2:] != (n_lead, ny, nx):
+                raise ValueError("Forecast.samples must be (init, member, lead, y, x)")
+
+    @property
+    def leads(self) -> int:
+        return self.mean.shape[1]
+
+    def at(self, init: int) -> Forecast:
+        """The forecast for one init (an init index of the video, not a position)."""
+        pos = np.flatnonzero(self.inits == init)
+        if pos.size == 0:
+            raise KeyError(f"init {init} is not in this forecast (inits {self.inits[0]}..{self.inits[-1]})")
+        sel = slice(pos[0], pos[0] + 1)
+        return Forecast(
+            self.mean[sel], self.std[sel], self.inits[sel], self.model,
+            None if self.samples is None else self.samples[sel],
+            self.times, self.lat, self.lon, dict(self.attrs),
+        )
+
+    def to_xarray(self) -> xr.Dataset:
+        """CF-annotated Dataset with ``mean``, ``std`` (and ``samples``) over init, lead, y, x."""
+        dims = ("init", "lead", "y", "x")
+        coords = {"init": self.inits, "lead": np.arange(1, self.leads + 1)}
+        if self.lat is not None:
+            coords["lat"] = (("y", "x"), self.lat)
+            coords["lon"] = (("y", "x"), self.lon)
+        if self.times is not None:
+            coords["init_time"] = ("init", self.times[self.inits])
+        temp = {"units": "degC", "standard_name": "sea_surface_temperature"}
+        data = {
+            "mean": (dims, self.mean, {**temp, "long_name": "forecast mean"}),
+            "std": (dims, self.std, {"units": "degC", "long_name": "forecast standard deviation"}),
+        }
+        if self.samples is not None:
+            data["samples"] = (("init", "member", "lead", "y", "x"), self.samples,
+                               {**temp, "long_name": "member trajectories"})
+        return xr.Dataset(data, coords=coords, attrs={"model": self.model, **self.attrs})
+
+
+@runtime_checkable
+class Forecaster(Protocol):
+    """Anything that forecasts a video: ``forecast(video, inits, leads) -> Forecast``.
+
+    ``inits`` are indices of last observed frames; a forecaster must use only frames
+    ``0..init`` for each init. One call covers many inits (batched, reusing state).
+    """
+
+    name: str
+
+    def forecast(self, video: Video, inits: np.ndarray, leads: int = DEFAULT_LEADS) -> Forecast:
+        ...

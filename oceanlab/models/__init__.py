@@ -1,0 +1,44 @@
+"""Forecasters. ``MODELS`` maps a model name to a loader ``(bundle) -> Forecaster``.
+
+Every model implements ``oceanlab.forecast.Forecaster``. Loaders are looked up by name, as
+OpenSTL's ``method_maps``; each model module adds its own entries with ``register``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from oceanlab.forecast import Forecaster
+from oceanlab.registry import Bundle, BundleError
+
+MODELS: dict[str, Callable[[Bundle], Forecaster]] = {}
+
+
+def register(name: str):
+    """Decorator: record ``loader(bundle) -> Forecaster`` under ``name`` in ``MODELS``."""
+    def deco(loader):
+        MODELS[name] = loader
+        return loader
+    return deco
+
+
+def load_forecasters(bundle: Bundle, names: list[str] | None = None) -> dict[str, Forecaster]:
+    """Build the named forecasters (default: every one the bundle can provide)."""
+    _import_all()
+    chosen = names if names is not None else list(MODELS)
+    unknown = [n for n in chosen if n not in MODELS]
+    if unknown:
+        raise ValueError(f"unknown models {unknown}; known: {sorted(MODELS)}")
+    out = {}
+    for name in chosen:
+        try:
+            out[name] = MODELS[name](bundle)
+        except BundleError:  # the bundle lacks this model's component
+            if names is not None:
+                raise
+    return out
+
+
+def _import_all() -> None:
+    """Import every model module so their ``register`` calls run."""
+    from oceanlab.models import baselines, ensemble, gp  # noqa: F401
