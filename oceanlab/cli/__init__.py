@@ -41,6 +41,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as err:
         print(f"oceanlab {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # e.g. `oceanlab data info --json | head`
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print(f"oceanlab {args.command}: interrupted", file=sys.stderr)
         return 130

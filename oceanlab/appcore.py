@@ -1,0 +1,453 @@
+"""Streamlit-free helpers behind the app's pages: data source, test videos, models, forecasts,
+per-init scores and the glider session. Pages wrap these in Streamlit caches and widgets.
+
+Environment variables (all optional):
+
+- ``OCEANLAB_BUNDLE``: the model bundle folder (default ``oceanlab.paths.DEFAULT_BUNDLE``).
+- ``OCEANLAB_SYNTH_REGIONS`` / ``OCEANLAB_SYNTH_FRAMES``: shrink the embedded synthetic ocean
+  to the first N regions / N frames (generated on the fly, not cached on disk), for tests
+  and quick looks. Unset, the full default set comes from ``load_synthetic`` (cached).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from oceanlab.data.videos import SplitConfig, VideoSet, make_splits
+from oceanlab.forecast import DEFAULT_LEADS, Forecast, Forecaster, Video, valid_inits
+from oceanlab.paths import DEFAULT_BUNDLE, cache_dir
+
+ENV_BUNDLE = "OCEANLAB_BUNDLE"
+ENV_SYNTH_REGIONS = "OCEANLAB_SYNTH_REGIONS"
+ENV_SYNTH_FRAMES = "OCEANLAB_SYNTH_FRAMES"
+FIRST_INIT = 10  # the first init the benchmark and the missions use
+EXPLORER_MODELS = ("ensemble", "ensemble-raw", "gp", "gp-iv", "persistence", "climatology")
+MIN_VIDEO_FRAMES = FIRST_INIT + DEFAULT_LEADS + 1
+
+
+# Data source.
+
+@dataclass(frozen=True)
+class DataSource:
+    """Where the app's ocean comes from: the embedded synthetic set (``path`` None) or a
+    NetCDF file cut into ``tile`` x ``tile`` regions. Hashable, so it can key caches."""
+
+    path: str | None = None
+    tile: int = 50
+    label: str = ""
+
+    @property
+    def is_synthetic(self) -> bool:
+        return self.path is None
+
+    def describe(self) -> str:
+        if self.is_synthetic:
+            regions, frames = synthetic_size()
+            size = "" if regions is None and frames is None else \
+                f" (reduced: {regions or 'all'} regions, {frames or 'all'} frames)"
+            return f"embedded synthetic SCB-like ocean{size}"
+        return f"NetCDF file {self.label or Path(self.path).name} ({self.tile}x{self.tile} tiles)"
+
+
+def _positive_env(name: str) -> int | None:
+    raw = os.environ.get(name, "").strip()
+    if not raw:
+        return None
+    if not raw.isdigit() or int(raw) < 1:
+        raise ValueError(f"{name} must be a positive whole number, got {raw!r}")
+    return int(raw)
+
+
+def synthetic_size() -> tuple[int | None, int | None]:
+    """(regions, frames) asked for by ``OCEANLAB_SYNTH_REGIONS`` / ``_FRAMES`` (None: default)."""
+    return _positive_env(ENV_SYNTH_REGIONS), _positive_env(ENV_SYNTH_FRAMES)
+
+
+def load_ocean(source: DataSource) -> xr.Dataset:
+    """The ocean Dataset of ``source``; ValueError with the loader's message on bad input."""
+    if source.is_synthetic:
+        from oceanlab.data import synthetic
+
+        regions, frames = synthetic_size()
+        if regions is None and frames is None:
+            return synthetic.load_synthetic()
+        return synthetic.generate(regions=regions, n_frames=frames or synthetic.N_FRAMES)
+    from oceanlab.data.io import open_ocean
+
+    path = Path(source.path)
+    if not path.is_file():
+        raise ValueError(f"no file at {path}")
+    try:
+        return open_ocean(path, tile=source.tile)
+    except ValueError:
+        raise
+    except (OSError, KeyError, TypeError, IndexError) as err:
+        raise ValueError(f"{path.name} could not be read as NetCDF: {err}") from None
+
+
+def save_upload(name: str, data: bytes) -> Path:
+    """Keep an uploaded file in the cache folder, named by its content hash (a stable cache key)."""
+    digest = hashlib.sha256(data).hexdigest()[:16]
+    folder = cache_dir() / "uploads"
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{digest}-{Path(name).name}"
+    if not path.exists():
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".part")
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    return path
+
+
+# Videos.
+
+def split_config(n_time: int) -> SplitConfig:
+    """The paper's splits (200-frame videos, 150 overlap) when the series is long enough,
+    else one video per time block (for short files and the reduced test ocean)."""
+    default = SplitConfig()
+    if n_time // default.blocks >= default.length:
+        return default
+    length = n_time // default.blocks
+    if length < MIN_VIDEO_FRAMES:
+        raise ValueError(f"{n_time} frames are too few: the app needs {default.blocks} time "
+                         f"blocks of at least {MIN_VIDEO_FRAMES} frames "
+                         f"({default.blocks * MIN_VIDEO_FRAMES} frames)")
+    return SplitConfig(length=length, overlap=0)
+
+
+def test_videos(ocean: xr.Dataset) -> VideoSet:
+    """The test split of ``ocean`` (see ``split_config``)."""
+    return make_splits(ocean, split_config(ocean.sizes["time"]))["test"]
+
+
+def video_labels(videos: VideoSet) -> list[str]:
+    """One label per video: 'index: region, first day (frames)'."""
+    times = videos.ocean["time"].values
+    names = videos.ocean["region"].values
+    return [f"{i}: {names[r]}, from {np.datetime_as_string(times[s], unit='D')}"
+            for i, (r, s) in enumerate(zip(videos.region_index, videos.start, strict=True))]
+
+
+def explorer_inits(video: Video, leads: int = DEFAULT_LEADS) -> np.ndarray:
+    """Inits a user may pick in a video: every one with ``leads`` true frames after it."""
+    return valid_inits(video.n_frames, leads, FIRST_INIT)
+
+
+def init_label(video: Video, init: int) -> str:
+    return f"frame {init} ({np.datetime_as_string(video.times[init], unit='h')})"
+
+
+# Models.
+
+def bundle_path() -> Path:
+    """The bundle folder: ``$OCEANLAB_BUNDLE``, else the shipped default."""
+    raw = os.environ.get(ENV_BUNDLE, "").strip()
+    return Path(raw) if raw else DEFAULT_BUNDLE
+
+
+def load_models(path: str | Path) -> tuple[dict, dict[str, Forecaster]]:
+    """(manifest, {name: Forecaster}) of every model the bundle provides; BundleError
+    (a ValueError) when the bundle is missing or broken."""
+    from oceanlab.models import load_forecasters
+    from oceanlab.registry import BundleError, load_bundle
+
+    path = Path(path)
+    if not path.exists():
+        raise BundleError(f"no model bundle at {path}; train one with `oceanlab train` or set "
+                          f"{ENV_BUNDLE} to a bundle folder")
+    bundle = load_bundle(path)
+    forecasters = load_forecasters(bundle)
+    if not forecasters:
+        raise BundleError(f"bundle {path} provides no model")
+    return bundle.manifest, forecasters
+
+
+def bundle_facts(manifest: dict) -> dict[str, str]:
+    """A few human-readable facts of a manifest (what, trained on what, how long)."""
+    facts = {"components": ", ".join(sorted(manifest.get("components", {})))}
+    for key in ("preset", "data", "split", "created", "oceanlab_version"):
+        if key in manifest and not isinstance(manifest[key], dict | list):
+            facts[key] = str(manifest[key])
+    seconds = manifest.get("training_seconds", manifest.get("train_seconds"))
+    if isinstance(seconds, int | float):
+        facts["training time"] = f"{seconds / 60:.1f} min"
+    return facts
+
+
+def stored_results(manifest: dict) -> xr.Dataset | None:
+    """The bundle's recorded test results (model, lead), or None when it has none."""
+    from oceanlab.evaluate import load_results
+
+    if not manifest.get("test_results"):
+        return None
+    return load_results(manifest)
+
+
+# Forecasts of one init.
+
+def forecast_init(forecaster: Forecaster, video: Video, init: int,
+                  leads: int = DEFAULT_LEADS) -> tuple[np.ndarray, np.ndarray]:
+    """(mean, std) of one init, each (lead, y, x) degC NaN land."""
+    fc = forecaster.forecast(video, np.array([init]), leads)
+    return fc.mean[0], fc.std[0]
+
+
+def truth_after(video: Video, init: int, leads: int = DEFAULT_LEADS) -> np.ndarray:
+    """True frames ``init+1..init+leads``: (lead, y, x) degC."""
+    if init + leads >= video.n_frames:
+        raise ValueError(f"init {init} has fewer than {leads} frames after it in this video")
+    return video.frames[init + 1:init + 1 + leads]
+
+
+def init_scores(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.ndarray]]
+                ) -> pd.DataFrame:
+    """Per model and lead on the water cells: RMSE (degC), coverage of mean +/- std, mean std.
+
+    truth: (lead, y, x); forecasts: model -> (mean, std), each (lead, y, x).
+    """
+    rows = []
+    water = np.isfinite(truth)
+    for name, (mean, std) in forecasts.items():
+        for k in range(truth.shape[0]):
+            ok = water[k] & np.isfinite(mean[k]) & np.isfinite(std[k])
+            err = mean[k][ok] - truth[k][ok]
+            rows.append({"model": name, "lead": k + 1,
+                         "rmse": float(np.sqrt(np.mean(err ** 2))) if err.size else np.nan,
+                         "coverage": float(np.mean(np.abs(err) <= std[k][ok]))
+                         if err.size else np.nan,
+                         "mean std": float(np.mean(std[k][ok])) if err.size else np.nan})
+    return pd.DataFrame(rows)
+
+
+def default_cell(video: Video) -> tuple[int, int]:
+    """The water cell nearest the grid's centre, as (y, x)."""
+    ys, xs = np.nonzero(video.mask)
+    if ys.size == 0:
+        raise ValueError("this video has no water cell")
+    ny, nx = video.mask.shape
+    i = int(np.argmin((ys - (ny - 1) / 2) ** 2 + (xs - (nx - 1) / 2) ** 2))
+    return int(ys[i]), int(xs[i])
+
+
+def check_cell(video: Video, y: int, x: int) -> tuple[int, int]:
+    """(y, x) as ints inside the grid; ValueError when off the grid."""
+    ny, nx = video.mask.shape
+    if not (0 <= y < ny and 0 <= x < nx):
+        raise ValueError(f"cell ({y}, {x}) is off the {ny}x{nx} grid")
+    return int(y), int(x)
+
+
+# Recomputed test results.
+
+def bundle_identity(manifest: dict) -> str:
+    """A short hash of the bundle's weights (its components' SHA-256s), for result caches."""
+    shas = sorted(entry.get("sha256", "") for entry in manifest.get("components", {}).values())
+    return hashlib.sha256("".join(shas).encode()).hexdigest()[:16]
+
+
+def normalised_scale(forecasters: dict[str, Forecaster]) -> float | None:
+    """degC per normalised unit (for NMPIW/CWC) from the first model with a normaliser."""
+    for forecaster in forecasters.values():
+        normaliser = getattr(forecaster, "normaliser", None)
+        if normaliser is not None:
+            return float(normaliser.scale)
+    return None
+
+
+def recompute_results(forecasters: dict[str, Forecaster], videos: VideoSet, n_videos: int,
+                      manifest: dict, progress=None) -> xr.Dataset:
+    """``evaluate`` on the first ``n_videos`` test videos (per-video statistics cached in the
+    cache folder); progress: ``callable(done, total, message)``."""
+    from oceanlab.evaluate import evaluate
+
+    if not 1 <= n_videos <= len(videos):
+        raise ValueError(f"choose 1..{len(videos)} test videos, got {n_videos}")
+    return evaluate(forecasters, [videos[i] for i in range(n_videos)], first_init=FIRST_INIT,
+                    scale=normalised_scale(forecasters), cache_dir=cache_dir() / "app-results",
+                    identity=bundle_identity(manifest), progress=progress, split="test")
+
+
+# Glider missions.
+
+MCTS_PLANNERS = ("mcts", "mcts-scenarios")
+
+
+def mission_span(video: Video, depth: int) -> tuple[int, int]:
+    """(first, end) frames of a mission on ``video``: the paper's 10..180, shortened to what a
+    shorter video allows (it needs ``end + depth`` frames)."""
+    from oceanlab.planning.mission import END_FRAME, FIRST_FRAME
+
+    end = min(END_FRAME, video.n_frames - depth)
+    if end <= FIRST_FRAME:
+        raise ValueError(f"a video of {video.n_frames} frames is too short for a mission from "
+                         f"frame {FIRST_FRAME} with a {depth}-step horizon")
+    return FIRST_FRAME, end
+
+
+def mission_forecast(forecaster: Forecaster, video: Video, first: int, end: int, depth: int,
+                     keep_samples: bool = False, chunk: int = 40, progress=None) -> Forecast:
+    """One Forecast of every init ``first..end - 1`` with ``depth`` leads, computed in chunks
+    (progress: ``callable(done, total, message)`` after each); member samples are dropped
+    unless ``keep_samples`` (they are large)."""
+    inits = np.arange(first, end)
+    means, stds, samples = [], [], []
+    for start in range(0, inits.size, chunk):
+        fc = forecaster.forecast(video, inits[start:start + chunk], depth)
+        means.append(fc.mean)
+        stds.append(fc.std)
+        if keep_samples and fc.samples is not None:
+            samples.append(fc.samples)
+        if progress:
+            done = min(start + chunk, inits.size)
+            progress(done, inits.size, f"{forecaster.name}: {done}/{inits.size} inits")
+    return Forecast(np.concatenate(means), np.concatenate(stds), inits, forecaster.name,
+                    samples=np.concatenate(samples) if samples else None, times=video.times,
+                    lat=video.lat, lon=video.lon)
+
+
+@dataclass(frozen=True)
+class GliderConfig:
+    """What a glider mission is asked to do. start: (y, x) or None (random water cell)."""
+
+    video: int
+    model: str
+    planner: str = "mcts"
+    tmin: float = 17.0
+    tmax: float = 17.5
+    simulations: int = 2000
+    start: tuple[int, int] | None = None
+    seed: int = 0
+
+
+def make_mission_planner(config: GliderConfig):
+    from oceanlab.planning import make_planner
+
+    sims = config.simulations if config.planner in MCTS_PLANNERS else None
+    return make_planner(config.planner, sims)
+
+
+def _perfect_planner(planner, config: GliderConfig):
+    """Perfect knowledge plans with the same planner, or the exhaustive one for planners that
+    ignore the forecast (as in ``run_benchmark``)."""
+    from oceanlab.planning import ExhaustivePlanner
+
+    if planner.uses_forecast:
+        return make_mission_planner(config)
+    return ExhaustivePlanner(depth=planner.depth)
+
+
+class GliderSession:
+    """A live mission and, in lockstep, the same mission with perfect knowledge of the future.
+
+    ``step()`` advances both by one frame; ``view()`` gives what the page draws.
+    """
+
+    def __init__(self, config: GliderConfig, video: Video, forecast: Forecast):
+        from oceanlab.planning import Mission, perfect_forecast
+        from oceanlab.planning.reward import check_band
+        from oceanlab.planning.world import random_water_start
+
+        check_band(config.tmin, config.tmax)
+        self.config = config
+        self.video = video
+        planner = make_mission_planner(config)
+        first, end = mission_span(video, planner.depth)
+        options = {"tmin": config.tmin, "tmax": config.tmax, "first": first, "end": end,
+                   "seed": config.seed}
+        start = config.start
+        if start is None:  # drawn apart from the mission's rng, so a replay from it matches
+            start = random_water_start(video.mask, np.random.default_rng(config.seed))
+        elif not video.mask[start]:
+            raise ValueError(f"the start cell {start} is land; pick a water cell")
+        self.mission = Mission(video, forecast, planner, start, **options)
+        truth = perfect_forecast(video, np.arange(first, end), planner.depth)
+        self.perfect = Mission(video, truth, _perfect_planner(planner, config),
+                               self.mission.start, **options)
+        self.running = False
+        self.last = None  # the latest StepResult
+
+    @property
+    def done(self) -> bool:
+        return self.mission.done
+
+    @property
+    def steps(self) -> int:
+        return self.mission.now - self.mission.first
+
+    @property
+    def total_steps(self) -> int:
+        return self.mission.end - self.mission.first
+
+    @property
+    def score(self) -> int:
+        return self.mission.running_score
+
+    @property
+    def perfect_score(self) -> int:
+        return self.perfect.running_score
+
+    def step(self) -> None:
+        """One step of the mission and of perfect knowledge (nothing once done)."""
+        if self.done:
+            self.running = False
+            return
+        self.last = self.mission.step()
+        self.perfect.step()
+        if self.done:
+            self.running = False
+
+    def view(self) -> dict:
+        """field (y, x) true degC at the current frame; band_probability (y, x) of the latest
+        forecast's lead 1; path (n, 2) cells so far; planned (m, 2) the rest of the latest
+        plan; running / perfect (steps,) running scores; frame, step, score, perfect_score."""
+        if self.last is not None:
+            prob = self.last.band_probability[0]
+            planned = self.last.plan.path[2:]
+        else:
+            prob = self.mission.rewards()[0][0]
+            planned = np.empty((0, 2), dtype=np.int64)
+        record, perfect = self.mission.record, self.perfect.record
+        return {"field": self.video.frames[self.mission.now], "band_probability": prob,
+                "path": record.positions, "planned": planned,
+                "running": record.running_score, "perfect": perfect.running_score,
+                "frame": self.mission.now, "step": self.steps, "score": self.score,
+                "perfect_score": self.perfect_score}
+
+
+def compare_missions(video: Video, forecasts: dict[str, Forecast], planners: list[str],
+                     config: GliderConfig, start: tuple[int, int], progress=None
+                     ) -> pd.DataFrame:
+    """Whole missions on ``video`` from ``start`` for each (model, planner), with the live
+    mission's band, span and seed. Returns rows of model, planner, score, perfect."""
+    from oceanlab.planning import perfect_forecast, run_mission
+
+    rows = []
+    total = len(forecasts) * len(planners)
+    for name in planners:
+        planner_config = GliderConfig(config.video, config.model, name, config.tmin,
+                                      config.tmax, config.simulations, start, config.seed)
+        planner = make_mission_planner(planner_config)
+        first, end = mission_span(video, planner.depth)
+        options = {"tmin": config.tmin, "tmax": config.tmax, "first": first, "end": end,
+                   "seed": config.seed}
+        truth = perfect_forecast(video, np.arange(first, end), planner.depth)
+        perfect = run_mission(video, truth, _perfect_planner(planner, planner_config), start,
+                              **options).total_score
+        models = list(forecasts) if planner.uses_forecast else list(forecasts)[:1]
+        for model in models:
+            record = run_mission(video, forecasts[model], make_mission_planner(planner_config),
+                                 start, **options)
+            label = model if planner.uses_forecast else "(no forecast)"
+            rows.append({"model": label, "planner": name, "score": record.total_score,
+                         "perfect": perfect})
+            if progress:
+                progress(len(rows), total, f"{name} on {label}")
+    return pd.DataFrame(rows)

@@ -1,0 +1,486 @@
+"""The embedded default ocean: a seeded, SCB-like synthetic sea surface temperature.
+
+Ten 50x50 tiles of 0.03 degree cells (about 3 km) on the California coast near the Southern
+California Bight, 3104 frames every 6 hours (03, 09, 15, 21 UTC) from 2014-03-01.
+
+The temperature is a tracer, stepped frame by frame:
+
+1. advected semi-Lagrangian (bilinear, which also supplies weak diffusion) by a
+   divergence-free flow ``u = -dpsi/dy, v = dpsi/dx`` from a streamfunction made of drifting
+   Gaussian eddies (10-60 km, lifetimes 2-12 days, 0.6-2 cells per frame), an alongshore
+   coastal jet tied to the wind and a weak uniform current; the coast is a streamline;
+2. relaxed toward the climatology (cooler north, warmer offshore, annual harmonic peaking in
+   late summer, the 2014-15 marine heat wave and the 2015-16 El Nino);
+3. cooled near the coast by wind-driven upwelling (an AR(1) wind index, strongest Mar-Jun);
+4. stirred by a weak, smooth, slowly varying heat-flux forcing.
+
+Each output frame adds a diurnal skin cycle (warmest 21 UTC, coolest 15 UTC) and small
+measurement noise. The simulation runs on a padded domain so water flows in at the tile edges.
+
+Conventions: ``lon`` is degrees east in -180..180; ``y`` grows northward, ``x`` eastward.
+Flow ``u`` (east, along x) and ``v`` (north, along y) are in cells per frame: frame ``t + 1``
+is ``advect(frame t, u[t], v[t])`` plus the non-advective terms.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+from scipy import ndimage
+
+from oceanlab.paths import cache_dir
+
+VERSION = 1
+CELL_DEG = 0.03
+N_FRAMES = 3104
+SIZE = 50
+START = np.datetime64("2014-03-01T03:00", "ns")
+FRAME = np.timedelta64(6, "h")
+
+# (name, latitude of the south-west cell, longitude of the south-west cell), degrees N / E.
+REGIONS: tuple[tuple[str, float, float], ...] = (
+    ("Ensenada", 31.30, -118.47),
+    ("San Diego", 32.30, -118.47),
+    ("Santa Catalina", 32.20, -119.65),
+    ("Santa Monica Bay", 33.25, -119.50),
+    ("San Nicolas Island", 32.45, -120.80),
+    ("Santa Barbara Channel", 33.50, -120.40),
+    ("Point Conception", 33.95, -121.90),
+    ("Morro Bay", 34.95, -122.30),
+    ("Patton Escarpment", 32.30, -122.30),
+    ("Cortes Bank", 31.30, -120.40),
+)
+REGION_NAMES = tuple(name for name, _, _ in REGIONS)
+
+# Mainland coast, south to north, (lat, lon): a simplified trace of the real shore.
+_COAST = np.array([
+    (30.80, -116.10), (31.30, -116.45), (31.70, -116.70), (32.10, -116.92), (32.53, -117.12),
+    (32.67, -117.24), (32.85, -117.27), (33.20, -117.38), (33.46, -117.71), (33.60, -117.90),
+    (33.72, -118.10), (33.72, -118.30), (33.78, -118.42), (33.92, -118.43), (34.02, -118.52),
+    (34.04, -118.80), (34.01, -118.90), (34.09, -119.08), (34.27, -119.30), (34.41, -119.69),
+    (34.46, -120.10), (34.45, -120.47), (34.58, -120.65), (34.90, -120.64), (35.17, -120.75),
+    (35.37, -120.87), (35.67, -121.28), (36.00, -121.50), (36.30, -121.90), (37.00, -122.20),
+    (37.00, -110.00), (30.80, -110.00),
+])
+# Islands: (lat, lon, half-length km, half-width km, heading of the long axis, degrees from east).
+_ISLANDS = (
+    (33.38, -118.43, 17.0, 5.0, 30.0),   # Santa Catalina
+    (32.90, -118.50, 11.0, 2.5, 130.0),  # San Clemente
+    (33.25, -119.50, 7.0, 3.0, 20.0),    # San Nicolas
+    (33.48, -119.03, 1.8, 1.5, 0.0),     # Santa Barbara Island
+    (34.00, -119.75, 17.0, 5.0, 5.0),    # Santa Cruz
+    (33.96, -120.10, 12.0, 6.0, 0.0),    # Santa Rosa
+    (34.04, -120.37, 6.0, 3.0, 0.0),     # San Miguel
+    (32.42, -117.25, 2.0, 1.0, 0.0),     # Coronado Islands
+)
+KM_PER_DEG_LAT = 110.6
+KM_PER_CELL = CELL_DEG * KM_PER_DEG_LAT  # about 3.3 km
+
+PAD = 8  # cells of simulated ocean around each tile
+SPINUP = 80  # frames simulated before the first output frame
+N_EDDIES = 12  # eddy slots per region; a dead eddy is replaced by a new one
+
+
+def _region_indices(regions) -> list[int]:
+    if regions is None:
+        return list(range(len(REGIONS)))
+    if isinstance(regions, int | np.integer):
+        if not 1 <= regions <= len(REGIONS):
+            raise ValueError(f"regions must be 1..{len(REGIONS)}, got {regions}")
+        return list(range(int(regions)))
+    index = {name: i for i, name in enumerate(REGION_NAMES)}
+    unknown = [r for r in regions if r not in index]
+    if unknown:
+        raise ValueError(f"unknown regions {unknown}; known: {list(REGION_NAMES)}")
+    return [index[r] for r in regions]
+
+
+def frame_times(n_frames: int = N_FRAMES) -> np.ndarray:
+    """(time,) datetime64[ns]: 03, 09, 15, 21 UTC from 2014-03-01T03:00."""
+    return START + FRAME * np.arange(n_frames)
+
+
+# ----------------------------------------------------------------------------- geography
+
+
+def _grid(lat0: float, lon0: float, n: int, pad: int) -> tuple[np.ndarray, np.ndarray]:
+    steps = (np.arange(n + 2 * pad) - pad) * CELL_DEG
+    lat, lon = np.meshgrid(lat0 + steps, lon0 + steps, indexing="ij")
+    return lat, lon
+
+
+def _island_polygon(lat, lon, half_len, half_wid, heading, n=40):
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    h = np.deg2rad(heading)
+    east = half_len * np.cos(a) * np.cos(h) - half_wid * np.sin(a) * np.sin(h)
+    north = half_len * np.cos(a) * np.sin(h) + half_wid * np.sin(a) * np.cos(h)
+    km_per_deg_lon = KM_PER_DEG_LAT * np.cos(np.deg2rad(lat))
+    return np.stack([lat + north / KM_PER_DEG_LAT, lon + east / km_per_deg_lon], axis=1)
+
+
+def _inside(poly: np.ndarray, lat: np.ndarray, lon: np.ndarray) -> np.ndarray:
+    """Even-odd point-in-polygon test, vectorised over points."""
+    inside = np.zeros(lat.shape, bool)
+    y0, x0 = poly[:, 0], poly[:, 1]
+    y1, x1 = np.roll(y0, -1), np.roll(x0, -1)
+    for ya, xa, yb, xb in zip(y0, x0, y1, x1):
+        crosses = (ya > lat) != (yb > lat)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x_cross = xa + (lat - ya) * (xb - xa) / (yb - ya)
+        inside ^= crosses & (lon < x_cross)
+    return inside
+
+
+def _distance_km(polys, lat, lon) -> np.ndarray:
+    """Distance (km) from each point to the nearest polygon edge."""
+    kx = KM_PER_DEG_LAT * np.cos(np.deg2rad(lat.mean()))
+    px, py = lon * kx, lat * KM_PER_DEG_LAT
+    best = np.full(lat.shape, np.inf)
+    for poly in polys:
+        ay, ax = poly[:, 0] * KM_PER_DEG_LAT, poly[:, 1] * kx
+        by, bx = np.roll(ay, -1), np.roll(ax, -1)
+        for xa, ya, xb, yb in zip(ax, ay, bx, by):
+            dx, dy = xb - xa, yb - ya
+            s = np.clip(((px - xa) * dx + (py - ya) * dy) / (dx * dx + dy * dy), 0, 1)
+            best = np.minimum(best, np.hypot(px - xa - s * dx, py - ya - s * dy))
+    return best
+
+
+def _geography(index: int, n: int, pad: int) -> dict[str, np.ndarray]:
+    """Water mask and distance to land (cells) of one region on its padded grid.
+
+    The coast is the traced shore plus a smooth wiggle of a few km, fixed per region
+    (it does not depend on the seed).
+    """
+    _, lat0, lon0 = REGIONS[index]
+    lat, lon = _grid(lat0, lon0, n, pad)
+    polys = [_COAST] + [_island_polygon(*isl) for isl in _ISLANDS]
+    land = _inside(polys[0], lat, lon)
+    for poly in polys[1:]:
+        land |= _inside(poly, lat, lon)
+    dist = _distance_km(polys, lat, lon)
+    signed = np.where(land, -dist, dist)
+    rng = np.random.default_rng([12345, index])
+    wiggle = ndimage.gaussian_filter(rng.standard_normal(lat.shape), 4.0, mode="wrap")
+    signed = signed + 2.5 * wiggle / wiggle.std()
+    water = signed > 0
+    return {"lat": lat, "lon": lon, "water": water,
+            "dist": np.maximum(signed, 0.0) / KM_PER_CELL}
+
+
+# ----------------------------------------------------------------------------- forcing in time
+
+
+def _ar1(rng: np.random.Generator, n: int, tau: float, shape=()) -> np.ndarray:
+    """(n, *shape) AR(1) series with unit variance and e-folding time ``tau`` steps."""
+    phi = np.exp(-1.0 / tau)
+    shocks = rng.standard_normal((n, *shape)) * np.sqrt(1 - phi * phi)
+    out = np.empty((n, *shape))
+    out[0] = rng.standard_normal(shape)
+    for t in range(1, n):
+        out[t] = phi * out[t - 1] + shocks[t]
+    return out
+
+
+def _smoothstep(x):
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3 - 2 * x)
+
+
+def _days_since(times: np.ndarray, date: str) -> np.ndarray:
+    return (times - np.datetime64(date, "ns")) / np.timedelta64(1, "D")
+
+
+def _seasonal(times: np.ndarray) -> np.ndarray:
+    """Annual harmonic, +1 at the end of August, -1 at the end of February."""
+    return np.cos(2 * np.pi * (_days_since(times, "2014-08-28") / 365.25))
+
+
+def _low_frequency(times: np.ndarray, p) -> np.ndarray:
+    """degC: the 2014-15 marine heat wave (with its weaker start in early 2014), then El Nino."""
+    onset = _smoothstep(_days_since(times, "2014-08-01") / 60)
+    decay = 1 - _smoothstep(_days_since(times, "2015-12-01") / 75)
+    heat = (p.precursor + (p.heat_wave - p.precursor) * onset) * decay
+    nino = np.exp(-0.5 * (_days_since(times, "2016-02-01") / 60) ** 2)
+    return heat + p.el_nino * nino
+
+
+def _upwelling_season(times: np.ndarray) -> np.ndarray:
+    """Mean upwelling-favourable wind, 0..1, peaking in early May."""
+    return 0.5 + 0.5 * np.cos(2 * np.pi * _days_since(times, "2014-05-05") / 365.25)
+
+
+# ----------------------------------------------------------------------------- advection
+
+
+def advect(field: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """One semi-Lagrangian step: ``field`` at the departure points ``(y - v, x - u)``.
+
+    field, u, v: (..., y, x); u, v in cells per frame. Bilinear, edges clamped.
+    """
+    shape = np.broadcast_shapes(field.shape, u.shape, v.shape)
+    field, u, v = (np.broadcast_to(a, shape) for a in (field, u, v))
+    ny, nx = shape[-2:]
+    yy = np.arange(ny, dtype=np.float32)[:, None] - v
+    xx = np.arange(nx, dtype=np.float32)[None, :] - u
+    yy = np.clip(yy, 0, ny - 1)
+    xx = np.clip(xx, 0, nx - 1)
+    y0 = np.minimum(yy.astype(np.int64), ny - 2)
+    x0 = np.minimum(xx.astype(np.int64), nx - 2)
+    wy = (yy - y0).astype(field.dtype)
+    wx = (xx - x0).astype(field.dtype)
+    flat = field.reshape(-1, ny * nx)
+    base = (y0 * nx + x0).reshape(-1, ny * nx)
+    wy, wx = wy.reshape(-1, ny * nx), wx.reshape(-1, ny * nx)
+    f00 = np.take_along_axis(flat, base, 1)
+    f01 = np.take_along_axis(flat, base + 1, 1)
+    f10 = np.take_along_axis(flat, base + nx, 1)
+    f11 = np.take_along_axis(flat, base + nx + 1, 1)
+    top = f00 + wx * (f01 - f00)
+    bottom = f10 + wx * (f11 - f10)
+    return (top + wy * (bottom - top)).reshape(shape)
+
+
+def fill_land(field: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Copy of ``field`` (..., y, x) with land (``~mask``) set to the nearest water value."""
+    _, (iy, ix) = ndimage.distance_transform_edt(~mask, return_indices=True)
+    return field[..., iy, ix]
+
+
+def _velocity(psi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """u = -dpsi/dy, v = dpsi/dx (cells per frame) by central differences."""
+    dpsi_dy, dpsi_dx = np.gradient(psi, axis=(-2, -1))
+    return -dpsi_dy, dpsi_dx
+
+
+# ----------------------------------------------------------------------------- the model
+
+
+def _eddies(rng: np.random.Generator, n_steps: int, extent: float) -> dict[str, np.ndarray]:
+    """Drifting Gaussian eddies in ``N_EDDIES`` slots: (step, slot) centre, width, amplitude."""
+    cy, cx, sigma, amp = (np.zeros((n_steps, N_EDDIES)) for _ in range(4))
+    for slot in range(N_EDDIES):
+        t = -int(rng.integers(0, 48))
+        while t < n_steps:
+            life = int(rng.integers(8, 49))  # 2-12 days
+            radius = np.exp(rng.uniform(np.log(5.0), np.log(30.0))) / KM_PER_CELL  # cells
+            speed = rng.uniform(0.6, 2.0) * rng.choice([-1.0, 1.0])
+            y0, x0 = rng.uniform(0, extent, 2)
+            vy, vx = rng.normal(-0.1, 0.1), rng.normal(-0.15, 0.1)  # drift, cells per frame
+            steps = np.arange(max(t, 0), min(t + life, n_steps))
+            age = steps - t
+            envelope = np.sin(np.pi * (age + 0.5) / life) ** 2
+            cy[steps, slot] = y0 + vy * age
+            cx[steps, slot] = x0 + vx * age
+            sigma[steps, slot] = radius
+            amp[steps, slot] = speed * radius * np.sqrt(np.e) * envelope
+            t += life
+    return {"cy": cy, "cx": cx, "sigma": sigma, "amp": amp}
+
+
+def _fourier_basis(n: int, k_max: int = 3) -> np.ndarray:
+    """(mode, y, x) smooth unit-variance patterns: sin/cos of wavenumbers up to ``k_max``."""
+    grid = np.arange(n) / n * 2 * np.pi
+    modes = []
+    for ky in range(k_max + 1):
+        for kx in range(-k_max, k_max + 1):
+            if (ky, kx) <= (0, 0) or ky * ky + kx * kx > k_max * k_max:
+                continue
+            phase = ky * grid[:, None] + kx * grid[None, :]
+            modes += [np.cos(phase) * np.sqrt(2), np.sin(phase) * np.sqrt(2)]
+    return np.stack(modes)
+
+
+class _Params:
+    """Tunable constants of the model (degC, cells, frames)."""
+
+    base = 15.6  # degC at 33N far offshore, annual mean
+    lat_gradient = -0.35  # degC per degree north
+    offshore_warming = 1.0  # degC from the coast to the open sea
+    offshore_scale = 15.0  # cells
+    seasonal_amplitude = 2.4  # degC
+    precursor = 1.2  # degC, the heat wave's weaker start in early 2014
+    heat_wave = 2.6  # degC, Sep 2014 - end 2015
+    el_nino = 1.5  # degC, peak Feb 2016
+    relax_frames = 60.0  # relaxation toward climatology
+    upwelling_cooling = 4.5  # degC, climatological minus upwelled water (at most)
+    upwelled_floor = 10.5  # degC, upwelled water is never colder
+    upwelling_threshold = 0.4  # wind index below which nothing upwells
+    upwelling_scale = 4.0  # cells (about 13 km)
+    upwelling_frames = 8.0  # relaxation toward upwelled water at full wind
+    wind_frames = 20.0  # AR(1) time scale of the wind index
+    jet_speed = 0.5  # cells per frame alongshore at full wind
+    jet_scale = 8.0  # cells
+    current_speed = 0.15  # uniform alongshore current, cells per frame
+    coast_scale = 3.0  # cells over which eddies fade at the coast
+    forcing_amplitude = 0.025  # degC per frame
+    forcing_frames = 40.0
+    diurnal_half_range = 0.15  # degC
+    noise = 0.03  # degC
+
+
+_DIURNAL_SHAPE = {3: 0.4, 9: -0.4, 15: -1.0, 21: 1.0}  # by UTC hour
+
+
+def generate(seed: int = 0, regions=None, n_frames: int = N_FRAMES, size: int = SIZE,
+             return_flow: bool = False, progress: bool = False) -> xr.Dataset:
+    """The synthetic ocean Dataset (see module docstring).
+
+    regions: None (all), an int (the first n) or a list of names from ``REGION_NAMES``.
+    Returns sst (region, time, y, x) float32 degC NaN on land, mask (region, y, x), lat/lon;
+    with ``return_flow`` also u, v (region, time, y, x) float32 cells per frame, the flow that
+    carried frame t to t+1.
+    """
+    if n_frames < 1 or size < 8:
+        raise ValueError(f"need n_frames >= 1 and size >= 8, got {n_frames}, {size}")
+    p = _Params
+    picks = _region_indices(regions)
+    n_reg, n = len(picks), size + 2 * PAD
+    n_steps = SPINUP + n_frames
+    times = START + FRAME * (np.arange(n_steps) - SPINUP)
+
+    geo = [_geography(i, size, PAD) for i in picks]
+    water = np.stack([g["water"] for g in geo])
+    dist = np.stack([g["dist"] for g in geo])
+    lat = np.stack([g["lat"] for g in geo])
+    offshore = 1 - np.exp(-dist / p.offshore_scale)
+    clim_mean = p.base + p.lat_gradient * (lat - 33.0) + p.offshore_warming * (offshore - 0.5)
+    seasonal_gain = p.seasonal_amplitude * (1.2 - 0.4 * offshore)
+    heat_gain = 0.7 + 0.3 * offshore
+    seasonal = _seasonal(times)
+    low_freq = _low_frequency(times, p)
+    coastal = np.exp(-dist / p.upwelling_scale)
+    coast_fade = np.tanh(dist / p.coast_scale)
+    jet_shape = p.jet_scale * np.tanh(dist / p.jet_scale)  # psi of a jet decaying offshore
+
+    # Random forcing, each region from its own generator.
+    shared = np.random.default_rng([seed, len(REGIONS)])
+    shared_wind = _ar1(shared, n_steps, p.wind_frames)
+    rngs = [np.random.default_rng([seed, i]) for i in picks]
+    wind = np.stack([0.7 * shared_wind + 0.7 * _ar1(r, n_steps, p.wind_frames) for r in rngs], 1)
+    wind = _upwelling_season(times)[:, None] + 0.8 * wind  # (step, region)
+    upwelling_on = np.clip(wind - p.upwelling_threshold, 0, None)
+    regional_anomaly = np.stack([0.4 * _ar1(r, n_steps, 120.0) for r in rngs], 1)
+    diurnal_mod = np.stack([np.clip(1 + 0.5 * _ar1(r, n_steps, 4.0), 0.2, 2.0) for r in rngs], 1)
+    eddies = [_eddies(r, n_steps, float(n)) for r in rngs]
+    eddy = {k: np.stack([e[k] for e in eddies], 1) for k in eddies[0]}  # (step, region, slot)
+    basis = _fourier_basis(n)
+    forcing = np.stack([_ar1(r, n_steps, p.forcing_frames, (len(basis),)) for r in rngs], 1)
+    forcing *= p.forcing_amplitude / np.sqrt(len(basis) / 2)
+    initial = np.einsum("rk,kyx->ryx", np.stack([r.standard_normal(len(basis)) for r in rngs]),
+                        basis) * (0.6 / np.sqrt(len(basis)))
+
+    land_dst = np.flatnonzero(~water)
+    src = [ndimage.distance_transform_edt(~w, return_indices=True)[1] for w in water]
+    land_src = np.concatenate([(r * n + iy) * n + ix for r, (iy, ix) in enumerate(src)])
+    land_src = land_src.reshape(n_reg, n, n)[~water]
+
+    cells = np.arange(n, dtype=np.float64)
+    crop = (slice(None), slice(PAD, PAD + size), slice(PAD, PAD + size))
+    sst = np.empty((n_reg, n_frames, size, size), np.float32)
+    if return_flow:
+        u_out = np.empty_like(sst)
+        v_out = np.empty_like(sst)
+
+    def climatology(step):
+        return (clim_mean + seasonal_gain * seasonal[step]
+                + heat_gain * (low_freq[step] + regional_anomaly[step][:, None, None]))
+
+    temp = (climatology(0) + initial).astype(np.float32)
+    steps = range(n_steps)
+    if progress:
+        from tqdm import tqdm
+        steps = tqdm(steps, desc="synthetic ocean", unit="frame")
+    for step in steps:
+        frame = step - SPINUP
+        if frame >= 0:
+            sst[:, frame] = temp[crop]
+        if frame == n_frames - 1:
+            break
+        # Flow for step -> step + 1.
+        sig = eddy["sigma"][step][..., None]  # (region, slot, 1)
+        gy = np.exp(-0.5 * ((cells - eddy["cy"][step][..., None]) / np.maximum(sig, 1e-3)) ** 2)
+        gx = np.exp(-0.5 * ((cells - eddy["cx"][step][..., None]) / np.maximum(sig, 1e-3)) ** 2)
+        psi = np.einsum("rsy,rsx->ryx", gy * eddy["amp"][step][..., None], gx) * coast_fade
+        psi += (p.current_speed + p.jet_speed * wind[step][:, None, None]) * jet_shape
+        u, v = _velocity(psi.astype(np.float32))
+        if return_flow and frame >= 0:
+            u_out[:, frame] = u[crop]
+            v_out[:, frame] = v[crop]
+        temp = advect(temp, u, v)
+        target = climatology(step + 1)
+        temp += (target - temp) / p.relax_frames
+        rate = np.minimum(upwelling_on[step + 1][:, None, None] / p.upwelling_frames * coastal, 1)
+        upwelled = np.maximum(target - p.upwelling_cooling, p.upwelled_floor)
+        temp += rate * (upwelled - temp)
+        temp += np.einsum("rk,kyx->ryx", forcing[step + 1], basis)
+        temp = temp.astype(np.float32)
+        temp.reshape(-1)[land_dst] = temp.reshape(-1)[land_src]
+
+    # Diurnal skin cycle and measurement noise, then land.
+    out_times = times[SPINUP:]
+    hours = ((out_times - out_times.astype("datetime64[D]")) // np.timedelta64(1, "h")).astype(int)
+    shape = np.array([_DIURNAL_SHAPE[h] for h in hours])
+    day = np.arange(n_frames) // 4 + SPINUP
+    diurnal = p.diurnal_half_range * shape[None, :] * diurnal_mod[day].T  # (region, time)
+    sst += diurnal[:, :, None, None].astype(np.float32)
+    for k, r in enumerate(rngs):
+        sst[k] += p.noise * r.standard_normal((n_frames, size, size), dtype=np.float32)
+    mask = water[crop]
+    sst[~np.broadcast_to(mask[:, None], sst.shape)] = np.nan
+
+    lat_t = lat[crop]
+    lon_t = np.stack([g["lon"] for g in geo])[crop]
+    coords = {
+        "region": ("region", [REGION_NAMES[i] for i in picks]),
+        "time": ("time", out_times),
+        "lat": (("region", "y", "x"), lat_t,
+                {"units": "degrees_north", "standard_name": "latitude"}),
+        "lon": (("region", "y", "x"), lon_t,
+                {"units": "degrees_east", "standard_name": "longitude"}),
+    }
+    data = {
+        "sst": (("region", "time", "y", "x"), sst,
+                {"units": "degC", "standard_name": "sea_surface_temperature",
+                 "long_name": "synthetic sea surface temperature"}),
+        "mask": (("region", "y", "x"), mask, {"long_name": "water (True) or land"}),
+    }
+    if return_flow:
+        flow_attrs = "cells per frame, carrying frame t to t+1"
+        data["u"] = (("region", "time", "y", "x"), u_out,
+                     {"units": "1", "long_name": f"eastward (x) velocity, {flow_attrs}"})
+        data["v"] = (("region", "time", "y", "x"), v_out,
+                     {"units": "1", "long_name": f"northward (y) velocity, {flow_attrs}"})
+    attrs = {"title": "oceanlab synthetic SCB-like ocean", "source": "oceanlab.data.synthetic",
+             "seed": seed, "version": VERSION, "cell_degrees": CELL_DEG,
+             "Conventions": "CF-1.8"}
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def cache_path(seed: int = 0) -> Path:
+    """Where ``load_synthetic`` keeps the full default set for ``seed``."""
+    return cache_dir() / f"synthetic-seed{seed}-v{VERSION}.nc"
+
+
+def load_synthetic(seed: int = 0, progress: bool = False) -> xr.Dataset:
+    """The full default set (10 regions, 3104 frames, 50x50), generated once then cached."""
+    path = cache_path(seed)
+    if not path.exists():
+        ocean = generate(seed=seed, progress=progress)
+        fd, tmp = tempfile.mkstemp(suffix=".nc.tmp", dir=path.parent)
+        os.close(fd)
+        try:
+            ocean.to_netcdf(tmp, engine="h5netcdf")
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.remove(tmp)
+        return ocean
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        ocean = ds.load()
+    ocean["mask"] = ocean["mask"].astype(bool)
+    return ocean

@@ -1,0 +1,358 @@
+"""The benchmark protocol (paper sec. VI-B): every forecaster, every init, leads 1..L.
+
+For each video, every init from frame ``first_init`` (``valid_inits``) is forecast for
+leads 1..L and scored on the water cells. Only sufficient statistics per (model, lead) are
+kept (sums of squared and absolute error, band hits, widths, CRPS, counts), and inits are
+forecast in chunks, so memory stays that of one chunk's forecast; the metrics of
+``oceanlab.metrics`` are computed from the sums at the end. The statistics of each
+(model, video) are cached as a small ``.npz`` (a forecast itself is about 36 MB per video
+and model, too big to keep for a whole test set).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from oceanlab import metrics
+from oceanlab.forecast import DEFAULT_LEADS, Forecaster, Video, valid_inits
+
+RESULT_METRICS = ("rmse", "mae", "picp", "mpiw", "nmpiw", "cwc", "crps")
+CACHE_VERSION = 1
+Progress = Callable[[int, int, str], None]
+
+_ATTRS = {
+    "rmse": {"units": "degC", "long_name": "root mean squared error"},
+    "mae": {"units": "degC", "long_name": "mean absolute error"},
+    "picp": {"units": "1", "long_name": "fraction of truth inside mean +/- z std"},
+    "mpiw": {"units": "degC", "long_name": "mean width 2 z std"},
+    "nmpiw": {"units": "1", "long_name": "mean width 2 z std in normalised [0, 1] units"},
+    "cwc": {"units": "1", "long_name": "coverage width criterion (eta 50, mu 0.68)"},
+    "crps": {"units": "degC", "long_name": "Gaussian continuous ranked probability score"},
+    "coverage": {"units": "1", "long_name": "fraction of truth inside the central normal "
+                 "interval of nominal probability `level`"},
+    "count": {"units": "1", "long_name": "number of scored water cells"},
+    "missing": {"units": "1", "long_name": "water cells with a non-finite forecast (not scored)"},
+}
+
+
+def default_levels() -> tuple[float, ...]:
+    """Nominal coverage levels scored: the headline ones and the reliability grid."""
+    return tuple(sorted(set(metrics.COVERAGE_LEVELS) | set(metrics.RELIABILITY_LEVELS)))
+
+
+def truth_cube(video: Video, inits: np.ndarray, leads: int) -> np.ndarray:
+    """True frames ``(init, lead, y, x)`` degC: element [i, k-1] is frame ``inits[i] + k``."""
+    index = inits[:, None] + np.arange(1, leads + 1)[None, :]
+    return np.where(video.mask, video.frames[index], np.nan).astype(np.float32)
+
+
+def video_stats(truth: np.ndarray, mean: np.ndarray, std: np.ndarray, z: float,
+                levels: Sequence[float]) -> dict[str, np.ndarray]:
+    """Sums over (init, y, x) of one video's pointwise scores, per lead (and level).
+
+    All inputs ``(init, lead, y, x)`` degC. A cell is scored where truth, mean and std are
+    finite; these are the sums behind the definitions in ``oceanlab.metrics``.
+    """
+    over = (0, 2, 3)
+    scored = np.isfinite(truth) & np.isfinite(mean) & np.isfinite(std)
+    abs_err = np.where(scored, np.abs(mean - truth), np.float32(0))
+    std_scored = np.where(scored, std, np.float32(0))
+
+    def total(values: np.ndarray) -> np.ndarray:
+        return values.sum(axis=over, dtype=np.float64)
+
+    crps = metrics.crps_gaussian_array(truth, mean, std)
+    return {
+        "count": total(scored),
+        "missing": total(np.isfinite(truth) & ~scored),
+        "sse": total(abs_err.astype(np.float64) ** 2),
+        "sae": total(abs_err),
+        "inside": total(scored & (abs_err <= z * std_scored)),
+        "std_sum": total(std_scored),
+        "crps_sum": total(np.where(scored, crps, 0.0)),
+        "inside_levels": _inside_counts(abs_err, std_scored, scored,
+                                        metrics.normal_quantile(levels)),
+    }
+
+
+def _inside_counts(abs_err: np.ndarray, std: np.ndarray, scored: np.ndarray,
+                   z: np.ndarray) -> np.ndarray:
+    """Per (lead, level): number of scored cells with ``abs_err <= z * std``, in one pass.
+
+    Each cell's ratio ``abs_err / std`` is binned against the sorted z's; a cell is inside
+    at every z at or above its ratio (0 / 0 counts as inside, x / 0 as outside).
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(std > 0, abs_err / std, np.where(abs_err > 0, np.inf, 0.0))
+    ratio = np.where(scored, ratio, np.inf)
+    order = np.argsort(z)
+    n_z, n_lead = len(z), abs_err.shape[1]
+    first_inside = np.searchsorted(z[order], ratio, side="left")  # n_z: inside at no z
+    lead = np.arange(n_lead).reshape(1, n_lead, 1, 1)
+    hist = np.bincount((lead * (n_z + 1) + first_inside).ravel(),
+                       minlength=n_lead * (n_z + 1)).reshape(n_lead, n_z + 1)
+    counts = np.cumsum(hist, axis=1)[:, :n_z]
+    out = np.empty_like(counts, dtype=np.float64)
+    out[:, order] = counts
+    return out
+
+
+def _identity_of(forecaster: Forecaster, identity: str | None) -> str | None:
+    return getattr(forecaster, "identity", None) or identity
+
+
+def _cache_file(cache_dir: Path, name: str, identity: str, video: Video, leads: int,
+                first_init: int, z: float, levels: Sequence[float]) -> Path:
+    key = {
+        "version": CACHE_VERSION, "model": name, "identity": identity,
+        "region": video.region, "start": int(video.start), "n_frames": video.n_frames,
+        "frames": hashlib.sha1(np.ascontiguousarray(video.frames).tobytes()).hexdigest(),
+        "leads": leads, "first_init": first_init, "z": z, "levels": [float(q) for q in levels],
+    }
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
+    safe_name = "".join(c if c.isalnum() or c in "-_" else "_" for c in name)
+    return cache_dir / f"{safe_name}-{digest}.npz"
+
+
+def _load_cached(file: Path | None) -> dict[str, np.ndarray] | None:
+    if file is None or not file.is_file():
+        return None
+    try:
+        with np.load(file, allow_pickle=False) as npz:
+            return {k: npz[k] for k in npz.files}
+    except (OSError, ValueError):  # a truncated or foreign file: recompute
+        return None
+
+
+def _save_cached(file: Path, stats: dict[str, np.ndarray]) -> None:
+    file.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{file.stem}.", suffix=".npz", dir=file.parent)
+    os.close(fd)
+    try:
+        np.savez(tmp, **stats)
+        os.replace(tmp, file)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _forecast_stats(forecaster: Forecaster, name: str, video: Video, inits: np.ndarray,
+                    leads: int, z: float, levels: Sequence[float],
+                    init_chunk: int) -> dict[str, np.ndarray]:
+    """Statistics of one (model, video), forecasting ``init_chunk`` inits per call."""
+    total: dict[str, np.ndarray] = {}
+    for begin in range(0, len(inits), init_chunk):
+        chunk = inits[begin:begin + init_chunk]
+        truth = truth_cube(video, chunk, leads)
+        fc = forecaster.forecast(video, chunk, leads)
+        if fc.mean.shape != truth.shape:
+            raise ValueError(f"model {name!r} returned a forecast of shape {fc.mean.shape}; "
+                             f"expected (init, lead, y, x) = {truth.shape}")
+        if not np.array_equal(fc.inits, chunk):
+            raise ValueError(f"model {name!r} returned inits other than those asked for")
+        for key, value in video_stats(truth, fc.mean, fc.std, z, levels).items():
+            total[key] = total[key] + value if key in total else value
+    return total
+
+
+def evaluate(forecasters: dict[str, Forecaster], videos: Sequence[Video],
+             leads: int = DEFAULT_LEADS, first_init: int = 10, scale: float | None = None,
+             cache_dir: str | Path | None = None, progress: Progress | None = None, *,
+             identity: str | None = None, z: float = 1.0,
+             levels: Sequence[float] | None = None, init_chunk: int = 64, split: str = "",
+             data: str = "") -> xr.Dataset:
+    """Score every forecaster on every init of every video.
+
+    forecasters: name -> Forecaster. videos: a ``VideoSet`` or a list of ``Video``.
+    scale: degC per normalised unit for NMPIW/CWC (the bundle normaliser's ``hi - lo``);
+    default the range of the true frames. cache_dir: where per-(model, video) statistics
+    are cached; a model is cached only when its identity is known (the forecaster's
+    ``identity`` attribute, else ``identity``, e.g. the bundle's hash). progress:
+    ``callable(done, total, message)``, called once per (video, model). z: band half-width
+    in std for PICP/MPIW/CWC. levels: nominal levels of ``coverage`` (default
+    ``default_levels()``). init_chunk: inits per ``forecast`` call (bounds memory: an
+    ensemble's member samples of 64 inits are tens of MB). split, data: descriptions
+    stored in the attrs.
+
+    Returns a Dataset over (model, lead): rmse, mae, picp, mpiw, nmpiw, cwc, crps, count,
+    missing, and coverage over (model, lead, level).
+    """
+    if not forecasters:
+        raise ValueError("no forecasters to evaluate")
+    if len(videos) == 0:
+        raise ValueError("no videos to evaluate on")
+    if init_chunk < 1:
+        raise ValueError(f"init_chunk must be at least 1, got {init_chunk}")
+    levels = default_levels() if levels is None else tuple(float(q) for q in levels)
+    names = list(forecasters)
+    cache = Path(cache_dir) if cache_dir is not None else None
+    totals: dict[str, dict[str, np.ndarray]] = {}
+    n_inits, lo, hi = 0, math.inf, -math.inf
+    total, done = len(videos) * len(names), 0
+    if progress:
+        progress(0, total, "starting")
+    for v in range(len(videos)):
+        video = videos[v]
+        inits = valid_inits(video.n_frames, leads, first_init)
+        scored = np.where(video.mask, video.frames[inits[0] + 1:inits[-1] + leads + 1], np.nan)
+        if np.isfinite(scored).any():
+            lo, hi = min(lo, float(np.nanmin(scored))), max(hi, float(np.nanmax(scored)))
+        n_inits += len(inits)
+        for name in names:
+            forecaster = forecasters[name]
+            key = _identity_of(forecaster, identity)
+            file = None if cache is None or key is None else _cache_file(
+                cache, name, key, video, leads, first_init, z, levels)
+            stats = _load_cached(file)
+            if stats is None:
+                stats = _forecast_stats(forecaster, name, video, inits, leads, z, levels,
+                                        init_chunk)
+                if file is not None:
+                    _save_cached(file, stats)
+            acc = totals.setdefault(name, {k: np.zeros_like(a) for k, a in stats.items()})
+            for k, a in stats.items():
+                acc[k] += a
+            done += 1
+            if progress:
+                progress(done, total, f"{name}: video {v + 1}/{len(videos)}")
+    if scale is None:
+        scale = hi - lo if hi > lo else 1.0
+    ds = _results_from_stats(names, totals, leads, levels, z, scale)
+    ds.attrs.update(n_videos=len(videos), n_inits=n_inits, first_init=first_init, split=split,
+                    data=data)
+    return ds
+
+
+def _results_from_stats(names: list[str], totals: dict[str, dict[str, np.ndarray]], leads: int,
+                        levels: Sequence[float], z: float, scale: float) -> xr.Dataset:
+    """Metrics from the summed statistics, per (model, lead)."""
+    coords = {"model": names, "lead": np.arange(1, leads + 1), "level": list(levels)}
+
+    def stacked(key: str) -> np.ndarray:
+        return np.stack([totals[n][key] for n in names])
+
+    count = stacked("count")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        per_cell = {k: stacked(k) / count for k in ("sse", "sae", "inside", "std_sum",
+                                                     "crps_sum")}
+        cover = stacked("inside_levels") / count[..., None]
+    ml = ("model", "lead")
+    ds = xr.Dataset(
+        {
+            "rmse": (ml, np.sqrt(per_cell["sse"])),
+            "mae": (ml, per_cell["sae"]),
+            "picp": (ml, per_cell["inside"]),
+            "mpiw": (ml, 2 * z * per_cell["std_sum"]),
+            "nmpiw": (ml, 2 * z * per_cell["std_sum"] / scale),
+            "crps": (ml, per_cell["crps_sum"]),
+            "coverage": (("model", "lead", "level"), cover),
+            "count": (ml, count.astype(np.int64)),
+            "missing": (ml, stacked("missing").astype(np.int64)),
+        },
+        coords=coords,
+    )
+    ds["cwc"] = metrics.cwc(ds["picp"], ds["nmpiw"])
+    ds = ds[[*RESULT_METRICS, "coverage", "count", "missing"]]
+    for name, attrs in _ATTRS.items():
+        ds[name].attrs.update(attrs)
+    ds.attrs.update(z=z, scale=scale, cwc_eta=metrics.CWC_ETA, cwc_mu=metrics.CWC_MU)
+    return ds
+
+
+# Saving and loading.
+
+def _finite_list(values: np.ndarray) -> list:
+    return [float(x) if np.isfinite(x) else None for x in np.asarray(values, dtype=float)]
+
+
+def results_to_json(ds: xr.Dataset) -> dict:
+    """Plain JSON ``{model: {metric: [per lead], "coverage": {level: [per lead]}}}``.
+
+    NaN becomes null.
+    """
+    out = {}
+    for model in ds["model"].values:
+        row = ds.sel(model=model)
+        entry = {m: _finite_list(row[m].values) for m in RESULT_METRICS if m in row}
+        if "coverage" in row:
+            entry["coverage"] = {f"{float(q):g}": _finite_list(row["coverage"].sel(level=q).values)
+                                 for q in row["level"].values}
+        out[str(model)] = entry
+    return out
+
+
+def results_info(ds: xr.Dataset) -> dict:
+    """The attrs of a results Dataset as JSON-able scalars."""
+    return {k: (v.item() if isinstance(v, np.generic) else v) for k, v in ds.attrs.items()}
+
+
+def save_results(ds: xr.Dataset, out_dir: str | Path) -> Path:
+    """Write ``results.nc`` and ``results.json`` (see ``results_to_json``) into ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    ds.to_netcdf(out / "results.nc")
+    (out / "results.json").write_text(json.dumps(results_to_json(ds), indent=2))
+    return out
+
+
+def results_from_json(results: dict, info: dict | None = None) -> xr.Dataset:
+    """Inverse of ``results_to_json`` (``info``: the attrs, as from ``results_info``)."""
+    if not results:
+        raise ValueError("the results hold no model")
+    names = list(results)
+    leads = max(len(v) for entry in results.values() for k, v in entry.items()
+                if k != "coverage")
+    coords = {"model": names, "lead": np.arange(1, leads + 1)}
+
+    def as_array(values) -> np.ndarray:
+        arr = np.full(leads, np.nan)
+        arr[:len(values)] = [np.nan if x is None else x for x in values]
+        return arr
+
+    data = {}
+    for metric in RESULT_METRICS:
+        if all(metric in results[n] for n in names):
+            data[metric] = (("model", "lead"), np.stack([as_array(results[n][metric])
+                                                        for n in names]))
+    if all("coverage" in results[n] for n in names):
+        level_keys = list(results[names[0]]["coverage"])
+        coords["level"] = [float(q) for q in level_keys]
+        data["coverage"] = (("model", "lead", "level"), np.stack([
+            np.stack([as_array(results[n]["coverage"][q]) for q in level_keys], axis=-1)
+            for n in names]))
+    ds = xr.Dataset(data, coords=coords, attrs=dict(info or {}))
+    for name in ds.data_vars:
+        ds[name].attrs.update(_ATTRS[name])
+    return ds
+
+
+def load_results(source: str | Path | dict) -> xr.Dataset:
+    """Results from a folder (``results.nc``, else ``results.json``), a ``results.nc`` file, or a
+    bundle manifest dict (its ``test_results`` and ``test_results_info``) / a results JSON dict."""
+    if isinstance(source, dict):
+        if "test_results" in source:
+            return results_from_json(source["test_results"], source.get("test_results_info"))
+        return results_from_json(source)
+    path = Path(source)
+    if path.is_dir():
+        if (path / "results.nc").is_file():
+            path = path / "results.nc"
+        elif (path / "results.json").is_file():
+            return results_from_json(json.loads((path / "results.json").read_text()))
+        else:
+            raise FileNotFoundError(f"{path} holds no results.nc or results.json")
+    if not path.is_file():
+        raise FileNotFoundError(f"no results at {path}")
+    if path.suffix == ".json":
+        return results_from_json(json.loads(path.read_text()))
+    with xr.open_dataset(path) as ds:
+        return ds.load()

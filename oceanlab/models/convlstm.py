@@ -1,0 +1,168 @@
+"""ConvLSTM of the paper's eqs. 8-12 with a causal 3D-conv head, vectorised over members.
+
+One ``ConvLSTMNet`` holds ``members`` independent networks side by side: every convolution is
+grouped (``groups=members``), so member ``b`` only ever sees its own channels. A single network
+is ``members=1``. Peephole weights ``Wci, Wcf, Wco`` are parameters of shape
+``(members, filters, 1, 1)``: one weight per channel, broadcast over space, so the net runs on
+any grid size.
+
+Shapes: inputs ``(batch, time, member, channel, y, x)``; predictions ``(batch, time, member, y,
+x)``; prediction ``t`` is the forecast of frame ``t + 1`` and depends on inputs ``0..t`` only.
+Values are normalised units (the ``Normaliser``'s [0, 1]); land is filled with 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+
+@dataclass(frozen=True)
+class ConvLSTMConfig:
+    """Architecture. ``delta``: the head predicts the change from the input's first channel."""
+
+    in_channels: int = 2  # normalised SST (land 0) and the water mask
+    filters: tuple[int, ...] = (16, 16, 16)
+    kernel: int = 3
+    head_time: int = 2  # the head sees the last ``head_time`` top-layer hidden states
+    delta: bool = True
+    members: int = 1
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> ConvLSTMConfig:
+        d = dict(d)
+        d["filters"] = tuple(int(f) for f in d["filters"])
+        return cls(**d)
+
+
+class ConvLSTMCell(nn.Module):
+    """One ConvLSTM layer (eqs. 8-12) for ``members`` networks at once."""
+
+    def __init__(self, in_channels: int, filters: int, kernel: int, members: int):
+        super().__init__()
+        self.filters, self.members = filters, members
+        self.gates = nn.Conv2d(members * (in_channels + filters), members * 4 * filters,
+                               kernel, padding=kernel // 2, groups=members)
+        self.w_ci = nn.Parameter(torch.zeros(members, filters, 1, 1))
+        self.w_cf = nn.Parameter(torch.zeros(members, filters, 1, 1))
+        self.w_co = nn.Parameter(torch.zeros(members, filters, 1, 1))
+        with torch.no_grad():  # forget-gate bias 1: remember by default
+            self.gates.bias.view(members, 4, filters)[:, 1] = 1.0
+
+    def forward(self, x: torch.Tensor, h: torch.Tensor, c: torch.Tensor):
+        """x: (N, B, Cin, Y, X); h, c: (N, B, F, Y, X) -> new (h, c)."""
+        n, b, _, ny, nx = x.shape
+        z = self.gates(torch.cat([x, h], dim=2).reshape(n, -1, ny, nx))
+        zi, zf, zc, zo = z.view(n, b, 4, self.filters, ny, nx).unbind(2)
+        i = torch.sigmoid(zi + self.w_ci * c)
+        f = torch.sigmoid(zf + self.w_cf * c)
+        c = f * c + i * torch.tanh(zc)
+        o = torch.sigmoid(zo + self.w_co * c)
+        return o * torch.tanh(c), c
+
+
+@dataclass
+class State:
+    """Recurrent state: per layer (h, c) ``(N, B, F, Y, X)`` and the head's past hidden states
+    ``(N, B, F, head_time - 1, Y, X)``."""
+
+    h: list[torch.Tensor]
+    c: list[torch.Tensor]
+    past: torch.Tensor
+
+    def select(self, index) -> State:
+        """The state of some batch entries (``index`` into the batch axis)."""
+        return State([t[index] for t in self.h], [t[index] for t in self.c], self.past[index])
+
+    @staticmethod
+    def stack(states: list[State]) -> State:
+        """Concatenate states along the batch axis."""
+        layers = range(len(states[0].h))
+        return State([torch.cat([s.h[k] for s in states]) for k in layers],
+                     [torch.cat([s.c[k] for s in states]) for k in layers],
+                     torch.cat([s.past for s in states]))
+
+
+class ConvLSTMNet(nn.Module):
+    """Stacked ConvLSTM layers plus a single-filter 3D-conv head, causal in time."""
+
+    def __init__(self, config: ConvLSTMConfig):
+        super().__init__()
+        self.config = config
+        b, chans = config.members, (config.in_channels, *config.filters)
+        self.cells = nn.ModuleList(
+            ConvLSTMCell(chans[k], chans[k + 1], config.kernel, b)
+            for k in range(len(config.filters))
+        )
+        self.head = nn.Conv3d(b * config.filters[-1], b, (config.head_time, config.kernel,
+                              config.kernel), padding=(0, config.kernel // 2, config.kernel // 2),
+                              groups=b)
+        if config.delta:  # start from persistence: a zero change
+            with torch.no_grad():
+                self.head.weight.mul_(0.1)
+                self.head.bias.zero_()
+
+    def apply_head(self, seq: torch.Tensor) -> torch.Tensor:
+        """The causal 3D conv over hidden states seq (N, B, F, T + kt - 1, Y, X) -> (N, T, B, Y, X).
+
+        Computed as a 2D conv over the ``kt`` stacked time taps (the same arithmetic as
+        ``Conv3d`` without time padding; much faster on CPU for grouped kernels).
+        """
+        kt = self.config.head_time
+        n, b, f, t_all, ny, nx = seq.shape
+        taps = seq.unfold(3, kt, 1)  # (N, B, F, T, Y, X, kt)
+        taps = taps.permute(0, 3, 1, 2, 6, 4, 5).reshape(n * (t_all - kt + 1), b * f * kt, ny, nx)
+        weight = self.head.weight.reshape(b, f * kt, *self.head.weight.shape[3:])
+        out = F.conv2d(taps, weight, self.head.bias, padding=self.config.kernel // 2, groups=b)
+        return out.reshape(n, t_all - kt + 1, b, ny, nx)
+
+    def init_state(self, n: int, ny: int, nx: int, device=None) -> State:
+        b, fs = self.config.members, self.config.filters
+        zeros = [torch.zeros(n, b, f, ny, nx, device=device) for f in fs]
+        past = torch.zeros(n, b, fs[-1], self.config.head_time - 1, ny, nx, device=device)
+        return State(list(zeros), [z.clone() for z in zeros], past)
+
+    def forward(self, x: torch.Tensor, state: State | None = None) -> tuple[torch.Tensor, State]:
+        """x: (N, T, B, Cin, Y, X) -> (predictions (N, T, B, Y, X), state after the last step)."""
+        n, t, b, _, ny, nx = x.shape
+        if state is None:
+            state = self.init_state(n, ny, nx, x.device)
+        h, c = list(state.h), list(state.c)
+        tops = []
+        for step in range(t):
+            inp = x[:, step]
+            for k, cell in enumerate(self.cells):
+                h[k], c[k] = cell(inp, h[k], c[k])
+                inp = h[k]
+            tops.append(inp)
+        seq = torch.cat([state.past, torch.stack(tops, dim=3)], dim=3)  # (N, B, F, T+kt-1, Y, X)
+        out = self.apply_head(seq)  # (N, T, B, Y, X)
+        if self.config.delta:
+            out = out + x[:, :, :, 0]
+        past = seq[:, :, :, seq.shape[3] - (self.config.head_time - 1):]
+        return out, State(h, c, past)
+
+
+def masked_mse(pred: torch.Tensor, target: torch.Tensor, water: torch.Tensor) -> torch.Tensor:
+    """Mean squared error over water cells; ``water`` (float 0/1) broadcasts against ``pred``."""
+    water = water.expand_as(pred)
+    return ((pred - target) ** 2 * water).sum() / water.sum().clamp_min(1.0)
+
+
+def land_to_zero(frames: torch.Tensor, water: torch.Tensor) -> torch.Tensor:
+    """Fill land with 0 (normalised units), as the nets' inputs expect."""
+    return torch.where(water > 0, frames, torch.zeros((), dtype=frames.dtype))
+
+
+
+def stack_inputs(frames: torch.Tensor, water: torch.Tensor) -> torch.Tensor:
+    """Net inputs from frames (N, T, B, Y, X) normalised and water (N, B, Y, X) float 0/1:
+    (N, T, B, 2, Y, X) = [frame with land 0, water mask]."""
+    water_seq = water[:, None].expand_as(frames)
+    return torch.stack([frames * water_seq, water_seq], dim=3)

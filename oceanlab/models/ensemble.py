@@ -1,0 +1,220 @@
+"""Bootstrapped ConvLSTM ensemble with residual-variance net and per-lead calibration (eqs. 13-17).
+
+The B members are one vectorised ``ConvLSTMNet`` (grouped convolutions). A forecast:
+
+1. runs the members and the residual net over the true frames ``0..init`` (teacher forcing),
+   once per video, keeping the recurrent state at every init;
+2. rolls every member out autoregressively from each init (its own prediction becomes its next
+   input), all inits of a chunk in one batch;
+3. rolls the residual net out on the members' mean rollout: at lead ``k`` it has seen the true
+   frames up to ``init`` and the ensemble-mean forecasts of leads ``1..k-1`` and predicts
+   ``ln s_eps^2`` of lead ``k``. (The paper's net is one-step only; this is our roll-out rule.)
+4. std = sqrt(model var + residual var), model var = members' spread around their mean (ddof=1);
+   the calibrated variant multiplies lead ``k``'s std by the factor ``c_k`` fitted on the
+   validation split so the 68% band covers 68% of validation cells.
+
+Inputs to the nets are ``[normalised SST (land 0), water mask]``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from oceanlab.data.videos import Normaliser
+from oceanlab.forecast import DEFAULT_LEADS, Forecast, Video
+from oceanlab.models import register
+from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, State, stack_inputs
+from oceanlab.registry import Bundle, BundleError
+
+COMPONENT = "ensemble"
+VAR_FLOOR = 1e-6  # floor of the residual variance, normalised units squared
+Z68 = 1.0
+
+
+def residual_variance(log_var: torch.Tensor) -> torch.Tensor:
+    """The residual net's output ln s^2 -> s^2 with a floor (normalised units squared)."""
+    return torch.exp(log_var.clamp(max=20.0)) + VAR_FLOOR
+
+
+def spread(preds: torch.Tensor, dim: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Ensemble mean and model variance (ddof=1, around the mean) along ``dim``."""
+    mean = preds.mean(dim)
+    var = preds.var(dim, correction=1) if preds.shape[dim] > 1 else torch.zeros_like(mean)
+    return mean, var
+
+
+class EnsembleForecaster:
+    """``Forecaster`` of the bootstrap ensemble. ``calibration`` is ``None`` for raw bands."""
+
+    def __init__(self, members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normaliser,
+                 calibration: np.ndarray | None, name: str = "ensemble", chunk: int = 32):
+        self.members, self.residual = members.eval(), residual.eval()
+        self.normaliser = normaliser
+        self.calibration = None if calibration is None else np.asarray(calibration, np.float32)
+        self.name = name
+        self.chunk = chunk
+
+    @property
+    def n_members(self) -> int:
+        return self.members.config.members
+
+    def forecast(self, video: Video, inits: np.ndarray, leads: int = DEFAULT_LEADS) -> Forecast:
+        """Forecast leads ``1..leads`` from every init (uses frames ``0..init`` only)."""
+        inits = np.atleast_1d(np.asarray(inits, dtype=np.int64))
+        if inits.size == 0 or inits.min() < 0 or inits.max() >= video.n_frames:
+            raise ValueError(f"inits must lie in 0..{video.n_frames - 1}, got {inits}")
+        if leads < 1:
+            raise ValueError(f"leads must be >= 1, got {leads}")
+        order = np.argsort(inits, kind="stable")
+        mean, member_preds, resid_var = self.rollout_normalised(video, inits[order], leads)
+        back = np.argsort(order, kind="stable")
+        mean, member_preds, resid_var = mean[back], member_preds[back], resid_var[back]
+        std = np.sqrt(spread_var(member_preds) + resid_var)
+        if self.calibration is not None:
+            std = std * self.lead_factors(leads)[None, :, None, None]
+        land = ~video.mask
+        samples = self.normaliser.inverse(member_preds)
+        samples[:, :, :, land] = np.nan
+        mean_c = self.normaliser.inverse(mean)
+        std_c = (std * self.normaliser.scale).astype(np.float32)
+        mean_c[:, :, land] = np.nan
+        std_c[:, :, land] = np.nan
+        return Forecast(mean_c, std_c, inits, self.name, samples=samples, times=video.times,
+                        lat=video.lat, lon=video.lon,
+                        attrs={"members": self.n_members,
+                               "calibrated": int(self.calibration is not None)})
+
+    def lead_factors(self, leads: int) -> np.ndarray:
+        """Calibration factor per lead; leads past the calibrated ones reuse the last factor."""
+        c = self.calibration
+        return np.concatenate([c, np.repeat(c[-1:], max(0, leads - c.size))])[:leads]
+
+    @torch.no_grad()
+    def rollout_normalised(self, video: Video, inits: np.ndarray, leads: int):
+        """Sorted ``inits`` -> member rollouts (init, member, lead, y, x), ensemble mean
+        (init, lead, y, x) and residual variance (init, lead, y, x), normalised units."""
+        device = next(self.members.parameters()).device
+        water = torch.as_tensor(video.mask, dtype=torch.float32, device=device)[None]
+        frames = torch.as_tensor(self.normaliser.transform(video.frames[:inits.max() + 1]),
+                                 device=device)[None]
+        b = self.n_members
+        x_resid = stack_inputs(frames[:, :, None], water[:, None])  # (1, T, 1, 2, Y, X)
+        x_members = x_resid.expand(-1, -1, b, -1, -1, -1)
+        state_m = state_r = None
+        fed = 0  # frames consumed so far
+        rollouts, resid = [], []
+        for start in range(0, inits.size, self.chunk):
+            chunk = inits[start:start + self.chunk]
+            kept_m, kept_r, first_m, first_r = [], [], [], []
+            for init in chunk:
+                if init + 1 > fed:
+                    pred_m, state_m = self.members(x_members[:, fed:init + 1], state_m)
+                    pred_r, state_r = self.residual(x_resid[:, fed:init + 1], state_r)
+                    fed = init + 1
+                    last_m, last_r = pred_m[:, -1], pred_r[:, -1]
+                kept_m.append(state_m)
+                kept_r.append(state_r)
+                first_m.append(last_m)
+                first_r.append(last_r)
+            member_preds, log_var = roll_out(self.members, self.residual, State.stack(kept_m),
+                                             State.stack(kept_r), torch.cat(first_m),
+                                             torch.cat(first_r), water, leads)
+            rollouts.append(member_preds.cpu().numpy())
+            resid.append(residual_variance(log_var).cpu().numpy())
+        member_preds = np.concatenate(rollouts)  # (init, lead, member, y, x)
+        member_preds = np.ascontiguousarray(member_preds.transpose(0, 2, 1, 3, 4))
+        return member_preds.mean(1), member_preds, np.concatenate(resid)
+
+
+def spread_var(member_preds: np.ndarray) -> np.ndarray:
+    """Model variance (init, lead, y, x) from member rollouts (init, member, lead, y, x)."""
+    if member_preds.shape[1] < 2:
+        return np.zeros_like(member_preds[:, 0])
+    return member_preds.var(1, ddof=1)
+
+
+def roll_out(members: ConvLSTMNet, residual: ConvLSTMNet, state_m: State, state_r: State,
+             first_m: torch.Tensor, first_r: torch.Tensor, water: torch.Tensor, leads: int):
+    """Autoregressive rollout from states whose lead-1 outputs are ``first_m`` (N, B, Y, X) and
+    ``first_r`` (N, 1, Y, X). Returns member predictions (N, lead, B, Y, X) and the residual
+    net's ln s^2 (N, lead, Y, X). Each member is fed its own predictions, the residual net the
+    members' mean."""
+    n, b = first_m.shape[:2]
+    water_m = water.expand(n, b, -1, -1)
+    preds, log_vars = [first_m], [first_r[:, 0]]
+    for _ in range(leads - 1):
+        last = preds[-1]
+        out_m, state_m = members(stack_inputs(last[:, None], water_m), state_m)
+        out_r, state_r = residual(stack_inputs(last.mean(1, keepdim=True)[:, None],
+                                               water_m[:, :1]), state_r)
+        preds.append(out_m[:, 0])
+        log_vars.append(out_r[:, 0, 0])
+    return torch.stack(preds, 1), torch.stack(log_vars, 1)
+
+
+# --- bundle component -------------------------------------------------------------------------
+
+def to_component(members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normaliser,
+                 calibration: np.ndarray, extra: dict | None = None) -> tuple[dict, dict]:
+    """(config, arrays) for ``save_bundle``: weights as float32 arrays, architecture in config."""
+    arrays = {f"members.{k}": v.detach().cpu().numpy() for k, v in members.state_dict().items()}
+    arrays.update({f"residual.{k}": v.detach().cpu().numpy()
+                   for k, v in residual.state_dict().items()})
+    config = {"members_net": members.config.to_dict(), "residual_net": residual.config.to_dict(),
+              "normaliser": normaliser.to_dict(),
+              "calibration": [float(c) for c in np.asarray(calibration)],
+              "var_floor": VAR_FLOOR, **(extra or {})}
+    return config, arrays
+
+
+def _load_net(config: dict, arrays: dict, prefix: str) -> ConvLSTMNet:
+    try:
+        net = ConvLSTMNet(ConvLSTMConfig.from_dict(config))
+    except (TypeError, KeyError, ValueError) as err:
+        raise BundleError(f"ensemble component: bad {prefix} architecture {config}: "
+                          f"{err}") from None
+    expected = net.state_dict()
+    given = {k[len(prefix) + 1:]: v for k, v in arrays.items() if k.startswith(prefix + ".")}
+    missing = sorted(set(expected) - set(given))
+    extra = sorted(set(given) - set(expected))
+    if missing or extra:
+        raise BundleError(f"ensemble component: {prefix} weights do not match the architecture "
+                          f"(missing {missing[:5]}, unexpected {extra[:5]})")
+    for key, tensor in expected.items():
+        if tuple(given[key].shape) != tuple(tensor.shape):
+            raise BundleError(f"ensemble component: {prefix}.{key} has shape "
+                              f"{tuple(given[key].shape)}, the architecture needs "
+                              f"{tuple(tensor.shape)}")
+    net.load_state_dict({k: torch.from_numpy(np.array(v, dtype=np.float32))
+                         for k, v in given.items()})
+    return net
+
+
+def from_component(config: dict, arrays: dict, calibrated: bool = True,
+                   name: str = "ensemble") -> EnsembleForecaster:
+    """Rebuild the forecaster from a bundle component; ``BundleError`` if it does not fit."""
+    for key in ("members_net", "residual_net", "normaliser", "calibration"):
+        if key not in config:
+            raise BundleError(f"ensemble component config lacks {key!r}")
+    members = _load_net(config["members_net"], arrays, "members")
+    residual = _load_net(config["residual_net"], arrays, "residual")
+    if residual.config.members != 1:
+        raise BundleError("ensemble component: the residual net must have 1 member")
+    calibration = np.asarray(config["calibration"], dtype=np.float32)
+    if calibration.ndim != 1 or calibration.size == 0 or not np.all(calibration > 0):
+        raise BundleError(f"ensemble component: bad calibration factors {config['calibration']}")
+    return EnsembleForecaster(members, residual, Normaliser.from_dict(config["normaliser"]),
+                              calibration if calibrated else None, name=name)
+
+
+@register("ensemble")
+def load_calibrated(bundle: Bundle) -> EnsembleForecaster:
+    """The ensemble with per-lead calibrated bands."""
+    return from_component(*bundle.component(COMPONENT), calibrated=True, name="ensemble")
+
+
+@register("ensemble-raw")
+def load_raw(bundle: Bundle) -> EnsembleForecaster:
+    """The ensemble with the paper's uncalibrated bands."""
+    return from_component(*bundle.component(COMPONENT), calibrated=False, name="ensemble-raw")

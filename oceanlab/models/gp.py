@@ -1,0 +1,443 @@
+"""Gaussian-process baselines (paper sec. VI-A and eq. 18), exact and fast.
+
+For each init ``t`` one GP is trained on frames ``t-9..t`` sampled at every fifth cell
+(rows and columns ``2, 7, ..., 47`` of a 50x50 grid: 10x10x10 = 1000 points, fewer where a
+sample falls on land). Its target is the value minus the mean of those sampled points; the
+kernel is a squared-exponential ARD kernel over (time in frames, y in cells, x in cells) plus
+white noise. It is queried at every water cell of frames ``t+1..t+L``.
+
+Two variance flavours share one fit:
+
+- ``gp``: the GP predictive variance of an *observation*, latent variance plus noise,
+  ``sf2 - k*^T (K + sn2 I)^-1 k* + sn2`` (what scikit-learn's ``predict(return_std=True)``
+  returns with a ``WhiteKernel``). Truth carries the noise too, so this is the honest band.
+- ``gp-iv``: interpolation variance (eq. 18), ``V = sum_i w_i (z_i - mu(x*))^2`` with
+  ``w = (K + sn2 I)^-1 k*``, clipped at 0; std = sqrt(V).
+
+Exact solver: the training points are (10 times) x (present sample cells), so
+``K = Kt (x) Ks`` whatever the land mask, and ``Ks = Ky (x) Kx`` when no sample is on land.
+``(K + sn2 I)^-1 = Q diag(1 / (lam_t (x) lam_s + sn2)) Q^T`` from the eigendecompositions of
+the factors (each 1-D factor on the full grid, the spatial factor directly with land), and the
+queries are Kronecker-structured too (query times x query cells), so mean, variance and
+interpolation variance are small matrix products instead of a 25,000 x 1,000 dense solve.
+Histories whose missing points are not the same in every frame (data gaps) fall back to an
+exact dense Cholesky on the present points.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+from scipy.linalg import cho_factor, cho_solve
+from scipy.optimize import minimize
+
+from oceanlab.data.videos import VideoSet
+from oceanlab.forecast import DEFAULT_LEADS, Forecast, Video
+from oceanlab.models import register
+
+HISTORY = 10  # frames t-9..t, the last observed frame included
+STEP = 5  # sample every fifth row and column
+_LOG_2PI = np.log(2.0 * np.pi)
+_INIT_CHUNK = 32  # inits per batched contraction (bounds memory to a few tens of MB)
+
+
+@dataclass(frozen=True)
+class GPParams:
+    """Hyperparameters of the squared-exponential ARD kernel plus white noise.
+
+    signal_var, noise_var: degC^2; length_t: frames; length_y, length_x: cells.
+    """
+
+    signal_var: float = 1.0
+    length_t: float = 5.0
+    length_y: float = 5.0
+    length_x: float = 5.0
+    noise_var: float = 0.01
+
+    def to_log(self) -> np.ndarray:
+        return np.log([self.signal_var, self.length_t, self.length_y, self.length_x,
+                       self.noise_var])
+
+    @classmethod
+    def from_log(cls, log_params: np.ndarray) -> GPParams:
+        return cls(*(float(v) for v in np.exp(log_params)))
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, config: dict) -> GPParams:
+        """Build from a config dict; extra keys (fit metadata) are ignored."""
+        return cls(**{f.name: float(config[f.name]) for f in fields(cls)})
+
+
+# Bounds of the log-parameters in the maximum-likelihood fit (same order as ``to_log``).
+_LOG_BOUNDS = np.log([(1e-4, 1e3), (0.3, 200.0), (0.3, 200.0), (0.3, 200.0), (1e-6, 1e1)])
+
+
+def sample_index(n: int) -> np.ndarray:
+    """Rows (or columns) the GP samples on an axis of ``n`` cells: every STEP-th, centred."""
+    return np.arange(STEP // 2, n, STEP)
+
+
+def _se(a: np.ndarray, b: np.ndarray, length: float) -> np.ndarray:
+    """Unit-variance squared-exponential kernel matrix between 1-D coordinates a and b."""
+    d = (a[:, None] - b[None, :]) / length
+    return np.exp(-0.5 * d * d)
+
+
+def _se_space(a_yx: np.ndarray, b_yx: np.ndarray, params: GPParams) -> np.ndarray:
+    """Unit-variance spatial kernel between cells a_yx (p, 2) and b_yx (q, 2)."""
+    return (_se(a_yx[:, 0], b_yx[:, 0], params.length_y)
+            * _se(a_yx[:, 1], b_yx[:, 1], params.length_x))
+
+
+def _train_times() -> np.ndarray:
+    """Times of the history frames relative to the init: -9..0 (frames)."""
+    return np.arange(1 - HISTORY, 1, dtype=np.float64)
+
+
+@dataclass
+class _KronSolver:
+    """(K + sn2 I)^-1 for points = history times x spatial points, K = sf2 Kt (x) Ks.
+
+    qt: (10, 10) and qs: (m, m) eigenvectors; inv: (10, m) = 1 / (lam_t lam_s + sn2).
+    """
+
+    qt: np.ndarray
+    qs: np.ndarray
+    inv: np.ndarray
+    logdet: float
+
+    @classmethod
+    def build(cls, params: GPParams, space_yx: np.ndarray,
+              grid: tuple[np.ndarray, np.ndarray] | None) -> _KronSolver:
+        """``grid`` = (rows, cols) when space_yx is their full product (row-major): then the
+        spatial factor is itself Ky (x) Kx and is diagonalised from the 1-D factors."""
+        t = _train_times()
+        lam_t, qt = np.linalg.eigh(params.signal_var * _se(t, t, params.length_t))
+        if grid is None:
+            lam_s, qs = np.linalg.eigh(_se_space(space_yx, space_yx, params))
+        else:
+            rows, cols = (g.astype(np.float64) for g in grid)
+            lam_y, qy = np.linalg.eigh(_se(rows, rows, params.length_y))
+            lam_x, qx = np.linalg.eigh(_se(cols, cols, params.length_x))
+            lam_s, qs = np.kron(lam_y, lam_x), np.kron(qy, qx)
+        lam = np.clip(lam_t, 0, None)[:, None] * np.clip(lam_s, 0, None)[None, :]
+        lam += params.noise_var
+        return cls(qt, qs, 1.0 / lam, float(np.log(lam).sum()))
+
+    def project(self, targets: np.ndarray) -> np.ndarray:
+        """Q^T y for targets (batch, 10, m), as two plain matrix products."""
+        n_batch, n_t, m = targets.shape
+        by_space = (targets.reshape(-1, m) @ self.qs).reshape(n_batch, n_t, m)
+        return np.einsum("ts,bsm->btm", self.qt.T, by_space)
+
+    def project_solve(self, targets: np.ndarray) -> np.ndarray:
+        """Q^T (K + sn2 I)^-1 y for targets (batch, 10, m): the weights in the eigenbasis."""
+        return self.project(targets) * self.inv
+
+    def log_marginal(self, targets: np.ndarray) -> float:
+        """Summed log marginal likelihood of a batch of targets (batch, 10, m)."""
+        projected = self.project(targets)
+        quad = float(np.sum(projected * projected * self.inv))
+        n_batch, n_points = targets.shape[0], targets[0].size
+        return -0.5 * (quad + n_batch * (self.logdet + n_points * _LOG_2PI))
+
+
+def _kron_predict(params: GPParams, targets: np.ndarray, space_yx: np.ndarray,
+                  grid: tuple[np.ndarray, np.ndarray] | None, query_yx: np.ndarray,
+                  leads: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean, GP variance and interpolation variance on the Kronecker path.
+
+    targets: (batch, 10, m) on history times x space_yx. Returns mean (batch, L, q) of the
+    target, observation variance (L, q) and interpolation variance (batch, L, q).
+    """
+    solver = _KronSolver.build(params, space_yx, grid)
+    lead_t = np.arange(1, leads + 1, dtype=np.float64)
+    a = (params.signal_var * _se(lead_t, _train_times(), params.length_t)) @ solver.qt
+    b = _se_space(query_yx, space_yx, params) @ solver.qs  # (q, m)
+    explained = (a * a) @ solver.inv @ (b * b).T  # k*^T (K + sn2 I)^-1 k*, (L, q)
+    var_gp = np.clip(params.signal_var - explained, 0, None) + params.noise_var
+
+    b_t = np.ascontiguousarray(b.T)
+
+    def apply(y):  # k*^T (K + sn2 I)^-1 y for y (batch, 10, m) -> (batch, L, q)
+        by_time = np.einsum("lt,btm->blm", a, solver.project_solve(y))
+        return (by_time.reshape(-1, b_t.shape[0]) @ b_t).reshape(len(y), leads, -1)
+
+    mean = apply(targets)
+    weight_sum = apply(np.ones_like(targets[:1]))
+    var_iv = apply(targets * targets) - 2 * mean * mean + mean * mean * weight_sum
+    return mean, var_gp, np.clip(var_iv, 0, None)
+
+
+def _dense_points(present: np.ndarray, sample_yx: np.ndarray) -> np.ndarray:
+    """(n, 3) (t, y, x) coordinates of present points; present is (10, m_all) bool."""
+    t_idx, s_idx = np.nonzero(present)
+    return np.column_stack([_train_times()[t_idx], sample_yx[s_idx]])
+
+
+def _dense_kernel(params: GPParams, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Kernel between (t, y, x) points a (p, 3) and b (q, 3), without noise."""
+    return params.signal_var * _se(a[:, 0], b[:, 0], params.length_t) * \
+        _se_space(a[:, 1:], b[:, 1:], params)
+
+
+def _dense_log_marginal(params: GPParams, points: np.ndarray, targets: np.ndarray) -> float:
+    """Summed log marginal likelihood of targets (batch, n) at points (n, 3), by Cholesky."""
+    k = _dense_kernel(params, points, points) + params.noise_var * np.eye(len(points))
+    factor = cho_factor(k, lower=True)
+    quad = float(np.sum(targets.T * cho_solve(factor, targets.T)))
+    logdet = 2.0 * float(np.log(np.diag(factor[0])).sum())
+    return -0.5 * (quad + targets.shape[0] * (logdet + len(points) * _LOG_2PI))
+
+
+def _dense_predict(params: GPParams, targets: np.ndarray, points: np.ndarray,
+                   query_yx: np.ndarray, leads: int
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact dense fallback: like ``_kron_predict`` with targets (batch, n) at points (n, 3)."""
+    k = _dense_kernel(params, points, points) + params.noise_var * np.eye(len(points))
+    factor = cho_factor(k, lower=True)
+    space = _se_space(query_yx, points[:, 1:], params)  # (q, n)
+    shape = (targets.shape[0], leads, len(query_yx))
+    mean, var_iv = np.empty(shape), np.empty(shape)
+    var_gp = np.empty(shape[1:])
+    for lead in range(1, leads + 1):
+        k_star = params.signal_var * _se(np.array([float(lead)]), points[:, 0],
+                                         params.length_t) * space  # (q, n)
+        weights = cho_solve(factor, k_star.T)  # (n, q)
+        explained = np.sum(k_star.T * weights, axis=0)
+        var_gp[lead - 1] = np.clip(params.signal_var - explained, 0, None) + params.noise_var
+        mu = targets @ weights
+        mean[:, lead - 1] = mu
+        var_iv[:, lead - 1] = ((targets * targets) @ weights - 2 * mu * mu
+                               + mu * mu * weights.sum(axis=0))
+    return mean, var_gp, np.clip(var_iv, 0, None)
+
+
+@dataclass
+class _History:
+    """The GP training data of one video for many inits.
+
+    values: (init, 10, m_all) sampled history in degC (NaN where missing); m_all = all sample
+    cells of the grid, row-major; sample_yx: (m_all, 2) their cell coordinates.
+    """
+
+    values: np.ndarray
+    sample_yx: np.ndarray
+    grid: tuple[np.ndarray, np.ndarray]
+
+    @classmethod
+    def gather(cls, frames: np.ndarray, inits: np.ndarray) -> _History:
+        """Sample frames (time, y, x) for inits; only frames init-9..init are read."""
+        rows, cols = sample_index(frames.shape[1]), sample_index(frames.shape[2])
+        sampled = frames[:, rows][:, :, cols].reshape(frames.shape[0], -1)
+        window = inits[:, None] + np.arange(1 - HISTORY, 1)[None, :]
+        yy, xx = np.meshgrid(rows, cols, indexing="ij")
+        sample_yx = np.column_stack([yy.ravel(), xx.ravel()]).astype(np.float64)
+        return cls(sampled[window].astype(np.float64), sample_yx, (rows, cols))
+
+    def groups(self) -> list[np.ndarray]:
+        """Positions of inits that share one pattern of present points."""
+        present = np.isfinite(self.values)
+        _, labels = np.unique(present.reshape(len(present), -1), axis=0, return_inverse=True)
+        return [np.flatnonzero(labels.ravel() == g) for g in range(labels.max() + 1)]
+
+
+def _centred(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Targets (value minus the mean of the present points of each init) and those means."""
+    offset = np.nanmean(values.reshape(len(values), -1), axis=1)
+    return values - offset[:, None, None], offset
+
+
+def _predict_group(params: GPParams, history: _History, positions: np.ndarray,
+                   query_yx: np.ndarray, leads: int):
+    """Predict inits (positions into history) that share a pattern of present points.
+
+    Returns mean in degC (batch, L, q), GP variance (L, q), interpolation variance (batch, L, q).
+    """
+    values = history.values[positions]
+    present = np.isfinite(values[0])  # (10, m_all)
+    if not present.any():
+        raise ValueError("the GP has no water sample point in its history (every fifth cell "
+                         "is land or missing)")
+    targets, offset = _centred(values)
+    space = present[0]
+    if (present == space[None, :]).all():  # same cells in every frame: Kronecker path
+        grid = history.grid if space.all() else None
+        mean, var_gp, var_iv = _kron_predict(params, targets[:, :, space],
+                                             history.sample_yx[space], grid, query_yx, leads)
+    else:
+        points = _dense_points(present, history.sample_yx)
+        mean, var_gp, var_iv = _dense_predict(params, targets[:, present], points,
+                                              query_yx, leads)
+    return mean + offset[:, None, None], var_gp, var_iv
+
+
+def _group_log_marginal(params: GPParams, values: np.ndarray, sample_yx: np.ndarray,
+                        grid: tuple[np.ndarray, np.ndarray]) -> float:
+    """Summed log marginal likelihood of a batch of histories sharing one pattern."""
+    targets, _ = _centred(values)
+    present = np.isfinite(values[0])
+    space = present[0]
+    if (present == space[None, :]).all():
+        solver = _KronSolver.build(params, sample_yx[space], grid if space.all() else None)
+        return solver.log_marginal(targets[:, :, space])
+    return _dense_log_marginal(params, _dense_points(present, sample_yx), targets[:, present])
+
+
+def _maximise_likelihood(batches: list[tuple[np.ndarray, np.ndarray, tuple]],
+                         start: GPParams) -> tuple[GPParams, float]:
+    """Maximise the summed log marginal likelihood over batches (values, sample_yx, grid).
+
+    Optimises log-parameters with L-BFGS-B. Returns the parameters and the mean log
+    likelihood per point.
+    """
+    n_points = sum(int(np.isfinite(v).sum()) for v, _, _ in batches)
+
+    def loss(log_params):
+        params = GPParams.from_log(log_params)
+        total = sum(_group_log_marginal(params, v, s, g) for v, s, g in batches)
+        return -total / n_points
+
+    start_log = np.clip(start.to_log(), _LOG_BOUNDS[:, 0], _LOG_BOUNDS[:, 1])
+    result = minimize(loss, start_log, method="L-BFGS-B", bounds=_LOG_BOUNDS,
+                      options={"maxiter": 200})
+    return GPParams.from_log(result.x), float(-result.fun)
+
+
+def fit_hyperparameters(videos: VideoSet | list[Video], n_inits: int = 200,
+                        seed: int = 0) -> GPParams:
+    """Maximum-likelihood hyperparameters over ``n_inits`` random inits of ``videos``.
+
+    Each init contributes the log marginal likelihood of its own 10-frame history (Training
+    Set B in the paper's protocol). About a second or two for 200 inits of 50x50 videos.
+    """
+    params, _ = _fit_with_score(videos, n_inits, seed)
+    return params
+
+
+def _fit_with_score(videos: VideoSet | list[Video], n_inits: int,
+                    seed: int) -> tuple[GPParams, float]:
+    if len(videos) == 0:
+        raise ValueError("cannot fit GP hyperparameters on an empty set of videos")
+    rng = np.random.default_rng(seed)
+    picks = rng.integers(len(videos), size=n_inits)
+    by_pattern: dict[tuple, list] = {}  # (grid shape, present points) -> [values, yx, grid]
+    for v in np.unique(picks):
+        video = videos[int(v)]
+        if video.n_frames < HISTORY:
+            raise ValueError(f"a GP needs videos of at least {HISTORY} frames")
+        inits = rng.integers(HISTORY - 1, video.n_frames, size=int((picks == v).sum()))
+        history = _History.gather(video.frames, inits)
+        for positions in history.groups():
+            values = history.values[positions]
+            key = (video.mask.shape, np.isfinite(values[0]).tobytes())
+            if key in by_pattern:
+                by_pattern[key][0] = np.concatenate([by_pattern[key][0], values])
+            elif np.isfinite(values).any():
+                by_pattern[key] = [values, history.sample_yx, history.grid]
+    batches = [tuple(b) for b in by_pattern.values()]
+    if not batches:
+        raise ValueError("no GP training point: every sampled cell is land")
+    spread = float(np.mean([np.nanmean(_centred(v)[0] ** 2) for v, _, _ in batches])) or 1.0
+    start = GPParams(spread, 5.0, 5.0, 5.0, 0.01 * spread)
+    return _maximise_likelihood(batches, start)
+
+
+def fit_component(splits: dict[str, VideoSet], seed: int = 0,
+                  n_inits: int = 200) -> tuple[dict, dict[str, np.ndarray]]:
+    """The bundle component ``"gp"``: hyperparameters fitted on Training Set B.
+
+    Returns (config, arrays): config holds the GPParams fields plus fit metadata; no arrays.
+    """
+    started = time.perf_counter()
+    params, log_lik = _fit_with_score(splits["B"], n_inits, seed)
+    config = {**params.to_dict(), "history": HISTORY, "step": STEP, "n_inits": n_inits,
+              "seed": seed, "log_likelihood_per_point": log_lik,
+              "fit_seconds": round(time.perf_counter() - started, 3)}
+    return config, {}
+
+
+class GPForecaster:
+    """A GP baseline forecaster; ``variance`` "gp" (predictive) or "iv" (interpolation).
+
+    With ``refit=True`` the hyperparameters are refitted by maximum likelihood on each init's
+    own history (the paper's per-frame refitting), starting from ``params``.
+    """
+
+    def __init__(self, params: GPParams, variance: str = "gp", refit: bool = False):
+        if variance not in ("gp", "iv"):
+            raise ValueError(f"variance must be 'gp' or 'iv', got {variance!r}")
+        self.params = params
+        self.variance = variance
+        self.refit = refit
+        self.name = "gp" if variance == "gp" else "gp-iv"
+
+    def forecast(self, video: Video, inits: np.ndarray, leads: int = DEFAULT_LEADS) -> Forecast:
+        both = self.forecast_both(video, inits, leads)
+        return both[0] if self.variance == "gp" else both[1]
+
+    def forecast_both(self, video: Video, inits: np.ndarray,
+                      leads: int = DEFAULT_LEADS) -> tuple[Forecast, Forecast]:
+        """One GP solve, two forecasts: ("gp", "gp-iv"), same mean, the two variances."""
+        inits = np.asarray(inits, dtype=np.int64)
+        mean, std_gp, std_iv = predict_both(self.params, video, inits, leads, self.refit)
+        common = dict(times=video.times, lat=video.lat, lon=video.lon)
+        return (Forecast(mean, std_gp, inits, "gp", **common,
+                         attrs={"variance": "gp predictive (latent + noise)"}),
+                Forecast(mean, std_iv, inits, "gp-iv", **common,
+                         attrs={"variance": "interpolation variance (eq. 18)"}))
+
+
+def predict_both(params: GPParams, video: Video, inits: np.ndarray,
+                 leads: int = DEFAULT_LEADS, refit: bool = False
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The GP core in float64: mean, GP std and interpolation std, each (init, lead, y, x)
+    in degC, NaN on land. Uses frames init-9..init of each init only."""
+    inits = np.asarray(inits, dtype=np.int64)
+    if inits.ndim != 1 or inits.size == 0:
+        raise ValueError("inits must be a non-empty 1-D array of frame indices")
+    if inits.min() < HISTORY - 1 or inits.max() >= video.n_frames:
+        raise ValueError(f"GP inits must lie in {HISTORY - 1}..{video.n_frames - 1} "
+                         f"(it uses frames init-{HISTORY - 1}..init)")
+    if leads < 1:
+        raise ValueError(f"leads must be >= 1, got {leads}")
+    ny, nx = video.mask.shape
+    water = np.flatnonzero(video.mask.ravel())
+    query_yx = np.column_stack(np.unravel_index(water, (ny, nx))).astype(np.float64)
+    history = _History.gather(video.frames, inits)
+    mean_water = np.empty((len(inits), leads, len(water)))
+    var_gp_water, var_iv_water = np.empty_like(mean_water), np.empty_like(mean_water)
+    for group in history.groups():
+        step = 1 if refit else _INIT_CHUNK
+        for lo in range(0, len(group), step):
+            positions = group[lo:lo + step]
+            fitted = params
+            if refit:
+                batch = [(history.values[positions], history.sample_yx, history.grid)]
+                fitted, _ = _maximise_likelihood(batch, params)
+            mu, var_gp, var_iv = _predict_group(fitted, history, positions, query_yx, leads)
+            mean_water[positions], var_gp_water[positions] = mu, var_gp[None]
+            var_iv_water[positions] = var_iv
+    mean, std_gp, std_iv = (np.full((len(inits), leads, ny * nx), np.nan) for _ in range(3))
+    mean[..., water] = mean_water
+    std_gp[..., water] = np.sqrt(var_gp_water)
+    std_iv[..., water] = np.sqrt(var_iv_water)
+    shape = (len(inits), leads, ny, nx)
+    return mean.reshape(shape), std_gp.reshape(shape), std_iv.reshape(shape)
+
+
+@register("gp")
+def load_gp(bundle) -> GPForecaster:
+    config, _ = bundle.component("gp")
+    return GPForecaster(GPParams.from_dict(config), variance="gp")
+
+
+@register("gp-iv")
+def load_gp_iv(bundle) -> GPForecaster:
+    config, _ = bundle.component("gp")
+    return GPForecaster(GPParams.from_dict(config), variance="iv")

@@ -1,0 +1,30 @@
+"""Glider mission planning on forecasts (arrays only, never models).
+
+``world`` (grid, moves, ``Plan``, ``Planner``), ``reward`` (band probability, scenarios,
+path returns), planners ``mcts``, ``exhaustive`` and ``baselines``, and ``mission``
+(receding-horizon missions, stepwise ``Mission`` and ``run_benchmark``).
+"""
+
+from oceanlab.planning.baselines import GreedyPlanner, LawnmowerPlanner, RandomPlanner
+from oceanlab.planning.exhaustive import ExhaustivePlanner
+from oceanlab.planning.mcts import MCTSPlanner
+from oceanlab.planning.mission import (
+    PLANNERS,
+    Mission,
+    MissionRecord,
+    StepResult,
+    make_planner,
+    perfect_forecast,
+    run_benchmark,
+    run_mission,
+    save_benchmark,
+)
+from oceanlab.planning.reward import band_probability, path_return, scenario_rewards
+from oceanlab.planning.world import ACTIONS, Plan, Planner
+
+__all__ = [
+    "ACTIONS", "PLANNERS", "ExhaustivePlanner", "GreedyPlanner", "LawnmowerPlanner",
+    "MCTSPlanner", "Mission", "MissionRecord", "Plan", "Planner", "RandomPlanner", "StepResult",
+    "band_probability", "make_planner", "path_return", "perfect_forecast", "run_benchmark",
+    "run_mission", "save_benchmark", "scenario_rewards",
+]

@@ -1,0 +1,435 @@
+"""Receding-horizon glider missions on a video and its forecasts, and the mission benchmark.
+
+A mission starts at a water cell (random: at least 5 cells from every edge) at frame
+``first`` (10). Each step, at frame ``now``, the planner plans ``depth`` (10) steps on the
+forecast with init ``now`` (the true frames ``0..now`` observed), the glider makes the plan's
+first move, one frame passes, and the step scores 1 when the cell is new to the mission and
+its TRUE temperature at frame ``now + 1`` is in ``[tmin, tmax]`` (eq. 1). The start cell counts
+as visited and is not scored. The mission ends on landing in frame ``end`` (180), after
+``end - first`` steps. The forecast must hold every init ``first..end - 1`` with ``depth``
+leads, so the video needs at least ``end + depth`` frames (190 by default), also for perfect
+knowledge, which plans on the true frames ``now + 1..now + depth`` (std 0: indicator rewards).
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from oceanlab.forecast import Forecast, Video
+from oceanlab.planning.baselines import GreedyPlanner, LawnmowerPlanner, RandomPlanner
+from oceanlab.planning.exhaustive import ExhaustivePlanner
+from oceanlab.planning.mcts import MCTSPlanner
+from oceanlab.planning.reward import (
+    DEFAULT_TMAX,
+    DEFAULT_TMIN,
+    band_probability,
+    check_band,
+    in_band,
+    scenario_rewards,
+)
+from oceanlab.planning.world import (
+    START_MARGIN,
+    Plan,
+    Planner,
+    available_moves,
+    check_start,
+    random_water_start,
+)
+
+FIRST_FRAME = 10
+END_FRAME = 180
+PLANNERS = ("mcts", "mcts-scenarios", "exhaustive", "greedy", "lawnmower", "random")
+
+
+def make_planner(name: str, simulations: int | None = None, **options) -> Planner:
+    """A planner by name (``PLANNERS``); ``simulations`` applies to the MCTS planners."""
+    if name in ("mcts", "mcts-scenarios"):
+        kind = "scenarios" if name == "mcts-scenarios" else "marginal"
+        if simulations is not None:
+            options["simulations"] = simulations
+        return MCTSPlanner(reward_kind=kind, name=name, **options)
+    makers = {"exhaustive": ExhaustivePlanner, "greedy": GreedyPlanner,
+              "lawnmower": LawnmowerPlanner, "random": RandomPlanner}
+    if name not in makers:
+        raise ValueError(f"unknown planner {name!r}; choose from {PLANNERS}")
+    return makers[name](**options)
+
+
+def perfect_forecast(video: Video, inits: np.ndarray, leads: int) -> Forecast:
+    """Perfect knowledge as a Forecast: mean = the true future frames, std = 0, and the truth
+    as the single member of ``samples`` (so scenario planners see it too)."""
+    inits = np.asarray(inits, dtype=np.int64)
+    if inits.size and inits.max() + leads >= video.n_frames:
+        raise ValueError(
+            f"perfect knowledge up to init {inits.max()} with {leads} leads needs "
+            f"{inits.max() + leads + 1} frames; the video has {video.n_frames}"
+        )
+    index = inits[:, None] + np.arange(1, leads + 1)[None, :]
+    mean = video.frames[index]  # (init, lead, y, x)
+    return Forecast(mean=mean, std=np.zeros_like(mean), inits=inits, model="perfect",
+                    samples=mean[:, None], times=video.times, lat=video.lat, lon=video.lon)
+
+
+@dataclass
+class StepResult:
+    """One mission step. ``band_probability`` (lead, y, x) is the planner's per-cell expected
+    reward for this step (mean over scenarios for a scenario planner)."""
+
+    step: int
+    frame: int
+    position: np.ndarray
+    plan: Plan
+    band_probability: np.ndarray
+    expected_reward: float
+    score: int
+    running_score: int
+    done: bool
+
+
+@dataclass
+class MissionRecord:
+    """A mission step by step (``steps`` moves so far).
+
+    positions: (steps + 1, 2) cells, positions[0] the start; frames: (steps,) the frame each
+    step lands in; plans: (steps, depth + 1, 2) the planned path at each step;
+    expected_returns: (steps,) each plan's discounted expected return; expected_rewards:
+    (steps,) the planner's expected reward of the landing cell; scores: (steps,) 0/1 (eq. 1);
+    running_score: (steps,) cumulative score.
+    """
+
+    planner: str
+    model: str
+    region: str
+    start: tuple[int, int]
+    tmin: float
+    tmax: float
+    first: int
+    end: int
+    seed: int
+    positions: np.ndarray
+    frames: np.ndarray
+    plans: np.ndarray
+    expected_returns: np.ndarray
+    expected_rewards: np.ndarray
+    scores: np.ndarray
+    running_score: np.ndarray
+
+    @property
+    def total_score(self) -> int:
+        return int(self.scores.sum())
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict (arrays as nested lists)."""
+        out = asdict(self)
+        return {k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in out.items()}
+
+
+@dataclass
+class Mission:
+    """A stepwise mission: call ``step()`` until ``done``; ``record`` holds the steps so far.
+
+    forecast: a Forecast of ``video`` holding every init ``first..end - 1`` with at least the
+    planner's depth of leads (``perfect_forecast`` for perfect knowledge). start: (y, x), or
+    None for a random water cell at least 5 cells from every edge. seed: drives the start, the
+    planner and scenario draws. draws: noise draws per member for scenario rewards.
+    """
+
+    video: Video
+    forecast: Forecast
+    planner: Planner
+    start: tuple[int, int] | None = None
+    tmin: float = DEFAULT_TMIN
+    tmax: float = DEFAULT_TMAX
+    first: int = FIRST_FRAME
+    end: int = END_FRAME
+    seed: int = 0
+    draws: int = 1
+    _steps: list = field(default_factory=list, init=False, repr=False)
+
+    def __post_init__(self):
+        self.tmin, self.tmax = check_band(self.tmin, self.tmax)
+        depth = self.planner.depth
+        if not 0 <= self.first < self.end:
+            raise ValueError(f"need 0 <= first < end, got first={self.first}, end={self.end}")
+        if self.video.n_frames < self.end + depth:
+            raise ValueError(
+                f"a mission from frame {self.first} to {self.end} with a {depth}-step horizon "
+                f"needs a video of at least {self.end + depth} frames; this one has "
+                f"{self.video.n_frames}"
+            )
+        if self.forecast.leads < depth:
+            raise ValueError(
+                f"planning horizon {depth} is longer than the forecast's "
+                f"{self.forecast.leads} leads"
+            )
+        if self.forecast.mean.shape[2:] != self.video.mask.shape:
+            raise ValueError(
+                f"forecast grid {self.forecast.mean.shape[2:]} does not match the video's "
+                f"{self.video.mask.shape}"
+            )
+        position = {int(t): i for i, t in enumerate(self.forecast.inits)}
+        missing = [t for t in range(self.first, self.end) if t not in position]
+        if missing:
+            raise ValueError(
+                f"the forecast lacks inits {missing[0]}..{missing[-1]} ({len(missing)} of "
+                f"{self.first}..{self.end - 1})"
+            )
+        if self.planner.reward_kind == "scenarios" and self.forecast.samples is None:
+            raise ValueError(f"planner {self.planner.name!r} needs a forecast with samples "
+                             f"(members); {self.forecast.model!r} has none")
+        self._init_index = position
+        self.rng = np.random.default_rng(self.seed)
+        self.water = np.asarray(self.video.mask, dtype=bool)
+        if self.start is None:
+            self.start = random_water_start(self.water, self.rng, START_MARGIN)
+        self.start = check_start(self.water, self.start)
+        self.visited = np.zeros_like(self.water)
+        self.visited[self.start] = True
+        self.position = self.start
+        self.now = self.first
+        self.planner.reset()
+
+    @property
+    def done(self) -> bool:
+        return self.now >= self.end
+
+    @property
+    def running_score(self) -> int:
+        return self._steps[-1].running_score if self._steps else 0
+
+    def rewards(self) -> tuple[np.ndarray, np.ndarray]:
+        """(band probability (lead, y, x), planner reward) for the current frame's forecast."""
+        i = self._init_index[self.now]
+        depth = self.planner.depth
+        mean, std = self.forecast.mean[i, :depth], self.forecast.std[i, :depth]
+        prob = band_probability(mean, std, self.tmin, self.tmax)
+        if self.planner.reward_kind != "scenarios":
+            return prob, prob
+        scen = scenario_rewards(self.forecast.samples[i, :, :depth], std, self.tmin, self.tmax,
+                                self.rng, self.draws)
+        return scen.mean(axis=0), scen
+
+    def step(self) -> StepResult:
+        """Plan on the forecast from the current frame, move one cell, score the landing."""
+        if self.done:
+            raise RuntimeError("the mission is done")
+        prob, reward = self.rewards()
+        plan = self.planner.plan(reward, self.water, self.position, self.visited, self.rng)
+        cell = (int(plan.path[1, 0]), int(plan.path[1, 1]))
+        self._check_move(cell)
+        self.now += 1
+        fresh = not self.visited[cell]
+        truth = self.video.frames[self.now][cell]
+        score = int(fresh and bool(in_band(truth, self.tmin, self.tmax)))
+        expected = float(prob[0][cell]) if fresh else 0.0
+        self.visited[cell] = True
+        self.position = cell
+        result = StepResult(step=len(self._steps), frame=self.now, position=np.array(cell),
+                            plan=plan, band_probability=prob, expected_reward=expected,
+                            score=score, running_score=self.running_score + score,
+                            done=self.done)
+        self._steps.append(result)
+        return result
+
+    def _check_move(self, cell: tuple[int, int]) -> None:
+        moves = available_moves(self.water, self.position)
+        step = (cell[0] - self.position[0], cell[1] - self.position[1])
+        stay_ok = step == (0, 0) and not moves.any()
+        allowed = {(-1, 0): 0, (1, 0): 1, (0, 1): 2, (0, -1): 3}
+        if not stay_ok and not (step in allowed and moves[allowed[step]]):
+            raise RuntimeError(f"planner {self.planner.name!r} made an illegal move "
+                               f"{self.position} -> {cell}")
+
+    @property
+    def record(self) -> MissionRecord:
+        steps = self._steps
+        depth = self.planner.depth
+        return MissionRecord(
+            planner=self.planner.name, model=self.forecast.model, region=self.video.region,
+            start=self.start, tmin=self.tmin, tmax=self.tmax, first=self.first, end=self.end,
+            seed=int(self.seed),
+            positions=np.array([self.start] + [tuple(s.position) for s in steps], dtype=np.int64),
+            frames=np.array([s.frame for s in steps], dtype=np.int64),
+            plans=np.array([s.plan.path for s in steps], dtype=np.int64).reshape(-1, depth + 1, 2),
+            expected_returns=np.array([s.plan.expected_return for s in steps]),
+            expected_rewards=np.array([s.expected_reward for s in steps]),
+            scores=np.array([s.score for s in steps], dtype=np.int64),
+            running_score=np.array([s.running_score for s in steps], dtype=np.int64),
+        )
+
+
+def run_mission(video: Video, forecast: Forecast, planner: Planner, start=None, **options
+                ) -> MissionRecord:
+    """Run a whole ``Mission`` (same arguments) and return its record."""
+    mission = Mission(video, forecast, planner, start, **options)
+    while not mission.done:
+        mission.step()
+    return mission.record
+
+
+def _run_seed(seed: int, video: int, run: int) -> int:
+    return int(np.random.SeedSequence([seed, video, run]).generate_state(1)[0])
+
+
+def run_benchmark(videos: Sequence[Video], forecasts: dict[str, Sequence[Forecast]],
+                  planners: Sequence[str | Planner] = ("mcts",), runs: int = 5, seed: int = 0,
+                  tmin: float = DEFAULT_TMIN, tmax: float = DEFAULT_TMAX,
+                  first: int = FIRST_FRAME, end: int = END_FRAME, simulations: int | None = None,
+                  progress: Callable[[int, int], None] | None = None) -> xr.Dataset:
+    """Score every (model, planner) on ``runs`` missions per video, against perfect knowledge.
+
+    forecasts: model -> one Forecast per video (inits ``first..end - 1``), computed once and
+    shared by every run and planner. Each (video, run) has one start and seed shared by every
+    model and planner (paired comparison). Perfect knowledge is the same planner on the true
+    frames; for the forecast-blind planners (lawnmower, random) it is the exhaustive planner on
+    the true frames, which is also reported for all as ``perfect_exhaustive``/``*_exh``.
+    progress(done, total) is called after each mission.
+
+    Returns a Dataset with per-run ``score``/``ratio`` (model, planner, video, run),
+    ``perfect`` (planner, video, run), ``perfect_exhaustive`` (video, run) and summaries over
+    (model, planner): ``ratio_mean``, ``ratio_sem`` (over videos, each the mean over its runs),
+    ``ratio_max5`` (max over runs per video, then mean), ``pooled_ratio`` (total score / total
+    perfect), ``n_zero_perfect`` (missions with perfect score 0, left out of the ratios).
+    """
+    check_band(tmin, tmax)
+    models = list(forecasts)
+    if not models:
+        raise ValueError("no forecasts given")
+    for model, per_video in forecasts.items():
+        if len(per_video) != len(videos):
+            raise ValueError(
+                f"model {model!r} has {len(per_video)} forecasts for {len(videos)} videos")
+    if runs < 1:
+        raise ValueError(f"runs must be >= 1, got {runs}")
+    chosen = [make_planner(p, simulations) if isinstance(p, str) else p for p in planners]
+    names = [p.name for p in chosen]
+    exhaustive = ExhaustivePlanner(depth=max(p.depth for p in chosen))
+    n_v, n_m, n_p = len(videos), len(models), len(chosen)
+    score = np.zeros((n_m, n_p, n_v, runs), dtype=np.int64)
+    perfect = np.zeros((n_p, n_v, runs), dtype=np.int64)
+    perfect_exh = np.zeros((n_v, runs), dtype=np.int64)
+    starts = np.zeros((n_v, runs, 2), dtype=np.int64)
+    blind = sum(not p.uses_forecast for p in chosen)
+    per_run = 1 + sum(p.uses_forecast for p in chosen) * (1 + n_m) + blind
+    total, done = n_v * runs * per_run, 0
+    options = {"tmin": tmin, "tmax": tmax, "first": first, "end": end}
+
+    def tick():
+        nonlocal done
+        done += 1
+        if progress is not None:
+            progress(done, total)
+
+    for v, video in enumerate(videos):
+        truth = perfect_forecast(video, np.arange(first, end), exhaustive.depth)
+        for r in range(runs):
+            run_seed = _run_seed(seed, v, r)
+            start = random_water_start(video.mask, np.random.default_rng(run_seed))
+            starts[v, r] = start
+            common = {"start": start, "seed": run_seed, **options}
+            perfect_exh[v, r] = run_mission(video, truth, exhaustive, **common).total_score
+            tick()
+            for p, planner in enumerate(chosen):
+                if planner.uses_forecast:
+                    perfect[p, v, r] = run_mission(video, truth, planner, **common).total_score
+                    tick()
+                    for m, model in enumerate(models):
+                        record = run_mission(video, forecasts[model][v], planner, **common)
+                        score[m, p, v, r] = record.total_score
+                        tick()
+                else:
+                    perfect[p, v, r] = perfect_exh[v, r]
+                    score[:, p, v, r] = run_mission(video, forecasts[models[0]][v], planner,
+                                                    **common).total_score
+                    tick()
+    return _benchmark_dataset(score, perfect, perfect_exh, starts, models, names, videos,
+                              {"tmin": tmin, "tmax": tmax, "first": first, "end": end,
+                               "runs": runs, "seed": seed, "depth": exhaustive.depth,
+                               "simulations": simulations or MCTSPlanner().simulations})
+
+
+def _ratio_summary(score: np.ndarray, perfect: np.ndarray) -> dict[str, np.ndarray]:
+    """Summaries over (video, run) of score (..., video, run) against perfect (same shape)."""
+    valid = perfect > 0
+    ratio = np.where(valid, score / np.where(valid, perfect, 1), np.nan)
+    with warnings.catch_warnings():  # all-NaN videos (no band anywhere) give NaN, not a warning
+        warnings.simplefilter("ignore", RuntimeWarning)
+        per_video = np.nanmean(ratio, axis=-1)
+        best_run = np.nanmax(ratio, axis=-1)
+        n_videos = np.sum(np.isfinite(per_video), axis=-1)
+        mean = np.nanmean(per_video, axis=-1)
+        sem = np.nanstd(per_video, axis=-1, ddof=1) / np.sqrt(np.maximum(n_videos, 1))
+        max5 = np.nanmean(best_run, axis=-1)
+    total_perfect = perfect.sum(axis=(-2, -1))
+    pooled = score.sum(axis=(-2, -1)) / np.maximum(total_perfect, 1)
+    return {"ratio": ratio, "ratio_mean": mean, "ratio_sem": np.where(n_videos > 1, sem, np.nan),
+            "ratio_max5": max5, "pooled_ratio": np.where(total_perfect > 0, pooled, np.nan),
+            "n_zero_perfect": (~valid).sum(axis=(-2, -1)), "n_videos": n_videos}
+
+
+def _benchmark_dataset(score, perfect, perfect_exh, starts, models, names, videos, attrs
+                       ) -> xr.Dataset:
+    own = _ratio_summary(score, np.broadcast_to(perfect[None], score.shape))
+    exh = _ratio_summary(score, np.broadcast_to(perfect_exh[None, None], score.shape))
+    run_dims = ("model", "planner", "video", "run")
+    summary_dims = ("model", "planner")
+    data = {
+        "score": (run_dims, score, {"long_name": "mission score (eq. 1)"}),
+        "perfect": (("planner", "video", "run"), perfect,
+                    {"long_name": "perfect-knowledge score, same planner on the truth"}),
+        "perfect_exhaustive": (("video", "run"), perfect_exh,
+                               {"long_name": "perfect-knowledge score, exhaustive planner"}),
+        "start": (("video", "run", "cell"), starts),
+        "score_mean": (summary_dims, score.mean(axis=(-2, -1))),
+        "perfect_mean": (("planner",), perfect.mean(axis=(-2, -1))),
+    }
+    for suffix, summ in (("", own), ("_exh", exh)):
+        data[f"ratio{suffix}"] = (run_dims, summ["ratio"])
+        for key in ("ratio_mean", "ratio_sem", "ratio_max5", "pooled_ratio", "n_zero_perfect",
+                    "n_videos"):
+            name = key.replace("ratio", f"ratio{suffix}", 1) if "ratio" in key else f"{key}{suffix}"
+            data[name] = (summary_dims, summ[key])
+    coords = {"model": list(models), "planner": list(names), "video": np.arange(len(videos)),
+              "run": np.arange(score.shape[-1]), "cell": ["y", "x"],
+              "region": ("video", [v.region for v in videos]),
+              "video_start": ("video", np.array([v.start for v in videos], dtype=np.int64))}
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def benchmark_summary(ds: xr.Dataset) -> dict:
+    """{model: {planner: {summary name: value}}} plus the benchmark's settings."""
+    keys = [k for k in ds.data_vars if ds[k].dims == ("model", "planner")]
+    table = {}
+    for model in ds["model"].values:
+        table[str(model)] = {}
+        for planner in ds["planner"].values:
+            row = {k: ds[k].sel(model=model, planner=planner).item() for k in keys}
+            table[str(model)][str(planner)] = {
+                k: (None if isinstance(v, float) and not np.isfinite(v) else
+                    (int(v) if isinstance(v, (int, np.integer)) else float(v)))
+                for k, v in row.items()}
+    return {"settings": {k: (v.item() if hasattr(v, "item") else v) for k, v in ds.attrs.items()},
+            "perfect_mean": {str(p): float(v) for p, v in
+                             zip(ds["planner"].values, ds["perfect_mean"].values, strict=True)},
+            "summary": table}
+
+
+def save_benchmark(ds: xr.Dataset, out_dir: str | Path) -> tuple[Path, Path]:
+    """Write ``missions.nc`` and ``missions.json`` (the summary) into ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    nc_path, json_path = out / "missions.nc", out / "missions.json"
+    tmp_nc = nc_path.with_suffix(".nc.tmp")
+    ds.to_netcdf(tmp_nc)
+    tmp_nc.replace(nc_path)
+    tmp_json = json_path.with_suffix(".json.tmp")
+    tmp_json.write_text(json.dumps(benchmark_summary(ds), indent=2))
+    tmp_json.replace(json_path)
+    return nc_path, json_path

@@ -1,0 +1,123 @@
+"""A self-contained HTML skill report: the figures of ``oceanlab.viz.skill`` and a table.
+
+The plotly library is inlined once (with the first figure), so the page opens offline.
+An optional mission section shows each model's glider score as a share of perfect knowledge.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+from pathlib import Path
+
+import xarray as xr
+
+from oceanlab.viz import skill
+
+MISSION_FILES = ("missions.nc", "missions.json")
+
+_STYLE = """
+body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1200px; color: #222; }
+h1 { font-size: 1.6em; } h2 { font-size: 1.25em; margin-top: 2em; }
+table.skill { border-collapse: collapse; font-size: 0.9em; }
+table.skill th, table.skill td { border: 1px solid #ccc; padding: 3px 8px; text-align: right; }
+.note { color: #555; font-size: 0.9em; }
+.scroll { overflow-x: auto; }
+"""
+
+_METRICS_NOTE = (
+    "Scored on water cells of every init from frame {first_init}, leads 1-{leads}. "
+    "RMSE, MAE, CRPS and MPIW in °C. PICP: fraction of true values inside mean ± {z:g} std "
+    "(the paper's 68% band). NMPIW: MPIW divided by the normaliser range ({scale:.3g} °C). "
+    "CWC = NMPIW (1 + g e<sup>-50 (PICP - 0.68)</sup>), g = 1 if PICP &lt; 0.68. "
+    "Coverage levels use the exact normal quantile (68% → z = 0.994)."
+)
+
+
+def load_missions(source: str | Path) -> xr.Dataset:
+    """Mission results from a folder (``missions.nc`` or ``missions.json``) or a file.
+
+    JSON may be xarray's ``to_dict()`` layout, ``{model: {planner: {var: value}}}`` or
+    ``{model: {var: value}}``; the Dataset needs ``ratio_mean`` (``ratio_sem`` optional).
+    """
+    path = Path(source)
+    if path.is_dir():
+        found = [path / f for f in MISSION_FILES if (path / f).is_file()]
+        if not found:
+            raise FileNotFoundError(f"{path} holds neither of {MISSION_FILES}")
+        path = found[0]
+    if not path.is_file():
+        raise FileNotFoundError(f"no mission results at {path}")
+    if path.suffix == ".json":
+        ds = _missions_from_json(json.loads(path.read_text()))
+    else:
+        with xr.open_dataset(path) as opened:
+            ds = opened.load()
+    if "ratio_mean" not in ds:
+        raise ValueError(f"{path} has no ratio_mean variable (it has {sorted(ds.data_vars)})")
+    return ds
+
+
+def _missions_from_json(data: dict) -> xr.Dataset:
+    if "data_vars" in data:
+        return xr.Dataset.from_dict(data)
+    models = list(data)
+    first = data[models[0]]
+    if isinstance(next(iter(first.values())), dict):  # {model: {planner: {var: value}}}
+        planners = list(first)
+        names = list(first[planners[0]])
+        return xr.Dataset(
+            {v: (("model", "planner"), [[data[m][p].get(v) for p in planners] for m in models])
+             for v in names},
+            coords={"model": models, "planner": planners})
+    names = list(first)
+    return xr.Dataset({v: ("model", [data[m].get(v) for m in models]) for v in names},
+                      coords={"model": models})
+
+
+def _figure_html(fig, first: bool) -> str:
+    return fig.to_html(full_html=False, include_plotlyjs=first,
+                       default_height=f"{skill.FIGURE_HEIGHT}px")
+
+
+def build_report(results: xr.Dataset, missions: xr.Dataset | None = None,
+                 title: str = "oceanlab skill report") -> str:
+    """The report as one HTML page (a string)."""
+    figures = [
+        ("Prediction error (paper fig. 3)", skill.rmse_per_lead(results)),
+        ("Coverage width criterion (paper fig. 4)", skill.cwc_per_lead(results)),
+        ("Band width against coverage (paper fig. 5)", skill.mpiw_vs_picp(results)),
+    ]
+    if "coverage" in results:
+        figures.append(("Reliability diagram", skill.reliability(results)))
+    if missions is not None:
+        figures.append(("Glider missions", skill.mission_scores(missions)))
+    attrs = results.attrs
+    info = ", ".join(f"{k}: {html.escape(str(attrs[k]))}"
+                     for k in ("data", "split", "n_videos", "n_inits") if attrs.get(k) not in
+                     (None, ""))
+    note = _METRICS_NOTE.format(first_init=attrs.get("first_init", 10),
+                                leads=int(results["lead"].max()), z=attrs.get("z", 1.0),
+                                scale=float(attrs.get("scale", float("nan"))))
+    table = skill.summary_table(results).to_html(
+        classes="skill", float_format=lambda x: f"{x:.4g}", na_rep="–", border=0)
+    parts = [
+        "<!DOCTYPE html>", "<html lang=\"en\">", "<head>", "<meta charset=\"utf-8\">",
+        f"<title>{html.escape(title)}</title>", f"<style>{_STYLE}</style>", "</head>", "<body>",
+        f"<h1>{html.escape(title)}</h1>",
+        f"<p class=\"note\">{info}</p>" if info else "",
+        "<h2>Summary</h2>", f"<div class=\"scroll\">{table}</div>", f"<p class=\"note\">{note}</p>",
+    ]
+    for i, (heading, fig) in enumerate(figures):
+        parts += [f"<h2>{html.escape(heading)}</h2>", _figure_html(fig, first=i == 0)]
+    parts += ["</body>", "</html>"]
+    return "\n".join(p for p in parts if p)
+
+
+def write_report(out: str | Path, results: xr.Dataset, missions: xr.Dataset | None = None,
+                 title: str = "oceanlab skill report") -> Path:
+    """Write ``build_report`` to ``out`` (an .html file)."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(build_report(results, missions, title), encoding="utf-8")
+    return out

@@ -1,0 +1,473 @@
+"""Training of the bootstrap ensemble, its residual-variance net and its per-lead calibration.
+
+Stages (each resumable from a checkpoint written after every epoch):
+
+1. members: B ConvLSTMs as one grouped net, member ``b`` drawing its windows from its own
+   resample (without replacement) of Training Set A. Objective ``"next-frame"`` (the paper:
+   MSE of one-step predictions, all inputs true frames) or ``"rollout"`` (``warmup`` true
+   frames, then ``horizon - 1`` steps fed with the member's own predictions; MSE over all).
+2. residual: one ConvLSTM on Training Set B predicting ln s^2 with the paper's loss
+   0.5 * mean(ln s^2 + r^2 / s^2), r^2 = max((t - y)^2 - s_model^2, 0) from the frozen members
+   over the same windows (with ``"rollout"`` the residual net is fed the ensemble mean past the
+   warm-up, exactly as at forecast time).
+3. calibration: per-lead factor c_k = the 68.27% quantile of |error| / std over validation cells.
+
+An epoch is ``steps_per_epoch`` optimiser steps on random windows (time windows, optionally
+spatial crops: the nets are fully convolutional). Everything is in normalised units.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as dt
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from oceanlab.data.videos import Normaliser, SplitConfig, VideoSet, make_splits
+from oceanlab.forecast import valid_inits
+from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, masked_mse, stack_inputs
+from oceanlab.models.ensemble import EnsembleForecaster, residual_variance, spread, to_component
+from oceanlab.registry import BundleError, load_bundle, save_bundle
+
+OBJECTIVES = ("next-frame", "rollout")
+COVERAGE_68 = 0.6826894921370859  # P(|Z| <= 1)
+CHECKPOINT = "checkpoint.pt"
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything that defines a training run (architecture, data sampling, schedule)."""
+
+    members: int = 8
+    filters: tuple[int, ...] = (8, 8, 8)
+    kernel: int = 3
+    head_time: int = 2
+    delta: bool = True  # predict the change from the last frame
+    objective: str = "rollout"
+    epochs: int = 10
+    steps_per_epoch: int = 60
+    batch: int = 4  # windows per member per step
+    window: int = 20  # frames per window (next-frame: T-1 one-step targets)
+    warmup: int = 10  # rollout: true frames before the member's own predictions take over
+    crop: int = 32  # spatial crop (0: whole frames)
+    lr: float = 2e-3
+    residual_epochs: int = 4
+    residual_steps_per_epoch: int = 40
+    resample_fraction: float = 5 / 8  # the paper's "50 of 80" videos per member
+    leads: int = 10
+    calib_videos: int = 16  # validation videos used for calibration and metrics
+    calib_stride: int = 10  # every n-th valid init of those videos
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
+        if self.objective == "rollout" and not 1 <= self.warmup < self.window - 1:
+            raise ValueError(f"rollout needs 1 <= warmup < window - 1, got {self.warmup}, "
+                             f"{self.window}")
+        if self.members < 2:
+            raise ValueError("the bootstrap ensemble needs at least 2 members")
+
+    def member_net(self) -> ConvLSTMConfig:
+        return ConvLSTMConfig(filters=tuple(self.filters), kernel=self.kernel,
+                              head_time=self.head_time, delta=self.delta, members=self.members)
+
+    def residual_net(self) -> ConvLSTMConfig:
+        return ConvLSTMConfig(filters=tuple(self.filters), kernel=self.kernel,
+                              head_time=self.head_time, delta=False, members=1)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> TrainConfig:
+        d = dict(d)
+        d["filters"] = tuple(d["filters"])
+        return cls(**d)
+
+
+PRESETS = {
+    # 2 CPU cores, ~30 min: 8 members of 3x8 filters on rollouts of 10 leads after 10 true frames.
+    "cpu": TrainConfig(),
+    # The paper's schedule (GPU or cluster): 20 members, 300 epochs, residual 150, next-frame MSE.
+    "paper": TrainConfig(members=20, filters=(16, 16, 16), objective="next-frame", epochs=300,
+                         steps_per_epoch=100, batch=8, window=30, crop=0, lr=1e-3,
+                         residual_epochs=150, residual_steps_per_epoch=100, calib_videos=80,
+                         calib_stride=1),
+}
+
+
+def preset(name: str, **overrides) -> TrainConfig:
+    """A named preset with some fields replaced (None values are ignored)."""
+    if name not in PRESETS:
+        raise ValueError(f"unknown preset {name!r}; choose from {sorted(PRESETS)}")
+    return dataclasses.replace(PRESETS[name], **{k: v for k, v in overrides.items()
+                                                 if v is not None})
+
+
+# --- data ----------------------------------------------------------------------------------
+
+@dataclass
+class SplitArrays:
+    """One split as arrays: frames (video, time, y, x) normalised, land 0; water (video, y, x)."""
+
+    frames: np.ndarray
+    water: np.ndarray
+
+    @classmethod
+    def of(cls, videos: VideoSet, normaliser: Normaliser) -> SplitArrays:
+        return cls(normaliser.transform(videos.frames()), videos.masks().astype(np.float32))
+
+
+def sample_windows(rng: np.random.Generator, data: SplitArrays, choices: np.ndarray, batch: int,
+                   length: int, crop: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Random windows: member ``b`` draws ``batch`` videos from ``choices[b]``.
+
+    Returns frames (batch, length, B, y, x) and water (batch, B, y, x) as float32 tensors.
+    """
+    n_members = choices.shape[0]
+    _, n_time, ny, nx = data.frames.shape
+    size_y, size_x = (min(crop, ny), min(crop, nx)) if crop else (ny, nx)
+    frames = np.empty((batch, length, n_members, size_y, size_x), np.float32)
+    water = np.empty((batch, n_members, size_y, size_x), np.float32)
+    for b in range(n_members):
+        for n in range(batch):
+            v = rng.choice(choices[b])
+            t0 = rng.integers(0, n_time - length + 1)
+            y0, x0 = rng.integers(0, ny - size_y + 1), rng.integers(0, nx - size_x + 1)
+            frames[n, :, b] = data.frames[v, t0:t0 + length, y0:y0 + size_y, x0:x0 + size_x]
+            water[n, b] = data.water[v, y0:y0 + size_y, x0:x0 + size_x]
+    return torch.from_numpy(frames), torch.from_numpy(water)
+
+
+# --- objectives ----------------------------------------------------------------------------
+
+def unroll(net: ConvLSTMNet, frames: torch.Tensor, water: torch.Tensor, warmup: int,
+           feed: torch.Tensor | None = None) -> torch.Tensor:
+    """Predictions of frames 1..T-1 of ``frames`` (N, T, B, Y, X).
+
+    Inputs ``0..warmup-1`` are true frames; from then on the input for step s is the net's own
+    prediction of frame s, or ``feed[:, s - 1]`` when ``feed`` (N, T-1, B, Y, X) is given.
+    """
+    preds, state = net(stack_inputs(frames[:, :warmup], water))
+    outs = [preds]
+    for s in range(warmup, frames.shape[1] - 1):
+        last = outs[-1][:, -1:] if feed is None else feed[:, s - 1:s]
+        out, state = net(stack_inputs(last, water), state)
+        outs.append(out)
+    return torch.cat(outs, 1)
+
+
+def warmup_of(config: TrainConfig) -> int:
+    return config.window - 1 if config.objective == "next-frame" else config.warmup
+
+
+def member_loss(net: ConvLSTMNet, frames: torch.Tensor, water: torch.Tensor,
+                config: TrainConfig) -> torch.Tensor:
+    """MSE over water cells of every prediction in the windows (see module doc)."""
+    preds = unroll(net, frames, water, warmup_of(config))
+    return masked_mse(preds, frames[:, 1:], water[:, None])
+
+
+def residual_loss(residual: ConvLSTMNet, members: ConvLSTMNet, frames: torch.Tensor,
+                  water: torch.Tensor, config: TrainConfig) -> torch.Tensor:
+    """The paper's eq. 17 on one batch; frames (N, T, 1, Y, X), water (N, 1, Y, X)."""
+    warmup = warmup_of(config)
+    with torch.no_grad():
+        b = members.config.members
+        member_preds = unroll(members, frames.expand(-1, -1, b, -1, -1),
+                              water.expand(-1, b, -1, -1), warmup)
+        mean, model_var = spread(member_preds, dim=2)
+        r2 = ((frames[:, 1:, 0] - mean) ** 2 - model_var).clamp_min(0.0)
+    log_var = unroll(residual, frames, water, warmup, feed=mean[:, :, None])[:, :, 0]
+    s2 = residual_variance(log_var)
+    per_cell = 0.5 * (torch.log(s2) + r2 / s2)
+    weight = water.expand_as(per_cell)
+    return (per_cell * weight).sum() / weight.sum().clamp_min(1.0)
+
+
+# --- evaluation and calibration ------------------------------------------------------------
+
+def evaluation_inits(n_frames: int, leads: int, stride: int) -> np.ndarray:
+    return valid_inits(n_frames, leads)[::stride]
+
+
+def evaluation_videos(n_videos: int, count: int) -> np.ndarray:
+    """``count`` videos spread evenly over a split (all when it has fewer)."""
+    return np.unique(np.linspace(0, n_videos - 1, min(count, n_videos)).round().astype(int))
+
+
+def forecast_errors(forecaster: EnsembleForecaster, videos: VideoSet, video_ids, inits,
+                    leads: int) -> dict[str, list[np.ndarray]]:
+    """Per video: errors, raw std and persistence errors over water cells, each (lead, cell)."""
+    out = {"err": [], "std": [], "persistence": []}
+    for v in video_ids:
+        video = videos[int(v)]
+        fc = forecaster.forecast(video, inits, leads)
+        truth = np.stack([video.frames[inits + k] for k in range(1, leads + 1)], 1)
+        last = video.frames[inits][:, None]
+        water = video.mask
+        out["err"].append((fc.mean - truth)[:, :, water].transpose(1, 0, 2).reshape(leads, -1))
+        out["std"].append(fc.std[:, :, water].transpose(1, 0, 2).reshape(leads, -1))
+        out["persistence"].append((last - truth)[:, :, water].transpose(1, 0, 2)
+                                  .reshape(leads, -1))
+    return out
+
+
+def calibrate(err: np.ndarray, std: np.ndarray) -> np.ndarray:
+    """Per-lead factor c_k: the 68.27% quantile of |err| / std (both (lead, cell))."""
+    return np.quantile(np.abs(err) / std, COVERAGE_68, axis=1).astype(np.float32)
+
+
+def skill(err: np.ndarray, std: np.ndarray, persistence: np.ndarray,
+          factors: np.ndarray) -> dict[str, list[float]]:
+    """RMSE, PICP (raw and with ``factors``) and persistence RMSE per lead (arrays (lead, cell))."""
+    def rounded(a):
+        return [round(float(x), 6) for x in a]
+    return {"rmse": rounded(np.sqrt(np.mean(err ** 2, 1))),
+            "picp_raw": rounded(np.mean(np.abs(err) <= std, 1)),
+            "picp_calibrated": rounded(np.mean(np.abs(err) <= std * factors[:, None], 1)),
+            "persistence_rmse": rounded(np.sqrt(np.mean(persistence ** 2, 1)))}
+
+
+def check_slice(forecaster: EnsembleForecaster, videos: VideoSet, leads: int) -> dict:
+    """A small, recomputable slice of the validation split and the ensemble's RMSE on it."""
+    video_ids = [0, len(videos) // 2]
+    inits = valid_inits(videos.length, leads)[[0, -1]]
+    errs = forecast_errors(forecaster, videos, video_ids, inits, leads)
+    err = np.concatenate(errs["err"], 1)
+    rmse = np.sqrt(np.mean(err.astype(np.float64) ** 2, 1))
+    return {"split": "val", "videos": video_ids, "inits": inits.tolist(), "leads": leads,
+            "model": forecaster.name, "rmse_lead_1": float(rmse[0]),
+            "rmse_lead_last": float(rmse[-1])}
+
+
+# --- checkpoints ---------------------------------------------------------------------------
+
+def save_checkpoint(path: Path, payload: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    torch.save(payload, tmp)
+    tmp.replace(path)
+
+
+def load_checkpoint(path: Path, config: TrainConfig) -> dict:
+    payload = torch.load(path, weights_only=True)
+    saved = json.loads(payload["config"])
+    if saved != json.loads(json.dumps(config.to_dict())):
+        raise ValueError(f"checkpoint {path} was made with another config: {saved}; "
+                         "start without --resume or use the same options")
+    return payload
+
+
+# --- the run -------------------------------------------------------------------------------
+
+@dataclass
+class Run:
+    """Where a run reads and writes. ``max_epochs_this_run`` stops early (tests, budgets)."""
+
+    out: Path
+    checkpoint_dir: Path | None = None
+    resume: bool = False
+    device: str = "auto"
+    threads: int = 2
+    max_epochs_this_run: int | None = None
+    progress: bool = True
+    on_epoch: Callable[[str, int, float], None] | None = None
+
+    @property
+    def checkpoint(self) -> Path:
+        folder = self.checkpoint_dir or self.out.with_name(self.out.name + ".partial")
+        return Path(folder) / CHECKPOINT
+
+
+def pick_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(name)
+
+
+def resamples(config: TrainConfig, n_videos: int) -> np.ndarray:
+    """(member, video) indices: each member's videos of Training Set A, without replacement."""
+    rng = np.random.default_rng([config.seed, 1])
+    size = max(1, round(config.resample_fraction * n_videos))
+    return np.stack([np.sort(rng.choice(n_videos, size, replace=False))
+                     for _ in range(config.members)])
+
+
+def cosine_lr(config: TrainConfig, epoch: int, epochs: int) -> float:
+    return config.lr * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * epoch / max(1, epochs))))
+
+
+class Stopped(Exception):
+    """Raised when ``max_epochs_this_run`` is reached; the checkpoint holds the progress."""
+
+
+def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
+                   split_config: SplitConfig | None = None, components=("gp", "baselines"),
+                   command: str | None = None) -> Path:
+    """Train (or resume) and write the bundle to ``run.out``. Returns the bundle path."""
+    split_config = split_config or SplitConfig()
+    torch.set_num_threads(run.threads)
+    device = pick_device(run.device)
+    splits = make_splits(ocean, split_config)
+    normaliser = Normaliser.fit(splits["A"].frames())
+    torch.manual_seed(config.seed)
+    members = ConvLSTMNet(config.member_net()).to(device)
+    residual = ConvLSTMNet(config.residual_net()).to(device)
+    with torch.no_grad():  # start the residual net near a small variance
+        residual.head.bias.fill_(math.log(1e-4))
+    opt_m = torch.optim.Adam(members.parameters(), lr=config.lr)
+    opt_r = torch.optim.Adam(residual.parameters(), lr=config.lr)
+    done = {"members": 0, "residual": 0}
+    seconds = {"members": 0.0, "residual": 0.0}
+    if run.resume and run.checkpoint.is_file():
+        payload = load_checkpoint(run.checkpoint, config)
+        members.load_state_dict(payload["members"])
+        residual.load_state_dict(payload["residual"])
+        opt_m.load_state_dict(payload["opt_members"])
+        opt_r.load_state_dict(payload["opt_residual"])
+        done = {k: int(v) for k, v in payload["done"].items()}
+        seconds = {k: float(v) for k, v in payload["seconds"].items()}
+
+    epochs_this_run = 0
+
+    def checkpoint(stage: str, epoch: int, loss: float, spent: float):
+        nonlocal epochs_this_run
+        done[stage] = epoch + 1
+        seconds[stage] += spent
+        save_checkpoint(run.checkpoint, {
+            "config": json.dumps(config.to_dict()), "done": done, "seconds": seconds,
+            "members": members.state_dict(), "residual": residual.state_dict(),
+            "opt_members": opt_m.state_dict(), "opt_residual": opt_r.state_dict()})
+        if run.on_epoch:
+            run.on_epoch(stage, epoch, loss)
+        epochs_this_run += 1
+        if run.max_epochs_this_run is not None and epochs_this_run >= run.max_epochs_this_run:
+            raise Stopped(f"stopped after {epochs_this_run} epochs; resume with --resume")
+
+    choices = resamples(config, len(splits["A"]))
+    stages = [("members", config.epochs, config.steps_per_epoch, splits["A"], choices),
+              ("residual", config.residual_epochs, config.residual_steps_per_epoch, splits["B"],
+               np.arange(len(splits["B"]))[None])]
+    for stage_index, (stage, epochs, steps, videos, stage_choices) in enumerate(stages):
+        if done[stage] >= epochs:
+            continue
+        data = SplitArrays.of(videos, normaliser)
+        net, opt = (members, opt_m) if stage == "members" else (residual, opt_r)
+        net.train()
+        members.train(stage == "members")
+        for epoch in range(done[stage], epochs):
+            started = time.perf_counter()
+            rng = np.random.default_rng([config.seed, 2, stage_index, epoch])
+            for group in opt.param_groups:
+                group["lr"] = cosine_lr(config, epoch, epochs)
+            bar = tqdm(range(steps), desc=f"{stage} epoch {epoch + 1}/{epochs}",
+                       disable=not run.progress, file=sys.stderr, leave=False)
+            losses = []
+            for _ in bar:
+                frames, water = sample_windows(rng, data, stage_choices, config.batch,
+                                               config.window, config.crop)
+                frames, water = frames.to(device), water.to(device)
+                if stage == "members":
+                    loss = member_loss(members, frames, water, config)
+                else:
+                    loss = residual_loss(residual, members, frames, water, config)
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                opt.step()
+                losses.append(loss.item())
+                bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3g}")
+            bar.close()
+            mean_loss = float(np.mean(losses))
+            if run.progress:
+                print(f"{stage} epoch {epoch + 1}/{epochs}: loss {mean_loss:.4g} "
+                      f"({time.perf_counter() - started:.0f} s)", file=sys.stderr)
+            checkpoint(stage, epoch, mean_loss, time.perf_counter() - started)
+        del data
+
+    members.eval().cpu()
+    residual.eval().cpu()
+    started = time.perf_counter()
+    raw = EnsembleForecaster(members, residual, normaliser, None, name="ensemble-raw")
+    val = splits["val"]
+    inits = evaluation_inits(val.length, config.leads, config.calib_stride)
+    video_ids = evaluation_videos(len(val), config.calib_videos)
+    errs = forecast_errors(raw, val, video_ids, inits, config.leads)
+    err, std, pers = (np.concatenate(errs[k], 1) for k in ("err", "std", "persistence"))
+    factors = calibrate(err, std)
+    validation = {"videos": video_ids.tolist(), "inits": inits.tolist(),
+                  "calibration_factors": factors.tolist(), **skill(err, std, pers, factors)}
+    calibrated = EnsembleForecaster(members, residual, normaliser, factors, name="ensemble")
+    check = check_slice(calibrated, val, config.leads)
+    seconds["calibration"] = time.perf_counter() - started
+    built = {"ensemble": to_component(members, residual, normaliser, factors,
+                                      {"train_config": config.to_dict()})}
+    built.update(fit_components(splits, components, config.seed, seconds))
+    manifest = {
+        "created": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+        "command": command or "oceanlab.train.train_ensemble (python)",
+        "config": config.to_dict(),
+        "data": data_info,
+        "split": {"config": asdict(split_config), "videos": {k: len(v) for k, v in
+                                                              splits.items()}},
+        "normaliser": normaliser.to_dict(),
+        "training_seconds": {k: round(v, 1) for k, v in seconds.items()},
+        "validation": {"ensemble": validation},
+        "check": check,
+        "torch": torch.__version__,
+        "device": str(device),
+    }
+    path = save_bundle(run.out, manifest, built)
+    if run.checkpoint.is_file():
+        run.checkpoint.unlink()
+        if not any(run.checkpoint.parent.iterdir()):
+            run.checkpoint.parent.rmdir()
+    return path
+
+
+def fit_components(splits: dict, names, seed: int, seconds: dict) -> dict:
+    """The teammates' components ("gp", "baselines") that are importable, by name."""
+    import importlib
+    built = {}
+    for name in names:
+        if name == "ensemble":
+            continue
+        if name not in ("gp", "baselines"):
+            raise ValueError(f"unknown component {name!r}; use ensemble, gp, baselines")
+        module = importlib.import_module(f"oceanlab.models.{name}")
+        started = time.perf_counter()
+        built[name] = (module.fit_component(splits, seed) if name == "gp"
+                       else module.fit_component(splits))
+        seconds[name] = round(time.perf_counter() - started, 1)
+    return built
+
+
+def add_components(out: Path, ocean, names, command: str | None = None) -> Path:
+    """Fit components into an existing bundle, on the data and splits its manifest names."""
+    bundle = load_bundle(out)
+    manifest = {k: v for k, v in bundle.manifest.items()
+                if k not in ("format", "version", "components")}
+    try:
+        split_config = SplitConfig(**{**manifest["split"]["config"],
+                                      "pattern": tuple(manifest["split"]["config"]["pattern"])})
+        seed = int(manifest["config"]["seed"])
+    except (KeyError, TypeError) as err:
+        raise BundleError(f"{out}: the manifest lacks its split or config ({err})") from None
+    splits = make_splits(ocean, split_config)
+    seconds = dict(manifest.get("training_seconds", {}))
+    existing = {name: bundle.component(name) for name in bundle.arrays}
+    existing.update(fit_components(splits, names, seed, seconds))
+    manifest["training_seconds"] = seconds
+    if command:
+        manifest.setdefault("component_commands", []).append(command)
+    return save_bundle(out, manifest, existing)

@@ -1,0 +1,167 @@
+"""Skill figures from a results Dataset (``oceanlab.evaluate``): the paper's figs. 3-5 and more.
+
+Every figure has one trace per model, coloured the same way everywhere (``model_color``);
+reference lines (the 68% target, the reliability diagonal) are layout shapes, not traces.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import plotly.colors
+import plotly.graph_objects as go
+import xarray as xr
+
+MODEL_COLORS = {
+    "ensemble": "#1f77b4",
+    "ensemble-raw": "#9467bd",
+    "gp": "#d62728",
+    "gp-iv": "#ff7f0e",
+    "persistence": "#7f7f7f",
+    "climatology": "#2ca02c",
+}
+FALLBACK_COLORS = plotly.colors.qualitative.Safe
+TARGET_PICP = 0.68
+FIGURE_HEIGHT = 420
+TABLE_METRICS = ("rmse", "mae", "crps", "picp", "mpiw", "cwc")
+METRIC_LABELS = {
+    "rmse": "RMSE (°C)", "mae": "MAE (°C)", "crps": "CRPS (°C)", "picp": "PICP",
+    "mpiw": "MPIW (°C)", "nmpiw": "NMPIW", "cwc": "CWC",
+}
+
+
+def model_color(name: str, models: list[str] | None = None) -> str:
+    """The colour of a model: fixed for the team's models, else from a fallback palette
+    (by the model's position among the unknown ones in ``models``, else by a stable hash)."""
+    if name in MODEL_COLORS:
+        return MODEL_COLORS[name]
+    others = [m for m in (models or []) if m not in MODEL_COLORS]
+    index = others.index(name) if name in others else sum(map(ord, name))
+    return FALLBACK_COLORS[index % len(FALLBACK_COLORS)]
+
+
+def _models(ds: xr.Dataset) -> list[str]:
+    return [str(m) for m in ds["model"].values]
+
+
+def _layout(fig: go.Figure, title: str, xaxis: str, yaxis: str) -> go.Figure:
+    fig.update_layout(title=title, xaxis_title=xaxis, yaxis_title=yaxis, height=FIGURE_HEIGHT,
+                      template="plotly_white", legend_title_text="model",
+                      margin={"l": 60, "r": 20, "t": 50, "b": 50})
+    return fig
+
+
+def _per_lead(ds: xr.Dataset, metric: str) -> go.Figure:
+    fig = go.Figure()
+    models = _models(ds)
+    for model in models:
+        fig.add_trace(go.Scatter(
+            x=ds["lead"].values, y=ds[metric].sel(model=model).values, name=model,
+            mode="lines+markers", line={"color": model_color(model, models)},
+            hovertemplate=f"{model}<br>lead %{{x}}<br>{metric} %{{y:.4g}}<extra></extra>",
+        ))
+    fig.update_xaxes(dtick=1)
+    return fig
+
+
+def rmse_per_lead(ds: xr.Dataset) -> go.Figure:
+    """Paper fig. 3: RMSE (degC) against lead, one line per model."""
+    return _layout(_per_lead(ds, "rmse"), "Prediction error per lead", "lead (frames ahead)",
+                   METRIC_LABELS["rmse"])
+
+
+def cwc_per_lead(ds: xr.Dataset) -> go.Figure:
+    """Paper fig. 4: CWC against lead (log axis: an under-covering band costs e^(50 * gap))."""
+    fig = _layout(_per_lead(ds, "cwc"), "Coverage width criterion per lead (smaller is better)",
+                  "lead (frames ahead)", METRIC_LABELS["cwc"])
+    fig.update_yaxes(type="log")
+    return fig
+
+
+def mpiw_vs_picp(ds: xr.Dataset) -> go.Figure:
+    """Paper fig. 5: mean band width (degC) against coverage, marker size growing with lead,
+    with the 68% target as a vertical line."""
+    fig = go.Figure()
+    models = _models(ds)
+    leads = ds["lead"].values
+    sizes = 6 + 14 * (leads - leads.min()) / max(leads.max() - leads.min(), 1)
+    for model in models:
+        row = ds.sel(model=model)
+        fig.add_trace(go.Scatter(
+            x=row["picp"].values, y=row["mpiw"].values, name=model, mode="lines+markers",
+            marker={"size": sizes, "color": model_color(model, models)},
+            line={"color": model_color(model, models), "width": 1}, customdata=leads,
+            hovertemplate=(f"{model}<br>lead %{{customdata}}<br>PICP %{{x:.3f}}"
+                           "<br>MPIW %{y:.3f} °C<extra></extra>"),
+        ))
+    fig.add_vline(x=TARGET_PICP, line_dash="dash", line_color="black",
+                  annotation_text="68%", annotation_position="top")
+    return _layout(fig, "Band width against coverage (marker size: lead)", "PICP",
+                   METRIC_LABELS["mpiw"])
+
+
+def pooled_coverage(ds: xr.Dataset) -> xr.DataArray:
+    """Coverage per (model, level) over all leads, weighted by the scored cells when known."""
+    if "count" in ds:
+        weights = ds["count"].fillna(0)
+        return (ds["coverage"] * weights).sum("lead") / weights.sum("lead")
+    return ds["coverage"].mean("lead")
+
+
+def reliability(ds: xr.Dataset, lead: int | None = None) -> go.Figure:
+    """Reliability diagram: observed against nominal coverage of the central normal
+    intervals (at one ``lead``, or pooled over leads), with the diagonal."""
+    observed = pooled_coverage(ds) if lead is None else ds["coverage"].sel(lead=lead)
+    models = _models(ds)
+    fig = go.Figure()
+    for model in models:
+        fig.add_trace(go.Scatter(
+            x=ds["level"].values, y=observed.sel(model=model).values, name=model,
+            mode="lines+markers", line={"color": model_color(model, models)},
+            hovertemplate=f"{model}<br>nominal %{{x:.2f}}<br>observed %{{y:.3f}}<extra></extra>",
+        ))
+    fig.add_shape(type="line", x0=0, y0=0, x1=1, y1=1, line={"dash": "dash", "color": "black"})
+    fig.update_xaxes(range=[0, 1])
+    fig.update_yaxes(range=[0, 1])
+    which = "all leads" if lead is None else f"lead {lead}"
+    return _layout(fig, f"Reliability ({which})", "nominal coverage", "observed coverage")
+
+
+def summary_table(ds: xr.Dataset, leads: tuple[int, ...] = (1, 5, 10),
+                  metrics: tuple[str, ...] = TABLE_METRICS) -> pd.DataFrame:
+    """Model x (metric, lead) table of the chosen metrics at the chosen leads (those present)."""
+    leads = tuple(int(k) for k in leads if k in ds["lead"].values)
+    columns, values = [], []
+    for metric in (m for m in metrics if m in ds):
+        for k in leads:
+            columns.append((METRIC_LABELS.get(metric, metric), k))
+            values.append(ds[metric].sel(lead=k).values)
+    return pd.DataFrame(np.array(values).T, index=pd.Index(_models(ds), name="model"),
+                        columns=pd.MultiIndex.from_tuples(columns, names=["metric", "lead"]))
+
+
+def mission_scores(missions: xr.Dataset) -> go.Figure:
+    """Score as a share of perfect knowledge per model (``ratio_mean`` with ``ratio_sem``
+    error bars over the first dim); one bar group per value of any second dim (planner)."""
+    mean = missions["ratio_mean"]
+    first, *rest = mean.dims
+    labels = [str(v) for v in mean[first].values]
+    sem = missions["ratio_sem"] if "ratio_sem" in missions else None
+    groups = [None] if not rest else [str(v) for v in mean[rest[0]].values]
+    fig = go.Figure()
+    for g, group in enumerate(groups):
+        pick = {d: 0 for d in rest[1:]} | ({} if group is None else {rest[0]: g})
+        y = mean.isel(pick).values
+        err = None if sem is None else sem.transpose(*mean.dims).isel(pick).values
+        colors = ([model_color(m, labels) for m in labels] if len(groups) == 1
+                  else FALLBACK_COLORS[g % len(FALLBACK_COLORS)])
+        fig.add_trace(go.Bar(
+            x=labels, y=y, name=group or "score", marker_color=colors,
+            error_y=None if err is None else {"type": "data", "array": err, "visible": True},
+        ))
+    fig.add_hline(y=1.0, line_dash="dot", line_color="black", annotation_text="perfect knowledge")
+    _layout(fig, "Mission score as a share of perfect knowledge (mean ± SEM)", first,
+            "score / perfect-knowledge score")
+    fig.update_layout(barmode="group", showlegend=len(groups) > 1,
+                      legend_title_text=rest[0] if rest else "")
+    return fig

@@ -1,0 +1,61 @@
+"""Forecast explorer: one init of one test video, lead by lead, for the chosen models."""
+
+import streamlit as st
+
+from oceanlab import appcore
+from oceanlab.viz.fields import cell_band_figure, forecast_animation
+from pages import common
+
+DEFAULT_MODELS = ("ensemble", "gp", "gp-iv")
+
+st.title("Forecast explorer")
+st.caption("Pick a test video and the last observed frame (the init); press play to step "
+           "through leads 1-10 (6 hours each). Coverage: green where the truth lies inside "
+           "mean ± std, red outside; land is grey.")
+videos = common.test_videos()
+loaded = common.models()
+if videos is None or loaded is None:
+    st.stop()
+_, forecasters = loaded
+labels = appcore.video_labels(videos)
+
+left, middle, right = st.columns([2, 3, 3])
+video_index = left.selectbox("Test video", range(len(videos)), format_func=labels.__getitem__,
+                             key="explorer_video")
+video = videos[video_index]
+inits = appcore.explorer_inits(video)
+init = middle.slider("Init (last observed frame)", int(inits[0]), int(inits[-1]),
+                     value=int(inits[0]), key="explorer_init")
+default = [m for m in DEFAULT_MODELS if m in forecasters] or list(forecasters)[:1]
+chosen = right.multiselect("Models", list(forecasters), default=default, key="explorer_models")
+if not chosen:
+    st.error("Pick at least one model.")
+    st.stop()
+
+forecasts = common.forecasts_at(video_index, chosen, init)
+truth = appcore.truth_after(video, init)
+st.plotly_chart(forecast_animation(
+    truth, forecasts, title=f"{labels[video_index]}: init {appcore.init_label(video, init)}"),
+    key="explorer_animation")
+
+st.subheader("The band at one cell")
+centre_y, centre_x = appcore.default_cell(video)
+ny, nx = video.mask.shape
+cell_left, cell_right, _ = st.columns([1, 1, 4])
+y = int(cell_left.number_input("y (row)", 0, ny - 1, centre_y, key="explorer_y"))
+x = int(cell_right.number_input("x (column)", 0, nx - 1, centre_x, key="explorer_x"))
+if not video.mask[y, x]:
+    st.error(f"Cell (y={y}, x={x}) is land; pick a water cell.")
+else:
+    history = video.frames[max(0, init - 9):init + 1, y, x]
+    st.plotly_chart(cell_band_figure(
+        truth[:, y, x], {name: (m[:, y, x], s[:, y, x]) for name, (m, s) in forecasts.items()},
+        history=history, title=f"cell y={y}, x={x}"), key="explorer_cell")
+
+st.subheader("This init's error and coverage per lead")
+scores = appcore.init_scores(truth, forecasts)
+table = scores.pivot(index="lead", columns="model", values=["rmse", "coverage"])
+table.columns = [f"{model} {metric}" for metric, model in table.columns]
+st.dataframe(table.round(3), key="explorer_scores")
+st.caption("rmse in °C over the water cells; coverage: share of water cells whose truth lies "
+           "inside mean ± std (68% is nominal).")

@@ -1,0 +1,172 @@
+"""Glider mission: a glider replans every step on a fresh forecast to stay in a temperature
+band; it runs live, one step per tick, beside a glider with perfect knowledge."""
+
+import streamlit as st
+
+from oceanlab import appcore
+from oceanlab.planning import PLANNERS
+from oceanlab.viz.mission import comparison_bars, mission_figure, score_trace_figure
+from pages import common
+
+SESSION_KEY = "glider"
+COMPARE_KEY = "glider_comparison"
+TICK_SECONDS = 0.3
+MAX_FORECASTS = 4  # full-video mission forecasts kept in memory
+
+
+@st.cache_resource
+def _mission_forecasts() -> dict:
+    """Process-wide store of full-video mission forecasts (filled with a progress bar)."""
+    return {}
+
+
+def mission_forecast(videos, video_index: int, model: str, forecaster, depth: int,
+                     keep_samples: bool):
+    source = common.current_source()
+    key = (source.path, source.tile, appcore.synthetic_size(), str(appcore.bundle_path()),
+           video_index, model, depth, keep_samples)
+    store = _mission_forecasts()
+    if key not in store:
+        video = videos[video_index]
+        first, end = appcore.mission_span(video, depth)
+        bar = st.progress(0.0, text=f"Forecasting {end - first} inits with {model}...")
+        store[key] = appcore.mission_forecast(
+            forecaster, video, first, end, depth, keep_samples,
+            progress=lambda done, total, msg: bar.progress(done / total, text=msg))
+        bar.empty()
+        while len(store) > MAX_FORECASTS:
+            store.pop(next(iter(store)))
+    return store[key]
+
+
+st.title("Glider mission")
+st.caption("Score: one point per step landing on a cell not visited before whose TRUE "
+           "temperature is inside [Tmin, Tmax]. The planner sees only the forecast made "
+           "from the frames observed so far; perfect knowledge plans on the true future.")
+videos = common.test_videos()
+loaded = common.models()
+if videos is None or loaded is None:
+    st.stop()
+_, forecasters = loaded
+labels = appcore.video_labels(videos)
+
+row1 = st.columns([3, 2, 2, 1, 1, 2])
+video_index = row1[0].selectbox("Test video", range(len(videos)),
+                                format_func=labels.__getitem__, key="glider_video")
+model_names = list(forecasters)
+model = row1[1].selectbox("Model", model_names, key="glider_model",
+                          index=model_names.index("ensemble") if "ensemble" in model_names else 0)
+planner = row1[2].selectbox("Planner", PLANNERS, key="glider_planner")
+tmin = row1[3].number_input("Tmin (°C)", value=17.0, step=0.1, format="%.2f", key="glider_tmin")
+tmax = row1[4].number_input("Tmax (°C)", value=17.5, step=0.1, format="%.2f", key="glider_tmax")
+simulations = row1[5].number_input("MCTS budget (simulations)", 10, 50000, 2000, step=100,
+                                   key="glider_sims", disabled=planner not in appcore.MCTS_PLANNERS)
+video = videos[video_index]
+row2 = st.columns([2, 1, 1, 1, 3])
+start_mode = row2[0].radio("Start cell", ("random", "chosen"), horizontal=True,
+                           key="glider_start_mode")
+ny, nx = video.mask.shape
+centre_y, centre_x = appcore.default_cell(video)
+start_y = row2[1].number_input("start y", 0, ny - 1, centre_y, key="glider_y",
+                               disabled=start_mode == "random")
+start_x = row2[2].number_input("start x", 0, nx - 1, centre_x, key="glider_x",
+                               disabled=start_mode == "random")
+seed = row2[3].number_input("seed", 0, 10_000, 0, key="glider_seed")
+
+if tmin > tmax:
+    st.error(f"Tmin ({tmin:g} °C) is above Tmax ({tmax:g} °C): the band is empty. "
+             "Lower Tmin or raise Tmax.")
+    st.stop()
+config = appcore.GliderConfig(
+    video=video_index, model=model, planner=planner, tmin=float(tmin), tmax=float(tmax),
+    simulations=int(simulations),
+    start=None if start_mode == "random" else (int(start_y), int(start_x)), seed=int(seed))
+if config.start is not None and not video.mask[config.start]:
+    st.error(f"The start cell (y={config.start[0]}, x={config.start[1]}) is land; "
+             "pick a water cell.")
+    st.stop()
+
+buttons = st.columns([1, 1, 1, 1, 6])
+start_clicked = buttons[0].button("▶ Start", key="glider_start", type="primary")
+pause_clicked = buttons[1].button("⏸ Pause", key="glider_pause")
+step_clicked = buttons[2].button("⏭ Step", key="glider_step")
+reset_clicked = buttons[3].button("⟲ Reset", key="glider_reset")
+
+session = st.session_state.get(SESSION_KEY)
+if session is None or reset_clicked or session.config != config:
+    needs_samples = planner == "mcts-scenarios"
+    try:
+        depth = appcore.make_mission_planner(config).depth
+        forecast = mission_forecast(videos, video_index, model, forecasters[model], depth,
+                                    needs_samples)
+        session = appcore.GliderSession(config, video, forecast)
+    except ValueError as err:
+        st.error(f"The mission cannot start: {err}")
+        st.stop()
+    st.session_state[SESSION_KEY] = session
+    st.session_state.pop(COMPARE_KEY, None)
+if start_clicked and not session.done:
+    session.running = True
+if pause_clicked:
+    session.running = False
+if step_clicked and not session.running:
+    session.step()
+
+
+@st.fragment(run_every=TICK_SECONDS if session.running else None)
+def live_mission() -> None:
+    session = st.session_state[SESSION_KEY]
+    was_running = session.running
+    if session.running:
+        session.step()
+    view = session.view()
+    metrics = st.columns(4)
+    metrics[0].metric("Step", f"{view['step']} / {session.total_steps}", border=True)
+    metrics[1].metric("Frame", view["frame"], border=True)
+    metrics[2].metric("Score", view["score"], border=True,
+                      delta=int(view["running"][-1] - view["running"][-2])
+                      if len(view["running"]) > 1 else None)
+    share = view["score"] / view["perfect_score"] if view["perfect_score"] else float("nan")
+    metrics[3].metric("Perfect knowledge", view["perfect_score"], border=True,
+                      delta=f"{share:.0%} of it" if view["perfect_score"] else None,
+                      delta_color="off")
+    status = "running" if session.running else ("done" if session.done else "paused")
+    st.caption(f"Mission {status}: {session.config.planner} on {session.config.model}, "
+               f"start (y, x) = {tuple(int(v) for v in view['path'][0])}.")
+    st.plotly_chart(mission_figure(
+        view["field"], view["band_probability"], session.config.tmin, session.config.tmax,
+        view["path"], view["planned"], title=f"frame {view['frame']}"), key="glider_map")
+    st.plotly_chart(score_trace_figure(view["running"], view["perfect"]), key="glider_scores")
+    if was_running and not session.running:  # finished: stop ticking
+        st.rerun(scope="app")
+
+
+live_mission()
+
+if session.done:
+    st.subheader("Planners and models on this video")
+    st.caption("Whole missions from the same start, band and seed; bars are the score as a "
+               "share of perfect knowledge's (numbers on the bars: the scores).")
+    pick = st.columns(2)
+    planners = pick[0].multiselect(
+        "Planners", PLANNERS, key="compare_planners",
+        default=list(dict.fromkeys([planner, "greedy", "lawnmower", "random"])))
+    models = pick[1].multiselect("Models", model_names, default=[model], key="compare_models")
+    if st.button("Compare", key="glider_compare"):
+        if not planners or not models:
+            st.error("Pick at least one planner and one model.")
+        else:
+            depth = session.mission.planner.depth
+            forecasts = {m: mission_forecast(videos, video_index, m, forecasters[m], depth,
+                                             "mcts-scenarios" in planners) for m in models}
+            bar = st.progress(0.0, text="missions")
+            st.session_state[COMPARE_KEY] = appcore.compare_missions(
+                video, forecasts, planners, config, tuple(int(v) for v in session.mission.start),
+                progress=lambda done, total, msg: bar.progress(done / total, text=msg))
+            bar.empty()
+    table = st.session_state.get(COMPARE_KEY)
+    if table is not None:
+        st.plotly_chart(comparison_bars(
+            [f"{p} / {m}" for p, m in zip(table["planner"], table["model"], strict=True)],
+            table["score"].tolist(), table["perfect"].tolist()), key="glider_compare_chart")
+        st.dataframe(table, hide_index=True)

@@ -1,0 +1,89 @@
+"""Streamlit glue shared by the pages: cached data, models and forecasts, and the choice of
+data source kept in ``st.session_state``. Everything heavy is in ``oceanlab.appcore``.
+
+Not a page: app.py registers the pages with ``st.navigation``, so this file is never listed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import streamlit as st
+
+from oceanlab import appcore
+from oceanlab.registry import BundleError
+
+SOURCE_KEY = "source"
+
+
+def current_source() -> appcore.DataSource:
+    """The data source chosen on the home page (default: the embedded synthetic ocean)."""
+    return st.session_state.get(SOURCE_KEY, appcore.DataSource())
+
+
+def set_source(source: appcore.DataSource) -> None:
+    st.session_state[SOURCE_KEY] = source
+
+
+@st.cache_resource(show_spinner="Loading the ocean...", max_entries=3)
+def _ocean(path: str | None, tile: int, size: tuple):
+    # ``size`` (the reduced synthetic size) only keys the cache.
+    return appcore.load_ocean(appcore.DataSource(path, tile))
+
+
+def ocean(source: appcore.DataSource):
+    """The ocean Dataset of ``source`` (cached once per process); ValueError on bad input."""
+    return _ocean(source.path, source.tile, appcore.synthetic_size())
+
+
+@st.cache_resource(show_spinner=False, max_entries=3)
+def _test_videos(path: str | None, tile: int, size: tuple):
+    return appcore.test_videos(_ocean(path, tile, size))
+
+
+def test_videos(source: appcore.DataSource | None = None):
+    """The test VideoSet of the chosen source, or None after showing an st.error."""
+    source = source or current_source()
+    try:
+        return _test_videos(source.path, source.tile, appcore.synthetic_size())
+    except ValueError as err:
+        st.error(f"The data source cannot be used: {err}")
+        return None
+
+
+@st.cache_resource(show_spinner="Loading the models...", max_entries=2)
+def _models(path: str):
+    return appcore.load_models(path)
+
+
+def models():
+    """(manifest, {name: Forecaster}) of the bundle, or None after showing an st.error."""
+    path = appcore.bundle_path()
+    try:
+        return _models(str(path))
+    except (BundleError, ValueError, OSError) as err:
+        st.error(f"No models: {err}")
+        return None
+
+
+@st.cache_data(show_spinner=False, max_entries=512)
+def forecast_init(path: str | None, tile: int, size: tuple, bundle: str, video: int,
+                  model: str, init: int) -> tuple[np.ndarray, np.ndarray]:
+    """(mean, std), each (lead, y, x), of one model at one init of one test video."""
+    videos = _test_videos(path, tile, size)
+    forecaster = _models(bundle)[1][model]
+    return appcore.forecast_init(forecaster, videos[video], init)
+
+
+def forecasts_at(video: int, models: list[str], init: int
+                 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Cached one-init forecasts of several models (spinner while any is computed)."""
+    source = current_source()
+    key = (source.path, source.tile, appcore.synthetic_size(), str(appcore.bundle_path()))
+    with st.spinner(f"Forecasting from frame {init}..."):
+        return {name: forecast_init(*key, video, name, init) for name in models}
+
+
+def source_caption() -> None:
+    """One line in the sidebar saying which data and bundle the pages use."""
+    st.sidebar.caption(f"Data: {current_source().describe()}  \n"
+                       f"Bundle: `{appcore.bundle_path()}`")

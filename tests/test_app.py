@@ -1,0 +1,280 @@
+"""The Streamlit app, headless (``streamlit.testing.v1.AppTest``), on a tiny untrained bundle
+and the reduced synthetic ocean (``OCEANLAB_SYNTH_REGIONS=2``, ``OCEANLAB_SYNTH_FRAMES=800``)."""
+
+from __future__ import annotations
+
+import base64
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from streamlit.testing.v1 import AppTest
+
+ROOT = Path(__file__).resolve().parent.parent
+APP = str(ROOT / "app.py")
+SMALL_DATA_ENV = {"OCEANLAB_SYNTH_REGIONS": "2", "OCEANLAB_SYNTH_FRAMES": "800"}
+TIMEOUT = 60
+
+
+def make_tiny_bundle(path: Path, ocean) -> Path:
+    """A bundle of every model, built in seconds: an untrained 2-member ensemble with 4
+    filters, GP hyperparameters set by hand (not fitted), fitted baselines, and test results
+    from ``evaluate`` on one short video."""
+    import torch
+
+    from oceanlab import appcore
+    from oceanlab.data.videos import Normaliser, make_splits
+    from oceanlab.evaluate import evaluate, results_info, results_to_json
+    from oceanlab.forecast import Video
+    from oceanlab.models import baselines, ensemble, load_forecasters
+    from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet
+    from oceanlab.models.gp import GPParams
+    from oceanlab.registry import load_bundle, save_bundle, update_manifest
+
+    torch.manual_seed(0)
+    splits = make_splits(ocean, appcore.split_config(ocean.sizes["time"]))
+    normaliser = Normaliser.fit(splits["A"].frames())
+    members = ConvLSTMNet(ConvLSTMConfig(filters=(4,), members=2))
+    residual = ConvLSTMNet(ConvLSTMConfig(filters=(4,), members=1, delta=False))
+    gp_params = GPParams(signal_var=0.5, length_t=6.0, length_y=8.0, length_x=8.0,
+                         noise_var=0.005)
+    components = {
+        "ensemble": ensemble.to_component(members, residual, normaliser, np.ones(10)),
+        "gp": (gp_params.to_dict(), {}),
+        "baselines": baselines.fit_component(splits),
+    }
+    save_bundle(path, {"preset": "tiny-test", "normaliser": normaliser.to_dict(),
+                       "training_seconds": {"ensemble": 0.0}}, components)
+    forecasters = load_forecasters(load_bundle(path))
+    video = splits["test"][0]
+    short = Video(video.frames[:25], video.times[:25], video.mask, video.lat, video.lon,
+                  video.region, video.start)
+    results = evaluate(forecasters, [short], scale=normaliser.scale, split="test")
+    update_manifest(path, test_results=results_to_json(results),
+                    test_results_info=results_info(results))
+    return path
+
+
+@pytest.fixture(scope="session")
+def small_app_ocean():
+    """The reduced synthetic ocean the app loads under ``SMALL_DATA_ENV``."""
+    from oceanlab.data.synthetic import generate
+
+    return generate(regions=int(SMALL_DATA_ENV["OCEANLAB_SYNTH_REGIONS"]),
+                    n_frames=int(SMALL_DATA_ENV["OCEANLAB_SYNTH_FRAMES"]))
+
+
+@pytest.fixture(scope="session")
+def tiny_bundle(tmp_path_factory, small_app_ocean) -> Path:
+    return make_tiny_bundle(tmp_path_factory.mktemp("app") / "bundle", small_app_ocean)
+
+
+@pytest.fixture
+def app_env(tiny_bundle, tmp_path, monkeypatch) -> Path:
+    for name, value in SMALL_DATA_ENV.items():
+        monkeypatch.setenv(name, value)
+    monkeypatch.setenv("OCEANLAB_BUNDLE", str(tiny_bundle))
+    monkeypatch.setenv("OCEANLAB_CACHE", str(tmp_path / "cache"))
+    return tiny_bundle
+
+
+def run_page(page: str | None = None) -> AppTest:
+    at = AppTest.from_file(APP, default_timeout=TIMEOUT).run()
+    if page is not None:
+        at.switch_page(page).run()
+    assert not at.exception, [e.value for e in at.exception]
+    return at
+
+
+def chart(at: AppTest, key: str) -> dict:
+    """The plotly spec (decoded JSON) of the chart with ``key``."""
+    found = [c for c in at.get("plotly_chart") if c.key == key]
+    assert found, f"no chart {key!r}; charts: {[c.key for c in at.get('plotly_chart')]}"
+    return json.loads(found[0].proto.spec)
+
+
+def array(value) -> np.ndarray:
+    """A plotly data array: a list, or a typed array ``{"dtype", "bdata", "shape"}``."""
+    if isinstance(value, dict) and "bdata" in value:
+        flat = np.frombuffer(base64.b64decode(value["bdata"]), dtype=np.dtype(value["dtype"]))
+        shape = [int(n) for n in str(value.get("shape", len(flat))).split(",")]
+        return flat.reshape(shape)
+    return np.array(value, dtype=float)
+
+
+def errors(at: AppTest) -> list[str]:
+    return [e.value for e in at.error]
+
+
+# Home.
+
+def test_home_shows_the_source_and_the_bundle_metrics(app_env):
+    at = run_page()
+    assert any("synthetic" in s.value for s in at.success)
+    assert at.dataframe, "the recorded metrics table is missing"
+    spec = chart(at, "home_rmse")
+    assert {trace["name"] for trace in spec["data"]} >= {"ensemble", "gp", "persistence"}
+    assert not errors(at)
+
+
+def test_home_rejects_a_bad_upload_and_a_bad_path(app_env, tmp_path):
+    at = run_page()
+    at.radio(key="source_mode").set_value("Upload a NetCDF file").run()
+    at.get("file_uploader")[0].set_value(("broken.nc", b"not a netcdf file",
+                                          "application/x-netcdf"))
+    at.run()
+    assert not at.exception
+    assert any("broken.nc" in e for e in errors(at)), errors(at)
+    at.radio(key="source_mode").set_value("NetCDF file on this server").run()
+    at.text_input(key="source_path").set_value(str(tmp_path / "missing.nc")).run()
+    assert not at.exception
+    assert any("missing.nc" in e for e in errors(at)), errors(at)
+    # The other pages keep using the last good source.
+    assert any("synthetic" in i.value for i in at.info)
+
+
+def test_a_missing_bundle_is_an_error_on_every_page(app_env, monkeypatch, tmp_path):
+    monkeypatch.setenv("OCEANLAB_BUNDLE", str(tmp_path / "no-bundle"))
+    for page in (None, "pages/1_Forecast_explorer.py", "pages/2_Confidence_bounds.py",
+                 "pages/3_Glider_mission.py"):
+        at = run_page(page)
+        assert any("no-bundle" in e for e in errors(at)), (page, errors(at))
+
+
+# Forecast explorer.
+
+def test_explorer_animates_ten_leads_and_follows_the_init(app_env):
+    at = run_page("pages/1_Forecast_explorer.py")
+    spec = chart(at, "explorer_animation")
+    assert len(spec["frames"]) == 10
+    assert [s["label"] for s in spec["layout"]["sliders"][0]["steps"]] == [str(k) for k in
+                                                                            range(1, 11)]
+    labels = [b["label"] for b in spec["layout"]["updatemenus"][0]["buttons"]]
+    assert any("play" in b for b in labels) and any("pause" in b for b in labels)
+    names = [t["name"] for t in spec["data"]]
+    assert names == ["truth"] + [f"{m} {p}" for m in ("ensemble", "gp", "gp-iv")
+                                 for p in ("mean", "std", "coverage")]
+    coverage = array(spec["data"][names.index("gp coverage")]["z"])
+    assert set(np.unique(coverage[np.isfinite(coverage)])) <= {0.0, 1.0}
+    assert np.isnan(coverage).any(), "land should be NaN (drawn grey)"
+    truth_lead1 = array(spec["frames"][0]["data"][0]["z"])
+    truth_lead5 = array(spec["frames"][4]["data"][0]["z"])
+    assert not np.allclose(truth_lead1, truth_lead5, equal_nan=True)
+
+    init = at.slider(key="explorer_init").value
+    at.slider(key="explorer_init").set_value(init + 7).run()
+    assert not at.exception
+    moved = chart(at, "explorer_animation")
+    assert not np.allclose(array(moved["frames"][0]["data"][0]["z"]), truth_lead1,
+                           equal_nan=True)
+    assert not np.allclose(array(moved["data"][1]["z"]), array(spec["data"][1]["z"]),
+                           equal_nan=True)
+
+
+def test_explorer_models_and_cell(app_env, small_app_ocean):
+    from oceanlab import appcore
+
+    at = run_page("pages/1_Forecast_explorer.py")
+    at.multiselect(key="explorer_models").set_value(["persistence"]).run()
+    spec = chart(at, "explorer_animation")
+    assert [t["name"] for t in spec["data"]] == ["truth", "persistence mean",
+                                                 "persistence std", "persistence coverage"]
+    band = chart(at, "explorer_cell")
+    assert {"truth", "persistence mean", "observed"} <= {t["name"] for t in band["data"]}
+    table = at.dataframe[0].value
+    assert list(table.index) == list(range(1, 11))
+    assert {"persistence rmse", "persistence coverage"} <= set(table.columns)
+    # A land cell is an error, not a traceback.
+    land_y, land_x = np.argwhere(~appcore.test_videos(small_app_ocean)[0].mask)[0]
+    at.number_input(key="explorer_y").set_value(int(land_y))
+    at.number_input(key="explorer_x").set_value(int(land_x)).run()
+    assert not at.exception
+    assert any("is land" in e for e in errors(at)), errors(at)
+
+
+def test_explorer_with_no_model_is_an_error(app_env):
+    at = run_page("pages/1_Forecast_explorer.py")
+    at.multiselect(key="explorer_models").set_value([]).run()
+    assert not at.exception
+    assert any("at least one model" in e for e in errors(at))
+
+
+# Confidence bounds.
+
+def test_confidence_bounds_figures_and_recompute(app_env):
+    at = run_page("pages/2_Confidence_bounds.py")
+    for key in ("bounds_rmse", "bounds_cwc", "bounds_mpiw", "bounds_reliability"):
+        assert chart(at, key)["data"], key
+    assert any("Stored" in i.value for i in at.info)
+    at.number_input(key="bounds_videos").set_value(1)
+    at.multiselect(key="bounds_models").set_value(["persistence", "climatology"])
+    at.button(key="bounds_recompute").click().run()
+    assert not at.exception, [e.value for e in at.exception]
+    assert any("Recomputed on 1" in i.value for i in at.info)
+    spec = chart(at, "bounds_rmse")
+    assert {t["name"] for t in spec["data"]} == {"persistence", "climatology"}
+
+
+# Glider mission.
+
+def test_glider_rejects_an_empty_band(app_env):
+    at = run_page("pages/3_Glider_mission.py")
+    at.number_input(key="glider_tmin").set_value(18.0)
+    at.number_input(key="glider_tmax").set_value(17.0).run()
+    assert not at.exception
+    assert any("above Tmax" in e for e in errors(at)), errors(at)
+
+
+def metric(at: AppTest, label: str) -> str:
+    return next(m.value for m in at.metric if m.label == label)
+
+
+def test_glider_steps_advance_the_path_and_the_score(app_env):
+    at = run_page("pages/3_Glider_mission.py")
+    at.selectbox(key="glider_model").set_value("persistence")
+    at.selectbox(key="glider_planner").set_value("greedy")
+    at.radio(key="glider_start_mode").set_value("chosen").run()
+    session = at.session_state["glider"]
+    y, x = session.mission.start
+    here = float(session.video.frames[session.mission.now][y, x])  # a band around the start
+    at.number_input(key="glider_tmin").set_value(round(here - 1.0, 2))
+    at.number_input(key="glider_tmax").set_value(round(here + 1.0, 2)).run()
+    assert not at.exception and not errors(at)
+    assert metric(at, "Step").startswith("0 /")
+    for _ in range(3):
+        at.button(key="glider_step").click().run()
+    assert not at.exception
+    assert metric(at, "Step").startswith("3 /")
+    assert int(metric(at, "Score")) > 0
+    spec = chart(at, "glider_map")
+    path = next(t for t in spec["data"] if t["name"] == "path")
+    assert len(array(path["x"])) == 4
+    assert any(t["name"] == "planned" for t in spec["data"])
+    # Start runs one step per tick; pause stops it; reset goes back to step 0.
+    at.button(key="glider_start").click().run()
+    assert at.session_state["glider"].running
+    assert metric(at, "Step").startswith("4 /")
+    at.button(key="glider_pause").click().run()
+    assert not at.session_state["glider"].running
+    at.button(key="glider_reset").click().run()
+    assert metric(at, "Step").startswith("0 /")
+
+
+def test_glider_end_compares_planners(app_env):
+    at = run_page("pages/3_Glider_mission.py")
+    at.selectbox(key="glider_model").set_value("persistence")
+    at.selectbox(key="glider_planner").set_value("greedy").run()
+    session = at.session_state["glider"]
+    while not session.done:
+        session.step()
+    at.run()
+    assert not at.exception
+    at.multiselect(key="compare_planners").set_value(["greedy", "random"])
+    at.button(key="glider_compare").click().run()
+    assert not at.exception, [e.value for e in at.exception]
+    bars = chart(at, "glider_compare_chart")
+    assert list(bars["data"][0]["x"]) == ["greedy / persistence", "random / (no forecast)"]
+    table = at.dataframe[0].value
+    live = table[(table["planner"] == "greedy")]["score"].iloc[0]
+    assert live == session.score  # the same mission, replayed whole

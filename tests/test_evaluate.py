@@ -1,0 +1,261 @@
+"""The evaluation protocol on a tiny hand-made ocean with hand-made forecasters."""
+
+import json
+from dataclasses import asdict
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from oceanlab import metrics
+from oceanlab.cli import main
+from oceanlab.data.videos import SplitConfig, make_splits
+from oceanlab.evaluate import (
+    RESULT_METRICS,
+    evaluate,
+    load_results,
+    results_info,
+    results_to_json,
+    save_results,
+    truth_cube,
+)
+from oceanlab.forecast import Forecast, valid_inits
+from oceanlab.registry import load_bundle, save_bundle
+
+SPLIT = SplitConfig(length=30, overlap=10, blocks=4, pattern=("A", "B", "val", "test"))
+
+
+def tiny_ocean(n_regions=2, n_time=160, size=12, seed=0) -> xr.Dataset:
+    """Warm blobs drifting across a 12x12 grid, a land corner, a little noise."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n_time)[:, None, None]
+    y, x = np.mgrid[0:size, 0:size]
+    sst, mask = [], []
+    for r in range(n_regions):
+        cy, cx = (3 + 0.1 * t + r) % size, (2 + 0.15 * t) % size
+        field = 15 + 2 * np.exp(-((y - cy) ** 2 + (x - cx) ** 2) / 8.0) + 0.01 * t / n_time
+        field = field + 0.05 * rng.normal(size=field.shape)
+        water = ~((y < 3) & (x > size - 4 + r))
+        sst.append(np.where(water, field, np.nan))
+        mask.append(water)
+    lat = 33 + 0.03 * np.broadcast_to(y, (n_regions, size, size))
+    lon = 240 + 0.03 * np.broadcast_to(x, (n_regions, size, size))
+    return xr.Dataset(
+        {"sst": (("region", "time", "y", "x"), np.array(sst, dtype=np.float32)),
+         "mask": (("region", "y", "x"), np.array(mask))},
+        coords={"region": [f"r{i}" for i in range(n_regions)],
+                "time": np.datetime64("2014-03-01T03") + np.arange(n_time) * np.timedelta64(6, "h"),
+                "lat": (("region", "y", "x"), lat), "lon": (("region", "y", "x"), lon)},
+    )
+
+
+class Perfect:
+    """Cheats: returns the true future with zero spread."""
+
+    name = "perfect"
+
+    def __init__(self):
+        self.calls = 0
+
+    def forecast(self, video, inits, leads=10):
+        self.calls += 1
+        mean = truth_cube(video, inits, leads)
+        return Forecast(mean, np.zeros_like(mean), inits, self.name)
+
+
+class Biased:
+    """The truth plus a constant bias, with a constant std."""
+
+    def __init__(self, bias, std, name="biased", identity=None):
+        self.name, self.bias, self.std, self.calls = name, bias, std, 0
+        if identity is not None:
+            self.identity = identity
+
+    def forecast(self, video, inits, leads=10):
+        self.calls += 1
+        mean = truth_cube(video, inits, leads) + np.float32(self.bias)
+        return Forecast(mean, np.full_like(mean, self.std), inits, self.name)
+
+
+class Persistence:
+    """The last observed frame, std 0.3: uses only frames 0..init."""
+
+    name = "persistence"
+
+    def forecast(self, video, inits, leads=10):
+        mean = np.repeat(video.frames[inits][:, None], leads, axis=1)
+        return Forecast(mean, np.full_like(mean, 0.3), inits, self.name)
+
+
+@pytest.fixture(scope="module")
+def splits():
+    return make_splits(tiny_ocean(), SPLIT)
+
+
+def test_perfect_and_biased(splits):
+    test = splits["test"]
+    ds = evaluate({"perfect": Perfect(), "biased": Biased(0.25, 0.1)}, test, scale=5.0)
+    assert list(ds["model"].values) == ["perfect", "biased"]
+    assert list(ds["lead"].values) == list(range(1, 11))
+    perfect, biased = ds.sel(model="perfect"), ds.sel(model="biased")
+    np.testing.assert_allclose(perfect["rmse"], 0)
+    np.testing.assert_allclose(perfect["picp"], 1)
+    np.testing.assert_allclose(perfect["coverage"], 1)
+    np.testing.assert_allclose(perfect["crps"], 0)
+    np.testing.assert_allclose(biased["rmse"], 0.25, rtol=1e-5)
+    np.testing.assert_allclose(biased["mae"], 0.25, rtol=1e-5)
+    np.testing.assert_allclose(biased["picp"], 0)  # bias 2.5 std: never inside
+    np.testing.assert_allclose(biased["mpiw"], 0.2, rtol=1e-5)
+    np.testing.assert_allclose(biased["nmpiw"], 0.04, rtol=1e-5)
+    np.testing.assert_allclose(biased["cwc"], 0.04 * (1 + np.exp(50 * 0.68)), rtol=1e-5)
+    n_inits = len(valid_inits(SPLIT.length))
+    assert ds.attrs["n_videos"] == len(test) == 2
+    assert ds.attrs["n_inits"] == n_inits * len(test)
+    assert int(ds["count"].sel(model="biased", lead=1)) == sum(
+        int(m.sum()) for m in test.masks()) * n_inits
+    assert int(ds["missing"].sum()) == 0
+
+
+def test_matches_metrics_module(splits):
+    """The sufficient statistics give exactly what oceanlab.metrics gives on the whole cube."""
+    videos = list(splits["val"])
+    model = Persistence()
+    ds = evaluate({"persistence": model}, videos, scale=4.0)
+    cubes = []
+    for video in videos:
+        inits = valid_inits(video.n_frames)
+        fc = model.forecast(video, inits)
+        cubes.append((truth_cube(video, inits, 10), fc.mean, fc.std))
+    dims = ("init", "lead", "y", "x")
+    truth, mean, std = (xr.DataArray(np.concatenate([c[i] for c in cubes]), dims=dims)
+                        for i in range(3))
+    row = ds.sel(model="persistence")
+    np.testing.assert_allclose(row["rmse"], metrics.rmse(truth, mean), rtol=1e-5)
+    np.testing.assert_allclose(row["mae"], metrics.mae(truth, mean), rtol=1e-5)
+    np.testing.assert_allclose(row["picp"], metrics.picp(truth, mean, std), rtol=1e-6)
+    np.testing.assert_allclose(row["crps"], metrics.crps_gaussian(truth, mean, std), rtol=1e-5)
+    np.testing.assert_allclose(row["mpiw"], metrics.mpiw(std.where(truth.notnull())), rtol=1e-5)
+    picp, nmpiw = metrics.picp(truth, mean, std), metrics.nmpiw(std.where(truth.notnull()), 4.0)
+    np.testing.assert_allclose(row["cwc"], metrics.cwc(picp, nmpiw), rtol=1e-5)
+    cover = metrics.coverage(truth, mean, std, levels=row["level"].values)
+    np.testing.assert_allclose(row["coverage"], cover.transpose("lead", "level"), rtol=1e-6)
+    assert (row["rmse"].values[-1] > row["rmse"].values[0])  # persistence degrades with lead
+
+
+def test_init_chunks_add_up(splits):
+    model = Biased(0.1, 0.05)
+    videos = splits["test"]
+    whole = evaluate({"persistence": Persistence()}, videos)
+    chunked = evaluate({"persistence": Persistence()}, videos, init_chunk=3)
+    xr.testing.assert_allclose(whole, chunked)
+    evaluate({"biased": model}, videos, init_chunk=3)
+    assert model.calls == len(videos) * 4  # 10 inits per video in chunks of 3
+
+
+def test_default_scale_is_truth_range(splits):
+    videos = splits["test"]
+    ds = evaluate({"biased": Biased(0.0, 0.5)}, videos)
+    truths = [truth_cube(v, valid_inits(v.n_frames), 10) for v in videos]
+    span = max(np.nanmax(t) for t in truths) - min(np.nanmin(t) for t in truths)
+    assert ds.attrs["scale"] == pytest.approx(span)
+    np.testing.assert_allclose(ds["nmpiw"], 1.0 / span, rtol=1e-5)
+
+
+def test_cache_hit_on_second_run(splits, tmp_path):
+    videos = splits["test"]
+    first, second = Biased(0.1, 0.2, identity="w1"), Biased(0.1, 0.2, identity="w1")
+    ds1 = evaluate({"biased": first}, videos, cache_dir=tmp_path)
+    ds2 = evaluate({"biased": second}, videos, cache_dir=tmp_path)
+    assert first.calls == len(videos) and second.calls == 0
+    xr.testing.assert_identical(ds1, ds2)
+    assert len(list(tmp_path.glob("*.npz"))) == len(videos)
+    retrained = Biased(0.3, 0.2, identity="w2")  # other weights: other key
+    ds3 = evaluate({"biased": retrained}, videos, cache_dir=tmp_path)
+    assert retrained.calls == len(videos)
+    np.testing.assert_allclose(ds3["rmse"], 0.3, rtol=1e-5)
+
+
+def test_no_cache_without_identity(splits, tmp_path):
+    model = Perfect()
+    evaluate({"perfect": model}, splits["test"], cache_dir=tmp_path)
+    evaluate({"perfect": model}, splits["test"], cache_dir=tmp_path)
+    assert model.calls == 2 * len(splits["test"])
+    assert not list(tmp_path.glob("*.npz"))
+
+
+def test_progress_and_errors(splits):
+    calls = []
+    evaluate({"a": Perfect(), "b": Perfect()}, splits["test"],
+             progress=lambda done, total, msg: calls.append((done, total)))
+    total = 2 * len(splits["test"])
+    assert calls[0] == (0, total) and calls[-1] == (total, total) and len(calls) == total + 1
+
+    class Wrong:
+        name = "wrong"
+
+        def forecast(self, video, inits, leads=10):
+            wrong_shape = np.zeros((len(inits), leads, 2, 2))
+            return Forecast(wrong_shape, wrong_shape, inits, self.name)
+
+    with pytest.raises(ValueError, match="wrong"):
+        evaluate({"wrong": Wrong()}, splits["test"])
+    with pytest.raises(ValueError, match="no forecasters"):
+        evaluate({}, splits["test"])
+
+
+def test_nan_forecast_is_counted_missing(splits):
+    class Holes(Biased):
+        def forecast(self, video, inits, leads=10):
+            fc = super().forecast(video, inits, leads)
+            fc.mean[:, :, 5, 5] = np.nan
+            return fc
+
+    ds = evaluate({"holes": Holes(0.2, 1.0)}, splits["test"])
+    n_inits = ds.attrs["n_inits"]
+    np.testing.assert_array_equal(ds["missing"].sel(model="holes"), n_inits)
+    np.testing.assert_allclose(ds["rmse"], 0.2, rtol=1e-5)
+
+
+def test_save_and_load_round_trip(splits, tmp_path):
+    ds = evaluate({"perfect": Perfect(), "biased": Biased(0.25, 0.1)}, splits["test"],
+                  split="test", data="tiny")
+    save_results(ds, tmp_path)
+    from_nc = load_results(tmp_path)
+    xr.testing.assert_allclose(from_nc, ds)
+    assert from_nc.attrs["split"] == "test"
+    plain = json.loads((tmp_path / "results.json").read_text())
+    assert set(plain) == {"perfect", "biased"}
+    assert set(RESULT_METRICS) <= set(plain["biased"]) and len(plain["biased"]["rmse"]) == 10
+    assert plain["perfect"]["coverage"]["0.68"] == [1.0] * 10
+    manifest = {"test_results": results_to_json(ds), "test_results_info": results_info(ds)}
+    from_manifest = load_results(json.loads(json.dumps(manifest)))
+    xr.testing.assert_allclose(from_manifest, ds[[*RESULT_METRICS, "coverage"]])
+    assert from_manifest.attrs["n_videos"] == 2
+    (tmp_path / "results.nc").unlink()
+    xr.testing.assert_allclose(load_results(tmp_path), ds[[*RESULT_METRICS, "coverage"]])
+    with pytest.raises(FileNotFoundError):
+        load_results(tmp_path / "nowhere")
+
+
+def test_cli_evaluate_stores_in_bundle(tmp_path, monkeypatch):
+    """``oceanlab evaluate`` end to end with hand-made forecasters standing in for a bundle's."""
+    import oceanlab.cli.evaluate as cli_evaluate
+    import oceanlab.models
+
+    manifest = {"normaliser": {"lo": 10.0, "hi": 20.0}, "split": {"config": asdict(SPLIT)}}
+    bundle_dir = save_bundle(tmp_path / "bundle", manifest, {})
+    monkeypatch.setattr(oceanlab.models, "load_forecasters",
+                        lambda bundle, names=None: {"biased": Biased(0.5, 1.0)})
+    monkeypatch.setattr(cli_evaluate, "_load_ocean", lambda data: (tiny_ocean(), "tiny"))
+    monkeypatch.setenv("OCEANLAB_CACHE", str(tmp_path / "cache"))
+    out = tmp_path / "results"
+    code = main(["evaluate", "--bundle", str(bundle_dir), "--out", str(out), "--videos", "1",
+                 "--store"])
+    assert code == 0
+    ds = load_results(out)
+    assert ds.attrs["n_videos"] == 1 and ds.attrs["data"] == "tiny"
+    np.testing.assert_allclose(ds["rmse"], 0.5, rtol=1e-5)
+    np.testing.assert_allclose(ds["nmpiw"], 0.2, rtol=1e-5)  # 2 * 1.0 / (20 - 10)
+    stored = load_bundle(bundle_dir).manifest
+    np.testing.assert_allclose(load_results(stored)["rmse"], ds["rmse"])
+    assert main(["evaluate", "--bundle", str(tmp_path / "none"), "--out", str(out)]) == 2

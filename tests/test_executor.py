@@ -1,0 +1,229 @@
+"""oceanlab.executor: same results in-process, on local processes and on Dask; resume; retries."""
+
+import argparse
+import os
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from oceanlab import executor
+from oceanlab.executor import Unit, UnitError, UnitValueError, run_units
+
+
+def seeded_work(seed: int, size: int = 64, calls_dir: str | None = None):
+    """Toy unit: seeded numpy work returning every kind of plain value."""
+    if calls_dir is not None:
+        Path(calls_dir, f"{seed}-{uuid.uuid4().hex}").touch()
+    values = np.random.default_rng(seed).normal(size=size)
+    return {
+        "mean": float(values.mean()),
+        "sorted": np.sort(values),
+        "counts": np.bincount((values > 0).astype(np.int64), minlength=2),
+        "first": np.float32(values[0]),
+        "extra": (seed, [None, "text", True]),
+    }
+
+
+def kill_worker_once(marker: str, seed: int):
+    """Toy unit that ends its process on the first try (and leaves a marker for the next)."""
+    if not os.path.exists(marker):
+        Path(marker).touch()
+        os._exit(1)
+    return seeded_work(seed)
+
+
+def kill_worker_once_others_stored(marker: str, store: str, others: int, seed: int):
+    """Toy unit that, on its first try, waits until ``others`` results are stored, then dies."""
+    if not os.path.exists(marker):
+        deadline = time.monotonic() + 20
+        while len(list(Path(store).glob("*.npz"))) < others and time.monotonic() < deadline:
+            time.sleep(0.02)
+    return kill_worker_once(marker, seed)
+
+
+def kill_worker_always():
+    os._exit(1)
+
+
+def return_a_set():
+    return {1, 2}
+
+
+def raise_bad_input(calls_dir: str):
+    Path(calls_dir, uuid.uuid4().hex).touch()
+    raise ValueError("bad input")
+
+
+def toy_units(seeds, calls_dir=None):
+    return [
+        Unit(f"seed-{seed}", seeded_work, {"seed": seed, "calls_dir": calls_dir}) for seed in seeds
+    ]
+
+
+def calls(calls_dir) -> list[str]:
+    return sorted(path.name.split("-")[0] for path in Path(calls_dir).iterdir())
+
+
+def assert_same_results(left: dict, right: dict):
+    assert list(left) == list(right)
+    for key in left:
+        a, b = left[key], right[key]
+        assert a["mean"] == b["mean"]
+        np.testing.assert_array_equal(a["sorted"], b["sorted"])
+        assert a["sorted"].dtype == b["sorted"].dtype
+        np.testing.assert_array_equal(a["counts"], b["counts"])
+        assert type(a["first"]) is type(b["first"]) is np.float32 and a["first"] == b["first"]
+        assert a["extra"] == b["extra"] and isinstance(b["extra"], tuple)
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    import dask
+
+    # No dask-level tolerance for dying workers, so run_units' own resubmission is exercised.
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        with distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
+        ) as local_cluster:
+            yield local_cluster
+
+
+@pytest.fixture(scope="module")
+def client(cluster):
+    from distributed import Client
+
+    with Client(cluster, set_as_default=False) as dask_client:
+        yield dask_client
+
+
+def test_same_results_in_process_local_pool_and_dask(client):
+    units = toy_units(range(5))
+    in_process = run_units(units)
+    assert list(in_process) == [unit.key for unit in units]
+    assert in_process["seed-0"]["mean"] != in_process["seed-1"]["mean"]
+    assert_same_results(in_process, run_units(units, workers=2))
+    assert_same_results(in_process, run_units(units, executor="dask", scheduler=client))
+
+
+def test_store_resumes_only_unfinished_units(tmp_path):
+    calls_dir = tmp_path / "calls"
+    calls_dir.mkdir()
+    units = toy_units(range(4), str(calls_dir))
+    first = run_units(units[:2], store=tmp_path / "store")
+    assert calls(calls_dir) == ["0", "1"]
+    assert sorted(p.name for p in (tmp_path / "store").iterdir()) == ["seed-0.npz", "seed-1.npz"]
+
+    seen = []
+    resumed = run_units(units, store=tmp_path / "store", progress=lambda *a: seen.append(a))
+    assert calls(calls_dir) == ["0", "1", "2", "3"]  # only the two unfinished units ran
+    assert [done for done, _, _ in seen] == [1, 2, 3, 4] and {t for _, t, _ in seen} == {4}
+    assert sorted(key for _, _, key in seen) == [unit.key for unit in units]
+    assert_same_results(first, {key: resumed[key] for key in first})
+    assert_same_results(run_units(toy_units(range(4))), resumed)
+    with np.load(tmp_path / "store" / "seed-3.npz", allow_pickle=False) as saved:
+        assert "meta" in saved.files  # plain npz: loads without pickle
+
+
+def test_store_refuses_results_of_other_work(tmp_path):
+    run_units(toy_units([7]), store=tmp_path)
+    changed = [Unit("seed-7", seeded_work, {"seed": 8})]
+    with pytest.raises(ValueError, match="seed-7.*other arguments"):
+        run_units(changed, store=tmp_path)
+
+
+def test_store_keys_are_escaped_and_results_must_be_plain(tmp_path):
+    odd_key = [Unit("video 3/run 1", seeded_work, {"seed": 3})]
+    assert run_units(odd_key, store=tmp_path)["video 3/run 1"]["extra"][0] == 3
+    assert (tmp_path / "video%203%2Frun%201.npz").exists()
+    assert run_units(odd_key, store=tmp_path)["video 3/run 1"]["extra"][0] == 3
+    with pytest.raises(TypeError, match="set-unit.*plain"):
+        run_units([Unit("set-unit", return_a_set)])
+
+
+def test_local_worker_death_is_retried_and_other_results_kept(tmp_path):
+    marker, store, calls_dir = tmp_path / "killed-once", tmp_path / "store", tmp_path / "calls"
+    calls_dir.mkdir()
+    killer = {"marker": str(marker), "store": str(store), "others": 3, "seed": 11}
+    units = [Unit("killer", kill_worker_once_others_stored, killer)]
+    units += toy_units(range(3), str(calls_dir))
+    results = run_units(units, workers=2, store=store)
+    assert marker.exists()
+    assert calls(calls_dir) == ["0", "1", "2"]  # finished before the crash: kept, not rerun
+    expected = run_units([Unit("killer", seeded_work, {"seed": 11})] + toy_units(range(3)))
+    assert_same_results(expected, results)
+    assert len(list(store.glob("*.npz"))) == 4
+
+
+def test_local_unit_that_always_kills_its_worker_fails_with_its_key():
+    units = [Unit("always-dies", kill_worker_always)] + toy_units([2])
+    with pytest.raises(UnitError, match="'always-dies' killed its worker process 2 times"):
+        run_units(units, workers=2, retries=1)
+
+
+def test_dask_worker_death_is_resubmitted(client, tmp_path):
+    marker = tmp_path / "killed-once"
+    units = [Unit("killer", kill_worker_once, {"marker": str(marker), "seed": 11})]
+    units += toy_units(range(2))
+    results = run_units(units, executor="dask", scheduler=client, retries=2)
+    assert marker.exists()
+    expected = run_units([Unit("killer", seeded_work, {"seed": 11})] + toy_units(range(2)))
+    assert_same_results(expected, results)
+
+
+@pytest.mark.parametrize("where", ["in-process", "local", "dask"])
+def test_unit_exception_surfaces_with_its_key_after_retries(where, tmp_path, request):
+    options = {"in-process": {}, "local": {"workers": 2}}.get(where)
+    if options is None:
+        options = {"executor": "dask", "scheduler": request.getfixturevalue("client")}
+    units = toy_units([1]) + [Unit("bad-unit", raise_bad_input, {"calls_dir": str(tmp_path)})]
+    with pytest.raises(UnitValueError, match=r"unit 'bad-unit' failed after 2 tries.*bad input"):
+        run_units(units, retries=1, **options)
+    assert len(list(tmp_path.iterdir())) == 2  # one try + one retry, then it gave up
+
+
+def test_progress_bar_draws_on_stderr(capsys):
+    bar = executor.ProgressBar("toy units")
+    run_units(toy_units(range(3)), progress=bar)
+    err = capsys.readouterr().err
+    assert "toy units" in err and "3/3" in err and bar.bar is None
+
+
+def test_unit_rejects_lambdas_and_duplicate_keys():
+    with pytest.raises(ValueError, match="module-level"):
+        Unit("lambda", lambda: 1)
+    with pytest.raises(ValueError, match="unique"):
+        run_units(toy_units([1, 1]))
+
+
+def parse(argv):
+    parser = argparse.ArgumentParser()
+    executor.add_executor_args(parser)
+    return executor.executor_from_args(parser.parse_args(argv))
+
+
+def test_executor_args(cluster, monkeypatch):
+    assert parse([]) == {"executor": "local", "workers": 1}
+    assert parse(["--workers", "3"]) == {"executor": "local", "workers": 3}
+    with pytest.raises(ValueError, match="--workers"):
+        parse(["--workers", "0"])
+    with pytest.raises(ValueError, match="--scheduler"):
+        parse(["--executor", "dask"])
+    with pytest.raises(ValueError, match="--executor dask"):
+        parse(["--scheduler", cluster.scheduler_address])
+    options = parse(["--executor", "dask", "--scheduler", cluster.scheduler_address])
+    assert options["scheduler"] == cluster.scheduler_address
+    monkeypatch.setattr(executor, "SCHEDULER_TIMEOUT_S", 1.0)
+    start = time.monotonic()
+    with pytest.raises(ValueError, match="cannot reach"):
+        parse(["--executor", "dask", "--scheduler", "tcp://127.0.0.1:9"])
+    assert time.monotonic() - start < 10
+
+
+def test_dask_unit_that_always_kills_its_worker_fails_with_its_key(client):
+    units = [Unit("always-dies", kill_worker_always)]
+    with pytest.raises(UnitError, match="'always-dies' killed its dask worker on 2 submissions"):
+        run_units(units, executor="dask", scheduler=client, retries=1)
