@@ -101,12 +101,13 @@ def bundle_section() -> None:
     st.plotly_chart(rmse_per_lead(results), key="home_rmse")
 
 
-st.set_page_config(page_title="oceanlab", page_icon="🌊", layout="wide")
+# No page or page_icon icons: the browser would fetch them (as the favicon) from the internet.
+st.set_page_config(page_title="oceanlab", layout="wide")
 navigation = st.navigation([
-    st.Page(home, title="Home", icon="🌊", default=True),
-    st.Page("pages/1_Forecast_explorer.py", title="Forecast explorer", icon="🗺️"),
-    st.Page("pages/2_Confidence_bounds.py", title="Confidence bounds", icon="📈"),
-    st.Page("pages/3_Glider_mission.py", title="Glider mission", icon="🛟"),
+    st.Page(home, title="Home", default=True),
+    st.Page("pages/1_Forecast_explorer.py", title="Forecast explorer"),
+    st.Page("pages/2_Confidence_bounds.py", title="Confidence bounds"),
+    st.Page("pages/3_Glider_mission.py", title="Glider mission"),
 ])
 navigation.run()
 common.source_caption()

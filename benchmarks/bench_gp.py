@@ -14,22 +14,19 @@ Measured in one run on the full synthetic set (``load_synthetic``):
 
 from __future__ import annotations
 
-import os
+import argparse
+import json
+import time
 
-os.environ.setdefault("OMP_NUM_THREADS", "2")  # before numpy loads its BLAS
+import numpy as np
+from sklearn.gaussian_process import GaussianProcessRegressor
+from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+from threadpoolctl import threadpool_limits
 
-import argparse  # noqa: E402
-import json  # noqa: E402
-import time  # noqa: E402
-
-import numpy as np  # noqa: E402
-from sklearn.gaussian_process import GaussianProcessRegressor  # noqa: E402
-from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel  # noqa: E402
-
-from oceanlab.data.synthetic import load_synthetic  # noqa: E402
-from oceanlab.data.videos import make_splits  # noqa: E402
-from oceanlab.forecast import Video, valid_inits  # noqa: E402
-from oceanlab.models import baselines, gp  # noqa: E402
+from oceanlab.data.synthetic import load_synthetic
+from oceanlab.data.videos import make_splits
+from oceanlab.forecast import Video, valid_inits
+from oceanlab.models import baselines, gp
 
 LEADS = 10
 
@@ -94,7 +91,14 @@ def main() -> None:
                         help="test videos scored (spread over the regions; 40 = all)")
     parser.add_argument("--fit-inits", type=int, default=200, help="inits of B in the fit")
     parser.add_argument("--repeats", type=int, default=5, help="repeats of the timed calls")
+    parser.add_argument("--threads", type=int, default=1,
+                        help="BLAS threads for everything timed (ours and scikit-learn alike)")
     args = parser.parse_args()
+    with threadpool_limits(args.threads):
+        print(json.dumps(run(args), indent=1))
+
+
+def run(args: argparse.Namespace) -> dict:
 
     load_s, ocean = seconds(load_synthetic)
     splits = make_splits(ocean)
@@ -142,7 +146,7 @@ def main() -> None:
     report = {
         "command": "benchmarks/bench_gp.py " + " ".join(
             f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items()),
-        "threads": os.environ.get("OMP_NUM_THREADS"),
+        "threads": args.threads,
         "load_synthetic_s": round(load_s, 2),
         "gp_fit": {"seconds": round(fit_s, 2), "n_inits": args.fit_inits,
                    "params": params.to_dict(),
@@ -171,7 +175,7 @@ def main() -> None:
                                                              for i in chosen}),
                   **per_lead_scores(forecasts, truths)},
     }
-    print(json.dumps(report, indent=1))
+    return report
 
 
 if __name__ == "__main__":

@@ -6,8 +6,13 @@
   bound, and full enumeration), with the numba first-call (compile or cache load) cost apart;
 - MCTS expected return as a share of the exhaustive optimum over many random problems built
   from realistic rewards (band probabilities of persistence forecasts of the synthetic test
-  split; problems whose optimum is 0 are left out and counted);
-- the wall time and scores of a mission benchmark on ``--videos`` test videos.
+  split; problems whose optimum is below ``MIN_OPTIMUM``, no band within reach, are left out
+  and counted);
+- the wall time and scores of a mission benchmark on ``--videos`` test videos;
+- scenario MCTS (whole member trajectories + residual noise) vs the marginal reward, paired
+  on the same starts, on a forecast with members: the bundle's first model with samples, or
+  (no bundle) a lagged-persistence ensemble (member j = frame ``init - j`` held for every
+  lead; std = the persistence spread).
 
 Usage: python benchmarks/bench_planning.py [--videos 2] [--runs 2] [--problems 200]
        [--bundle DIR] [--models ...]   (default forecasts: persistence, no bundle needed)
@@ -19,10 +24,14 @@ import argparse
 import json
 import math
 import os
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
 
+from oceanlab.forecast import Forecast
 from oceanlab.planning import ExhaustivePlanner, MCTSPlanner, band_probability, run_benchmark
 from oceanlab.planning.mission import benchmark_summary
 from oceanlab.planning.world import MOVES, random_water_start
@@ -138,9 +147,20 @@ def _forecasts(videos, val, bundle: str | None, models: list[str] | None):
     return {name: [f.forecast(v, inits) for v in videos] for name, f in forecasters.items()}
 
 
+def _lagged_ensemble(forecast: Forecast, video, members: int = 8) -> Forecast:
+    """Persistence with members: member j persists frame ``init - j``; same mean and std."""
+    lagged = np.stack([video.frames[forecast.inits - j] for j in range(members)], axis=1)
+    samples = np.repeat(lagged[:, :, None], forecast.leads, axis=2)
+    return Forecast(forecast.mean, forecast.std, forecast.inits, "persistence-lagged",
+                    samples=samples)
+
+
+MIN_OPTIMUM = 0.1  # a tenth of one sure in-band cell
+
+
 def _problems(videos, forecast, n: int, rng):
-    """Random (reward, water, start, visited) from realistic band probabilities; only
-    problems whose optimum is positive are kept (the rest are counted)."""
+    """Random (reward, water, start, visited, optimum) from realistic band probabilities;
+    only problems whose optimum is at least ``MIN_OPTIMUM`` are kept (the rest are counted)."""
     exhaustive = ExhaustivePlanner()
     out, skipped = [], 0
     while len(out) < n:
@@ -152,11 +172,32 @@ def _problems(videos, forecast, n: int, rng):
         visited = np.zeros_like(video.mask)
         visited[start] = True
         best = exhaustive.plan(reward, video.mask, start, visited)
-        if best.expected_return <= 0:
+        if best.expected_return < MIN_OPTIMUM:
             skipped += 1
             continue
         out.append((reward, video.mask, start, visited, best.expected_return))
     return out, skipped
+
+
+_COLD = """
+import time, numpy as np
+from oceanlab.planning import ExhaustivePlanner, MCTSPlanner
+toy = np.random.default_rng(0).random((10, 12, 12)).astype(np.float32)
+water, visited = np.ones((12, 12), bool), np.zeros((12, 12), bool)
+t = time.perf_counter()
+for planner in (MCTSPlanner(), ExhaustivePlanner()):
+    planner.plan(toy, water, (6, 6), visited, np.random.default_rng(0))
+print(time.perf_counter() - t)
+"""
+
+
+def _cold_compile_s() -> float:
+    """First-call cost with an empty numba cache (a fresh process, its own cache folder)."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        done = subprocess.run([sys.executable, "-c", _COLD], env=env, check=True,
+                              capture_output=True, text=True)
+    return float(done.stdout.strip().splitlines()[-1])
 
 
 def _timed(fn, repeats: int) -> float:
@@ -174,6 +215,8 @@ def main(argv=None) -> dict:
     parser.add_argument("--bundle", default=None)
     parser.add_argument("--models", nargs="*", default=None)
     parser.add_argument("--planners", nargs="*", default=["mcts", "greedy", "lawnmower"])
+    parser.add_argument("--scenario-runs", type=int, default=3,
+                        help="runs per video of the scenarios-vs-marginal comparison")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     os.environ.setdefault("OCEANLAB_CACHE", "/tmp/oceanlab-cache")
@@ -187,7 +230,8 @@ def main(argv=None) -> dict:
     water, visited = np.ones((12, 12), bool), np.zeros((12, 12), bool)
     for planner in (mcts, exhaustive, full):
         planner.plan(toy, water, (6, 6), visited, rng)
-    out["first_call_s"] = round(time.perf_counter() - t0, 3)
+    out["first_call_s"] = round(time.perf_counter() - t0, 3)  # numba cache load (or compile)
+    out["first_call_cold_compile_s"] = round(_cold_compile_s(), 2)
 
     videos, val = _test_videos(max(args.videos, 2))
     forecasts = _forecasts(videos, val, args.bundle, args.models)
@@ -223,7 +267,8 @@ def main(argv=None) -> dict:
     out["exhaustive_latency_ms_p95"] = round(1e3 * float(np.percentile(lat_exh, 95)), 3)
     out["exhaustive_full_enumeration_ms_median"] = round(1e3 * float(np.median(lat_full)), 2)
     out["problems"] = len(problems)
-    out["problems_with_zero_optimum_skipped"] = skipped
+    out["problems_below_min_optimum_skipped"] = skipped
+    out["min_optimum"] = MIN_OPTIMUM
     out["mcts_share_of_optimum_mean"] = round(float(np.mean(shares)), 4)
     out["mcts_share_of_optimum_min"] = round(float(np.min(shares)), 4)
     out["mcts_share_at_optimum"] = round(float(np.mean(np.isclose(shares, 1.0))), 3)
@@ -235,6 +280,30 @@ def main(argv=None) -> dict:
         "videos": args.videos, "runs": args.runs, "models": list(forecasts),
         "planners": args.planners, "wall_s": round(time.perf_counter() - t, 2),
         "summary": benchmark_summary(ds)["summary"]}
+
+    with_samples = [m for m, fcs in forecasts.items() if fcs[0].samples is not None]
+    if with_samples:
+        ensemble = {with_samples[0]: forecasts[with_samples[0]][:args.videos]}
+    else:
+        ensemble = {"persistence-lagged": [_lagged_ensemble(fc, v) for fc, v in
+                                           zip(forecasts[model], videos, strict=False)]}
+    t = time.perf_counter()
+    ds = run_benchmark(videos[:args.videos], ensemble, planners=["mcts", "mcts-scenarios"],
+                       runs=args.scenario_runs, seed=args.seed + 1)
+    name = next(iter(ensemble))
+    row = ds.sel(model=name)
+    diff = (row["score"].sel(planner="mcts-scenarios") - row["score"].sel(planner="mcts"))
+    out["scenarios_vs_marginal"] = {
+        "model": name, "videos": args.videos, "runs": args.scenario_runs,
+        "wall_s": round(time.perf_counter() - t, 2),
+        "score_mean": {p: float(row["score"].sel(planner=p).mean()) for p in row["planner"].values},
+        "ratio_exh_mean": {p: float(row["ratio_exh_mean"].sel(planner=p))
+                           for p in row["planner"].values},
+        "paired_score_diff_mean": float(diff.mean()),
+        "paired_score_diff_sem": float(diff.std(ddof=1) / np.sqrt(diff.size)),
+        "scenarios_better_missions": int((diff > 0).sum()),
+        "marginal_better_missions": int((diff < 0).sum()),
+    }
     print(json.dumps(out, indent=2))
     return out
 

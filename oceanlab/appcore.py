@@ -344,6 +344,33 @@ def _perfect_planner(planner, config: GliderConfig):
     return ExhaustivePlanner(depth=planner.depth)
 
 
+def mission_start(config: GliderConfig, video: Video) -> tuple[int, int]:
+    """The start cell: the chosen one (ValueError on land), or a random water cell at least
+    5 cells from every edge drawn from the seed (apart from the mission's own random
+    numbers, so a replay from the same start and seed is the same mission)."""
+    from oceanlab.planning.world import random_water_start
+
+    if config.start is None:
+        return random_water_start(video.mask, np.random.default_rng(config.seed))
+    y, x = check_cell(video, *config.start)
+    if not video.mask[y, x]:
+        raise ValueError(f"the start cell (y={y}, x={x}) is land; pick a water cell")
+    return y, x
+
+
+def preview_view(config: GliderConfig, video: Video) -> dict:
+    """What the page draws before the mission's forecast exists (same keys as
+    ``GliderSession.view``; no band probability, no plan, no score yet)."""
+    depth = make_mission_planner(config).depth
+    first, end = mission_span(video, depth)
+    start = mission_start(config, video)
+    return {"field": video.frames[first], "band_probability": None,
+            "path": np.array([start], dtype=np.int64), "planned": np.empty((0, 2), np.int64),
+            "running": np.zeros(0, np.int64), "perfect": np.zeros(0, np.int64),
+            "frame": first, "step": 0, "total_steps": end - first, "score": 0,
+            "perfect_score": 0}
+
+
 class GliderSession:
     """A live mission and, in lockstep, the same mission with perfect knowledge of the future.
 
@@ -353,7 +380,6 @@ class GliderSession:
     def __init__(self, config: GliderConfig, video: Video, forecast: Forecast):
         from oceanlab.planning import Mission, perfect_forecast
         from oceanlab.planning.reward import check_band
-        from oceanlab.planning.world import random_water_start
 
         check_band(config.tmin, config.tmax)
         self.config = config
@@ -362,12 +388,8 @@ class GliderSession:
         first, end = mission_span(video, planner.depth)
         options = {"tmin": config.tmin, "tmax": config.tmax, "first": first, "end": end,
                    "seed": config.seed}
-        start = config.start
-        if start is None:  # drawn apart from the mission's rng, so a replay from it matches
-            start = random_water_start(video.mask, np.random.default_rng(config.seed))
-        elif not video.mask[start]:
-            raise ValueError(f"the start cell {start} is land; pick a water cell")
-        self.mission = Mission(video, forecast, planner, start, **options)
+        self.mission = Mission(video, forecast, planner, mission_start(config, video),
+                               **options)
         truth = perfect_forecast(video, np.arange(first, end), planner.depth)
         self.perfect = Mission(video, truth, _perfect_planner(planner, config),
                                self.mission.start, **options)
@@ -407,7 +429,8 @@ class GliderSession:
     def view(self) -> dict:
         """field (y, x) true degC at the current frame; band_probability (y, x) of the latest
         forecast's lead 1; path (n, 2) cells so far; planned (m, 2) the rest of the latest
-        plan; running / perfect (steps,) running scores; frame, step, score, perfect_score."""
+        plan; running / perfect (steps,) running scores; frame, step, total_steps, score,
+        perfect_score."""
         if self.last is not None:
             prob = self.last.band_probability[0]
             planned = self.last.plan.path[2:]
@@ -418,7 +441,8 @@ class GliderSession:
         return {"field": self.video.frames[self.mission.now], "band_probability": prob,
                 "path": record.positions, "planned": planned,
                 "running": record.running_score, "perfect": perfect.running_score,
-                "frame": self.mission.now, "step": self.steps, "score": self.score,
+                "frame": self.mission.now, "step": self.steps,
+                "total_steps": self.total_steps, "score": self.score,
                 "perfect_score": self.perfect_score}
 
 

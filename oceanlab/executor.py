@@ -19,12 +19,14 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import hashlib
 import inspect
 import json
 import multiprocessing
 import os
 import pickle
+import signal
 import sys
 import uuid
 from collections import Counter
@@ -190,7 +192,7 @@ def _remember_started_queue(queue) -> None:
 
 def _call_in_worker(unit: Unit) -> Any:
     """Run a unit in a pool worker, first telling the parent (synchronously) it started."""
-    _started_queue.put(unit.key)
+    _started_queue.put((unit.key, os.getpid()))
     return unit.run()
 
 
@@ -206,11 +208,12 @@ def _run_process_pool(units: list[Unit], workers: int, retries: int, finish) -> 
     waiting, suspects = list(units), []
     while waiting or suspects:
         batch, width = (suspects, 1) if suspects else (waiting, workers)
-        unfinished, running = _pool_round(batch, width, context, tries, retries, finish)
-        if not running and unfinished:
+        unfinished, running, started = _pool_round(batch, width, context, tries, retries, finish)
+        if unfinished and not started:
             raise RuntimeError(
-                "the local worker pool broke before any unit started (a worker could not "
-                "import or unpickle the units?)"
+                "the local worker pool broke before any unit started: could a worker not "
+                "import the units' functions, or does a script call run_units outside "
+                "`if __name__ == '__main__':`?"
             )
         if len(running) == 1:
             (unit,) = running
@@ -236,8 +239,9 @@ def _worker_context():
     return context
 
 
-def _pool_round(batch, width, context, tries, retries, finish) -> tuple[list[Unit], list[Unit]]:
-    """Run ``batch`` on one pool; return (units left unfinished, those running at a break)."""
+def _pool_round(batch, width, context, tries, retries, finish):
+    """Run ``batch`` on one pool; return (units left unfinished, those running at a break,
+    whether any unit started)."""
     started_queue = context.SimpleQueue()
     starts: Counter[str] = Counter()
     ends: Counter[str] = Counter()
@@ -247,13 +251,20 @@ def _pool_round(batch, width, context, tries, retries, finish) -> tuple[list[Uni
         initializer=_remember_started_queue,
         initargs=(started_queue,),
     )
+    worker_pids: set[int] = set()
+
+    def read_starts() -> None:
+        while not started_queue.empty():
+            key, pid = started_queue.get()
+            starts[key] += 1
+            worker_pids.add(pid)
+
     pending: dict[Future, Unit] = {pool.submit(_call_in_worker, unit): unit for unit in batch}
     failure: BaseException | None = None
     try:
         while pending and failure is None:
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
-            while not started_queue.empty():
-                starts[started_queue.get()] += 1
+            read_starts()
             if any(isinstance(fut.exception(), BrokenProcessPool) for fut in done):
                 break
             for fut in done:
@@ -263,12 +274,20 @@ def _pool_round(batch, width, context, tries, retries, finish) -> tuple[list[Uni
                 if err is None:
                     finish(unit, fut.result())
                     continue
+                if isinstance(err, KeyboardInterrupt):
+                    raise KeyboardInterrupt from err
                 tries[unit.key] += 1
                 if tries[unit.key] > retries:
                     failure = _unit_failed(unit.key, err, tries[unit.key])
                     failure.__cause__ = err
                     break
                 pending[pool.submit(_call_in_worker, unit)] = unit
+    except BaseException:  # Ctrl-C, or an error in finish/progress: stop the workers now
+        read_starts()
+        for pid in worker_pids:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGTERM)
+        raise
     finally:
         # On a failed unit, units already running finish and are kept; the rest are cancelled.
         pool.shutdown(wait=True, cancel_futures=True)
@@ -278,12 +297,11 @@ def _pool_round(batch, width, context, tries, retries, finish) -> tuple[list[Uni
             del pending[fut]
     if failure is not None:
         raise failure
-    while not started_queue.empty():
-        starts[started_queue.get()] += 1
+    read_starts()
     started_queue.close()
     unfinished = list(pending.values())
     running = [unit for unit in unfinished if starts[unit.key] > ends[unit.key]]
-    return unfinished, running
+    return unfinished, running, bool(starts)
 
 
 def _run_dask(units: list[Unit], scheduler: Any, retries: int, finish) -> None:
@@ -346,10 +364,12 @@ def check_scheduler(address: str) -> None:
     ``SCHEDULER_TIMEOUT_S`` seconds (for CLIs: it runs its own asyncio event loop)."""
     try:
         identity = asyncio.run(_scheduler_identity(address, SCHEDULER_TIMEOUT_S))
-    except ValueError as err:
-        raise ValueError(f"bad dask scheduler address {address!r}: {err}") from err
     except (OSError, TimeoutError) as err:
         raise ValueError(f"cannot reach the dask scheduler at {address!r}: {err}") from err
+    except Exception as err:  # a bad address, or something else listening there
+        raise ValueError(
+            f"{address!r} is not a dask scheduler address ({type(err).__name__}: {err})"
+        ) from err
     if not isinstance(identity, dict) or identity.get("type") != "Scheduler":
         raise ValueError(f"{address!r} answered, but not as a dask scheduler")
 
@@ -367,7 +387,7 @@ async def _scheduler_identity(address: str, timeout: float):
 
 def _unit_failed(key: str, err: BaseException, tries: int) -> UnitError:
     error_type = UnitValueError if isinstance(err, ValueError) else UnitError
-    plural = "try" if tries == 1 else f"{tries} tries"
+    plural = "1 try" if tries == 1 else f"{tries} tries"
     return error_type(key, f"failed after {plural}: {type(err).__name__}: {err}")
 
 

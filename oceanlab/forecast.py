@@ -59,8 +59,8 @@ class Video:
         return xr.DataArray(
             self.frames,
             dims=("time", "y", "x"),
-            coords={"time": self.times, "lat": (("y", "x"), self.lat),
-                    "lon": (("y", "x"), self.lon)},
+            coords={"time": self.times,
+                    "lat": (("y", "x"), self.lat), "lon": (("y", "x"), self.lon)},
             name="sst",
             attrs={"units": "degC", "standard_name": "sea_surface_temperature",
                    "region": self.region},
@@ -68,7 +68,7 @@ class Video:
 
 
 def valid_inits(n_frames: int, leads: int = DEFAULT_LEADS, first: int = 10) -> np.ndarray:
-    """Every init ``t >= first`` whose ``leads`` future frames lie inside a video of ``n_frames``."""
+    """Every init ``t >= first`` whose ``leads`` future frames lie inside ``n_frames`` frames."""
     last = n_frames - 1 - leads
     if last < first:
         raise ValueError(
@@ -118,7 +118,8 @@ class Forecast:
         """The forecast for one init (an init index of the video, not a position)."""
         pos = np.flatnonzero(self.inits == init)
         if pos.size == 0:
-            raise KeyError(f"init {init} is not in this forecast (inits {self.inits[0]}..{self.inits[-1]})")
+            raise KeyError(f"init {init} is not in this forecast "
+                           f"(inits {self.inits[0]}..{self.inits[-1]})")
         sel = slice(pos[0], pos[0] + 1)
         return Forecast(
             self.mean[sel], self.std[sel], self.inits[sel], self.model,

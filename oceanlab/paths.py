@@ -8,7 +8,8 @@ DEFAULT_BUNDLE = ASSETS / "bundle-cpu"
 
 
 def cache_dir() -> Path:
-    """The cache folder: ``$OCEANLAB_CACHE``, else ``$XDG_CACHE_HOME/oceanlab``, else ``~/.cache/oceanlab``."""
+    """The cache folder: ``$OCEANLAB_CACHE``, else ``$XDG_CACHE_HOME/oceanlab``,
+    else ``~/.cache/oceanlab``."""
     root = os.environ.get("OCEANLAB_CACHE")
     if root:
         path = Path(root)

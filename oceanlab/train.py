@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as dt
+import hashlib
 import json
 import math
 import sys
@@ -34,7 +35,13 @@ from tqdm import tqdm
 
 from oceanlab.data.videos import Normaliser, SplitConfig, VideoSet, make_splits
 from oceanlab.forecast import valid_inits
-from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, masked_mse, stack_inputs
+from oceanlab.models.convlstm import (
+    ConvLSTMConfig,
+    ConvLSTMNet,
+    clock_features,
+    masked_mse,
+    stack_inputs,
+)
 from oceanlab.models.ensemble import EnsembleForecaster, residual_variance, spread, to_component
 from oceanlab.registry import BundleError, load_bundle, save_bundle
 
@@ -52,6 +59,7 @@ class TrainConfig:
     kernel: int = 3
     head_time: int = 2
     delta: bool = True  # predict the change from the last frame
+    clock: bool = True  # hour-of-day and day-of-year input channels
     objective: str = "rollout"
     epochs: int = 10
     steps_per_epoch: int = 60
@@ -78,11 +86,11 @@ class TrainConfig:
             raise ValueError("the bootstrap ensemble needs at least 2 members")
 
     def member_net(self) -> ConvLSTMConfig:
-        return ConvLSTMConfig(filters=tuple(self.filters), kernel=self.kernel,
+        return ConvLSTMConfig(clock=self.clock, filters=tuple(self.filters), kernel=self.kernel,
                               head_time=self.head_time, delta=self.delta, members=self.members)
 
     def residual_net(self) -> ConvLSTMConfig:
-        return ConvLSTMConfig(filters=tuple(self.filters), kernel=self.kernel,
+        return ConvLSTMConfig(clock=self.clock, filters=tuple(self.filters), kernel=self.kernel,
                               head_time=self.head_time, delta=False, members=1)
 
     def to_dict(self) -> dict:
@@ -98,9 +106,11 @@ class TrainConfig:
 PRESETS = {
     # 2 CPU cores, ~30 min: 8 members of 3x8 filters on rollouts of 10 leads after 10 true frames.
     "cpu": TrainConfig(),
-    # The paper's schedule (GPU or cluster): 20 members, 300 epochs, residual 150, next-frame MSE.
-    "paper": TrainConfig(members=20, filters=(16, 16, 16), objective="next-frame", epochs=300,
-                         steps_per_epoch=100, batch=8, window=30, crop=0, lr=1e-3,
+    # The paper's schedule (GPU or cluster): 20 members, 300 epochs, residual 150, next-frame MSE;
+    # an epoch of 62 steps x 8 windows x 30 frames is about one pass over a member's 75 videos.
+    "paper": TrainConfig(members=20, filters=(16, 16, 16), objective="next-frame", clock=False,
+                         epochs=300,
+                         steps_per_epoch=62, batch=8, window=30, crop=0, lr=1e-3,
                          residual_epochs=150, residual_steps_per_epoch=100, calib_videos=80,
                          calib_stride=1),
 }
@@ -118,27 +128,49 @@ def preset(name: str, **overrides) -> TrainConfig:
 
 @dataclass
 class SplitArrays:
-    """One split as arrays: frames (video, time, y, x) normalised, land 0; water (video, y, x)."""
+    """One split as arrays: frames (video, time, y, x) normalised, land 0; water (video, y, x);
+    clock (video, time, 4) from ``clock_features``."""
 
     frames: np.ndarray
     water: np.ndarray
+    clock: np.ndarray
 
     @classmethod
     def of(cls, videos: VideoSet, normaliser: Normaliser) -> SplitArrays:
-        return cls(normaliser.transform(videos.frames()), videos.masks().astype(np.float32))
+        clock = np.stack([clock_features(videos[i].times) for i in range(len(videos))])
+        return cls(normaliser.transform(videos.frames()), videos.masks().astype(np.float32),
+                   clock)
+
+
+@dataclass
+class Windows:
+    """A batch of training windows: frames (N, T, B, Y, X), water (N, B, Y, X), clock
+    (N, T, B, 4) or None, as float32 tensors."""
+
+    frames: torch.Tensor
+    water: torch.Tensor
+    clock: torch.Tensor | None
+
+    def to(self, device) -> Windows:
+        return Windows(self.frames.to(device), self.water.to(device),
+                       None if self.clock is None else self.clock.to(device))
+
+    def members(self, b: int) -> Windows:
+        """The same windows for ``b`` members (from windows of one member)."""
+        return Windows(self.frames.expand(-1, -1, b, -1, -1), self.water.expand(-1, b, -1, -1),
+                       None if self.clock is None else self.clock.expand(-1, -1, b, -1))
 
 
 def sample_windows(rng: np.random.Generator, data: SplitArrays, choices: np.ndarray, batch: int,
-                   length: int, crop: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """Random windows: member ``b`` draws ``batch`` videos from ``choices[b]``.
-
-    Returns frames (batch, length, B, y, x) and water (batch, B, y, x) as float32 tensors.
-    """
+                   length: int, crop: int, clock: bool) -> Windows:
+    """Random windows of ``length`` frames: member ``b`` draws ``batch`` videos from
+    ``choices[b]``, a random start and a random ``crop`` x ``crop`` square (0: whole frames)."""
     n_members = choices.shape[0]
     _, n_time, ny, nx = data.frames.shape
     size_y, size_x = (min(crop, ny), min(crop, nx)) if crop else (ny, nx)
     frames = np.empty((batch, length, n_members, size_y, size_x), np.float32)
     water = np.empty((batch, n_members, size_y, size_x), np.float32)
+    clocks = np.empty((batch, length, n_members, data.clock.shape[-1]), np.float32)
     for b in range(n_members):
         for n in range(batch):
             v = rng.choice(choices[b])
@@ -146,23 +178,27 @@ def sample_windows(rng: np.random.Generator, data: SplitArrays, choices: np.ndar
             y0, x0 = rng.integers(0, ny - size_y + 1), rng.integers(0, nx - size_x + 1)
             frames[n, :, b] = data.frames[v, t0:t0 + length, y0:y0 + size_y, x0:x0 + size_x]
             water[n, b] = data.water[v, y0:y0 + size_y, x0:x0 + size_x]
-    return torch.from_numpy(frames), torch.from_numpy(water)
+            clocks[n, :, b] = data.clock[v, t0:t0 + length]
+    return Windows(torch.from_numpy(frames), torch.from_numpy(water),
+                   torch.from_numpy(clocks) if clock else None)
 
 
 # --- objectives ----------------------------------------------------------------------------
 
-def unroll(net: ConvLSTMNet, frames: torch.Tensor, water: torch.Tensor, warmup: int,
+def unroll(net: ConvLSTMNet, win: Windows, warmup: int,
            feed: torch.Tensor | None = None) -> torch.Tensor:
-    """Predictions of frames 1..T-1 of ``frames`` (N, T, B, Y, X).
+    """Predictions of frames 1..T-1 of the windows (N, T-1, B, Y, X).
 
     Inputs ``0..warmup-1`` are true frames; from then on the input for step s is the net's own
     prediction of frame s, or ``feed[:, s - 1]`` when ``feed`` (N, T-1, B, Y, X) is given.
     """
-    preds, state = net(stack_inputs(frames[:, :warmup], water))
+    def clock(a, b):
+        return None if win.clock is None else win.clock[:, a:b]
+    preds, state = net(stack_inputs(win.frames[:, :warmup], win.water, clock(0, warmup)))
     outs = [preds]
-    for s in range(warmup, frames.shape[1] - 1):
+    for s in range(warmup, win.frames.shape[1] - 1):
         last = outs[-1][:, -1:] if feed is None else feed[:, s - 1:s]
-        out, state = net(stack_inputs(last, water), state)
+        out, state = net(stack_inputs(last, win.water, clock(s, s + 1)), state)
         outs.append(out)
     return torch.cat(outs, 1)
 
@@ -171,27 +207,24 @@ def warmup_of(config: TrainConfig) -> int:
     return config.window - 1 if config.objective == "next-frame" else config.warmup
 
 
-def member_loss(net: ConvLSTMNet, frames: torch.Tensor, water: torch.Tensor,
-                config: TrainConfig) -> torch.Tensor:
+def member_loss(net: ConvLSTMNet, win: Windows, config: TrainConfig) -> torch.Tensor:
     """MSE over water cells of every prediction in the windows (see module doc)."""
-    preds = unroll(net, frames, water, warmup_of(config))
-    return masked_mse(preds, frames[:, 1:], water[:, None])
+    preds = unroll(net, win, warmup_of(config))
+    return masked_mse(preds, win.frames[:, 1:], win.water[:, None])
 
 
-def residual_loss(residual: ConvLSTMNet, members: ConvLSTMNet, frames: torch.Tensor,
-                  water: torch.Tensor, config: TrainConfig) -> torch.Tensor:
-    """The paper's eq. 17 on one batch; frames (N, T, 1, Y, X), water (N, 1, Y, X)."""
+def residual_loss(residual: ConvLSTMNet, members: ConvLSTMNet, win: Windows,
+                  config: TrainConfig) -> torch.Tensor:
+    """The paper's eq. 17 on one batch of one-member windows (frames (N, T, 1, Y, X))."""
     warmup = warmup_of(config)
     with torch.no_grad():
-        b = members.config.members
-        member_preds = unroll(members, frames.expand(-1, -1, b, -1, -1),
-                              water.expand(-1, b, -1, -1), warmup)
+        member_preds = unroll(members, win.members(members.config.members), warmup)
         mean, model_var = spread(member_preds, dim=2)
-        r2 = ((frames[:, 1:, 0] - mean) ** 2 - model_var).clamp_min(0.0)
-    log_var = unroll(residual, frames, water, warmup, feed=mean[:, :, None])[:, :, 0]
+        r2 = ((win.frames[:, 1:, 0] - mean) ** 2 - model_var).clamp_min(0.0)
+    log_var = unroll(residual, win, warmup, feed=mean[:, :, None])[:, :, 0]
     s2 = residual_variance(log_var)
     per_cell = 0.5 * (torch.log(s2) + r2 / s2)
-    weight = water.expand_as(per_cell)
+    weight = win.water.expand_as(per_cell)
     return (per_cell * weight).sum() / weight.sum().clamp_min(1.0)
 
 
@@ -239,16 +272,38 @@ def skill(err: np.ndarray, std: np.ndarray, persistence: np.ndarray,
             "persistence_rmse": rounded(np.sqrt(np.mean(persistence ** 2, 1)))}
 
 
+def slice_rmse(forecaster, videos: list, inits: np.ndarray, leads: int) -> np.ndarray:
+    """RMSE per lead (float64, degC) of ``forecaster`` over ``videos`` x ``inits``, water only."""
+    squares = []
+    for video in videos:
+        fc = forecaster.forecast(video, inits, leads)
+        truth = np.stack([video.frames[inits + k] for k in range(1, leads + 1)], 1)
+        squares.append(((fc.mean - truth)[:, :, video.mask].astype(np.float64) ** 2)
+                       .transpose(1, 0, 2).reshape(leads, -1))
+    return np.sqrt(np.concatenate(squares, 1).mean(1))
+
+
+def frames_digest(videos: list) -> str:
+    """SHA-256 of the videos' frames: proves a check runs on the same data."""
+    digest = hashlib.sha256()
+    for video in videos:
+        digest.update(np.ascontiguousarray(video.frames, dtype=np.float32).tobytes())
+    return digest.hexdigest()
+
+
 def check_slice(forecaster: EnsembleForecaster, videos: VideoSet, leads: int) -> dict:
-    """A small, recomputable slice of the validation split and the ensemble's RMSE on it."""
-    video_ids = [0, len(videos) // 2]
+    """A small, recomputable slice of the validation split: two videos of its first region
+    (first and last of that region), two inits each, and the ensemble's RMSE on exactly that."""
+    same_region = np.flatnonzero(videos.region_index == videos.region_index[0])
+    chosen = [videos[int(i)] for i in np.unique(same_region[[0, -1]])]
     inits = valid_inits(videos.length, leads)[[0, -1]]
-    errs = forecast_errors(forecaster, videos, video_ids, inits, leads)
-    err = np.concatenate(errs["err"], 1)
-    rmse = np.sqrt(np.mean(err.astype(np.float64) ** 2, 1))
-    return {"split": "val", "videos": video_ids, "inits": inits.tolist(), "leads": leads,
-            "model": forecaster.name, "rmse_lead_1": float(rmse[0]),
-            "rmse_lead_last": float(rmse[-1])}
+    rmse = slice_rmse(forecaster, chosen, inits, leads)
+    return {"split": "val", "region": chosen[0].region,
+            "region_index": int(videos.region_index[0]),
+            "starts": [int(v.start) for v in chosen], "length": int(videos.length),
+            "inits": inits.tolist(), "leads": leads, "model": forecaster.name,
+            "frames_sha256": frames_digest(chosen),
+            "rmse_lead_1": float(rmse[0]), "rmse_lead_last": float(rmse[-1])}
 
 
 # --- checkpoints ---------------------------------------------------------------------------
@@ -375,13 +430,12 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
                        disable=not run.progress, file=sys.stderr, leave=False)
             losses = []
             for _ in bar:
-                frames, water = sample_windows(rng, data, stage_choices, config.batch,
-                                               config.window, config.crop)
-                frames, water = frames.to(device), water.to(device)
+                win = sample_windows(rng, data, stage_choices, config.batch, config.window,
+                                     config.crop, config.clock).to(device)
                 if stage == "members":
-                    loss = member_loss(members, frames, water, config)
+                    loss = member_loss(members, win, config)
                 else:
-                    loss = residual_loss(residual, members, frames, water, config)
+                    loss = residual_loss(residual, members, win, config)
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 opt.step()

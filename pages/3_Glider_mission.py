@@ -20,11 +20,16 @@ def _mission_forecasts() -> dict:
     return {}
 
 
+def forecast_key(video_index: int, model: str, depth: int, keep_samples: bool) -> tuple:
+    source = common.current_source()
+    return (source.path, source.tile, appcore.synthetic_size(), str(appcore.bundle_path()),
+            video_index, model, depth, keep_samples)
+
+
 def mission_forecast(videos, video_index: int, model: str, forecaster, depth: int,
                      keep_samples: bool):
-    source = common.current_source()
-    key = (source.path, source.tile, appcore.synthetic_size(), str(appcore.bundle_path()),
-           video_index, model, depth, keep_samples)
+    """The full-video forecast a mission plans on (computed once, with a progress bar)."""
+    key = forecast_key(video_index, model, depth, keep_samples)
     store = _mission_forecasts()
     if key not in store:
         video = videos[video_index]
@@ -81,69 +86,82 @@ config = appcore.GliderConfig(
     video=video_index, model=model, planner=planner, tmin=float(tmin), tmax=float(tmax),
     simulations=int(simulations),
     start=None if start_mode == "random" else (int(start_y), int(start_x)), seed=int(seed))
-if config.start is not None and not video.mask[config.start]:
-    st.error(f"The start cell (y={config.start[0]}, x={config.start[1]}) is land; "
-             "pick a water cell.")
-    st.stop()
 
 buttons = st.columns([1, 1, 1, 1, 6])
-start_clicked = buttons[0].button("▶ Start", key="glider_start", type="primary")
-pause_clicked = buttons[1].button("⏸ Pause", key="glider_pause")
-step_clicked = buttons[2].button("⏭ Step", key="glider_step")
-reset_clicked = buttons[3].button("⟲ Reset", key="glider_reset")
+start_clicked = buttons[0].button("Start", key="glider_start", type="primary",
+                                  icon=":material/play_arrow:")
+pause_clicked = buttons[1].button("Pause", key="glider_pause", icon=":material/pause:")
+step_clicked = buttons[2].button("Step", key="glider_step", icon=":material/skip_next:")
+reset_clicked = buttons[3].button("Reset", key="glider_reset", icon=":material/restart_alt:")
 
 session = st.session_state.get(SESSION_KEY)
-if session is None or reset_clicked or session.config != config:
+if session is not None and session.config != config:  # new settings: a new mission
+    session = None
+    st.session_state.pop(SESSION_KEY, None)
+    st.session_state.pop(COMPARE_KEY, None)
+try:
+    depth = appcore.make_mission_planner(config).depth
     needs_samples = planner == "mcts-scenarios"
-    try:
-        depth = appcore.make_mission_planner(config).depth
+    cached = forecast_key(video_index, model, depth, needs_samples) in _mission_forecasts()
+    if reset_clicked or (session is None and (start_clicked or step_clicked or cached)):
         forecast = mission_forecast(videos, video_index, model, forecasters[model], depth,
                                     needs_samples)
         session = appcore.GliderSession(config, video, forecast)
-    except ValueError as err:
-        st.error(f"The mission cannot start: {err}")
-        st.stop()
-    st.session_state[SESSION_KEY] = session
-    st.session_state.pop(COMPARE_KEY, None)
-if start_clicked and not session.done:
-    session.running = True
-if pause_clicked:
-    session.running = False
-if step_clicked and not session.running:
-    session.step()
+        st.session_state[SESSION_KEY] = session
+        st.session_state.pop(COMPARE_KEY, None)
+    preview = appcore.preview_view(config, video) if session is None else None
+except ValueError as err:
+    st.error(f"The mission cannot start: {err}")
+    st.stop()
+if session is not None:
+    if start_clicked and not session.done:
+        session.running = True
+    if pause_clicked:
+        session.running = False
+    if step_clicked and not session.running:
+        session.step()
 
 
-@st.fragment(run_every=TICK_SECONDS if session.running else None)
+def draw(view: dict, status: str) -> None:
+    """Metrics, the map and the running scores of a mission view (``GliderSession.view``)."""
+    metrics = st.columns(4)
+    metrics[0].metric("Step", f"{view['step']} / {view['total_steps']}", border=True)
+    metrics[1].metric("Frame", view["frame"], border=True)
+    gained = int(view["running"][-1] - view["running"][-2]) if len(view["running"]) > 1 else None
+    metrics[2].metric("Score", view["score"], border=True, delta=gained)
+    share = f"{view['score'] / view['perfect_score']:.0%} of it" if view["perfect_score"] else None
+    metrics[3].metric("Perfect knowledge", view["perfect_score"], border=True, delta=share,
+                      delta_color="off")
+    start = tuple(int(v) for v in view["path"][0])
+    st.caption(f"Mission {status}: {config.planner} on {config.model}, start (y, x) = {start}.")
+    st.plotly_chart(mission_figure(
+        view["field"], view["band_probability"], config.tmin, config.tmax, view["path"],
+        view["planned"], title=f"frame {view['frame']}"), key="glider_map")
+    if len(view["running"]):
+        st.plotly_chart(score_trace_figure(view["running"], view["perfect"]),
+                        key="glider_scores")
+
+
+@st.fragment(run_every=TICK_SECONDS if session is not None and session.running else None)
 def live_mission() -> None:
     session = st.session_state[SESSION_KEY]
     was_running = session.running
     if session.running:
         session.step()
-    view = session.view()
-    metrics = st.columns(4)
-    metrics[0].metric("Step", f"{view['step']} / {session.total_steps}", border=True)
-    metrics[1].metric("Frame", view["frame"], border=True)
-    metrics[2].metric("Score", view["score"], border=True,
-                      delta=int(view["running"][-1] - view["running"][-2])
-                      if len(view["running"]) > 1 else None)
-    share = view["score"] / view["perfect_score"] if view["perfect_score"] else float("nan")
-    metrics[3].metric("Perfect knowledge", view["perfect_score"], border=True,
-                      delta=f"{share:.0%} of it" if view["perfect_score"] else None,
-                      delta_color="off")
     status = "running" if session.running else ("done" if session.done else "paused")
-    st.caption(f"Mission {status}: {session.config.planner} on {session.config.model}, "
-               f"start (y, x) = {tuple(int(v) for v in view['path'][0])}.")
-    st.plotly_chart(mission_figure(
-        view["field"], view["band_probability"], session.config.tmin, session.config.tmax,
-        view["path"], view["planned"], title=f"frame {view['frame']}"), key="glider_map")
-    st.plotly_chart(score_trace_figure(view["running"], view["perfect"]), key="glider_scores")
+    draw(session.view(), status)
     if was_running and not session.running:  # finished: stop ticking
         st.rerun(scope="app")
 
 
-live_mission()
+if session is None:
+    st.info(f"Press Start or Step: the mission first forecasts every init of this video with "
+            f"{model} (once per video and model), then replans on it each step.")
+    draw(preview, "not started")
+else:
+    live_mission()
 
-if session.done:
+if session is not None and session.done:
     st.subheader("Planners and models on this video")
     st.caption("Whole missions from the same start, band and seed; bars are the score as a "
                "share of perfect knowledge's (numbers on the bars: the scores).")

@@ -79,8 +79,12 @@ def app_env(tiny_bundle, tmp_path, monkeypatch) -> Path:
     return tiny_bundle
 
 
-def run_page(page: str | None = None) -> AppTest:
-    at = AppTest.from_file(APP, default_timeout=TIMEOUT).run()
+def run_page(page: str | None = None, state: dict | None = None) -> AppTest:
+    """Run the app (then switch to ``page``), widget values preset from ``state``."""
+    at = AppTest.from_file(APP, default_timeout=TIMEOUT)
+    for key, value in (state or {}).items():
+        at.session_state[key] = value
+    at.run()
     if page is not None:
         at.switch_page(page).run()
     assert not at.exception, [e.value for e in at.exception]
@@ -218,8 +222,12 @@ def test_confidence_bounds_figures_and_recompute(app_env):
 
 # Glider mission.
 
+FAST_GLIDER = {"glider_model": "persistence", "glider_planner": "greedy"}
+
+
 def test_glider_rejects_an_empty_band(app_env):
-    at = run_page("pages/3_Glider_mission.py")
+    at = run_page("pages/3_Glider_mission.py", FAST_GLIDER)
+    assert not errors(at)
     at.number_input(key="glider_tmin").set_value(18.0)
     at.number_input(key="glider_tmax").set_value(17.0).run()
     assert not at.exception
@@ -230,16 +238,16 @@ def metric(at: AppTest, label: str) -> str:
     return next(m.value for m in at.metric if m.label == label)
 
 
-def test_glider_steps_advance_the_path_and_the_score(app_env):
-    at = run_page("pages/3_Glider_mission.py")
-    at.selectbox(key="glider_model").set_value("persistence")
-    at.selectbox(key="glider_planner").set_value("greedy")
-    at.radio(key="glider_start_mode").set_value("chosen").run()
-    session = at.session_state["glider"]
-    y, x = session.mission.start
-    here = float(session.video.frames[session.mission.now][y, x])  # a band around the start
-    at.number_input(key="glider_tmin").set_value(round(here - 1.0, 2))
-    at.number_input(key="glider_tmax").set_value(round(here + 1.0, 2)).run()
+def test_glider_steps_advance_the_path_and_the_score(app_env, small_app_ocean):
+    from oceanlab import appcore
+
+    video = appcore.test_videos(small_app_ocean)[0]
+    y, x = appcore.default_cell(video)  # the page's default chosen start
+    here = float(video.frames[10][y, x])  # a band around the start's temperature
+    at = run_page("pages/3_Glider_mission.py", {
+        **FAST_GLIDER, "glider_start_mode": "chosen", "glider_tmin": round(here - 1.0, 2),
+        "glider_tmax": round(here + 1.0, 2)})
+    assert "glider" not in at.session_state  # no forecast before Start or Step
     assert not at.exception and not errors(at)
     assert metric(at, "Step").startswith("0 /")
     for _ in range(3):
@@ -262,9 +270,8 @@ def test_glider_steps_advance_the_path_and_the_score(app_env):
 
 
 def test_glider_end_compares_planners(app_env):
-    at = run_page("pages/3_Glider_mission.py")
-    at.selectbox(key="glider_model").set_value("persistence")
-    at.selectbox(key="glider_planner").set_value("greedy").run()
+    at = run_page("pages/3_Glider_mission.py", FAST_GLIDER)
+    at.button(key="glider_step").click().run()
     session = at.session_state["glider"]
     while not session.done:
         session.step()

@@ -117,7 +117,8 @@ def test_climatology_falls_back_to_the_videos_own_mean_for_an_unseen_region():
 
 
 def test_fit_component_round_trips_through_a_bundle(tmp_path):
-    splits = {"A": training_videos(noise=0.05),
+    training = training_videos(noise=0.05)
+    splits = {"A": training[::2], "B": training[1::2],
               "val": [make_video(s, noise=0.05, seed=s) for s in (300, 800)]}
     config, arrays = baselines.fit_component(splits, LEADS)
     json.dumps(config)

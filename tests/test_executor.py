@@ -100,13 +100,23 @@ def client(cluster):
         yield dask_client
 
 
-def test_same_results_in_process_local_pool_and_dask(client):
+def test_same_results_in_process_local_pool_and_dask(cluster, client):
     units = toy_units(range(5))
     in_process = run_units(units)
     assert list(in_process) == [unit.key for unit in units]
     assert in_process["seed-0"]["mean"] != in_process["seed-1"]["mean"]
     assert_same_results(in_process, run_units(units, workers=2))
     assert_same_results(in_process, run_units(units, executor="dask", scheduler=client))
+    for scheduler in (cluster.scheduler_address, cluster):  # an address, a cluster object
+        some = run_units(units[:2], executor="dask", scheduler=scheduler)
+        assert_same_results({key: in_process[key] for key in some}, some)
+
+
+# Early on purpose: the cluster restarts the killed workers while the local tests run.
+def test_dask_unit_that_always_kills_its_worker_fails_with_its_key(client):
+    units = [Unit("always-dies", kill_worker_always)]
+    with pytest.raises(UnitError, match="'always-dies' killed its dask worker on 2 submissions"):
+        run_units(units, executor="dask", scheduler=client, retries=1)
 
 
 def test_store_resumes_only_unfinished_units(tmp_path):
@@ -216,14 +226,10 @@ def test_executor_args(cluster, monkeypatch):
         parse(["--scheduler", cluster.scheduler_address])
     options = parse(["--executor", "dask", "--scheduler", cluster.scheduler_address])
     assert options["scheduler"] == cluster.scheduler_address
+    with pytest.raises(ValueError, match="not a dask scheduler"):
+        parse(["--executor", "dask", "--scheduler", "no-port"])
     monkeypatch.setattr(executor, "SCHEDULER_TIMEOUT_S", 1.0)
     start = time.monotonic()
     with pytest.raises(ValueError, match="cannot reach"):
         parse(["--executor", "dask", "--scheduler", "tcp://127.0.0.1:9"])
     assert time.monotonic() - start < 10
-
-
-def test_dask_unit_that_always_kills_its_worker_fails_with_its_key(client):
-    units = [Unit("always-dies", kill_worker_always)]
-    with pytest.raises(UnitError, match="'always-dies' killed its dask worker on 2 submissions"):
-        run_units(units, executor="dask", scheduler=client, retries=1)

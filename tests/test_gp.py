@@ -53,7 +53,8 @@ def water_queries(video: Video) -> np.ndarray:
 
 
 def sklearn_reference(video: Video, init: int):
-    """scikit-learn's GP under the same kernel: mean and std (incl. noise), (lead, water)."""
+    """scikit-learn's GP under the same kernel: mean and std (incl. noise), (lead, water),
+    and its log marginal likelihood."""
     points, values = history_points(video, init)
     offset = values.mean()
     kernel = (ConstantKernel(PARAMS.signal_var, "fixed")
@@ -63,7 +64,8 @@ def sklearn_reference(video: Video, init: int):
     model.fit(points, values - offset)
     queries = water_queries(video)
     mean, std = model.predict(queries, return_std=True)
-    return (mean + offset).reshape(LEADS, -1), std.reshape(LEADS, -1)
+    return ((mean + offset).reshape(LEADS, -1), std.reshape(LEADS, -1),
+            model.log_marginal_likelihood_value_)
 
 
 def eq18_reference(video: Video, init: int):
@@ -98,10 +100,12 @@ def test_agrees_with_sklearn_and_eq18(case, monkeypatch):
     init = 12
     mean, std_gp, std_iv = gp.predict_both(PARAMS, video, np.array([init]), LEADS)
     water = video.mask
-    ref_mean, ref_std = sklearn_reference(video, init)
+    ref_mean, ref_std, ref_log_lik = sklearn_reference(video, init)
     np.testing.assert_allclose(mean[0][:, water], ref_mean, atol=1e-6)
     np.testing.assert_allclose(std_gp[0][:, water], ref_std, atol=1e-6)
     np.testing.assert_allclose(std_iv[0][:, water] ** 2, eq18_reference(video, init), atol=1e-6)
+    log_lik = gp.log_marginal_likelihood(PARAMS, video, np.array([init]))
+    assert log_lik == pytest.approx(ref_log_lik, abs=1e-6)
 
 
 def test_batched_inits_match_single_inits():

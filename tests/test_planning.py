@@ -63,8 +63,9 @@ def brute_force(reward, water, start, visited, depth, gamma):
 def test_exhaustive_equals_brute_force(seed, prune):
     depth = 4 if seed % 2 else 5
     reward, water, start, visited = random_world(seed, depth=depth, sparse=seed % 3 == 0)
+    rng = np.random.default_rng(seed) if prune else None  # random tie-breaks, or ACTIONS order
     plan = ExhaustivePlanner(depth=depth, gamma=GAMMA, prune=prune).plan(
-        reward, water, start, visited)
+        reward, water, start, visited, rng)
     expected = brute_force(reward, water, start, visited, depth, GAMMA)
     assert plan.expected_return == pytest.approx(expected, abs=1e-9)
     assert path_return(reward, plan.path, visited, GAMMA) == pytest.approx(expected, abs=1e-9)
@@ -81,6 +82,15 @@ def test_exhaustive_takes_a_reversal_when_it_is_best():
     plan = ExhaustivePlanner(depth=3, gamma=GAMMA).plan(reward, water, (1, 2), visited)
     assert plan.path.tolist() == [[1, 2], [1, 3], [1, 2], [1, 1]]
     assert plan.expected_return == pytest.approx(1 + GAMMA**2)
+
+
+def test_exhaustive_breaks_ties_at_random():
+    water = np.ones((9, 9), dtype=bool)
+    zero = np.zeros((4, 9, 9), dtype=np.float32)
+    firsts = {tuple(ExhaustivePlanner(depth=4).plan(zero, water, (4, 4), np.zeros_like(water),
+                                                    np.random.default_rng(s)).first_move)
+              for s in range(20)}
+    assert len(firsts) == 4
 
 
 def test_walled_in_glider_stays_and_earns_nothing():

@@ -26,15 +26,18 @@ from __future__ import annotations
 
 import os
 import tempfile
+from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 from scipy import ndimage
+from threadpoolctl import threadpool_limits
 
 from oceanlab.paths import cache_dir
 
-VERSION = 1
+VERSION = 2
 CELL_DEG = 0.03
 N_FRAMES = 3104
 SIZE = 50
@@ -82,7 +85,7 @@ KM_PER_CELL = CELL_DEG * KM_PER_DEG_LAT  # about 3.3 km
 
 PAD = 8  # cells of simulated ocean around each tile
 SPINUP = 80  # frames simulated before the first output frame
-N_EDDIES = 12  # eddy slots per region; a dead eddy is replaced by a new one
+N_EDDIES = 16  # eddy slots per region; a dead eddy is replaced by a new one
 
 
 def _region_indices(regions) -> list[int]:
@@ -127,7 +130,7 @@ def _inside(poly: np.ndarray, lat: np.ndarray, lon: np.ndarray) -> np.ndarray:
     inside = np.zeros(lat.shape, bool)
     y0, x0 = poly[:, 0], poly[:, 1]
     y1, x1 = np.roll(y0, -1), np.roll(x0, -1)
-    for ya, xa, yb, xb in zip(y0, x0, y1, x1):
+    for ya, xa, yb, xb in zip(y0, x0, y1, x1, strict=True):
         crosses = (ya > lat) != (yb > lat)
         with np.errstate(divide="ignore", invalid="ignore"):
             x_cross = xa + (lat - ya) * (xb - xa) / (yb - ya)
@@ -143,13 +146,14 @@ def _distance_km(polys, lat, lon) -> np.ndarray:
     for poly in polys:
         ay, ax = poly[:, 0] * KM_PER_DEG_LAT, poly[:, 1] * kx
         by, bx = np.roll(ay, -1), np.roll(ax, -1)
-        for xa, ya, xb, yb in zip(ax, ay, bx, by):
+        for xa, ya, xb, yb in zip(ax, ay, bx, by, strict=True):
             dx, dy = xb - xa, yb - ya
             s = np.clip(((px - xa) * dx + (py - ya) * dy) / (dx * dx + dy * dy), 0, 1)
             best = np.minimum(best, np.hypot(px - xa - s * dx, py - ya - s * dy))
     return best
 
 
+@lru_cache(maxsize=64)
 def _geography(index: int, n: int, pad: int) -> dict[str, np.ndarray]:
     """Water mask and distance to land (cells) of one region on its padded grid.
 
@@ -223,23 +227,21 @@ def advect(field: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
     field, u, v: (..., y, x); u, v in cells per frame. Bilinear, edges clamped.
     """
     shape = np.broadcast_shapes(field.shape, u.shape, v.shape)
-    field, u, v = (np.broadcast_to(a, shape) for a in (field, u, v))
     ny, nx = shape[-2:]
-    yy = np.arange(ny, dtype=np.float32)[:, None] - v
-    xx = np.arange(nx, dtype=np.float32)[None, :] - u
-    yy = np.clip(yy, 0, ny - 1)
-    xx = np.clip(xx, 0, nx - 1)
-    y0 = np.minimum(yy.astype(np.int64), ny - 2)
-    x0 = np.minimum(xx.astype(np.int64), nx - 2)
-    wy = (yy - y0).astype(field.dtype)
-    wx = (xx - x0).astype(field.dtype)
-    flat = field.reshape(-1, ny * nx)
-    base = (y0 * nx + x0).reshape(-1, ny * nx)
-    wy, wx = wy.reshape(-1, ny * nx), wx.reshape(-1, ny * nx)
-    f00 = np.take_along_axis(flat, base, 1)
-    f01 = np.take_along_axis(flat, base + 1, 1)
-    f10 = np.take_along_axis(flat, base + nx, 1)
-    f11 = np.take_along_axis(flat, base + nx + 1, 1)
+    flat = np.ascontiguousarray(np.broadcast_to(field, shape)).reshape(-1)
+    yy = np.clip(np.arange(ny, dtype=np.float32)[:, None] - v, 0, ny - 1)
+    xx = np.clip(np.arange(nx, dtype=np.float32)[None, :] - u, 0, nx - 1)
+    yy, xx = np.broadcast_to(yy, shape), np.broadcast_to(xx, shape)
+    y0 = np.minimum(yy.astype(np.int32), ny - 2)
+    x0 = np.minimum(xx.astype(np.int32), nx - 2)
+    wy = (yy - y0).astype(flat.dtype)
+    wx = (xx - x0).astype(flat.dtype)
+    plane = (np.arange(flat.size // (ny * nx), dtype=np.int32) * (ny * nx)).reshape(
+        shape[:-2] + (1, 1))
+    i00 = (plane + y0 * nx + x0).reshape(-1)
+    f00, f01 = flat.take(i00), flat.take(i00 + 1)
+    f10, f11 = flat.take(i00 + nx), flat.take(i00 + nx + 1)
+    wx, wy = wx.reshape(-1), wy.reshape(-1)
     top = f00 + wx * (f01 - f00)
     bottom = f10 + wx * (f11 - f10)
     return (top + wy * (bottom - top)).reshape(shape)
@@ -263,6 +265,7 @@ def _velocity(psi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _eddies(rng: np.random.Generator, n_steps: int, extent: float) -> dict[str, np.ndarray]:
     """Drifting Gaussian eddies in ``N_EDDIES`` slots: (step, slot) centre, width, amplitude."""
     cy, cx, sigma, amp = (np.zeros((n_steps, N_EDDIES)) for _ in range(4))
+    sigma += 1.0
     for slot in range(N_EDDIES):
         t = -int(rng.integers(0, 48))
         while t < n_steps:
@@ -295,35 +298,158 @@ def _fourier_basis(n: int, k_max: int = 3) -> np.ndarray:
     return np.stack(modes)
 
 
-class _Params:
-    """Tunable constants of the model (degC, cells, frames)."""
+@dataclass(frozen=True)
+class OceanParams:
+    """Constants of the generator (degC, cells of about 3.3 km, frames of 6 h)."""
 
-    base = 15.6  # degC at 33N far offshore, annual mean
-    lat_gradient = -0.35  # degC per degree north
-    offshore_warming = 1.0  # degC from the coast to the open sea
-    offshore_scale = 15.0  # cells
-    seasonal_amplitude = 2.4  # degC
-    precursor = 1.2  # degC, the heat wave's weaker start in early 2014
-    heat_wave = 2.6  # degC, Sep 2014 - end 2015
-    el_nino = 1.5  # degC, peak Feb 2016
-    relax_frames = 60.0  # relaxation toward climatology
-    upwelling_cooling = 4.5  # degC, climatological minus upwelled water (at most)
-    upwelled_floor = 10.5  # degC, upwelled water is never colder
-    upwelling_threshold = 0.4  # wind index below which nothing upwells
-    upwelling_scale = 4.0  # cells (about 13 km)
-    upwelling_frames = 8.0  # relaxation toward upwelled water at full wind
-    wind_frames = 20.0  # AR(1) time scale of the wind index
-    jet_speed = 0.5  # cells per frame alongshore at full wind
-    jet_scale = 8.0  # cells
-    current_speed = 0.15  # uniform alongshore current, cells per frame
-    coast_scale = 3.0  # cells over which eddies fade at the coast
-    forcing_amplitude = 0.025  # degC per frame
-    forcing_frames = 40.0
-    diurnal_half_range = 0.15  # degC
-    noise = 0.03  # degC
+    base: float = 16.0  # climatological annual mean at 33N, half way offshore
+    lat_gradient: float = -0.35  # degC per degree north
+    offshore_warming: float = 1.5  # degC from the coast to the open sea
+    offshore_scale: float = 25.0  # cells
+    seasonal_amplitude: float = 2.1  # degC (larger inshore, smaller offshore)
+    precursor: float = 1.5  # degC, the heat wave's weaker start in early 2014
+    heat_wave: float = 2.3  # degC, Sep 2014 - end 2015
+    el_nino: float = 1.9  # degC, peak Feb 2016
+    regional_anomaly: float = 0.4  # degC, slow (30-day) anomaly of each region
+    relax_frames: float = 60.0  # relaxation toward climatology
+    upwelling_cooling: float = 4.5  # degC, climatological minus upwelled water (at most)
+    upwelled_floor: float = 10.5  # degC, upwelled water is never colder
+    upwelling_threshold: float = 0.4  # wind index below which nothing upwells
+    upwelling_scale: float = 4.0  # cells (about 13 km)
+    upwelling_frames: float = 8.0  # relaxation toward upwelled water at unit wind
+    wind_frames: float = 20.0  # AR(1) time scale of the wind index
+    jet_speed: float = 0.5  # cells per frame alongshore at unit wind
+    jet_scale: float = 8.0  # cells
+    current_speed: float = 0.15  # uniform alongshore current, cells per frame
+    coast_scale: float = 3.0  # cells over which eddies fade at the coast
+    forcing_amplitude: float = 0.022  # degC per frame
+    forcing_frames: float = 40.0
+    initial_anomaly: float = 0.6  # degC
+    diurnal_half_range: float = 0.15  # degC
+    noise: float = 0.03  # degC
 
 
-_DIURNAL_SHAPE = {3: 0.4, 9: -0.4, 15: -1.0, 21: 1.0}  # by UTC hour
+PARAMS = OceanParams()
+_DIURNAL_SHAPE = {3: 0.4, 9: -0.4, 15: -1.0, 21: 1.0}  # by UTC hour: warmest 21, coolest 15
+
+
+def _upwelling_exposure(lon: np.ndarray) -> np.ndarray:
+    """Upwelling strength: 0.35 in the Bight (sheltered by Point Conception), 1 west of it."""
+    return 0.35 + 0.65 * _smoothstep((-120.0 - lon) / 0.6)
+
+
+def _static_fields(picks: list[int], size: int, p: OceanParams) -> dict[str, np.ndarray]:
+    """(region, y, x) float32 fields on the padded grid that do not change in time."""
+    geo = [_geography(i, size, PAD) for i in picks]
+    water = np.stack([g["water"] for g in geo])
+    dist = np.stack([g["dist"] for g in geo])
+    lat = np.stack([g["lat"] for g in geo])
+    offshore = 1 - np.exp(-dist / p.offshore_scale)
+    fields = {
+        "clim_mean": p.base + p.lat_gradient * (lat - 33.0) + p.offshore_warming * (offshore - 0.5),
+        "seasonal_gain": p.seasonal_amplitude * (1.1 - 0.2 * offshore),
+        "anomaly_gain": 0.7 + 0.3 * offshore,
+        "coastal": _upwelling_exposure(np.stack([g["lon"] for g in geo]))
+                   * np.exp(-dist / p.upwelling_scale),
+        "coast_fade": np.tanh(dist / p.coast_scale),
+        "jet_psi": p.jet_scale * np.tanh(dist / p.jet_scale),  # unit-speed alongshore jet
+    }
+    fields = {k: v.astype(np.float32) for k, v in fields.items()}
+    n = size + 2 * PAD
+    nearest = [ndimage.distance_transform_edt(~w, return_indices=True)[1] for w in water]
+    source = np.stack([(r * n + iy) * n + ix for r, (iy, ix) in enumerate(nearest)])
+    fields.update(water=water, lat=lat, lon=np.stack([g["lon"] for g in geo]),
+                  land=np.flatnonzero(~water), land_source=source[~water])
+    return fields
+
+
+def _time_forcing(seed: int, picks: list[int], n_steps: int, n_frames: int, n: int,
+                  p: OceanParams) -> dict[str, np.ndarray]:
+    """Random and prescribed forcing in time, each region from its own generator."""
+    times = START + FRAME * (np.arange(n_steps) - SPINUP)
+    shared = _ar1(np.random.default_rng([seed, len(REGIONS)]), n_steps, p.wind_frames)
+    rngs = [np.random.default_rng([seed, i]) for i in picks]
+    wind = np.stack([0.7 * shared + 0.7 * _ar1(r, n_steps, p.wind_frames) for r in rngs], 1)
+    wind = _upwelling_season(times)[:, None] + 0.8 * wind  # (step, region)
+    regional = np.stack([_ar1(r, n_steps, 120.0) for r in rngs], 1) * p.regional_anomaly
+    diurnal = np.stack([np.clip(1 + 0.5 * _ar1(r, n_frames // 4 + 1, 3.0), 0.2, 2.0)
+                        for r in rngs])  # (region, day)
+    eddies = [_eddies(r, n_steps, float(n)) for r in rngs]
+    basis = _fourier_basis(n).reshape(-1, n * n)
+    forcing = np.stack([_ar1(r, n_steps, p.forcing_frames, (len(basis),)) for r in rngs], 1)
+    initial = np.stack([r.standard_normal(len(basis)) for r in rngs]) @ basis
+    out = {
+        "seasonal": _seasonal(times),
+        "level": (_low_frequency(times, p)[:, None] + regional)[..., None, None],
+        "upwelling_rate": (np.clip(wind - p.upwelling_threshold, 0, None)
+                           / p.upwelling_frames)[..., None, None],
+        "jet_speed": (p.current_speed + p.jet_speed * wind)[..., None, None],
+        "basis": basis,
+        "forcing": forcing * (p.forcing_amplitude / np.sqrt(len(basis) / 2)),
+        "initial": initial.reshape(-1, n, n) * (p.initial_anomaly / np.sqrt(len(basis) / 2)),
+        "diurnal": diurnal,
+    }
+    out.update({k: np.stack([e[k] for e in eddies], 1) for k in eddies[0]})  # (step, region, slot)
+    out = {k: v.astype(np.float32) for k, v in out.items()}
+    out["rngs"] = rngs
+    return out
+
+
+def _simulate(static, forcing, n_frames, size, p, return_flow, progress):
+    """Step the tracer; returns sst (region, time, y, x) and, if asked, u and v, float32."""
+    f32 = np.float32
+    n_reg, n = static["water"].shape[:2]
+    crop = (slice(None), slice(PAD, PAD + size), slice(PAD, PAD + size))
+    sst = np.empty((n_reg, n_frames, size, size), f32)
+    flow = (np.empty_like(sst), np.empty_like(sst)) if return_flow else None
+    cells = np.arange(n, dtype=f32)
+
+    def climatology(step):
+        return (static["clim_mean"] + static["seasonal_gain"] * forcing["seasonal"][step]
+                + static["anomaly_gain"] * forcing["level"][step])
+
+    temp = climatology(0) + forcing["initial"]
+    steps = range(SPINUP + n_frames)
+    if progress:
+        from tqdm import tqdm
+        steps = tqdm(steps, desc="synthetic ocean", unit="frame")
+    for step in steps:
+        frame = step - SPINUP
+        if frame >= 0:
+            sst[:, frame] = temp[crop]
+        # Streamfunction and flow for step -> step + 1. The exponents are floored: float32
+        # denormals would make every later operation crawl.
+        sig = forcing["sigma"][step][..., None]  # (region, slot, 1)
+        gy = np.exp(np.maximum(-0.5 * ((cells - forcing["cy"][step][..., None]) / sig) ** 2, -30))
+        gx = np.exp(np.maximum(-0.5 * ((cells - forcing["cx"][step][..., None]) / sig) ** 2, -30))
+        gy *= forcing["amp"][step][..., None]
+        psi = np.matmul(gy.transpose(0, 2, 1), gx) * static["coast_fade"]
+        psi += forcing["jet_speed"][step] * static["jet_psi"]
+        u, v = _velocity(psi)
+        if flow is not None and frame >= 0:
+            flow[0][:, frame], flow[1][:, frame] = u[crop], v[crop]
+        if frame == n_frames - 1:
+            break
+        temp = advect(temp, u, v)
+        target = climatology(step + 1)
+        temp += (target - temp) / f32(p.relax_frames)
+        rate = np.minimum(forcing["upwelling_rate"][step + 1] * static["coastal"], f32(1))
+        upwelled = np.maximum(target - f32(p.upwelling_cooling), f32(p.upwelled_floor))
+        temp += rate * (upwelled - temp)
+        temp += (forcing["forcing"][step + 1] @ forcing["basis"]).reshape(temp.shape)
+        temp.reshape(-1)[static["land"]] = temp.reshape(-1)[static["land_source"]]
+    return sst, flow
+
+
+def _add_skin(sst: np.ndarray, times: np.ndarray, forcing, p: OceanParams) -> None:
+    """Add the diurnal cycle and measurement noise to sst (region, time, y, x) in place."""
+    hours = (times - times.astype("datetime64[D]")) // np.timedelta64(1, "h")
+    shape = np.array([_DIURNAL_SHAPE[int(h)] for h in hours], np.float32)
+    day = np.arange(len(times)) // 4
+    diurnal = p.diurnal_half_range * shape[None, :] * forcing["diurnal"][:, day]
+    sst += diurnal[:, :, None, None]
+    for k, rng in enumerate(forcing["rngs"]):
+        sst[k] += np.float32(p.noise) * rng.standard_normal(sst.shape[1:], dtype=np.float32)
 
 
 def generate(seed: int = 0, regions=None, n_frames: int = N_FRAMES, size: int = SIZE,
@@ -333,128 +459,40 @@ def generate(seed: int = 0, regions=None, n_frames: int = N_FRAMES, size: int = 
     regions: None (all), an int (the first n) or a list of names from ``REGION_NAMES``.
     Returns sst (region, time, y, x) float32 degC NaN on land, mask (region, y, x), lat/lon;
     with ``return_flow`` also u, v (region, time, y, x) float32 cells per frame, the flow that
-    carried frame t to t+1.
+    carried frame t to t+1 (the last frame's flow is the one that would carry it on).
     """
     if n_frames < 1 or size < 8:
         raise ValueError(f"need n_frames >= 1 and size >= 8, got {n_frames}, {size}")
-    p = _Params
+    p = PARAMS
     picks = _region_indices(regions)
-    n_reg, n = len(picks), size + 2 * PAD
-    n_steps = SPINUP + n_frames
-    times = START + FRAME * (np.arange(n_steps) - SPINUP)
-
-    geo = [_geography(i, size, PAD) for i in picks]
-    water = np.stack([g["water"] for g in geo])
-    dist = np.stack([g["dist"] for g in geo])
-    lat = np.stack([g["lat"] for g in geo])
-    offshore = 1 - np.exp(-dist / p.offshore_scale)
-    clim_mean = p.base + p.lat_gradient * (lat - 33.0) + p.offshore_warming * (offshore - 0.5)
-    seasonal_gain = p.seasonal_amplitude * (1.2 - 0.4 * offshore)
-    heat_gain = 0.7 + 0.3 * offshore
-    seasonal = _seasonal(times)
-    low_freq = _low_frequency(times, p)
-    coastal = np.exp(-dist / p.upwelling_scale)
-    coast_fade = np.tanh(dist / p.coast_scale)
-    jet_shape = p.jet_scale * np.tanh(dist / p.jet_scale)  # psi of a jet decaying offshore
-
-    # Random forcing, each region from its own generator.
-    shared = np.random.default_rng([seed, len(REGIONS)])
-    shared_wind = _ar1(shared, n_steps, p.wind_frames)
-    rngs = [np.random.default_rng([seed, i]) for i in picks]
-    wind = np.stack([0.7 * shared_wind + 0.7 * _ar1(r, n_steps, p.wind_frames) for r in rngs], 1)
-    wind = _upwelling_season(times)[:, None] + 0.8 * wind  # (step, region)
-    upwelling_on = np.clip(wind - p.upwelling_threshold, 0, None)
-    regional_anomaly = np.stack([0.4 * _ar1(r, n_steps, 120.0) for r in rngs], 1)
-    diurnal_mod = np.stack([np.clip(1 + 0.5 * _ar1(r, n_steps, 4.0), 0.2, 2.0) for r in rngs], 1)
-    eddies = [_eddies(r, n_steps, float(n)) for r in rngs]
-    eddy = {k: np.stack([e[k] for e in eddies], 1) for k in eddies[0]}  # (step, region, slot)
-    basis = _fourier_basis(n)
-    forcing = np.stack([_ar1(r, n_steps, p.forcing_frames, (len(basis),)) for r in rngs], 1)
-    forcing *= p.forcing_amplitude / np.sqrt(len(basis) / 2)
-    initial = np.einsum("rk,kyx->ryx", np.stack([r.standard_normal(len(basis)) for r in rngs]),
-                        basis) * (0.6 / np.sqrt(len(basis)))
-
-    land_dst = np.flatnonzero(~water)
-    src = [ndimage.distance_transform_edt(~w, return_indices=True)[1] for w in water]
-    land_src = np.concatenate([(r * n + iy) * n + ix for r, (iy, ix) in enumerate(src)])
-    land_src = land_src.reshape(n_reg, n, n)[~water]
-
-    cells = np.arange(n, dtype=np.float64)
+    static = _static_fields(picks, size, p)
+    forcing = _time_forcing(seed, picks, SPINUP + n_frames, n_frames, size + 2 * PAD, p)
+    with threadpool_limits(1):  # tiny matrix products: BLAS threads only add overhead
+        sst, flow = _simulate(static, forcing, n_frames, size, p, return_flow, progress)
+    times = frame_times(n_frames)
+    _add_skin(sst, times, forcing, p)
     crop = (slice(None), slice(PAD, PAD + size), slice(PAD, PAD + size))
-    sst = np.empty((n_reg, n_frames, size, size), np.float32)
-    if return_flow:
-        u_out = np.empty_like(sst)
-        v_out = np.empty_like(sst)
-
-    def climatology(step):
-        return (clim_mean + seasonal_gain * seasonal[step]
-                + heat_gain * (low_freq[step] + regional_anomaly[step][:, None, None]))
-
-    temp = (climatology(0) + initial).astype(np.float32)
-    steps = range(n_steps)
-    if progress:
-        from tqdm import tqdm
-        steps = tqdm(steps, desc="synthetic ocean", unit="frame")
-    for step in steps:
-        frame = step - SPINUP
-        if frame >= 0:
-            sst[:, frame] = temp[crop]
-        if frame == n_frames - 1:
-            break
-        # Flow for step -> step + 1.
-        sig = eddy["sigma"][step][..., None]  # (region, slot, 1)
-        gy = np.exp(-0.5 * ((cells - eddy["cy"][step][..., None]) / np.maximum(sig, 1e-3)) ** 2)
-        gx = np.exp(-0.5 * ((cells - eddy["cx"][step][..., None]) / np.maximum(sig, 1e-3)) ** 2)
-        psi = np.einsum("rsy,rsx->ryx", gy * eddy["amp"][step][..., None], gx) * coast_fade
-        psi += (p.current_speed + p.jet_speed * wind[step][:, None, None]) * jet_shape
-        u, v = _velocity(psi.astype(np.float32))
-        if return_flow and frame >= 0:
-            u_out[:, frame] = u[crop]
-            v_out[:, frame] = v[crop]
-        temp = advect(temp, u, v)
-        target = climatology(step + 1)
-        temp += (target - temp) / p.relax_frames
-        rate = np.minimum(upwelling_on[step + 1][:, None, None] / p.upwelling_frames * coastal, 1)
-        upwelled = np.maximum(target - p.upwelling_cooling, p.upwelled_floor)
-        temp += rate * (upwelled - temp)
-        temp += np.einsum("rk,kyx->ryx", forcing[step + 1], basis)
-        temp = temp.astype(np.float32)
-        temp.reshape(-1)[land_dst] = temp.reshape(-1)[land_src]
-
-    # Diurnal skin cycle and measurement noise, then land.
-    out_times = times[SPINUP:]
-    hours = ((out_times - out_times.astype("datetime64[D]")) // np.timedelta64(1, "h")).astype(int)
-    shape = np.array([_DIURNAL_SHAPE[h] for h in hours])
-    day = np.arange(n_frames) // 4 + SPINUP
-    diurnal = p.diurnal_half_range * shape[None, :] * diurnal_mod[day].T  # (region, time)
-    sst += diurnal[:, :, None, None].astype(np.float32)
-    for k, r in enumerate(rngs):
-        sst[k] += p.noise * r.standard_normal((n_frames, size, size), dtype=np.float32)
-    mask = water[crop]
+    mask = static["water"][crop]
     sst[~np.broadcast_to(mask[:, None], sst.shape)] = np.nan
 
-    lat_t = lat[crop]
-    lon_t = np.stack([g["lon"] for g in geo])[crop]
+    cube = ("region", "time", "y", "x")
     coords = {
         "region": ("region", [REGION_NAMES[i] for i in picks]),
-        "time": ("time", out_times),
-        "lat": (("region", "y", "x"), lat_t,
+        "time": ("time", times),
+        "lat": (("region", "y", "x"), static["lat"][crop],
                 {"units": "degrees_north", "standard_name": "latitude"}),
-        "lon": (("region", "y", "x"), lon_t,
+        "lon": (("region", "y", "x"), static["lon"][crop],
                 {"units": "degrees_east", "standard_name": "longitude"}),
     }
     data = {
-        "sst": (("region", "time", "y", "x"), sst,
-                {"units": "degC", "standard_name": "sea_surface_temperature",
-                 "long_name": "synthetic sea surface temperature"}),
-        "mask": (("region", "y", "x"), mask, {"long_name": "water (True) or land"}),
+        "sst": (cube, sst, {"units": "degC", "standard_name": "sea_surface_temperature",
+                            "long_name": "synthetic sea surface temperature"}),
+        "mask": (("region", "y", "x"), mask, {"long_name": "True on water, False on land"}),
     }
-    if return_flow:
-        flow_attrs = "cells per frame, carrying frame t to t+1"
-        data["u"] = (("region", "time", "y", "x"), u_out,
-                     {"units": "1", "long_name": f"eastward (x) velocity, {flow_attrs}"})
-        data["v"] = (("region", "time", "y", "x"), v_out,
-                     {"units": "1", "long_name": f"northward (y) velocity, {flow_attrs}"})
+    if flow is not None:
+        note = "cells per frame; the flow that carries frame t to frame t+1"
+        data["u"] = (cube, flow[0], {"units": "1", "long_name": f"eastward (+x) velocity, {note}"})
+        data["v"] = (cube, flow[1], {"units": "1", "long_name": f"northward (+y) velocity, {note}"})
     attrs = {"title": "oceanlab synthetic SCB-like ocean", "source": "oceanlab.data.synthetic",
              "seed": seed, "version": VERSION, "cell_degrees": CELL_DEG,
              "Conventions": "CF-1.8"}
@@ -475,6 +513,7 @@ def load_synthetic(seed: int = 0, progress: bool = False) -> xr.Dataset:
         os.close(fd)
         try:
             ocean.to_netcdf(tmp, engine="h5netcdf")
+            os.chmod(tmp, 0o644)  # mkstemp makes it private; the cache may be shared
             os.replace(tmp, path)
         finally:
             if os.path.exists(tmp):

@@ -1,7 +1,10 @@
 """Videos (overlapping windows of frames), splits with no shared frame, and the normaliser.
 
-Each region's series is cut into ``blocks`` equal time blocks; block ``i`` goes to split
-``pattern[i]`` (default ``A,B,V,A,T,B,V,A``: every split sees every season). Inside a block,
+Each region's series is cut into ``blocks`` equal time blocks; block ``i`` of region ``r`` goes
+to split ``pattern[(i + r) % blocks]`` (default ``A,B,V,A,T,B,V,A``, shifted one block per region).
+On the default data a block is about 97 days, so one region's blocks cannot give every split
+every season; shifting the pattern across regions does (the test split holds a different
+season in each region). ``rotate=False`` gives every region the same pattern. Inside a block,
 videos of ``length`` frames start every ``length - overlap`` frames. Videos never cross a
 block edge, so no frame is in two splits.
 """
@@ -27,6 +30,7 @@ class SplitConfig:
     overlap: int = 150
     blocks: int = 8
     pattern: tuple[str, ...] = DEFAULT_PATTERN
+    rotate: bool = True
 
     def __post_init__(self):
         if self.length < 2 or not 0 <= self.overlap < self.length:
@@ -79,7 +83,8 @@ class VideoSet:
     def frames(self) -> np.ndarray:
         """All videos stacked: (video, time, y, x) float32 degC, NaN on land."""
         sst = self.ocean["sst"].values
-        return np.stack([sst[r, s:s + self.length] for r, s in zip(self.region_index, self.start)])
+        pairs = zip(self.region_index, self.start, strict=True)
+        return np.stack([sst[r, s:s + self.length] for r, s in pairs])
 
     def masks(self) -> np.ndarray:
         """Water masks of all videos: (video, y, x) bool."""
@@ -87,7 +92,7 @@ class VideoSet:
 
     def frame_ids(self) -> set[tuple[int, int]]:
         """Every (region, frame) pair any video of this split uses."""
-        return {(int(r), int(f)) for r, s in zip(self.region_index, self.start)
+        return {(int(r), int(f)) for r, s in zip(self.region_index, self.start, strict=True)
                 for f in range(s, s + self.length)}
 
 
@@ -109,7 +114,9 @@ def make_splits(ocean: xr.Dataset, config: SplitConfig = SplitConfig()) -> dict[
         raise ValueError(f"the split pattern gives no block to {missing}")
     regions, starts, names = [], [], []
     for r in range(ocean.sizes["region"]):
-        for b, split in enumerate(config.pattern):
+        shift = r if config.rotate else 0
+        for b in range(config.blocks):
+            split = config.pattern[(b + shift) % config.blocks]
             for k in range(per_block):
                 regions.append(r)
                 starts.append(b * block_len + k * config.stride)

@@ -2,17 +2,21 @@
 
 - ``persistence``: mean = the last observed frame for every lead; std per lead = the RMS of
   persistence errors on the validation split (one number per lead).
-- ``climatology``: mean = a per-region, per-cell climatology fitted on Training Set A by least
-  squares: a mean, annual and semi-annual harmonics of the time of year, plus the mean diurnal
-  cycle as one offset per hour of day (when the data has more than one hour; fitted jointly
-  with the harmonics, centred over the hours); std per lead = the RMS of its
-  errors on the validation split. For a region it was not fitted on (or a grid of another
-  shape), it falls back to the video's own per-cell mean of frames ``0..init``.
+- ``climatology``: mean = a per-region, per-cell climatology fitted by least squares on the
+  training sets (A and B by default, see ``fit_component``): a mean, annual and semi-annual
+  harmonics of the time of year, and the mean diurnal cycle as one offset per hour of day
+  (when the data has more than one hour; fitted jointly, centred over the hours); std per
+  lead = the RMS of its errors on the validation split. For a region it was not fitted on
+  (or a grid of another shape), it falls back to the video's own per-cell mean of frames
+  ``0..init``.
 
 Both are stored in one bundle component, ``"baselines"``.
 """
 
 from __future__ import annotations
+
+import itertools
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -42,26 +46,22 @@ def _lead_times(video: Video, inits: np.ndarray, leads: int) -> np.ndarray:
     return video.times[inits][:, None] + step * np.arange(1, leads + 1)[None, :]
 
 
-def _rms_per_lead(errors_by_lead: list[list[np.ndarray]]) -> np.ndarray:
-    """RMS over water of the errors collected for each lead: (lead,) degC."""
-    out = []
-    for errors in errors_by_lead:
-        flat = np.concatenate([e[np.isfinite(e)] for e in errors])
-        out.append(np.sqrt(np.mean(flat.astype(np.float64) ** 2)))
-    return np.array(out)
-
-
 def _validation_rms(forecaster, videos: VideoSet | list[Video], leads: int) -> np.ndarray:
-    """RMS error per lead of ``forecaster`` mean over every valid init of ``videos``."""
+    """RMS error (degC) per lead of ``forecaster``'s mean over water and every valid init of
+    ``videos``: (lead,)."""
     if len(videos) == 0:
         raise ValueError("cannot fit a baseline's spread on an empty set of videos")
-    errors = [[] for _ in range(leads)]
+    squares, counts = np.zeros(leads), np.zeros(leads)
     for video in videos:
         inits = valid_inits(video.n_frames, leads)
         forecast = forecaster.forecast(video, inits, leads)
-        for k in range(1, leads + 1):
-            errors[k - 1].append(forecast.mean[:, k - 1] - video.frames[inits + k])
-    return _rms_per_lead(errors)
+        truth = video.frames[inits[:, None] + np.arange(1, leads + 1)[None, :]]
+        error = forecast.mean - truth
+        valid = np.isfinite(error)
+        error[~valid] = 0.0
+        squares += np.square(error).sum(axis=(0, 2, 3), dtype=np.float64)
+        counts += valid.sum(axis=(0, 2, 3))
+    return np.sqrt(squares / counts)
 
 
 class PersistenceForecaster:
@@ -128,43 +128,38 @@ class ClimatologyForecaster:
     def climatology(self, video: Video, times: np.ndarray) -> np.ndarray:
         """The fitted climatology of the video's region at ``times`` (any shape) -> (..., y, x)."""
         r = self.regions.index(video.region)
-        design = harmonic_design(times.ravel())
-        field = np.einsum("tk,kyx->tyx", design, self.coef[r])
-        if self.hours:
-            hour_of = _hours(times.ravel())
-            slot = np.searchsorted(self.hours, hour_of).clip(0, len(self.hours) - 1)
-            known = np.asarray(self.hours)[slot] == hour_of
-            field[known] += self.diurnal[r][slot[known]]
-        return field.reshape(*times.shape, *field.shape[1:])
+        hour_of = _hours(times.ravel())
+        one_hot = (hour_of[:, None] == np.asarray(self.hours, dtype=int)[None, :])
+        design = np.hstack([harmonic_design(times.ravel()), one_hot.astype(np.float64)])
+        weights = np.concatenate([self.coef[r], self.diurnal[r]]).reshape(design.shape[1], -1)
+        return (design @ weights).reshape(*times.shape, *self.coef.shape[2:])
 
     def forecast(self, video: Video, inits: np.ndarray, leads: int = DEFAULT_LEADS) -> Forecast:
         inits = _check_inits(video, inits, leads)
         if self.knows(video):
-            mean = self.climatology(video, _lead_times(video, inits, leads))
+            mean = self.climatology(video, _lead_times(video, inits, leads)).astype(np.float32)
         else:  # unseen region: the video's own mean of frames 0..init, per cell
             running = np.cumsum(np.nan_to_num(video.frames, nan=0.0), axis=0, dtype=np.float64)
-            own_mean = running[inits] / (inits + 1)[:, None, None]
+            own_mean = (running[inits] / (inits + 1)[:, None, None]).astype(np.float32)
             mean = np.repeat(own_mean[:, None], leads, axis=1)
-        mean = np.where(video.mask, mean, np.nan)
-        if self.rms_per_lead is None:
-            std = np.zeros_like(mean)
-        elif leads > len(self.rms_per_lead):
+        if self.rms_per_lead is not None and leads > len(self.rms_per_lead):
             raise ValueError(f"climatology spread was fitted for {len(self.rms_per_lead)} "
                              f"leads, {leads} asked")
-        else:
-            std = np.broadcast_to(self.rms_per_lead[:leads, None, None], mean.shape)
-        std = np.where(video.mask, std, np.nan)
+        spread = np.zeros(leads) if self.rms_per_lead is None else self.rms_per_lead[:leads]
+        std = np.repeat(spread.astype(np.float32), video.mask.size).reshape(leads,
+                                                                             *video.mask.shape)
+        std = np.repeat(std[None], len(inits), axis=0)
+        mean[:, :, ~video.mask] = np.nan
+        std[:, :, ~video.mask] = np.nan
         return Forecast(mean, std, inits, self.name, times=video.times, lat=video.lat,
                         lon=video.lon, attrs={"fallback": str(not self.knows(video))})
 
 
-def fit_climatology(videos: VideoSet | list[Video], leads: int = DEFAULT_LEADS,
+def fit_climatology(videos: Iterable[Video], leads: int = DEFAULT_LEADS,
                     validation: VideoSet | list[Video] | None = None) -> ClimatologyForecaster:
-    """Least-squares climatology per region and cell on ``videos`` (Training Set A); frames
-    shared by overlapping videos count once. Its std per lead comes from ``validation``
-    (zero when none is given)."""
-    if len(videos) == 0:
-        raise ValueError("cannot fit a climatology on an empty set of videos")
+    """Least-squares climatology per region and cell on ``videos`` (the training videos, any
+    iterable); frames shared by overlapping videos count once. Its std per lead comes from
+    ``validation`` (zero when none is given)."""
     by_region: dict[str, dict[int, tuple[np.ndarray, np.datetime64]]] = {}
     shape = None
     for video in videos:
@@ -175,6 +170,8 @@ def fit_climatology(videos: VideoSet | list[Video], leads: int = DEFAULT_LEADS,
         for i in range(video.n_frames):
             if video.start + i not in frames:
                 frames[video.start + i] = (video.frames[i].copy(), video.times[i])
+    if not by_region:
+        raise ValueError("cannot fit a climatology on an empty set of videos")
     all_hours = sorted({int(h) for region in by_region.values()
                         for h in _hours(np.array([t for _, t in region.values()]))})
     hours = all_hours if len(all_hours) > 1 else []
@@ -203,8 +200,10 @@ def _fit_cells(values: np.ndarray, times: np.ndarray, hours: list[int],
         if len(hours) > 1 else np.zeros((len(times), 0))
     design = np.hstack([harmonics, dummies])
     present = np.isfinite(values)
-    normal = np.einsum("tc,ti,tj->cij", present.astype(np.float64), design, design)
-    rhs = np.einsum("tc,ti->ci", np.where(present, values, 0.0), design)
+    k = design.shape[1]
+    outer = (design[:, :, None] * design[:, None, :]).reshape(len(design), k * k)
+    normal = (present.T.astype(np.float64) @ outer).reshape(-1, k, k)  # (cell, k, k)
+    rhs = np.where(present, values, 0.0).T @ design  # (cell, k)
     solvable = np.linalg.matrix_rank(normal) == design.shape[1]
     solution = np.full((values.shape[1], design.shape[1]), np.nan)
     solution[solvable] = np.linalg.solve(normal[solvable], rhs[solvable][..., None])[..., 0]
@@ -219,15 +218,23 @@ def _fit_cells(values: np.ndarray, times: np.ndarray, hours: list[int],
     return coef.T.reshape(-1, *shape), diurnal.T.reshape(-1, *shape)
 
 
-def fit_component(splits: dict[str, VideoSet], leads: int = DEFAULT_LEADS
+def fit_component(splits: dict[str, VideoSet], leads: int = DEFAULT_LEADS,
+                  climatology_splits: tuple[str, ...] = ("A", "B")
                   ) -> tuple[dict, dict[str, np.ndarray]]:
-    """The bundle component ``"baselines"``: climatology fitted on split A, both spreads on
-    the validation split. Returns (config, arrays)."""
+    """The bundle component ``"baselines"``: both spreads on the validation split; the
+    climatology fitted on ``climatology_splits``. Returns (config, arrays).
+
+    The default fits the climatology on both training sets, not A alone: with the default
+    interleaved blocks, Training Set A sees only December to June, and harmonics fitted on
+    half a year extrapolate badly into the other half (validation RMS about 6 C on the
+    synthetic set, against 1.5 C when fitted on A and B).
+    """
     persistence = fit_persistence(splits["val"], leads)
-    clim = fit_climatology(splits["A"], leads, validation=splits["val"])
+    clim = fit_climatology(itertools.chain.from_iterable(splits[s] for s in climatology_splits),
+                           leads, validation=splits["val"])
     config = {"leads": leads, "persistence_rms": persistence.rms_per_lead.tolist(),
               "climatology_rms": clim.rms_per_lead.tolist(), "regions": clim.regions,
-              "hours": clim.hours}
+              "hours": clim.hours, "climatology_splits": list(climatology_splits)}
     arrays = {"climatology_coef": clim.coef.astype(np.float32),
               "climatology_diurnal": clim.diurnal.astype(np.float32)}
     return config, arrays

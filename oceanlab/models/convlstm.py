@@ -15,21 +15,30 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
+import numpy as np
 import torch
 from torch import nn
 from torch.nn import functional as F
 
+CLOCK_CHANNELS = 4
+
 
 @dataclass(frozen=True)
 class ConvLSTMConfig:
-    """Architecture. ``delta``: the head predicts the change from the input's first channel."""
+    """Architecture. ``delta``: the head predicts the change from the input's first channel;
+    ``clock``: 4 more input channels, sin/cos of the input frame's hour of day and day of year
+    (constant over space), so the net knows the phase of the diurnal and seasonal cycles."""
 
-    in_channels: int = 2  # normalised SST (land 0) and the water mask
+    clock: bool = False
     filters: tuple[int, ...] = (16, 16, 16)
     kernel: int = 3
     head_time: int = 2  # the head sees the last ``head_time`` top-layer hidden states
     delta: bool = True
     members: int = 1
+
+    @property
+    def in_channels(self) -> int:
+        return 2 + (CLOCK_CHANNELS if self.clock else 0)  # SST (land 0), water mask, clock
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -161,8 +170,41 @@ def land_to_zero(frames: torch.Tensor, water: torch.Tensor) -> torch.Tensor:
 
 
 
-def stack_inputs(frames: torch.Tensor, water: torch.Tensor) -> torch.Tensor:
-    """Net inputs from frames (N, T, B, Y, X) normalised and water (N, B, Y, X) float 0/1:
-    (N, T, B, 2, Y, X) = [frame with land 0, water mask]."""
+def stack_inputs(frames: torch.Tensor, water: torch.Tensor,
+                 clock: torch.Tensor | None = None) -> torch.Tensor:
+    """Net inputs (N, T, B, C, Y, X) = [frame with land 0, water mask, clock channels].
+
+    frames: (N, T, B, Y, X) normalised; water: (N, B, Y, X) float 0/1; clock: None or
+    (N, T, B, 4) from ``clock_features``.
+    """
     water_seq = water[:, None].expand_as(frames)
-    return torch.stack([frames * water_seq, water_seq], dim=3)
+    channels = [frames * water_seq, water_seq]
+    if clock is not None:
+        channels += [clock[..., k, None, None].expand_as(frames) for k in range(clock.shape[-1])]
+    return torch.stack(channels, dim=3)
+
+
+def clock_features(times: np.ndarray) -> np.ndarray:
+    """(time, 4) float32: sin/cos of the hour of day and of the day of the year."""
+    times = np.asarray(times, dtype="datetime64[s]")
+    hours = (times - times.astype("datetime64[D]")).astype(np.float64) / 3600.0
+    days = (times - times.astype("datetime64[Y]")).astype(np.float64) / 86400.0
+    day_phase, year_phase = 2 * np.pi * hours / 24.0, 2 * np.pi * days / 365.25
+    return np.stack([np.sin(day_phase), np.cos(day_phase), np.sin(year_phase),
+                     np.cos(year_phase)], -1).astype(np.float32)
+
+
+def split_members(net: ConvLSTMNet) -> list[ConvLSTMNet]:
+    """The members of a grouped net as separate 1-member nets with the same weights.
+
+    Every parameter's first axis is member-major (grouped convolutions), so member ``b`` owns
+    chunk ``b`` of it.
+    """
+    b = net.config.members
+    single = ConvLSTMConfig(**{**net.config.to_dict(), "members": 1})
+    nets = []
+    for m in range(b):
+        one = ConvLSTMNet(single)
+        one.load_state_dict({k: v.chunk(b, 0)[m].clone() for k, v in net.state_dict().items()})
+        nets.append(one)
+    return nets

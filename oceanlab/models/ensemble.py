@@ -2,8 +2,9 @@
 
 The B members are one vectorised ``ConvLSTMNet`` (grouped convolutions). A forecast:
 
-1. runs the members and the residual net over the true frames ``0..init`` (teacher forcing),
-   once per video, keeping the recurrent state at every init;
+1. runs the members and the residual net over the true frames up to each init (teacher
+   forcing), once per video, keeping the recurrent state at every init; the pass starts
+   ``context`` frames (default 40, i.e. 10 days) before the first init, or at frame 0;
 2. rolls every member out autoregressively from each init (its own prediction becomes its next
    input), all inits of a chunk in one batch;
 3. rolls the residual net out on the members' mean rollout: at lead ``k`` it has seen the true
@@ -24,7 +25,13 @@ import torch
 from oceanlab.data.videos import Normaliser
 from oceanlab.forecast import DEFAULT_LEADS, Forecast, Video
 from oceanlab.models import register
-from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, State, stack_inputs
+from oceanlab.models.convlstm import (
+    ConvLSTMConfig,
+    ConvLSTMNet,
+    State,
+    clock_features,
+    stack_inputs,
+)
 from oceanlab.registry import Bundle, BundleError
 
 COMPONENT = "ensemble"
@@ -48,12 +55,14 @@ class EnsembleForecaster:
     """``Forecaster`` of the bootstrap ensemble. ``calibration`` is ``None`` for raw bands."""
 
     def __init__(self, members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normaliser,
-                 calibration: np.ndarray | None, name: str = "ensemble", chunk: int = 32):
+                 calibration: np.ndarray | None, name: str = "ensemble", chunk: int = 32,
+                 context: int | None = 40):
         self.members, self.residual = members.eval(), residual.eval()
         self.normaliser = normaliser
         self.calibration = None if calibration is None else np.asarray(calibration, np.float32)
         self.name = name
         self.chunk = chunk
+        self.context = context  # true frames before the first init to run over (None: all)
 
     @property
     def n_members(self) -> int:
@@ -90,6 +99,13 @@ class EnsembleForecaster:
         c = self.calibration
         return np.concatenate([c, np.repeat(c[-1:], max(0, leads - c.size))])[:leads]
 
+    def clock(self, times: np.ndarray) -> torch.Tensor | None:
+        """Clock input channels (1, time, 1, 4) of frames at ``times``, if the nets use them."""
+        if not self.members.config.clock:
+            return None
+        device = next(self.members.parameters()).device
+        return torch.as_tensor(clock_features(times), device=device)[None, :, None]
+
     @torch.no_grad()
     def rollout_normalised(self, video: Video, inits: np.ndarray, leads: int):
         """Sorted ``inits`` -> member rollouts (init, member, lead, y, x), ensemble mean
@@ -99,10 +115,12 @@ class EnsembleForecaster:
         frames = torch.as_tensor(self.normaliser.transform(video.frames[:inits.max() + 1]),
                                  device=device)[None]
         b = self.n_members
-        x_resid = stack_inputs(frames[:, :, None], water[:, None])  # (1, T, 1, 2, Y, X)
+        clock = self.clock(video.times[:inits.max() + 1])
+        x_resid = stack_inputs(frames[:, :, None], water[:, None], clock)  # (1, T, 1, C, Y, X)
         x_members = x_resid.expand(-1, -1, b, -1, -1, -1)
+        step = frame_step(video.times)
         state_m = state_r = None
-        fed = 0  # frames consumed so far
+        fed = 0 if self.context is None else max(0, int(inits[0]) - self.context)
         rollouts, resid = [], []
         for start in range(0, inits.size, self.chunk):
             chunk = inits[start:start + self.chunk]
@@ -117,9 +135,12 @@ class EnsembleForecaster:
                 kept_r.append(state_r)
                 first_m.append(last_m)
                 first_r.append(last_r)
+            future = video.times[chunk][:, None] + step * np.arange(1, leads)
+            clock = self.clock(future.reshape(-1))
+            clock = None if clock is None else clock.reshape(chunk.size, leads - 1, 1, -1)
             member_preds, log_var = roll_out(self.members, self.residual, State.stack(kept_m),
                                              State.stack(kept_r), torch.cat(first_m),
-                                             torch.cat(first_r), water, leads)
+                                             torch.cat(first_r), water, leads, clock)
             rollouts.append(member_preds.cpu().numpy())
             resid.append(residual_variance(log_var).cpu().numpy())
         member_preds = np.concatenate(rollouts)  # (init, lead, member, y, x)
@@ -134,20 +155,33 @@ def spread_var(member_preds: np.ndarray) -> np.ndarray:
     return member_preds.var(1, ddof=1)
 
 
+def frame_step(times: np.ndarray) -> np.timedelta64:
+    """The time between frames (the median spacing; 6 hours for a single frame)."""
+    if times.size < 2:
+        return np.timedelta64(6, "h")
+    return np.median(np.diff(times).astype("timedelta64[s]").astype(np.int64)).astype(
+        "timedelta64[s]")
+
+
 def roll_out(members: ConvLSTMNet, residual: ConvLSTMNet, state_m: State, state_r: State,
-             first_m: torch.Tensor, first_r: torch.Tensor, water: torch.Tensor, leads: int):
+             first_m: torch.Tensor, first_r: torch.Tensor, water: torch.Tensor, leads: int,
+             clock: torch.Tensor | None = None):
     """Autoregressive rollout from states whose lead-1 outputs are ``first_m`` (N, B, Y, X) and
-    ``first_r`` (N, 1, Y, X). Returns member predictions (N, lead, B, Y, X) and the residual
-    net's ln s^2 (N, lead, Y, X). Each member is fed its own predictions, the residual net the
-    members' mean."""
+    ``first_r`` (N, 1, Y, X); ``clock`` (N, leads - 1, 1, 4) of the fed frames or None.
+    Returns member predictions (N, lead, B, Y, X) and the residual net's ln s^2
+    (N, lead, Y, X). Each member is fed its own predictions, the residual net the members'
+    mean."""
     n, b = first_m.shape[:2]
     water_m = water.expand(n, b, -1, -1)
     preds, log_vars = [first_m], [first_r[:, 0]]
     for _ in range(leads - 1):
         last = preds[-1]
-        out_m, state_m = members(stack_inputs(last[:, None], water_m), state_m)
+        k = len(preds) - 1
+        clock_k = None if clock is None else clock[:, k:k + 1]
+        out_m, state_m = members(stack_inputs(last[:, None], water_m, None if clock_k is None
+                                              else clock_k.expand(-1, -1, b, -1)), state_m)
         out_r, state_r = residual(stack_inputs(last.mean(1, keepdim=True)[:, None],
-                                               water_m[:, :1]), state_r)
+                                               water_m[:, :1], clock_k), state_r)
         preds.append(out_m[:, 0])
         log_vars.append(out_r[:, 0, 0])
     return torch.stack(preds, 1), torch.stack(log_vars, 1)

@@ -32,6 +32,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 from scipy.optimize import minimize
+from threadpoolctl import threadpool_limits  # ships with scikit-learn
 
 from oceanlab.data.videos import VideoSet
 from oceanlab.forecast import DEFAULT_LEADS, Forecast, Video
@@ -104,12 +105,14 @@ class _KronSolver:
     """(K + sn2 I)^-1 for points = history times x spatial points, K = sf2 Kt (x) Ks.
 
     qt: (10, 10) and qs: (m, m) eigenvectors; inv: (10, m) = 1 / (lam_t lam_s + sn2).
+    On the full grid qs = qy (x) qx and ``grid_eig`` keeps (rows, cols, qy, qx).
     """
 
     qt: np.ndarray
     qs: np.ndarray
     inv: np.ndarray
     logdet: float
+    grid_eig: tuple[np.ndarray, ...] | None = None
 
     @classmethod
     def build(cls, params: GPParams, space_yx: np.ndarray,
@@ -127,7 +130,18 @@ class _KronSolver:
             lam_s, qs = np.kron(lam_y, lam_x), np.kron(qy, qx)
         lam = np.clip(lam_t, 0, None)[:, None] * np.clip(lam_s, 0, None)[None, :]
         lam += params.noise_var
-        return cls(qt, qs, 1.0 / lam, float(np.log(lam).sum()))
+        grid_eig = None if grid is None else (rows, cols, qy, qx)
+        return cls(qt, qs, 1.0 / lam, float(np.log(lam).sum()), grid_eig)
+
+    def space_projection(self, params: GPParams, space_yx: np.ndarray,
+                         query_yx: np.ndarray) -> np.ndarray:
+        """k_s(query, space) qs: (q, m); from the 1-D factors on the full grid."""
+        if self.grid_eig is None:
+            return _se_space(query_yx, space_yx, params) @ self.qs
+        rows, cols, qy, qx = self.grid_eig
+        by = _se(query_yx[:, 0], rows, params.length_y) @ qy
+        bx = _se(query_yx[:, 1], cols, params.length_x) @ qx
+        return (by[:, :, None] * bx[:, None, :]).reshape(len(query_yx), -1)
 
     def project(self, targets: np.ndarray) -> np.ndarray:
         """Q^T y for targets (batch, 10, m), as two plain matrix products."""
@@ -158,19 +172,16 @@ def _kron_predict(params: GPParams, targets: np.ndarray, space_yx: np.ndarray,
     solver = _KronSolver.build(params, space_yx, grid)
     lead_t = np.arange(1, leads + 1, dtype=np.float64)
     a = (params.signal_var * _se(lead_t, _train_times(), params.length_t)) @ solver.qt
-    b = _se_space(query_yx, space_yx, params) @ solver.qs  # (q, m)
-    explained = (a * a) @ solver.inv @ (b * b).T  # k*^T (K + sn2 I)^-1 k*, (L, q)
+    b_t = np.ascontiguousarray(solver.space_projection(params, space_yx, query_yx).T)  # (m, q)
+    explained = (a * a) @ solver.inv @ (b_t * b_t)  # k*^T (K + sn2 I)^-1 k*, (L, q)
     var_gp = np.clip(params.signal_var - explained, 0, None) + params.noise_var
-
-    b_t = np.ascontiguousarray(b.T)
-
-    def apply(y):  # k*^T (K + sn2 I)^-1 y for y (batch, 10, m) -> (batch, L, q)
-        by_time = np.einsum("lt,btm->blm", a, solver.project_solve(y))
-        return (by_time.reshape(-1, b_t.shape[0]) @ b_t).reshape(len(y), leads, -1)
-
-    mean = apply(targets)
-    weight_sum = apply(np.ones_like(targets[:1]))
-    var_iv = apply(targets * targets) - 2 * mean * mean + mean * mean * weight_sum
+    # k*^T (K + sn2 I)^-1 y for y = z, z^2 and 1 in one product: (3 batch + 1, L, q)
+    n = len(targets)
+    rhs = np.concatenate([targets, targets * targets, np.ones_like(targets[:1])])
+    by_time = np.einsum("lt,btm->blm", a, solver.project_solve(rhs))
+    applied = (by_time.reshape(-1, b_t.shape[0]) @ b_t).reshape(len(rhs), leads, -1)
+    mean, mean_of_squares, weight_sum = applied[:n], applied[n:2 * n], applied[2 * n]
+    var_iv = mean_of_squares - 2 * mean * mean + mean * mean * weight_sum
     return mean, var_gp, np.clip(var_iv, 0, None)
 
 
@@ -242,9 +253,10 @@ class _History:
 
     def groups(self) -> list[np.ndarray]:
         """Positions of inits that share one pattern of present points."""
-        present = np.isfinite(self.values)
-        _, labels = np.unique(present.reshape(len(present), -1), axis=0, return_inverse=True)
-        return [np.flatnonzero(labels.ravel() == g) for g in range(labels.max() + 1)]
+        patterns: dict[bytes, list[int]] = {}
+        for position, present in enumerate(np.isfinite(self.values)):
+            patterns.setdefault(present.tobytes(), []).append(position)
+        return [np.array(positions) for positions in patterns.values()]
 
 
 def _centred(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -289,6 +301,13 @@ def _group_log_marginal(params: GPParams, values: np.ndarray, sample_yx: np.ndar
     return _dense_log_marginal(params, _dense_points(present, sample_yx), targets[:, present])
 
 
+def log_marginal_likelihood(params: GPParams, video: Video, inits: np.ndarray) -> float:
+    """Summed log marginal likelihood of the GP histories of ``inits`` (nats)."""
+    history = _History.gather(video.frames, np.asarray(inits, dtype=np.int64))
+    return sum(_group_log_marginal(params, history.values[positions], history.sample_yx,
+                                   history.grid) for positions in history.groups())
+
+
 def _maximise_likelihood(batches: list[tuple[np.ndarray, np.ndarray, tuple]],
                          start: GPParams) -> tuple[GPParams, float]:
     """Maximise the summed log marginal likelihood over batches (values, sample_yx, grid).
@@ -304,8 +323,9 @@ def _maximise_likelihood(batches: list[tuple[np.ndarray, np.ndarray, tuple]],
         return -total / n_points
 
     start_log = np.clip(start.to_log(), _LOG_BOUNDS[:, 0], _LOG_BOUNDS[:, 1])
-    result = minimize(loss, start_log, method="L-BFGS-B", bounds=_LOG_BOUNDS,
-                      options={"maxiter": 200})
+    with threadpool_limits(1):  # many tiny eigh calls: threads only add overhead
+        result = minimize(loss, start_log, method="L-BFGS-B", bounds=_LOG_BOUNDS,
+                          options={"maxiter": 200})
     return GPParams.from_log(result.x), float(-result.fun)
 
 
@@ -314,7 +334,7 @@ def fit_hyperparameters(videos: VideoSet | list[Video], n_inits: int = 200,
     """Maximum-likelihood hyperparameters over ``n_inits`` random inits of ``videos``.
 
     Each init contributes the log marginal likelihood of its own 10-frame history (Training
-    Set B in the paper's protocol). About a second or two for 200 inits of 50x50 videos.
+    Set B in the paper's protocol). A few seconds for 200 inits of 50x50 videos.
     """
     params, _ = _fit_with_score(videos, n_inits, seed)
     return params

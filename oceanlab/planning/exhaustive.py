@@ -10,8 +10,12 @@ the result is the exact optimum of the expected discounted reward. The bound at 
 a diamond max filter that ignores land and the path's own revisits, so it never undercuts
 (``prune=False`` scores every path, for checks and timing). A cell with no available move
 makes the glider stay there for the rest of the horizon (earning nothing more). Ties go to
-the first path in ``ACTIONS`` order. For a (scenario, lead, y, x) reward the optimum of the
-mean over scenarios is the optimum of the expected return (the return is linear in the reward).
+the first path found; with an ``rng`` the move order at each depth is shuffled, so ties are
+broken at random (without one, ``ACTIONS`` order). Random ties matter in missions: with
+perfect knowledge (0/1 rewards) every path scores 0 when no band is in reach, and a fixed
+order would send the glider back and forth against an edge. For a (scenario, lead, y, x)
+reward the optimum of the mean over scenarios is the optimum of the expected return (the
+return is linear in the reward).
 """
 
 from __future__ import annotations
@@ -63,9 +67,10 @@ def bound_table(reward, visited, depth, gamma):  # pragma: no cover (numba)
 
 
 @numba.njit(cache=True)
-def _best_path(reward, water, visited, sy, sx, depth, gamma, moves, prune):  # pragma: no cover
-    """Exact branch and bound over all paths. reward (lead, y, x) float32.
-    Returns (best value, path, leaves scored)."""
+def _best_path(reward, water, visited, sy, sx, depth, gamma, moves, order,
+               prune):  # pragma: no cover (numba)
+    """Exact branch and bound over all paths. reward (lead, y, x) float32; order (depth, 4)
+    the move order tried at each depth. Returns (best value, path, leaves scored)."""
     ny, nx = water.shape
     if prune:
         bound = bound_table(reward, visited, depth, gamma)
@@ -96,8 +101,8 @@ def _best_path(reward, water, visited, sy, sx, depth, gamma, moves, prune):  # p
             count[ys[d], xs[d]] -= 1
             d -= 1
             continue
-        a = next_action[d]
-        if a == 4:
+        i = next_action[d]
+        if i == 4:
             if not moved[d]:  # dead end: stay here for the rest of the horizon
                 leaves += 1
                 if acc[d] > best:
@@ -110,7 +115,8 @@ def _best_path(reward, water, visited, sy, sx, depth, gamma, moves, prune):  # p
             count[ys[d], xs[d]] -= 1
             d -= 1
             continue
-        next_action[d] = a + 1
+        next_action[d] = i + 1
+        a = order[d, i]
         y = ys[d] + moves[a, 0]
         x = xs[d] + moves[a, 1]
         if y < 0 or y >= ny or x < 0 or x >= nx or not water[y, x]:
@@ -143,11 +149,14 @@ class ExhaustivePlanner:
     uses_forecast: bool = True
 
     def plan(self, reward, water, start, visited, rng=None) -> Plan:
-        """The optimal path; ``rng`` is unused (the planner is deterministic)."""
+        """An optimal path; ``rng`` breaks ties at random (None: the first in ACTIONS order)."""
         scen, water, (sy, sx), visited = check_world(reward, water, start, visited, self.depth)
         mean = np.ascontiguousarray(expected_reward(scen))
+        order = np.tile(np.arange(4), (self.depth, 1))
+        if rng is not None:
+            order = rng.permuted(order, axis=1)
         best, path, leaves = _best_path(mean, water, visited, sy, sx, self.depth,
-                                        float(self.gamma), MOVES, bool(self.prune))
+                                        float(self.gamma), MOVES, order, bool(self.prune))
         return Plan(path=path, actions=actions_of(path), expected_return=float(best),
                     info={"leaves": int(leaves)})
 

@@ -1,8 +1,9 @@
 """Monte Carlo tree search (UCT) over the glider's moves, with the tree in numpy arrays.
 
 The tree lives in preallocated arrays (as DeepMind's mctx does): ``children`` (node, 4) with
--1 for "not expanded", ``visits``, ``value_sum``, node cells and depth; one simulation adds at
-most one node, so ``simulations + 1`` nodes suffice. A simulation selects by UCT
+-1 for "not expanded", ``visits``, ``value_sum`` and node cells (a node's depth is its
+distance from the root, counted on the way down); one simulation adds at most one node, so
+``simulations + 1`` nodes suffice. A simulation selects by UCT
 (``q / scale + c * sqrt(ln N / n)``, with ``q`` the mean discounted return from the child and
 ``scale`` the best root return seen so far, so ``c`` does not depend on the reward's size),
 expands one untried move, rolls out to the horizon with an epsilon-greedy policy, and backs
@@ -103,8 +104,7 @@ def _search(reward, guide, heuristic, water, visited, sy, sx, depth, gamma, n_si
     visits = np.zeros(max_nodes, np.int32)
     value_sum = np.zeros(max_nodes, np.float64)
     node_pos = np.empty((max_nodes, 2), np.int16)
-    node_depth = np.empty(max_nodes, np.int8)
-    node_pos[0, 0], node_pos[0, 1], node_depth[0] = sy, sx, 0
+    node_pos[0, 0], node_pos[0, 1] = sy, sx
     n_nodes = 1
     stamp = np.zeros(water.shape, np.int32)
     trail = np.zeros(depth + 1, np.int32)
@@ -140,7 +140,6 @@ def _search(reward, guide, heuristic, water, visited, sy, sx, depth, gamma, n_si
                 n_nodes += 1
                 children[node, a] = child
                 node_pos[child, 0], node_pos[child, 1] = y + moves[a, 0], x + moves[a, 1]
-                node_depth[child] = d + 1
             else:
                 log_n = np.log(visits[node])
                 best_score = -np.inf

@@ -286,10 +286,12 @@ def run_benchmark(videos: Sequence[Video], forecasts: dict[str, Sequence[Forecas
     """Score every (model, planner) on ``runs`` missions per video, against perfect knowledge.
 
     forecasts: model -> one Forecast per video (inits ``first..end - 1``), computed once and
-    shared by every run and planner. Each (video, run) has one start and seed shared by every
-    model and planner (paired comparison). Perfect knowledge is the same planner on the true
-    frames; for the forecast-blind planners (lawnmower, random) it is the exhaustive planner on
-    the true frames, which is also reported for all as ``perfect_exhaustive``/``*_exh``.
+    shared by every run and planner; the videos are gone through in order, so a lazy sequence
+    that holds only the latest video's forecast works. Each (video, run) has one start and
+    seed shared by every model and planner (paired comparison). Perfect knowledge is the same
+    planner on the true frames; for the forecast-blind planners (lawnmower, random) it is the
+    exhaustive planner on the true frames, which is also reported for all as
+    ``perfect_exhaustive`` and the ``*_exh`` summaries.
     progress(done, total) is called after each mission.
 
     Returns a Dataset with per-run ``score``/``ratio`` (model, planner, video, run),

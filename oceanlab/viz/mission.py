@@ -21,13 +21,15 @@ def band_region(field: np.ndarray, tmin: float, tmax: float) -> np.ndarray:
     return np.where(np.isfinite(field), inside.astype(np.float32), np.nan)
 
 
-def mission_figure(field: np.ndarray, band_probability: np.ndarray, tmin: float, tmax: float,
+def mission_figure(field: np.ndarray, band_probability: np.ndarray | None, tmin: float,
+                   tmax: float,
                    path: np.ndarray, planned: np.ndarray | None = None,
                    title: str = "") -> go.Figure:
     """Two panels: the true field with the band region outlined, and the forecast's band
     probability; both carry the path so far and the planned next steps.
 
-    field: (y, x) degC at the current frame. band_probability: (y, x) in [0, 1] at lead 1.
+    field: (y, x) degC at the current frame. band_probability: (y, x) in [0, 1] at lead 1,
+    or None before any forecast (the right panel then says so).
     path: (n, 2) int cells (y, x) visited so far, the last one the glider's position.
     planned: (m, 2) int cells (y, x) of the planned next steps, or None.
     """
@@ -43,15 +45,19 @@ def mission_figure(field: np.ndarray, band_probability: np.ndarray, tmin: float,
                                                     "coloring": "none"},
         line={"color": "black", "width": 2}, showscale=False, name="band region",
         hoverinfo="skip"), row=1, col=1)
-    fig.add_trace(go.Heatmap(
-        z=np.asarray(band_probability, dtype=np.float32), colorscale=PROBABILITY_SCALE,
-        zmin=0, zmax=1, name="band probability", colorbar={"title": {"text": "P"}, "x": 1.0},
-        hovertemplate="y=%{y} x=%{x}<br>P=%{z:.2f}<extra></extra>"), row=1, col=2)
+    if band_probability is not None:
+        fig.add_trace(go.Heatmap(
+            z=np.asarray(band_probability, dtype=np.float32), colorscale=PROBABILITY_SCALE,
+            zmin=0, zmax=1, name="band probability", colorbar={"title": {"text": "P"}, "x": 1.0},
+            hovertemplate="y=%{y} x=%{x}<br>P=%{z:.2f}<extra></extra>"), row=1, col=2)
+    else:
+        fig.add_annotation(text="no forecast yet", showarrow=False, xref="x2 domain",
+                           yref="y2 domain", x=0.5, y=0.5, font={"size": 16})
     path = np.asarray(path, dtype=int).reshape(-1, 2)
     for col in (1, 2):
         first = col == 1
         fig.add_trace(go.Scatter(x=path[:, 1], y=path[:, 0], mode="lines", name="path",
-                                 line={"color": "white", "width": 3}, showlegend=first,
+                                 line={"color": "black", "width": 3}, showlegend=first,
                                  legendgroup="path"), row=1, col=col)
         if planned is not None and len(planned):
             plan = np.vstack([path[-1:], np.asarray(planned, dtype=int).reshape(-1, 2)])
@@ -60,8 +66,8 @@ def mission_figure(field: np.ndarray, band_probability: np.ndarray, tmin: float,
                                      marker={"size": 4}, showlegend=first,
                                      legendgroup="planned"), row=1, col=col)
         fig.add_trace(go.Scatter(x=path[-1:, 1], y=path[-1:, 0], mode="markers", name="glider",
-                                 marker={"color": "black", "size": 11, "symbol": "diamond",
-                                         "line": {"color": "white", "width": 1}},
+                                 marker={"color": "white", "size": 12, "symbol": "diamond",
+                                         "line": {"color": "black", "width": 2}},
                                  showlegend=first, legendgroup="glider"), row=1, col=col)
     ny, nx = field.shape
     fig.update_xaxes(range=[-0.5, nx - 0.5], showgrid=False, zeroline=False, constrain="domain")

@@ -1,0 +1,123 @@
+"""``oceanlab train``: train the bootstrap ensemble and write a bundle (see ``oceanlab.train``)."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+from oceanlab.data.videos import SplitConfig
+from oceanlab.paths import DEFAULT_BUNDLE
+from oceanlab.train import (
+    OBJECTIVES,
+    PRESETS,
+    Run,
+    Stopped,
+    add_components,
+    preset,
+    train_ensemble,
+)
+
+COMPONENTS = ("ensemble", "gp", "baselines")
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("train", help="train the ConvLSTM ensemble and write a bundle",
+                              description=__doc__)
+    p.add_argument("--preset", choices=sorted(PRESETS), default="cpu",
+                   help="cpu: the shipped bundle on 2 cores; paper: the paper's schedule (GPU)")
+    p.add_argument("--data", metavar="FILE.nc",
+                   help="train on this NetCDF file (default: the embedded synthetic ocean)")
+    p.add_argument("--synthetic-seed", type=int, default=0, help="seed of the synthetic ocean")
+    p.add_argument("--out", type=Path, default=DEFAULT_BUNDLE, help="bundle folder to write")
+    p.add_argument("--checkpoint", type=Path, help="checkpoint folder (default OUT.partial)")
+    p.add_argument("--resume", action="store_true", help="continue from the checkpoint")
+    p.add_argument("--device", default="auto", help="auto (cuda if available), cpu, cuda")
+    p.add_argument("--threads", type=int, default=2, help="torch CPU threads")
+    p.add_argument("--seed", type=int, help="training seed (default: the preset's)")
+    p.add_argument("--members", type=int, help="ensemble members B")
+    p.add_argument("--filters", type=int, help="filters of each of the 3 ConvLSTM layers")
+    p.add_argument("--objective", choices=OBJECTIVES, help="next-frame (paper) or rollout")
+    p.add_argument("--epochs", type=int, help="member epochs")
+    p.add_argument("--steps-per-epoch", type=int, help="optimiser steps per epoch")
+    p.add_argument("--residual-epochs", type=int, help="residual-net epochs")
+    p.add_argument("--residual-steps-per-epoch", type=int)
+    p.add_argument("--batch", type=int, help="windows per member per step")
+    p.add_argument("--window", type=int, help="frames per training window")
+    p.add_argument("--warmup", type=int, help="true frames before a rollout (rollout objective)")
+    p.add_argument("--crop", type=int, help="spatial crop of training windows (0: none)")
+    p.add_argument("--calib-videos", type=int, help="validation videos for calibration")
+    p.add_argument("--calib-stride", type=int, help="every n-th valid init for calibration")
+    p.add_argument("--video-length", type=int, default=SplitConfig.length,
+                   help="frames per video (paper 200)")
+    p.add_argument("--overlap", type=int, default=SplitConfig.overlap,
+                   help="frames shared by consecutive videos (paper 150)")
+    p.add_argument("--components", default=",".join(COMPONENTS),
+                   help="bundle components to build (comma list of ensemble, gp, baselines)")
+    p.add_argument("--only-components", metavar="LIST",
+                   help="add these components (gp, baselines) to the existing bundle OUT")
+    p.add_argument("--max-epochs-this-run", type=int, help=argparse.SUPPRESS)
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=run)
+
+
+def parse_components(text: str) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    unknown = sorted(set(names) - set(COMPONENTS))
+    if unknown:
+        raise ValueError(f"unknown components {unknown}; choose from {list(COMPONENTS)}")
+    return names
+
+
+def load_data(args):
+    """The ocean Dataset and its description for the manifest."""
+    if args.data:
+        from oceanlab.data.io import open_ocean
+        path = Path(args.data)
+        if not path.is_file():
+            raise FileNotFoundError(f"no data file {path}")
+        ocean = open_ocean(path)
+        info = {"source": "file", "path": str(path.resolve())}
+    else:
+        from oceanlab.data.synthetic import load_synthetic
+        ocean = load_synthetic(args.synthetic_seed, progress=not args.quiet)
+        info = {"source": "synthetic", "seed": args.synthetic_seed}
+    info["shape"] = {k: int(v) for k, v in ocean["sst"].sizes.items()}
+    return ocean, info
+
+
+def command_line() -> str:
+    """The command as typed (``oceanlab ...``), or the Python entry point that called us."""
+    if Path(sys.argv[0]).name in ("oceanlab", "__main__.py"):
+        return shlex.join(["oceanlab", *sys.argv[1:]])
+    return f"oceanlab.cli.main (from {shlex.join(sys.argv)})"
+
+
+def run(args) -> int:
+    ocean, info = load_data(args)
+    if args.only_components:
+        path = add_components(args.out, ocean, parse_components(args.only_components),
+                              command=command_line())
+        print(f"added {args.only_components} to {path}")
+        return 0
+    config = preset(args.preset, seed=args.seed, members=args.members,
+                    filters=None if args.filters is None else (args.filters,) * 3,
+                    objective=args.objective, epochs=args.epochs,
+                    steps_per_epoch=args.steps_per_epoch, residual_epochs=args.residual_epochs,
+                    residual_steps_per_epoch=args.residual_steps_per_epoch, batch=args.batch,
+                    window=args.window, warmup=args.warmup, crop=args.crop,
+                    calib_videos=args.calib_videos, calib_stride=args.calib_stride)
+    split = SplitConfig(length=args.video_length, overlap=args.overlap)
+    run_ = Run(out=args.out, checkpoint_dir=args.checkpoint, resume=args.resume,
+               device=args.device, threads=args.threads,
+               max_epochs_this_run=args.max_epochs_this_run, progress=not args.quiet)
+    components = tuple(c for c in parse_components(args.components) if c != "ensemble")
+    try:
+        path = train_ensemble(ocean, config, run_, info, split, components,
+                              command=command_line())
+    except Stopped as stop:
+        print(f"oceanlab train: {stop} (checkpoint {run_.checkpoint})", file=sys.stderr)
+        return 3
+    print(f"wrote {path}")
+    return 0

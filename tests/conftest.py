@@ -1,0 +1,25 @@
+"""Session fixtures shared by the whole suite."""
+
+import os
+
+import pytest
+
+from oceanlab.data.synthetic import generate
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _private_cache(tmp_path_factory):
+    """Point OCEANLAB_CACHE at a per-session temp folder, so tests never touch the user's cache."""
+    previous = os.environ.get("OCEANLAB_CACHE")
+    os.environ["OCEANLAB_CACHE"] = str(tmp_path_factory.mktemp("oceanlab-cache"))
+    yield
+    if previous is None:
+        os.environ.pop("OCEANLAB_CACHE", None)
+    else:
+        os.environ["OCEANLAB_CACHE"] = previous
+
+
+@pytest.fixture(scope="session")
+def small_ocean():
+    """Two regions, 800 six-hourly frames of the synthetic ocean (a few seconds to make)."""
+    return generate(regions=2, n_frames=800)

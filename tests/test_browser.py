@@ -1,0 +1,244 @@
+"""End to end: ``streamlit run app.py`` driven by Playwright in Debian's chromium.
+
+Opens every page, waits for the app to be idle, plays the forecast animation, runs the glider
+a few steps and fails on any exception shown on a page or error in the browser console.
+Screenshots go to ``test-output/screenshots/``. With ``OCEANLAB_SAVE_SCREENSHOTS=1`` the app
+runs on the shipped bundle and the full synthetic ocean (slower) and the screenshots are
+also copied to ``assets/screenshots/`` for the README. Never runs ``playwright install``.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_app import SMALL_DATA_ENV, make_tiny_bundle
+
+pytestmark = pytest.mark.browser
+
+ROOT = Path(__file__).resolve().parent.parent
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--no-first-run"]
+SHOTS = ROOT / "test-output" / "screenshots"
+README_SHOTS = ROOT / "assets" / "screenshots"
+FOR_README = os.environ.get("OCEANLAB_SAVE_SCREENSHOTS") == "1"
+IDLE_TIMEOUT_S = 300 if FOR_README else 90
+VIEWPORT = {"width": 1400, "height": 1000}
+
+if not CHROMIUM.exists():
+    pytest.skip(f"browser tests need Debian's chromium at {CHROMIUM} (apt-get install "
+                "chromium); it is missing", allow_module_level=True)
+sync_api = pytest.importorskip("playwright.sync_api")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_healthy(url: str, server: subprocess.Popen, log: Path, timeout: float = 60) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if server.poll() is not None:
+            raise RuntimeError(f"streamlit exited with {server.returncode}:\n{log.read_text()}")
+        try:
+            with urllib.request.urlopen(f"{url}/_stcore/health", timeout=2) as reply:
+                if reply.status == 200:
+                    return
+        except OSError:
+            time.sleep(0.3)
+    raise TimeoutError(f"streamlit was not healthy after {timeout} s:\n{log.read_text()}")
+
+
+@pytest.fixture(scope="module")
+def app_data(tmp_path_factory):
+    """(env for the server, the reduced ocean or None for the full default)."""
+    from oceanlab.paths import DEFAULT_BUNDLE
+
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    if FOR_README:
+        if not (DEFAULT_BUNDLE / "manifest.json").is_file():
+            pytest.fail(f"OCEANLAB_SAVE_SCREENSHOTS=1 needs the shipped bundle at {DEFAULT_BUNDLE}")
+        env.pop("OCEANLAB_BUNDLE", None)
+        for name in SMALL_DATA_ENV:
+            env.pop(name, None)
+        return env, None
+    from oceanlab.data.synthetic import generate
+
+    ocean = generate(regions=int(SMALL_DATA_ENV["OCEANLAB_SYNTH_REGIONS"]),
+                     n_frames=int(SMALL_DATA_ENV["OCEANLAB_SYNTH_FRAMES"]))
+    folder = tmp_path_factory.mktemp("browser")
+    env.update(SMALL_DATA_ENV, OCEANLAB_BUNDLE=str(make_tiny_bundle(folder / "bundle", ocean)),
+               OCEANLAB_CACHE=str(folder / "cache"))
+    return env, ocean
+
+
+@pytest.fixture(scope="module")
+def server(app_data, tmp_path_factory):
+    env, _ = app_data
+    port = free_port()
+    log = tmp_path_factory.mktemp("server") / "streamlit.log"
+    with open(log, "w") as out:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "streamlit", "run", "app.py", "--server.headless", "true",
+             "--server.port", str(port), "--server.address", "127.0.0.1",
+             "--browser.gatherUsageStats", "false"],
+            cwd=ROOT, env=env, stdout=out, stderr=subprocess.STDOUT)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        wait_healthy(url, proc, log)
+        yield url
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+@pytest.fixture(scope="module")
+def page(server):
+    console: list[str] = []
+    with sync_api.sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        try:
+            context = browser.new_context(viewport=VIEWPORT)
+            tab = context.new_page()
+            tab.on("console", lambda msg: console.append(msg.text) if msg.type == "error"
+                   else None)
+            tab.on("pageerror", lambda err: console.append(f"page error: {err}"))
+            tab.console_errors = console
+            tab.goto(server)
+            yield tab
+        finally:
+            browser.close()
+
+
+def wait_idle(page, timeout_s: float = IDLE_TIMEOUT_S, quiet_s: float = 1.0) -> None:
+    """Wait until the script has run and stayed not running (no 'Running...' status) for
+    ``quiet_s`` seconds."""
+    app = page.locator('[data-testid="stApp"]')
+    app.wait_for(timeout=timeout_s * 1000)
+    status = page.locator('[data-testid="stStatusWidget"]')
+    deadline = time.monotonic() + timeout_s
+    quiet_since = None
+    while time.monotonic() < deadline:
+        idle = app.get_attribute("data-test-script-state") == "notRunning" and not (
+            status.count() and "Running" in status.first.inner_text())
+        if not idle:
+            quiet_since = None
+        elif quiet_since is None:
+            quiet_since = time.monotonic()
+        elif time.monotonic() - quiet_since >= quiet_s:
+            return
+        time.sleep(0.1)
+    raise TimeoutError(f"the app was still running after {timeout_s} s")
+
+
+def check_clean(page, name: str) -> None:
+    """No exception box on the page and no error in the console; then a screenshot."""
+    exceptions = page.locator('[data-testid="stException"]')
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    shot = SHOTS / f"{name}.png"
+    height = page.evaluate("() => document.querySelector('[data-testid=\"stMain\"]')"
+                           ".scrollHeight")
+    page.set_viewport_size({"width": VIEWPORT["width"], "height": min(max(height, 800), 4000)})
+    page.screenshot(path=str(shot))
+    page.set_viewport_size(VIEWPORT)
+    if FOR_README:
+        README_SHOTS.mkdir(parents=True, exist_ok=True)
+        shutil.copy(shot, README_SHOTS / shot.name)
+    assert exceptions.count() == 0, exceptions.first.inner_text()
+    assert not page.console_errors, page.console_errors
+
+
+def open_page(page, title: str) -> None:
+    page.get_by_role("link", name=title).first.click()
+    page.wait_for_function("t => document.body.innerText.includes(t)", arg=title)
+    wait_idle(page)
+
+
+def metric_value(page, label: str) -> str:
+    box = page.locator('[data-testid="stMetric"]').filter(has_text=label).first
+    return box.locator('[data-testid="stMetricValue"]').inner_text().strip()
+
+
+def click(page, key: str) -> None:
+    """Click the button with Streamlit ``key``."""
+    page.locator(f".st-key-{key} button").click()
+
+
+def set_number(page, label: str, value: float) -> None:
+    field = page.get_by_label(label, exact=True)
+    field.fill(f"{value:.2f}")
+    field.press("Enter")
+    wait_idle(page)
+
+
+def test_home_page(page):
+    wait_idle(page)
+    assert page.get_by_text("Recorded test metrics").count() == 1
+    check_clean(page, "home")
+
+
+def test_forecast_explorer_plays(page):
+    open_page(page, "Forecast explorer")
+    chart = page.locator(".js-plotly-plot").first
+    chart.wait_for()
+    active = "gd => gd._fullLayout.sliders[0].active"
+    assert chart.evaluate(active) == 0
+    chart.locator(".updatemenu-button").filter(has_text="play").first.click()
+    page.wait_for_function(f"({active})(document.querySelector('.js-plotly-plot')) >= 2",
+                           timeout=20_000)
+    check_clean(page, "forecast_explorer")
+
+
+def test_confidence_bounds(page):
+    open_page(page, "Confidence bounds")
+    assert page.locator(".js-plotly-plot").count() >= 4
+    check_clean(page, "confidence_bounds")
+
+
+def test_glider_runs_live(page, app_data):
+    _, ocean = app_data
+    t0 = time.monotonic()
+    open_page(page, "Glider mission")
+    print("open", time.monotonic() - t0)
+    if ocean is not None:  # a band holding every temperature: each new cell scores
+        set_number(page, "Tmax (°C)", float(np.nanmax(ocean["sst"].values)) + 1)
+        set_number(page, "Tmin (°C)", float(np.nanmin(ocean["sst"].values)) - 1)
+    print("band", time.monotonic() - t0)
+    assert metric_value(page, "Step").startswith("0 /")
+    for _ in range(2):
+        click(page, "glider_step")
+        wait_idle(page)
+    assert metric_value(page, "Step").startswith("2 /")
+    print("steps", time.monotonic() - t0)
+    click(page, "glider_start")
+    page.wait_for_function(
+        "() => [...document.querySelectorAll('[data-testid=\"stMetric\"]')].some(m => "
+        "m.innerText.includes('Step') && /\\b([6-9]|\\d\\d+) \\//.test(m.innerText))",
+        timeout=30_000)
+    print("ran", time.monotonic() - t0)
+    click(page, "glider_pause")
+    wait_idle(page)
+    print("paused", time.monotonic() - t0)
+    steps = int(re.match(r"(\d+)", metric_value(page, "Step")).group(1))
+    assert steps >= 6
+    if ocean is not None:
+        assert int(metric_value(page, "Score")) > 0
+    time.sleep(1.0)  # paused: no more ticks
+    assert int(re.match(r"(\d+)", metric_value(page, "Step")).group(1)) == steps
+    check_clean(page, "glider_mission")

@@ -1,0 +1,104 @@
+"""ConvLSTM of eqs. 8-12: peepholes, causal head, any grid size, masked loss, vectorised members."""
+
+import torch
+
+from oceanlab.models.convlstm import (
+    ConvLSTMConfig,
+    ConvLSTMNet,
+    masked_mse,
+    split_members,
+    stack_inputs,
+)
+
+torch.set_num_threads(1)
+
+
+def tiny_net(members=1, **kw):
+    torch.manual_seed(0)
+    return ConvLSTMNet(ConvLSTMConfig(filters=(4, 4, 4), members=members, **kw))
+
+
+def inputs(n=2, t=6, b=1, ny=12, nx=12, seed=1):
+    g = torch.Generator().manual_seed(seed)
+    frames = torch.rand(n, t, b, ny, nx, generator=g)
+    water = torch.ones(n, b, ny, nx)
+    water[..., :3, :3] = 0
+    return stack_inputs(frames, water)
+
+
+def test_peepholes_are_parameters_that_learn_and_are_saved():
+    net = tiny_net()
+    out, _ = net(inputs())
+    out.square().mean().backward()
+    state = net.state_dict()
+    for k, cell in enumerate(net.cells):
+        for name in ("w_ci", "w_cf", "w_co"):
+            assert f"cells.{k}.{name}" in state
+            grad = getattr(cell, name).grad
+            assert grad is not None and grad.abs().sum() > 0, (k, name)
+            assert getattr(cell, name).shape == (1, 4, 1, 1)  # per channel, not per cell
+
+
+def test_prediction_for_t_plus_1_does_not_see_frame_t_plus_1():
+    net = tiny_net(head_time=3)
+    x = inputs(t=8)
+    before, _ = net(x)
+    changed = x.clone()
+    changed[:, 5, :, 0] += 1.0  # input frame 5
+    after, _ = net(changed)
+    # prediction index t forecasts frame t + 1: indices 0..4 must not move, index 5 must
+    assert torch.equal(before[:, :5], after[:, :5])
+    assert not torch.allclose(before[:, 5], after[:, 5])
+
+
+def test_stepwise_equals_sequence():
+    net = tiny_net(head_time=3)
+    x = inputs(t=7)
+    whole, _ = net(x)
+    state, steps = None, []
+    for t in range(7):
+        out, state = net(x[:, t:t + 1], state)
+        steps.append(out)
+    assert torch.allclose(whole, torch.cat(steps, 1), atol=1e-6)
+
+
+def test_runs_on_other_grid_sizes():
+    net = tiny_net()
+    out, state = net(inputs(ny=24, nx=40))
+    assert out.shape == (2, 6, 1, 24, 40)
+    assert state.h[0].shape == (2, 1, 4, 24, 40)
+
+
+def test_land_is_masked_out_of_the_loss():
+    pred = torch.rand(2, 3, 1, 8, 8)
+    target = torch.rand(2, 3, 1, 8, 8)
+    water = torch.ones(2, 1, 1, 8, 8)
+    water[..., :4] = 0
+    loss = masked_mse(pred, target, water)
+    other = target.clone()
+    other[..., :4] += 100.0  # change the target on land only
+    assert torch.equal(loss, masked_mse(pred, other, water))
+    other[..., 5] += 1.0  # and on water: the loss must change
+    assert masked_mse(pred, other, water) > loss
+
+
+def test_members_are_independent_and_match_separate_nets():
+    net = tiny_net(members=3)
+    x = inputs(b=3)
+    out, _ = net(x)
+    singles = split_members(net)
+    for b, single in enumerate(singles):
+        alone, _ = single(x[:, :, b:b + 1])
+        assert torch.allclose(out[:, :, b:b + 1], alone, atol=1e-5)
+    changed = x.clone()
+    changed[:, :, 0] += 1.0
+    out2, _ = net(changed)
+    assert torch.equal(out[:, :, 1:], out2[:, :, 1:])
+    assert not torch.allclose(out[:, :, 0], out2[:, :, 0])
+
+
+def test_delta_net_starts_near_persistence():
+    net = tiny_net(delta=True)
+    x = inputs()
+    out, _ = net(x)
+    assert (out - x[:, :, :, 0]).abs().mean() < 0.1

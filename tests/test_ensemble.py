@@ -1,0 +1,132 @@
+"""EnsembleForecaster: batched inits, causality, band arithmetic, bundle component round trip."""
+
+import numpy as np
+import pytest
+import torch
+
+from oceanlab.data.videos import Normaliser
+from oceanlab.forecast import Forecaster, Video
+from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet
+from oceanlab.models.ensemble import (
+    VAR_FLOOR,
+    EnsembleForecaster,
+    from_component,
+    to_component,
+)
+from oceanlab.registry import BundleError
+
+torch.set_num_threads(1)
+LEADS = 4
+
+
+def blob_video(n_frames=40, ny=14, nx=18, seed=0) -> Video:
+    """A warm blob drifting east over a cool background, land in one corner."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n_frames)[:, None, None]
+    y, x = np.mgrid[:ny, :nx]
+    frames = 14 + 3 * np.exp(-((x - 2 - 0.5 * t) ** 2 + (y - ny / 2) ** 2) / 8.0)
+    frames = (frames + 0.05 * rng.standard_normal(frames.shape)).astype(np.float32)
+    mask = np.ones((ny, nx), bool)
+    mask[:4, :5] = False
+    frames[:, ~mask] = np.nan
+    times = np.datetime64("2015-01-01T03") + np.arange(n_frames) * np.timedelta64(6, "h")
+    return Video(frames, times.astype("datetime64[ns]"), mask, np.zeros((ny, nx)),
+                 np.zeros((ny, nx)), "blob")
+
+
+def forecaster(calibration=None, context=None, members=3):
+    torch.manual_seed(0)
+    nets = ConvLSTMNet(ConvLSTMConfig(filters=(4, 4, 4), members=members))
+    resid = ConvLSTMNet(ConvLSTMConfig(filters=(4, 4, 4), members=1, delta=False))
+    with torch.no_grad():  # make the members disagree visibly
+        for p in nets.parameters():
+            p.add_(0.05 * torch.randn_like(p))
+    return EnsembleForecaster(nets, resid, Normaliser(10.0, 20.0), calibration,
+                              context=context, chunk=4)
+
+
+def test_is_a_forecaster_with_the_right_shapes():
+    video = blob_video()
+    f = forecaster()
+    assert isinstance(f, Forecaster)
+    fc = f.forecast(video, np.array([10, 20, 30]), LEADS)
+    assert fc.mean.shape == fc.std.shape == (3, LEADS, 14, 18)
+    assert fc.samples.shape == (3, 3, LEADS, 14, 18)
+    assert np.isnan(fc.mean[:, :, ~video.mask]).all() and np.isnan(fc.std[:, :, ~video.mask]).all()
+    assert np.isfinite(fc.mean[:, :, video.mask]).all()
+    assert (fc.std[:, :, video.mask] > 0).all()
+    np.testing.assert_allclose(fc.mean, fc.samples.mean(1), atol=1e-4)
+
+
+def test_all_inits_in_one_call_equal_one_init_at_a_time():
+    video = blob_video()
+    f = forecaster(context=None)
+    inits = np.array([25, 10, 11, 30, 17, 12])  # unsorted, more than one chunk
+    batched = f.forecast(video, inits, LEADS)
+    for i, init in enumerate(inits):
+        alone = f.forecast(video, np.array([init]), LEADS)
+        np.testing.assert_allclose(batched.mean[i], alone.mean[0], atol=1e-5)
+        np.testing.assert_allclose(batched.std[i], alone.std[0], atol=1e-5)
+
+
+def test_uses_no_frame_after_the_init():
+    video = blob_video()
+    f = forecaster()
+    fc = f.forecast(video, np.array([15]), LEADS)
+    future = video.frames.copy()
+    future[16:] = 30.0
+    spoiled = Video(future, video.times, video.mask, video.lat, video.lon)
+    np.testing.assert_array_equal(fc.mean, f.forecast(spoiled, np.array([15]), LEADS).mean)
+    past = video.frames.copy()
+    past[15] += 1.0  # but the init frame itself matters
+    moved = Video(past, video.times, video.mask, video.lat, video.lon)
+    assert not np.allclose(fc.mean, f.forecast(moved, np.array([15]), LEADS).mean)
+
+
+def test_total_std_is_model_spread_plus_residual_variance():
+    video = blob_video()
+    f = forecaster()
+    with torch.no_grad():  # a residual net that says s^2 = 1e-3 (normalised units) everywhere
+        f.residual.head.weight.zero_()
+        f.residual.head.bias.fill_(np.log(1e-3))
+    fc = f.forecast(video, np.array([20]), LEADS)
+    water = video.mask
+    model_var = fc.samples.var(1, ddof=1)[:, :, water]
+    resid_var = (1e-3 + VAR_FLOOR) * f.normaliser.scale ** 2
+    np.testing.assert_allclose(fc.std[:, :, water] ** 2, model_var + resid_var, rtol=1e-3)
+    assert model_var.mean() > 0.1 * resid_var  # the members do disagree
+
+
+def test_calibration_scales_each_lead():
+    video = blob_video()
+    factors = np.array([0.5, 1.0, 2.0, 3.0], np.float32)
+    raw = forecaster().forecast(video, np.array([20]), LEADS)
+    cal = forecaster(factors).forecast(video, np.array([20]), LEADS)
+    np.testing.assert_allclose(cal.std[0][:, video.mask],
+                               raw.std[0][:, video.mask] * factors[:, None], rtol=1e-5)
+    np.testing.assert_array_equal(cal.mean, raw.mean)
+    longer = forecaster(factors).forecast(video, np.array([20]), LEADS + 2)  # reuse the last
+    np.testing.assert_allclose(longer.std[0, -1][video.mask] / factors[-1],
+                               forecaster().forecast(video, np.array([20]), LEADS + 2)
+                               .std[0, -1][video.mask], rtol=1e-5)
+
+
+def test_component_round_trip_and_bad_components():
+    video = blob_video()
+    f = forecaster(np.ones(LEADS, np.float32))
+    config, arrays = to_component(f.members, f.residual, f.normaliser, f.calibration)
+    back = from_component(config, arrays)
+    np.testing.assert_allclose(back.forecast(video, np.array([12]), LEADS).mean,
+                               f.forecast(video, np.array([12]), LEADS).mean, atol=1e-6)
+    key = next(k for k in arrays if k.startswith("members.") and k.endswith("gates.weight"))
+    with pytest.raises(BundleError, match="shape"):
+        from_component(config, {**arrays, key: arrays[key][:, :1]})
+    with pytest.raises(BundleError, match="missing"):
+        from_component(config, {k: v for k, v in arrays.items() if k != key})
+    wrong = {**config, "members_net": {**config["members_net"], "filters": [8, 8, 8]}}
+    with pytest.raises(BundleError):
+        from_component(wrong, arrays)
+    with pytest.raises(BundleError, match="architecture"):
+        from_component({**config, "members_net": {"filters": [4], "colour": 1}}, arrays)
+    with pytest.raises(BundleError, match="lacks"):
+        from_component({k: v for k, v in config.items() if k != "calibration"}, arrays)

@@ -1,0 +1,153 @@
+"""``oceanlab train`` end to end on a tiny ocean: bundle, forecasts, resume, corrupt bundles."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+import xarray as xr
+
+from oceanlab.cli import main
+from oceanlab.cli import train as train_cli
+from oceanlab.data.videos import SplitConfig, make_splits
+from oceanlab.forecast import Forecaster
+from oceanlab.models import load_forecasters
+from oceanlab.registry import BundleError, load_bundle
+from oceanlab.train import Run, Stopped, TrainConfig, train_ensemble
+
+SPLIT = SplitConfig(length=40, overlap=20)
+TINY = ["--members", "2", "--filters", "4", "--epochs", "1", "--steps-per-epoch", "2",
+        "--residual-epochs", "1", "--residual-steps-per-epoch", "1", "--batch", "2",
+        "--window", "14", "--warmup", "6", "--crop", "12", "--calib-videos", "2",
+        "--calib-stride", "5", "--video-length", "40", "--overlap", "20", "--threads", "1",
+        "--components", "ensemble", "--quiet"]
+
+
+def tiny_ocean(n_frames=320, size=16, regions=1) -> xr.Dataset:
+    """Warm blobs drifting over a cool background, land in one corner (degC, NaN land)."""
+    t = np.arange(n_frames)[None, :, None, None]
+    y, x = np.mgrid[:size, :size]
+    r = np.arange(regions)[:, None, None, None]
+    sst = 15 + 2 * np.sin(2 * np.pi * t / 120) + 3 * np.exp(
+        -(((x - 0.4 * t - 3 * r) % size - size / 2) ** 2 + (y - size / 2) ** 2) / 10.0)
+    mask = np.ones((regions, size, size), bool)
+    mask[:, :3, :4] = False
+    sst = np.where(mask[:, None], sst, np.nan).astype(np.float32)
+    times = np.datetime64("2015-01-01T03", "ns") + np.arange(n_frames) * np.timedelta64(6, "h")
+    lat = np.broadcast_to(33 + 0.03 * y, (regions, size, size))
+    lon = np.broadcast_to(-118 + 0.03 * x, (regions, size, size))
+    return xr.Dataset(
+        {"sst": (("region", "time", "y", "x"), sst), "mask": (("region", "y", "x"), mask)},
+        coords={"region": [f"r{i}" for i in range(regions)], "time": times,
+                "lat": (("region", "y", "x"), lat), "lon": (("region", "y", "x"), lon)})
+
+
+@pytest.fixture
+def tiny_data(monkeypatch):
+    ocean = tiny_ocean()
+    monkeypatch.setattr(train_cli, "load_data",
+                        lambda args: (ocean, {"source": "tiny", "shape": dict(ocean.sst.sizes)}))
+    return ocean
+
+
+def test_cli_trains_a_bundle_that_loads_and_forecasts(tiny_data, tmp_path):
+    out = tmp_path / "bundle"
+    assert main(["train", "--out", str(out), *TINY]) == 0
+    bundle = load_bundle(out)
+    manifest = bundle.manifest
+    assert manifest["config"]["members"] == 2 and manifest["config"]["filters"] == [4, 4, 4]
+    assert manifest["split"]["videos"] == {"A": 3, "B": 2, "val": 2, "test": 1}
+    validation = manifest["validation"]["ensemble"]
+    assert len(validation["rmse"]) == len(validation["calibration_factors"]) == 10
+    assert set(manifest["training_seconds"]) >= {"members", "residual", "calibration"}
+    assert "train" in manifest["command"] and manifest["torch"] == torch.__version__
+    assert not (tmp_path / "bundle.partial").exists()  # the checkpoint is cleaned up
+    models = load_forecasters(bundle, ["ensemble", "ensemble-raw"])
+    video = make_splits(tiny_data, SPLIT)["test"][0]
+    cal = models["ensemble"].forecast(video, np.array([12, 20]), 10)
+    raw = models["ensemble-raw"].forecast(video, np.array([12, 20]), 10)
+    assert isinstance(models["ensemble"], Forecaster)
+    assert cal.mean.shape == (2, 10, 16, 16) and cal.samples.shape == (2, 2, 10, 16, 16)
+    factors = np.array(validation["calibration_factors"], np.float32)
+    water = video.mask
+    np.testing.assert_allclose(cal.std[:, :, water], raw.std[:, :, water] *
+                               factors[None, :, None], rtol=1e-5)
+
+
+def test_checkpoint_resume_gives_the_uninterrupted_result(tmp_path):
+    ocean = tiny_ocean()
+    config = TrainConfig(members=2, filters=(4, 4, 4), epochs=2, steps_per_epoch=2,
+                         residual_epochs=1, residual_steps_per_epoch=1, batch=2, window=14,
+                         warmup=6, crop=12, calib_videos=1, calib_stride=10)
+    info = {"source": "tiny"}
+    straight = train_ensemble(ocean, config, Run(tmp_path / "straight", progress=False,
+                                                 threads=1), info, SPLIT, components=())
+    seen = []
+    run = Run(tmp_path / "resumed", progress=False, threads=1, max_epochs_this_run=1,
+              on_epoch=lambda stage, epoch, loss: seen.append((stage, epoch)))
+    with pytest.raises(Stopped):
+        train_ensemble(ocean, config, run, info, SPLIT, components=())
+    assert run.checkpoint.is_file() and not (tmp_path / "resumed").exists()
+    run.resume, run.max_epochs_this_run = True, None
+    train_ensemble(ocean, config, run, info, SPLIT, components=())
+    assert seen == [("members", 0), ("members", 1), ("residual", 0)]  # epoch 0 not redone
+    a = load_bundle(straight).component("ensemble")[1]
+    b = load_bundle(tmp_path / "resumed").component("ensemble")[1]
+    assert a.keys() == b.keys()
+    for key in a:
+        np.testing.assert_allclose(a[key], b[key], atol=1e-6, err_msg=key)
+
+
+def test_resume_refuses_another_config(tmp_path):
+    ocean = tiny_ocean()
+    config = TrainConfig(members=2, filters=(4, 4, 4), epochs=2, steps_per_epoch=1,
+                         residual_epochs=1, residual_steps_per_epoch=1, batch=1, window=14,
+                         warmup=6, crop=12, calib_videos=1, calib_stride=10)
+    run = Run(tmp_path / "b", progress=False, threads=1, max_epochs_this_run=1)
+    with pytest.raises(Stopped):
+        train_ensemble(ocean, config, run, {}, SPLIT, components=())
+    run.resume = True
+    other = TrainConfig(**{**config.to_dict(), "filters": (4, 4, 4), "lr": 1e-4})
+    with pytest.raises(ValueError, match="another config"):
+        train_ensemble(ocean, other, run, {}, SPLIT, components=())
+
+
+def test_corrupt_or_mismatched_bundles_give_bundle_errors(tiny_data, tmp_path):
+    out = tmp_path / "bundle"
+    assert main(["train", "--out", str(out), *TINY]) == 0
+    weights = out / "ensemble.safetensors"
+    data = bytearray(weights.read_bytes())
+    data[-10] ^= 0xFF
+    weights.write_bytes(bytes(data))
+    with pytest.raises(BundleError, match="corrupt"):
+        load_bundle(out)
+    data[-10] ^= 0xFF
+    weights.write_bytes(bytes(data))
+    manifest = json.loads((out / "manifest.json").read_text())
+    manifest["components"]["ensemble"]["config"]["members_net"]["filters"] = [6, 6, 6]
+    (out / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(BundleError, match="shape"):
+        load_forecasters(load_bundle(out), ["ensemble"])
+
+
+def test_bad_options_are_clear_errors(tiny_data, tmp_path, capsys):
+    assert main(["train", "--out", str(tmp_path / "x"), *TINY, "--window", "5",
+                 "--warmup", "6"]) == 2
+    assert "warmup" in capsys.readouterr().err
+    assert main(["train", "--out", str(tmp_path / "x"), *TINY[:-3], "--components",
+                 "ensemble,weather"]) == 2
+    assert "unknown components" in capsys.readouterr().err
+
+
+def test_only_components_adds_to_an_existing_bundle(tiny_data, tmp_path):
+    out = tmp_path / "bundle"
+    assert main(["train", "--out", str(out), *TINY]) == 0
+    before = load_bundle(out)
+    assert sorted(before.arrays) == ["ensemble"]
+    assert main(["train", "--out", str(out), "--only-components", "baselines", "--quiet"]) == 0
+    after = load_bundle(out)
+    assert sorted(after.arrays) == ["baselines", "ensemble"]
+    assert after.manifest["check"] == before.manifest["check"]
+    for key, value in before.component("ensemble")[1].items():
+        np.testing.assert_array_equal(after.component("ensemble")[1][key], value)
+    assert "baselines" in after.manifest["training_seconds"]
