@@ -81,8 +81,11 @@ def bundle_section() -> None:
     loaded = common.models()
     if loaded is None:
         return
-    manifest, forecasters = loaded
-    st.write("Models: " + ", ".join(f"`{name}`" for name in forecasters))
+    manifest = loaded.manifest
+    st.write("Models: " + ", ".join(f"`{name}`" for name in loaded.forecasters))
+    if loaded.missing:
+        st.warning("Not available from this bundle: " + "; ".join(
+            f"`{name}` ({why})" for name, why in loaded.missing.items()))
     facts = appcore.bundle_facts(manifest)
     st.caption("  \n".join(f"{k}: {v}" for k, v in facts.items()))
     try:

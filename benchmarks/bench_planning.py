@@ -248,13 +248,16 @@ def main(argv=None) -> dict:
     out["mcts_speedup_vs_naive"] = round(out["mcts_sims_per_s"] / out["naive_python_sims_per_s"], 1)
 
     lat_mcts, lat_exh, lat_full, shares = [], [], [], []
+    cpu_mcts, cpu_exh = [], []  # CPU time: the latency on an idle core (the host is shared)
     for reward, water, start, visited, best in problems:
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         plan = mcts.plan(reward, water, start, visited, rng)
         lat_mcts.append(time.perf_counter() - t)
-        t = time.perf_counter()
+        cpu_mcts.append(time.process_time() - c)
+        t, c = time.perf_counter(), time.process_time()
         exhaustive.plan(reward, water, start, visited)
         lat_exh.append(time.perf_counter() - t)
+        cpu_exh.append(time.process_time() - c)
         shares.append(plan.expected_return / best)
     for reward, water, start, visited, _ in problems[:10]:
         t = time.perf_counter()
@@ -263,6 +266,9 @@ def main(argv=None) -> dict:
     out["mcts_simulations"] = mcts.simulations
     out["mcts_latency_ms_median"] = round(1e3 * float(np.median(lat_mcts)), 3)
     out["mcts_latency_ms_p95"] = round(1e3 * float(np.percentile(lat_mcts, 95)), 3)
+    out["mcts_cpu_ms_median"] = round(1e3 * float(np.median(cpu_mcts)), 3)
+    out["exhaustive_cpu_ms_median"] = round(1e3 * float(np.median(cpu_exh)), 3)
+    out["load_average_1min"] = round(os.getloadavg()[0], 2)
     out["exhaustive_latency_ms_median"] = round(1e3 * float(np.median(lat_exh)), 3)
     out["exhaustive_latency_ms_p95"] = round(1e3 * float(np.percentile(lat_exh, 95)), 3)
     out["exhaustive_full_enumeration_ms_median"] = round(1e3 * float(np.median(lat_full)), 2)

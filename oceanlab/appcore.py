@@ -153,10 +153,19 @@ def bundle_path() -> Path:
     return Path(raw) if raw else DEFAULT_BUNDLE
 
 
-def load_models(path: str | Path) -> tuple[dict, dict[str, Forecaster]]:
-    """(manifest, {name: Forecaster}) of every model the bundle provides; BundleError
-    (a ValueError) when the bundle is missing or broken."""
-    from oceanlab.models import load_forecasters
+@dataclass
+class LoadedModels:
+    """A bundle's manifest, its forecasters by name, and why any known model is missing."""
+
+    manifest: dict
+    forecasters: dict[str, Forecaster]
+    missing: dict[str, str]
+
+
+def load_models(path: str | Path) -> LoadedModels:
+    """Every model the bundle provides; BundleError (a ValueError) when the bundle is missing
+    or broken or provides no model at all."""
+    from oceanlab.models import MODELS, load_forecasters
     from oceanlab.registry import BundleError, load_bundle
 
     path = Path(path)
@@ -164,10 +173,17 @@ def load_models(path: str | Path) -> tuple[dict, dict[str, Forecaster]]:
         raise BundleError(f"no model bundle at {path}; train one with `oceanlab train` or set "
                           f"{ENV_BUNDLE} to a bundle folder")
     bundle = load_bundle(path)
-    forecasters = load_forecasters(bundle)
+    load_forecasters(bundle, [])  # registers every model module
+    forecasters, missing = {}, {}
+    for name in MODELS:
+        try:
+            forecasters.update(load_forecasters(bundle, [name]))
+        except BundleError as err:
+            missing[name] = str(err)
     if not forecasters:
-        raise BundleError(f"bundle {path} provides no model")
-    return bundle.manifest, forecasters
+        raise BundleError(f"bundle {path} provides no model: "
+                          + "; ".join(f"{n}: {m}" for n, m in missing.items()))
+    return LoadedModels(bundle.manifest, forecasters, missing)
 
 
 def bundle_facts(manifest: dict) -> dict[str, str]:

@@ -104,8 +104,12 @@ class TrainConfig:
 
 
 PRESETS = {
-    # 2 CPU cores, ~30 min: 8 members of 3x8 filters on rollouts of 10 leads after 10 true frames.
-    "cpu": TrainConfig(),
+    # 2 CPU cores shared: 4 members of 3x8 filters with clock inputs, trained on rollouts (8 true
+    # frames, then 10 leads of their own predictions) of 24x24 crops; 14 x 25 steps.
+    "cpu": TrainConfig(members=4, filters=(8, 8, 8), objective="rollout", epochs=14,
+                       steps_per_epoch=25, batch=2, window=18, warmup=8, crop=24, lr=3e-3,
+                       residual_epochs=3, residual_steps_per_epoch=20, calib_videos=12,
+                       calib_stride=10),
     # The paper's schedule (GPU or cluster): 20 members, 300 epochs, residual 150, next-frame MSE;
     # an epoch of 62 steps x 8 windows x 30 frames is about one pass over a member's 75 videos.
     "paper": TrainConfig(members=20, filters=(16, 16, 16), objective="next-frame", clock=False,
@@ -466,7 +470,6 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
     seconds["calibration"] = time.perf_counter() - started
     built = {"ensemble": to_component(members, residual, normaliser, factors,
                                       {"train_config": config.to_dict()})}
-    built.update(fit_components(splits, components, config.seed, seconds))
     manifest = {
         "created": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
         "command": command or "oceanlab.train.train_ensemble (python)",
@@ -486,6 +489,13 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
         run.checkpoint.unlink()
         if not any(run.checkpoint.parent.iterdir()):
             run.checkpoint.parent.rmdir()
+    for name in components:  # the teammates' components; the ensemble is safe on disk already
+        try:
+            add_components(path, ocean, [name])
+        except Exception as err:  # noqa: BLE001 - report and keep the ensemble bundle
+            print(f"oceanlab train: component {name!r} failed ({type(err).__name__}: {err}); "
+                  f"add it later with `oceanlab train --only-components {name} --out {path}`",
+                  file=sys.stderr)
     return path
 
 

@@ -16,7 +16,7 @@ videos = common.test_videos()
 loaded = common.models()
 if videos is None or loaded is None:
     st.stop()
-_, forecasters = loaded
+forecasters = loaded.forecasters
 labels = appcore.video_labels(videos)
 
 left, middle, right = st.columns([2, 3, 3])

@@ -13,7 +13,7 @@ st.title("Confidence bounds")
 loaded = common.models()
 if loaded is None:
     st.stop()
-manifest, forecasters = loaded
+manifest, forecasters = loaded.manifest, loaded.forecasters
 
 with st.expander("Recompute on test videos", expanded=False):
     videos = common.test_videos()

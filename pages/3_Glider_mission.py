@@ -52,7 +52,7 @@ videos = common.test_videos()
 loaded = common.models()
 if videos is None or loaded is None:
     st.stop()
-_, forecasters = loaded
+forecasters = loaded.forecasters
 labels = appcore.video_labels(videos)
 
 row1 = st.columns([3, 2, 2, 1, 1, 2])

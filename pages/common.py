@@ -55,8 +55,8 @@ def _models(path: str):
     return appcore.load_models(path)
 
 
-def models():
-    """(manifest, {name: Forecaster}) of the bundle, or None after showing an st.error."""
+def models() -> appcore.LoadedModels | None:
+    """The bundle's models, or None after showing an st.error."""
     path = appcore.bundle_path()
     try:
         return _models(str(path))
@@ -70,7 +70,7 @@ def forecast_init(path: str | None, tile: int, size: tuple, bundle: str, video: 
                   model: str, init: int) -> tuple[np.ndarray, np.ndarray]:
     """(mean, std), each (lead, y, x), of one model at one init of one test video."""
     videos = _test_videos(path, tile, size)
-    forecaster = _models(bundle)[1][model]
+    forecaster = _models(bundle).forecasters[model]
     return appcore.forecast_init(forecaster, videos[video], init)
 
 

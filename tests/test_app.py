@@ -120,6 +120,7 @@ def test_home_shows_the_source_and_the_bundle_metrics(app_env):
     spec = chart(at, "home_rmse")
     assert {trace["name"] for trace in spec["data"]} >= {"ensemble", "gp", "persistence"}
     assert not errors(at)
+    assert not at.warning, [w.value for w in at.warning]  # every model loaded
 
 
 def test_home_rejects_a_bad_upload_and_a_bad_path(app_env, tmp_path):
@@ -267,6 +268,25 @@ def test_glider_steps_advance_the_path_and_the_score(app_env, small_app_ocean):
     assert not at.session_state["glider"].running
     at.button(key="glider_reset").click().run()
     assert metric(at, "Step").startswith("0 /")
+
+
+def test_mission_forecast_in_chunks_matches_one_call(tiny_bundle, small_app_ocean):
+    from oceanlab import appcore
+
+    video = appcore.test_videos(small_app_ocean)[0]
+    forecasters = appcore.load_models(tiny_bundle).forecasters
+    ensemble = forecasters["ensemble"]
+    seen = []
+    chunked = appcore.mission_forecast(ensemble, video, 10, 19, 10, keep_samples=True,
+                                       chunk=4, progress=lambda d, t, m: seen.append((d, t)))
+    whole = ensemble.forecast(video, np.arange(10, 19), 10)
+    assert seen == [(4, 9), (8, 9), (9, 9)]
+    np.testing.assert_array_equal(chunked.inits, np.arange(10, 19))
+    np.testing.assert_allclose(chunked.mean, whole.mean, atol=1e-5)
+    np.testing.assert_allclose(chunked.std, whole.std, atol=1e-5)
+    assert chunked.samples.shape == whole.samples.shape
+    dropped = appcore.mission_forecast(ensemble, video, 10, 12, 10)
+    assert dropped.samples is None
 
 
 def test_glider_end_compares_planners(app_env):

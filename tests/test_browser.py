@@ -180,6 +180,13 @@ def click(page, key: str) -> None:
     page.locator(f".st-key-{key} button").click()
 
 
+def choose(page, key: str, option: str) -> None:
+    """Pick ``option`` in the selectbox with Streamlit ``key``."""
+    page.locator(f".st-key-{key} [role='combobox']").click()
+    page.get_by_role("option", name=option, exact=True).click()
+    wait_idle(page)
+
+
 def set_number(page, label: str, value: float) -> None:
     field = page.get_by_label(label, exact=True)
     field.fill(f"{value:.2f}")
@@ -213,28 +220,24 @@ def test_confidence_bounds(page):
 
 def test_glider_runs_live(page, app_data):
     _, ocean = app_data
-    t0 = time.monotonic()
     open_page(page, "Glider mission")
-    print("open", time.monotonic() - t0)
+    if not FOR_README:  # the cheapest model: its forecast of every init takes no time
+        choose(page, "glider_model", "persistence")
     if ocean is not None:  # a band holding every temperature: each new cell scores
         set_number(page, "Tmax (°C)", float(np.nanmax(ocean["sst"].values)) + 1)
         set_number(page, "Tmin (°C)", float(np.nanmin(ocean["sst"].values)) - 1)
-    print("band", time.monotonic() - t0)
     assert metric_value(page, "Step").startswith("0 /")
     for _ in range(2):
         click(page, "glider_step")
         wait_idle(page)
     assert metric_value(page, "Step").startswith("2 /")
-    print("steps", time.monotonic() - t0)
     click(page, "glider_start")
     page.wait_for_function(
         "() => [...document.querySelectorAll('[data-testid=\"stMetric\"]')].some(m => "
         "m.innerText.includes('Step') && /\\b([6-9]|\\d\\d+) \\//.test(m.innerText))",
         timeout=30_000)
-    print("ran", time.monotonic() - t0)
     click(page, "glider_pause")
     wait_idle(page)
-    print("paused", time.monotonic() - t0)
     steps = int(re.match(r"(\d+)", metric_value(page, "Step")).group(1))
     assert steps >= 6
     if ocean is not None:

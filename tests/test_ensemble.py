@@ -34,10 +34,10 @@ def blob_video(n_frames=40, ny=14, nx=18, seed=0) -> Video:
                  np.zeros((ny, nx)), "blob")
 
 
-def forecaster(calibration=None, context=None, members=3):
+def forecaster(calibration=None, context=None, members=3, clock=False):
     torch.manual_seed(0)
-    nets = ConvLSTMNet(ConvLSTMConfig(filters=(4, 4, 4), members=members))
-    resid = ConvLSTMNet(ConvLSTMConfig(filters=(4, 4, 4), members=1, delta=False))
+    nets = ConvLSTMNet(ConvLSTMConfig(clock=clock, filters=(4, 4, 4), members=members))
+    resid = ConvLSTMNet(ConvLSTMConfig(clock=clock, filters=(4, 4, 4), members=1, delta=False))
     with torch.no_grad():  # make the members disagree visibly
         for p in nets.parameters():
             p.add_(0.05 * torch.randn_like(p))
@@ -58,9 +58,10 @@ def test_is_a_forecaster_with_the_right_shapes():
     np.testing.assert_allclose(fc.mean, fc.samples.mean(1), atol=1e-4)
 
 
-def test_all_inits_in_one_call_equal_one_init_at_a_time():
+@pytest.mark.parametrize("clock", [False, True])
+def test_all_inits_in_one_call_equal_one_init_at_a_time(clock):
     video = blob_video()
-    f = forecaster(context=None)
+    f = forecaster(context=None, clock=clock)
     inits = np.array([25, 10, 11, 30, 17, 12])  # unsorted, more than one chunk
     batched = f.forecast(video, inits, LEADS)
     for i, init in enumerate(inits):
@@ -71,7 +72,7 @@ def test_all_inits_in_one_call_equal_one_init_at_a_time():
 
 def test_uses_no_frame_after_the_init():
     video = blob_video()
-    f = forecaster()
+    f = forecaster(clock=True)
     fc = f.forecast(video, np.array([15]), LEADS)
     future = video.frames.copy()
     future[16:] = 30.0
@@ -130,3 +131,12 @@ def test_component_round_trip_and_bad_components():
         from_component({**config, "members_net": {"filters": [4], "colour": 1}}, arrays)
     with pytest.raises(BundleError, match="lacks"):
         from_component({k: v for k, v in config.items() if k != "calibration"}, arrays)
+
+
+def test_clock_channels_change_the_forecast():
+    video = blob_video()
+    f = forecaster(clock=True)
+    fc = f.forecast(video, np.array([20]), LEADS)
+    shifted = Video(video.frames, video.times + np.timedelta64(6, "h"), video.mask, video.lat,
+                    video.lon)
+    assert not np.allclose(fc.mean, f.forecast(shifted, np.array([20]), LEADS).mean)

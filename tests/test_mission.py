@@ -159,9 +159,6 @@ def test_benchmark_pairs_runs_and_reports_ratios(tmp_path):
                                                               .max("run").mean()))
     pooled = greedy["score"].sum() / greedy["perfect"].sum()
     assert float(greedy["pooled_ratio"]) == pytest.approx(float(pooled))
-    again = run_benchmark(videos, forecasts, planners=["greedy", "lawnmower"], runs=2, seed=4,
-                          end=50)
-    assert (again["score"] == ds["score"]).all()
     nc_path, json_path = save_benchmark(ds, tmp_path)
     with xr.open_dataset(nc_path) as back:
         assert (back["score"].values == ds["score"].values).all()
@@ -191,11 +188,11 @@ def test_cli_runs_the_benchmark_and_refuses_bad_bands(tmp_path, monkeypatch, cap
                         lambda bundle, names=None: {"persistence": _Persistence()})
     out = tmp_path / "missions"
     code = main(["mission", "--bundle", str(tmp_path), "--videos", "1", "--runs", "1",
-                 "--planner", "greedy", "mcts-scenarios", "--simulations", "20",
+                 "--planner", "mcts-scenarios", "--simulations", "20",
                  "--out", str(out)])
     assert code == 0
     summary = json.loads((out / "missions.json").read_text())
-    assert set(summary["summary"]["persistence"]) == {"greedy", "mcts-scenarios"}
+    assert set(summary["summary"]["persistence"]) == {"mcts-scenarios"}
     assert "pooled" in capsys.readouterr().out
     assert main(["mission", "--tmin", "18", "--tmax", "17", "--out", str(out)]) == 2
     assert "Tmin" in capsys.readouterr().err

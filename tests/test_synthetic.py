@@ -6,6 +6,7 @@ The full default set is generated once per session; flow checks use a small set 
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
 from oceanlab.data import synthetic
 from oceanlab.data.synthetic import REGIONS, advect, fill_land, generate, load_synthetic
@@ -146,6 +147,18 @@ def test_diurnal_cycle_is_warmest_at_21_and_coolest_at_15_utc(full_ocean):
     cycle = (daily - daily.mean(axis=2, keepdims=True)).mean(axis=(0, 1))  # 03, 09, 15, 21 UTC
     assert np.argmax(cycle) == 3 and np.argmin(cycle) == 2
     assert 0.1 <= cycle.max() - cycle.min() <= 0.6
+
+
+def test_spring_upwelling_keeps_the_coast_colder_than_offshore(full_ocean):
+    sst, mask, times = (full_ocean[k].values for k in ("sst", "mask", "time"))
+    months = times.astype("datetime64[M]").astype(int) % 12 + 1
+    spring = sst[:, (months >= 3) & (months <= 6)].mean(axis=1)  # (region, y, x), NaN land
+    contrasts = []
+    for r in np.flatnonzero((~mask).any(axis=(1, 2))):
+        km_to_land = ndimage.distance_transform_edt(mask[r]) * 3.3
+        near, far = mask[r] & (km_to_land <= 15), km_to_land >= 0.7 * km_to_land.max()
+        contrasts.append(spring[r][near].mean() - spring[r][far].mean())
+    assert np.mean(contrasts) < -1.0 and max(contrasts) < 0
 
 
 # ------------------------------------------------------------------ dynamics

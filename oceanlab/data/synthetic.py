@@ -1,25 +1,34 @@
 """The embedded default ocean: a seeded, SCB-like synthetic sea surface temperature.
 
-Ten 50x50 tiles of 0.03 degree cells (about 3 km) on the California coast near the Southern
-California Bight, 3104 frames every 6 hours (03, 09, 15, 21 UTC) from 2014-03-01.
+Ten 50x50 tiles of 0.03 degree cells (about 3 km) on the California coast in and near the
+Southern California Bight, 3104 frames every 6 hours (03, 09, 15, 21 UTC) from 2014-03-01T03
+to 2016-04-14T21. Coastlines and islands follow a simplified trace of the real shore; tiles
+may overlap a little and are simulated independently.
 
-The temperature is a tracer, stepped frame by frame:
+The temperature is a tracer, stepped frame by frame on a padded tile (so water flows in at
+the edges):
 
 1. advected semi-Lagrangian (bilinear, which also supplies weak diffusion) by a
-   divergence-free flow ``u = -dpsi/dy, v = dpsi/dx`` from a streamfunction made of drifting
-   Gaussian eddies (10-60 km, lifetimes 2-12 days, 0.6-2 cells per frame), an alongshore
-   coastal jet tied to the wind and a weak uniform current; the coast is a streamline;
-2. relaxed toward the climatology (cooler north, warmer offshore, annual harmonic peaking in
-   late summer, the 2014-15 marine heat wave and the 2015-16 El Nino);
-3. cooled near the coast by wind-driven upwelling (an AR(1) wind index, strongest Mar-Jun);
-4. stirred by a weak, smooth, slowly varying heat-flux forcing.
+   divergence-free flow ``u = -dpsi/dy, v = dpsi/dx``; the streamfunction is a set of drifting
+   Gaussian eddies (10-60 km across, lifetimes 2-12 days, peak speeds 0.6-2 cells per frame)
+   that fade to zero at the coast (the coast is a streamline), plus an alongshore coastal jet
+   that follows the wind and a weak alongshore current;
+2. relaxed (60 frames) toward the climatology: cooler north (-0.35 degC per degree), warmer
+   offshore, an annual harmonic peaking at the end of August (larger inshore), the 2014-15
+   marine heat wave (with its weaker start in early 2014) and the 2015-16 El Nino;
+3. cooled within about 13 km of the coast by wind-driven upwelling: an AR(1) wind index
+   (events of days, strongest Mar-Jun), weak inside the Bight, strong west of Point
+   Conception; the eddies draw the cold water offshore in filaments;
+4. stirred by a weak, smooth, slowly varying (AR(1), 10 days) heat-flux forcing.
 
-Each output frame adds a diurnal skin cycle (warmest 21 UTC, coolest 15 UTC) and small
-measurement noise. The simulation runs on a padded domain so water flows in at the tile edges.
+Each output frame adds a diurnal skin cycle (warmest 21 UTC, coolest 15 UTC, about 0.1-0.5
+degC, varying from day to day) and 0.03 degC measurement noise.
 
-Conventions: ``lon`` is degrees east in -180..180; ``y`` grows northward, ``x`` eastward.
-Flow ``u`` (east, along x) and ``v`` (north, along y) are in cells per frame: frame ``t + 1``
-is ``advect(frame t, u[t], v[t])`` plus the non-advective terms.
+Conventions: ``lon`` is degrees east in -180..180; ``y`` grows northward, ``x`` eastward. The
+flow ``u`` (along +x, east) and ``v`` (along +y, north) is in cells per frame; frame ``t + 1``
+is ``advect(frame t, u[t], v[t])`` plus the non-advective terms above.
+Every region draws from its own ``numpy`` Generator seeded with ``(seed, region index)``, so
+a region is the same whichever others are generated with it.
 """
 
 from __future__ import annotations
@@ -37,7 +46,7 @@ from threadpoolctl import threadpool_limits
 
 from oceanlab.paths import cache_dir
 
-VERSION = 2
+VERSION = 3
 CELL_DEG = 0.03
 N_FRAMES = 3104
 SIZE = 50
@@ -304,7 +313,7 @@ class OceanParams:
 
     base: float = 16.0  # climatological annual mean at 33N, half way offshore
     lat_gradient: float = -0.35  # degC per degree north
-    offshore_warming: float = 1.5  # degC from the coast to the open sea
+    offshore_warming: float = 0.8  # degC from the coast to the open sea
     offshore_scale: float = 25.0  # cells
     seasonal_amplitude: float = 2.1  # degC (larger inshore, smaller offshore)
     precursor: float = 1.5  # degC, the heat wave's weaker start in early 2014
@@ -322,7 +331,7 @@ class OceanParams:
     jet_scale: float = 8.0  # cells
     current_speed: float = 0.15  # uniform alongshore current, cells per frame
     coast_scale: float = 3.0  # cells over which eddies fade at the coast
-    forcing_amplitude: float = 0.022  # degC per frame
+    forcing_amplitude: float = 0.028  # degC per frame
     forcing_frames: float = 40.0
     initial_anomaly: float = 0.6  # degC
     diurnal_half_range: float = 0.15  # degC
@@ -521,5 +530,4 @@ def load_synthetic(seed: int = 0, progress: bool = False) -> xr.Dataset:
         return ocean
     with xr.open_dataset(path, engine="h5netcdf") as ds:
         ocean = ds.load()
-    ocean["mask"] = ocean["mask"].astype(bool)
     return ocean

@@ -17,9 +17,10 @@ the root, so revisits along a path are known exactly and earn nothing.
 With a (scenario, lead, y, x) reward each simulation draws one whole scenario and scores the
 path on it; the rollout policy still uses the expected reward.
 
-The first move is the most visited root child. The returned path is the better, by its exact
-expected return, of (a) the most-visited chain below that move completed greedily and (b) the
-best simulated trajectory through that move.
+The first move is the most visited root child (ties: the higher mean value, then at random,
+so a glider with nothing in reach does not shuttle against an edge). The returned path is the
+better, by its exact expected return, of (a) the most-visited chain below that move completed
+greedily and (b) the best simulated trajectory through that move.
 """
 
 from __future__ import annotations
@@ -205,15 +206,19 @@ def _search(reward, guide, heuristic, water, visited, sy, sx, depth, gamma, n_si
 
     root_visits = np.zeros(4, np.int64)
     root_values = np.zeros(4, np.float64)
-    first = -1
-    for a in range(4):
+    first, ties = -1, 0
+    for a in range(4):  # most visits, then highest mean value, then at random
         c = children[0, a]
         if c >= 0 and visits[c] > 0:
             root_visits[a] = visits[c]
             root_values[a] = value_sum[c] / visits[c]
             if first < 0 or visits[c] > root_visits[first] or (
                     visits[c] == root_visits[first] and root_values[a] > root_values[first]):
-                first = a
+                first, ties = a, 1
+            elif visits[c] == root_visits[first] and root_values[a] == root_values[first]:
+                ties += 1
+                if np.random.randint(ties) == 0:  # noqa: NPY002 (numba)
+                    first = a
     path = np.empty((depth + 1, 2), np.int64)
     path[0, 0], path[0, 1] = sy, sx
     if first < 0:  # no move available from the start: stay
