@@ -28,6 +28,8 @@ import time
 import urllib.request
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parent.parent
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
@@ -69,18 +71,16 @@ def steps_shown(page) -> int:
 
 
 def step_compute_seconds(n_steps: int = 20) -> float:
-    """Mean seconds of one GliderSession step outside the app (default model and planner)."""
+    """Mean seconds of one GliderSession step outside the app: the default planner on a
+    forecast (here the truth; planning costs the same) plus perfect knowledge beside it."""
     from oceanlab import appcore
+    from oceanlab.planning import perfect_forecast
 
-    source = appcore.DataSource()
-    video = appcore.test_videos(appcore.load_ocean(source))[0]
-    forecasters = appcore.load_models(appcore.bundle_path()).forecasters
-    model = "ensemble" if "ensemble" in forecasters else next(iter(forecasters))
-    config = appcore.GliderConfig(video=0, model=model)
-    first, _ = appcore.mission_span(video, 10)
-    forecast = appcore.mission_forecast(forecasters[model], video, first, first + n_steps + 1,
-                                        10)
-    session = appcore.GliderSession(config, video, forecast)
+    video = appcore.test_videos(appcore.load_ocean(appcore.DataSource()))[0]
+    first, end = appcore.mission_span(video, 10)
+    forecast = perfect_forecast(video, np.arange(first, end), 10)
+    session = appcore.GliderSession(appcore.GliderConfig(video=0, model="truth"), video,
+                                    forecast)
     session.step()  # compiles numba code
     started = time.perf_counter()
     for _ in range(n_steps - 1):
@@ -138,8 +138,8 @@ def main() -> int:
             page.get_by_role("link", name="Forecast explorer").first.click()
             page.locator(".js-plotly-plot").first.wait_for(timeout=600_000)
             result["explorer_first_s"] = round(idle_time(page, started), 2)
-            slider = page.locator(".st-key-explorer_init [role='slider']")
-            init = int(slider.get_attribute("aria-valuenow"))
+            slider = page.locator(".st-key-explorer_init input[type='range']")
+            init = int(slider.get_attribute("value"))
             for key, shown, name in (("ArrowRight", init + 1, "explorer_init_change_s"),
                                      ("ArrowLeft", init, "explorer_same_init_s")):
                 started = time.monotonic()

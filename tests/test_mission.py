@@ -196,3 +196,21 @@ def test_cli_runs_the_benchmark_and_refuses_bad_bands(tmp_path, monkeypatch, cap
     assert "pooled" in capsys.readouterr().out
     assert main(["mission", "--tmin", "18", "--tmax", "17", "--out", str(out)]) == 2
     assert "Tmin" in capsys.readouterr().err
+
+
+def test_perfect_knowledge_heads_for_a_band_out_of_reach():
+    """With the band 30 cells away, indicator rewards are all 0; the guide still steers."""
+    size, n_frames = 40, 190
+    x = np.arange(size)[None, None, :]
+    field = np.broadcast_to(15.0 + 2.2 * x / (size - 1), (n_frames, size, size))  # band at x>=31
+    mask = np.ones((size, size), dtype=bool)
+    times = np.datetime64("2014-03-01T03") + np.arange(n_frames) * np.timedelta64(6, "h")
+    lat, lon = np.meshgrid(np.arange(size), np.arange(size), indexing="ij")
+    video = Video(field.astype(np.float32), times, mask, lat, lon)
+    truth = perfect_forecast(video, INITS, 10)
+    start = (20, 5)
+    guided = run_mission(video, truth, make_planner("exhaustive"), start=start, seed=1)
+    assert guided.total_score > 50
+    unguided = Forecast(truth.mean, truth.std, truth.inits, "perfect", samples=truth.samples)
+    wander = run_mission(video, unguided, make_planner("exhaustive"), start=start, seed=1)
+    assert wander.total_score < guided.total_score

@@ -9,6 +9,13 @@ as visited and is not scored. The mission ends on landing in frame ``end`` (180)
 ``end - first`` steps. The forecast must hold every init ``first..end - 1`` with ``depth``
 leads, so the video needs at least ``end + depth`` frames (190 by default), also for perfect
 knowledge, which plans on the true frames ``now + 1..now + depth`` (std 0: indicator rewards).
+
+Perfect knowledge alone is a weak yardstick: with no band cell within reach its 0/1 rewards
+are all 0 and it wanders, while a forecast's spread still points toward the band. So the
+perfect forecast carries a tie-breaking guide (``attrs["guide_weight"]``, 1e-3): the band
+probability of the truth blurred by ``GUIDE_STD`` (0.5 C), added to the planner's reward.
+Ten steps of it are worth at most 0.01, less than one in-band cell, so it steers only where the
+true rewards tie (e.g. all zero).
 """
 
 from __future__ import annotations
@@ -45,6 +52,8 @@ from oceanlab.planning.world import (
 
 FIRST_FRAME = 10
 END_FRAME = 180
+PERFECT_GUIDE_WEIGHT = 1e-3
+GUIDE_STD = 0.5  # degC
 PLANNERS = ("mcts", "mcts-scenarios", "exhaustive", "greedy", "lawnmower", "random")
 
 
@@ -74,7 +83,8 @@ def perfect_forecast(video: Video, inits: np.ndarray, leads: int) -> Forecast:
     index = inits[:, None] + np.arange(1, leads + 1)[None, :]
     mean = video.frames[index]  # (init, lead, y, x)
     return Forecast(mean=mean, std=np.zeros_like(mean), inits=inits, model="perfect",
-                    samples=mean[:, None], times=video.times, lat=video.lat, lon=video.lon)
+                    samples=mean[:, None], times=video.times, lat=video.lat, lon=video.lon,
+                    attrs={"guide_weight": PERFECT_GUIDE_WEIGHT})
 
 
 @dataclass
@@ -210,11 +220,14 @@ class Mission:
         depth = self.planner.depth
         mean, std = self.forecast.mean[i, :depth], self.forecast.std[i, :depth]
         prob = band_probability(mean, std, self.tmin, self.tmax)
+        weight = self.forecast.attrs.get("guide_weight", 0.0)
+        guide = 0.0 if not weight else weight * band_probability(
+            mean, np.maximum(std, GUIDE_STD), self.tmin, self.tmax)
         if self.planner.reward_kind != "scenarios":
-            return prob, prob
+            return prob, prob + guide
         scen = scenario_rewards(self.forecast.samples[i, :, :depth], std, self.tmin, self.tmax,
                                 self.rng, self.draws)
-        return scen.mean(axis=0), scen
+        return scen.mean(axis=0), scen + guide
 
     def step(self) -> StepResult:
         """Plan on the forecast from the current frame, move one cell, score the landing."""
