@@ -8,10 +8,12 @@ Measures, on the shipped bundle (or ``$OCEANLAB_BUNDLE``) and the full synthetic
 - ``explorer_first_s`` / ``explorer_init_change_s``: the forecast explorer's first figure,
   then the figure after moving the init one frame (new forecasts; target < 3), and
   ``explorer_same_init_s``: moving it back (cached forecasts), the floor of a change;
-- ``glider_forecast_s``: the mission's one-off forecast of every init, then
-  ``glider_steps_per_s``: steps per second while it runs live (target >= 2), beside
-  ``glider_step_compute_s``: the time of one step outside the app (plan + perfect knowledge),
-  so the page's own overhead per step shows as the difference.
+- ``glider_first_step_s``: the first step of a mission (it forecasts the first chunk of
+  inits), then ``glider_steps_per_s``: steps per second while it runs live (target >= 2;
+  the forecast of later inits is computed as the mission reaches them, unless cached on disk
+  from an earlier complete run), beside ``glider_step_compute_s``: one step's planning outside
+  the app (plan + perfect knowledge) and ``forecast_per_init_s``: the default model's
+  forecast cost per init, the two costs a live step can wait for.
 
 The synthetic set is generated into the cache first if missing (reported, not timed).
 """
@@ -70,22 +72,29 @@ def steps_shown(page) -> int:
     return int(re.match(r"\d+", box.locator('[data-testid="stMetricValue"]').inner_text()).group())
 
 
-def step_compute_seconds(n_steps: int = 20) -> float:
-    """Mean seconds of one GliderSession step outside the app: the default planner on a
-    forecast (here the truth; planning costs the same) plus perfect knowledge beside it."""
+def offline_costs(n_steps: int = 20) -> dict:
+    """Outside the app: mean seconds of one GliderSession step (the default planner on the
+    truth as forecast, planning costs the same, plus perfect knowledge) and of the default
+    model's forecast per init (one chunk of a mission forecast)."""
     from oceanlab import appcore
     from oceanlab.planning import perfect_forecast
 
     video = appcore.test_videos(appcore.load_ocean(appcore.DataSource()))[0]
     first, end = appcore.mission_span(video, 10)
-    forecast = perfect_forecast(video, np.arange(first, end), 10)
     session = appcore.GliderSession(appcore.GliderConfig(video=0, model="truth"), video,
-                                    forecast)
+                                    perfect_forecast(video, np.arange(first, end), 10))
     session.step()  # compiles numba code
     started = time.perf_counter()
     for _ in range(n_steps - 1):
         session.step()
-    return (time.perf_counter() - started) / (n_steps - 1)
+    step_s = (time.perf_counter() - started) / (n_steps - 1)
+    forecasters = appcore.load_models(appcore.bundle_path()).forecasters
+    model = "ensemble" if "ensemble" in forecasters else next(iter(forecasters))
+    started = time.perf_counter()
+    lazy = appcore.MissionForecast(forecasters[model], video, first, end, 10)  # one chunk
+    per_init = (time.perf_counter() - started) / lazy.n_computed
+    return {"glider_step_compute_s": round(step_s, 4), "forecast_model": model,
+            "forecast_per_init_s": round(per_init, 3)}
 
 
 def main() -> int:
@@ -111,24 +120,24 @@ def main() -> int:
     result = {"bundle": str(bundle), "synthetic_generated_first": generated}
     (ROOT / "test-output").mkdir(exist_ok=True)
     log = open(ROOT / "test-output" / "bench_app_server.log", "w")
-    launched = time.monotonic()
-    server = subprocess.Popen(
-        [sys.executable, "-m", "streamlit", "run", "app.py", "--server.headless", "true",
-         "--server.port", str(port), "--server.address", "127.0.0.1"],
-        cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT)
-    try:
-        while True:
-            try:
-                with urllib.request.urlopen(f"{url}/_stcore/health", timeout=2):
-                    break
-            except OSError:
-                if server.poll() is not None or time.monotonic() - launched > 120:
-                    raise RuntimeError("streamlit did not start") from None
-                time.sleep(0.1)
-        result["server_healthy_s"] = round(time.monotonic() - launched, 2)
-        with sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
-            page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    with sync_playwright() as pw:  # the browser starts first: its start-up is not the app's
+        browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        page = browser.new_page(viewport={"width": 1400, "height": 1000})
+        launched = time.monotonic()
+        server = subprocess.Popen(
+            [sys.executable, "-m", "streamlit", "run", "app.py", "--server.headless", "true",
+             "--server.port", str(port), "--server.address", "127.0.0.1"],
+            cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT)
+        try:
+            while True:
+                try:
+                    with urllib.request.urlopen(f"{url}/_stcore/health", timeout=2):
+                        break
+                except OSError:
+                    if server.poll() is not None or time.monotonic() - launched > 120:
+                        raise RuntimeError("streamlit did not start") from None
+                    time.sleep(0.1)
+            result["server_healthy_s"] = round(time.monotonic() - launched, 2)
             page.goto(url)
             page.get_by_text("Recorded test metrics").or_(
                 page.get_by_text("no recorded test results")).first.wait_for(timeout=600_000)
@@ -156,7 +165,7 @@ def main() -> int:
             page.wait_for_function(
                 "() => [...document.querySelectorAll('[data-testid=\"stMetric\"]')]"
                 ".some(m => m.innerText.includes('1 /'))", timeout=600_000)
-            result["glider_forecast_s"] = round(idle_time(page, started), 2)
+            result["glider_first_step_s"] = round(idle_time(page, started), 2)
             page.locator(".st-key-glider_start button").click()
             time.sleep(2.0)  # let the ticks settle
             first, t0 = steps_shown(page), time.monotonic()
@@ -164,15 +173,15 @@ def main() -> int:
             last, t1 = steps_shown(page), time.monotonic()
             page.locator(".st-key-glider_pause button").click()
             result["glider_steps_per_s"] = round((last - first) / (t1 - t0), 2)
+        finally:
             browser.close()
-    finally:
-        server.terminate()
-        try:
-            server.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            server.kill()
-        log.close()
-    result["glider_step_compute_s"] = round(step_compute_seconds(), 4)
+            server.terminate()
+            try:
+                server.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                server.kill()
+            log.close()
+    result.update(offline_costs())
     result["targets"] = {"home_idle_s": "< 10", "explorer_init_change_s": "< 3",
                          "glider_steps_per_s": ">= 2"}
     print(json.dumps(result, indent=2))

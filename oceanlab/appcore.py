@@ -12,6 +12,7 @@ Environment variables (all optional):
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import tempfile
 from dataclasses import dataclass
@@ -29,7 +30,6 @@ ENV_BUNDLE = "OCEANLAB_BUNDLE"
 ENV_SYNTH_REGIONS = "OCEANLAB_SYNTH_REGIONS"
 ENV_SYNTH_FRAMES = "OCEANLAB_SYNTH_FRAMES"
 FIRST_INIT = 10  # the first init the benchmark and the missions use
-EXPLORER_MODELS = ("ensemble", "ensemble-raw", "gp", "gp-iv", "persistence", "climatology")
 MIN_VIDEO_FRAMES = FIRST_INIT + DEFAULT_LEADS + 1
 
 
@@ -187,13 +187,25 @@ def load_models(path: str | Path) -> LoadedModels:
 
 
 def bundle_facts(manifest: dict) -> dict[str, str]:
-    """A few human-readable facts of a manifest (what, trained on what, how long)."""
+    """A few human-readable facts of a manifest: components, when and how it was trained,
+    on what data, how long it took."""
+    def scalars(d: dict) -> str:
+        return ", ".join(f"{k}={v}" for k, v in d.items() if isinstance(v, str | int | float))
+
     facts = {"components": ", ".join(sorted(manifest.get("components", {})))}
-    for key in ("preset", "data", "split", "created", "oceanlab_version"):
-        if key in manifest and not isinstance(manifest[key], dict | list):
+    for key in ("preset", "created", "command", "device"):
+        if isinstance(manifest.get(key), str | int | float):
             facts[key] = str(manifest[key])
-    seconds = manifest.get("training_seconds", manifest.get("train_seconds"))
-    if isinstance(seconds, int | float):
+    config = manifest.get("config")
+    if isinstance(config, dict) and {"members", "filters", "epochs"} <= set(config):
+        facts["ensemble"] = (f"{config['members']} members, filters {tuple(config['filters'])}, "
+                             f"{config['epochs']} epochs ({config.get('objective', '?')})")
+    if isinstance(manifest.get("data"), dict) and scalars(manifest["data"]):
+        facts["data"] = scalars(manifest["data"])
+    seconds = manifest.get("training_seconds")
+    if isinstance(seconds, dict):
+        seconds = sum(v for v in seconds.values() if isinstance(v, int | float))
+    if isinstance(seconds, int | float) and seconds > 0:
         facts["training time"] = f"{seconds / 60:.1f} min"
     return facts
 
@@ -308,25 +320,94 @@ def mission_span(video: Video, depth: int) -> tuple[int, int]:
     return FIRST_FRAME, end
 
 
-def mission_forecast(forecaster: Forecaster, video: Video, first: int, end: int, depth: int,
-                     keep_samples: bool = False, chunk: int = 40, progress=None) -> Forecast:
-    """One Forecast of every init ``first..end - 1`` with ``depth`` leads, computed in chunks
-    (progress: ``callable(done, total, message)`` after each); member samples are dropped
-    unless ``keep_samples`` (they are large)."""
-    inits = np.arange(first, end)
-    means, stds, samples = [], [], []
-    for start in range(0, inits.size, chunk):
-        fc = forecaster.forecast(video, inits[start:start + chunk], depth)
-        means.append(fc.mean)
-        stds.append(fc.std)
-        if keep_samples and fc.samples is not None:
-            samples.append(fc.samples)
-        if progress:
-            done = min(start + chunk, inits.size)
-            progress(done, inits.size, f"{forecaster.name}: {done}/{inits.size} inits")
-    return Forecast(np.concatenate(means), np.concatenate(stds), inits, forecaster.name,
-                    samples=np.concatenate(samples) if samples else None, times=video.times,
-                    lat=video.lat, lon=video.lon)
+class MissionForecast:
+    """A Forecast of every init ``first..end - 1`` with ``depth`` leads that fills itself
+    chunk by chunk as a mission reaches it (``ensure``), so a mission starts after the first
+    chunk instead of after the whole video. ``forecast`` is that Forecast (its arrays are
+    filled in place; inits not yet computed are NaN). Member samples are kept only with
+    ``keep_samples`` (they are large). With ``cache_file``, a complete forecast is saved
+    there (mean and std, .npz) and loaded from there next time.
+    """
+
+    def __init__(self, forecaster: Forecaster, video: Video, first: int, end: int,
+                 depth: int, keep_samples: bool = False, chunk: int = 24,
+                 cache_file: Path | None = None):
+        self.forecaster, self.video, self.depth, self.chunk = forecaster, video, depth, chunk
+        self.inits = np.arange(first, end)
+        self.keep_samples, self.cache_file = keep_samples, cache_file
+        self.computed = np.zeros(-(-self.inits.size // chunk), dtype=bool)
+        shape = (self.inits.size, depth, *video.mask.shape)
+        mean, std = np.full(shape, np.nan, np.float32), np.full(shape, np.nan, np.float32)
+        samples = None
+        if cache_file is not None and cache_file.is_file() and not keep_samples:
+            with np.load(cache_file) as stored:
+                mean[:], std[:] = stored["mean"], stored["std"]
+            self.computed[:] = True
+        else:
+            first_chunk = self._predict(0)
+            if keep_samples and first_chunk.samples is not None:
+                members = first_chunk.samples.shape[1]
+                samples = np.full((shape[0], members, *shape[1:]), np.nan, np.float32)
+        self.forecast = Forecast(mean, std, self.inits, forecaster.name, samples=samples,
+                                 times=video.times, lat=video.lat, lon=video.lon)
+        if not self.computed.all():
+            self._store(0, first_chunk)
+
+    @property
+    def n_computed(self) -> int:
+        """Inits computed so far."""
+        return int(sum(min(self.chunk, self.inits.size - k * self.chunk)
+                       for k in np.flatnonzero(self.computed)))
+
+    @property
+    def complete(self) -> bool:
+        return bool(self.computed.all())
+
+    def ensure(self, init: int) -> bool:
+        """Compute the chunk holding ``init`` if it is not yet; True when it computed."""
+        k = (int(init) - int(self.inits[0])) // self.chunk
+        if not 0 <= k < self.computed.size:
+            raise ValueError(f"init {init} is outside {self.inits[0]}..{self.inits[-1]}")
+        if self.computed[k]:
+            return False
+        self._store(k, self._predict(k))
+        return True
+
+    def ensure_all(self, progress=None) -> Forecast:
+        """Compute every chunk left (progress: ``callable(done, total, message)``)."""
+        for k in np.flatnonzero(~self.computed):
+            self._store(k, self._predict(k))
+            if progress:
+                progress(self.n_computed, self.inits.size,
+                         f"{self.forecaster.name}: {self.n_computed}/{self.inits.size} inits")
+        return self.forecast
+
+    def _predict(self, k: int) -> Forecast:
+        return self.forecaster.forecast(self.video, self.inits[k * self.chunk:
+                                                               (k + 1) * self.chunk], self.depth)
+
+    def _store(self, k: int, fc: Forecast) -> None:
+        part = slice(k * self.chunk, (k + 1) * self.chunk)
+        self.forecast.mean[part], self.forecast.std[part] = fc.mean, fc.std
+        if self.forecast.samples is not None:
+            self.forecast.samples[part] = fc.samples
+        self.computed[k] = True
+        if self.complete and self.cache_file is not None and not self.cache_file.is_file():
+            self.cache_file.parent.mkdir(parents=True, exist_ok=True)
+            tmp = self.cache_file.with_name(self.cache_file.name + ".part.npz")
+            np.savez(tmp, mean=self.forecast.mean, std=self.forecast.std)
+            os.replace(tmp, self.cache_file)
+
+
+def mission_cache_file(manifest: dict, model: str, video: Video, first: int, end: int,
+                       depth: int) -> Path:
+    """Where the complete mission forecast of (bundle, model, video, span) is kept."""
+    key = {"bundle": bundle_identity(manifest), "model": model, "region": video.region,
+           "start": int(video.start), "n_frames": video.n_frames, "first": first, "end": end,
+           "depth": depth,
+           "frames": hashlib.sha1(np.ascontiguousarray(video.frames).tobytes()).hexdigest()}
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
+    return cache_dir() / "app-missions" / f"{model}-{digest}.npz"
 
 
 @dataclass(frozen=True)
@@ -393,13 +474,17 @@ class GliderSession:
     ``step()`` advances both by one frame; ``view()`` gives what the page draws.
     """
 
-    def __init__(self, config: GliderConfig, video: Video, forecast: Forecast):
+    def __init__(self, config: GliderConfig, video: Video,
+                 forecast: Forecast | MissionForecast):
         from oceanlab.planning import Mission, perfect_forecast
         from oceanlab.planning.reward import check_band
 
         check_band(config.tmin, config.tmax)
         self.config = config
         self.video = video
+        self.source = forecast if isinstance(forecast, MissionForecast) else None
+        if self.source is not None:
+            forecast = self.source.forecast
         planner = make_mission_planner(config)
         first, end = mission_span(video, planner.depth)
         options = {"tmin": config.tmin, "tmax": config.tmax, "first": first, "end": end,
@@ -433,10 +518,13 @@ class GliderSession:
         return self.perfect.running_score
 
     def step(self) -> None:
-        """One step of the mission and of perfect knowledge (nothing once done)."""
+        """One step of the mission and of perfect knowledge (nothing once done); computes the
+        next chunk of the forecast first when the mission has reached it."""
         if self.done:
             self.running = False
             return
+        if self.source is not None:
+            self.source.ensure(self.mission.now)
         self.last = self.mission.step()
         self.perfect.step()
         if self.done:

@@ -7,22 +7,30 @@ forecast in chunks, so memory stays that of one chunk's forecast; the metrics of
 ``oceanlab.metrics`` are computed from the sums at the end. The statistics of each
 (model, video) are cached as a small ``.npz`` (a forecast itself is about 36 MB per video
 and model, too big to keep for a whole test set).
+
+``evaluate_units`` is the same evaluation as one unit of work per video (``oceanlab.executor``:
+in this process, on local worker processes or on a dask cluster), each loading its video and
+forecasters from plain values (``Inputs``); the statistics are added up in video order, so the
+results equal ``evaluate``'s.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
 import os
 import tempfile
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
 from oceanlab import metrics
+from oceanlab.data.videos import SPLITS, SplitConfig, VideoSet, make_splits
 from oceanlab.forecast import DEFAULT_LEADS, Forecaster, Video, valid_inits
 
 RESULT_METRICS = ("rmse", "mae", "picp", "mpiw", "nmpiw", "cwc", "crps")
@@ -195,40 +203,65 @@ def evaluate(forecasters: dict[str, Forecaster], videos: Sequence[Video],
     levels = default_levels() if levels is None else tuple(float(q) for q in levels)
     names = list(forecasters)
     cache = Path(cache_dir) if cache_dir is not None else None
-    totals: dict[str, dict[str, np.ndarray]] = {}
-    n_inits, lo, hi = 0, math.inf, -math.inf
-    total, done = len(videos) * len(names), 0
+    summaries = []
+    total = len(videos) * len(names)
     if progress:
         progress(0, total, "starting")
     for v in range(len(videos)):
-        video = videos[v]
-        inits = valid_inits(video.n_frames, leads, first_init)
-        scored = np.where(video.mask, video.frames[inits[0] + 1:inits[-1] + leads + 1], np.nan)
-        if np.isfinite(scored).any():
-            lo, hi = min(lo, float(np.nanmin(scored))), max(hi, float(np.nanmax(scored)))
-        n_inits += len(inits)
+        def model_done(m: int, name: str, v: int = v) -> None:
+            if progress:
+                progress(v * len(names) + m + 1, total, f"{name}: video {v + 1}/{len(videos)}")
+
+        summaries.append(video_summary(forecasters, videos[v], leads, first_init, cache, identity,
+                                       z, levels, init_chunk, model_done))
+    ds = _results_from_summaries(names, summaries, leads, levels, z, scale)
+    ds.attrs.update(first_init=first_init, split=split, data=data)
+    return ds
+
+
+def video_summary(forecasters: dict[str, Forecaster], video: Video, leads: int, first_init: int,
+                  cache: Path | None, identity: str | None, z: float, levels: Sequence[float],
+                  init_chunk: int, model_done: Callable[[int, str], None] | None = None) -> dict:
+    """One video's part of ``evaluate``: ``{"stats": {model: sums}, "n_inits": int, "lo": float,
+    "hi": float}`` (lo/hi: the range of its scored true frames, degC; +-inf when none).
+    ``model_done(m, name)`` is called after each model."""
+    inits = valid_inits(video.n_frames, leads, first_init)
+    scored = np.where(video.mask, video.frames[inits[0] + 1:inits[-1] + leads + 1], np.nan)
+    lo, hi = math.inf, -math.inf
+    if np.isfinite(scored).any():
+        lo, hi = float(np.nanmin(scored)), float(np.nanmax(scored))
+    stats_by_model = {}
+    for m, (name, forecaster) in enumerate(forecasters.items()):
+        key = _identity_of(forecaster, identity)
+        file = None if cache is None or key is None else _cache_file(
+            cache, name, key, video, leads, first_init, z, levels)
+        stats = _load_cached(file)
+        if stats is None:
+            stats = _forecast_stats(forecaster, name, video, inits, leads, z, levels, init_chunk)
+            if file is not None:
+                _save_cached(file, stats)
+        stats_by_model[name] = stats
+        if model_done:
+            model_done(m, name)
+    return {"stats": stats_by_model, "n_inits": len(inits), "lo": lo, "hi": hi}
+
+
+def _results_from_summaries(names: list[str], summaries: Sequence[dict], leads: int,
+                            levels: Sequence[float], z: float, scale: float | None) -> xr.Dataset:
+    """Add up ``video_summary`` results in video order and compute the metrics."""
+    totals: dict[str, dict[str, np.ndarray]] = {}
+    for summary in summaries:
         for name in names:
-            forecaster = forecasters[name]
-            key = _identity_of(forecaster, identity)
-            file = None if cache is None or key is None else _cache_file(
-                cache, name, key, video, leads, first_init, z, levels)
-            stats = _load_cached(file)
-            if stats is None:
-                stats = _forecast_stats(forecaster, name, video, inits, leads, z, levels,
-                                        init_chunk)
-                if file is not None:
-                    _save_cached(file, stats)
+            stats = summary["stats"][name]
             acc = totals.setdefault(name, {k: np.zeros_like(a) for k, a in stats.items()})
             for k, a in stats.items():
                 acc[k] += a
-            done += 1
-            if progress:
-                progress(done, total, f"{name}: video {v + 1}/{len(videos)}")
     if scale is None:
+        lo = min(summary["lo"] for summary in summaries)
+        hi = max(summary["hi"] for summary in summaries)
         scale = hi - lo if hi > lo else 1.0
     ds = _results_from_stats(names, totals, leads, levels, z, scale)
-    ds.attrs.update(n_videos=len(videos), n_inits=n_inits, first_init=first_init, split=split,
-                    data=data)
+    ds.attrs.update(n_videos=len(summaries), n_inits=sum(s["n_inits"] for s in summaries))
     return ds
 
 
@@ -265,6 +298,189 @@ def _results_from_stats(names: list[str], totals: dict[str, dict[str, np.ndarray
     for name, attrs in _ATTRS.items():
         ds[name].attrs.update(attrs)
     ds.attrs.update(z=z, scale=scale, cwc_eta=metrics.CWC_ETA, cwc_mu=metrics.CWC_MU)
+    return ds
+
+
+# Inputs named by plain values, and the evaluation as units of work (oceanlab.executor).
+
+@dataclass(frozen=True)
+class Inputs:
+    """The videos of a split and a bundle's forecasters, named by plain values, so a unit of
+    work in another process or on another machine loads them itself (once per process).
+
+    bundle: the bundle folder; identity: ``bundle_identity`` of its manifest (a worker whose
+    bundle differs refuses to run). split: "A", "B", "val" or "test"; split_config: how the
+    videos are cut (the bundle's). data: a NetCDF file (an ocean file such as the synthetic
+    cache, or a temperature file for ``open_ocean``), None for the synthetic ocean of
+    ``data_seed``; data_stamp: (size in bytes, mtime in ns) of ``data``, so a changed file is
+    read again and results stored for the old one are refused. Build it with ``resolve``.
+    """
+
+    bundle: str
+    identity: str
+    split: str
+    split_config: SplitConfig
+    data: str | None = None
+    data_seed: int = 0
+    data_stamp: tuple[int, int] | None = None
+
+    @classmethod
+    def resolve(cls, bundle: str | Path, split: str = "test", data: str | Path | None = None,
+                data_seed: int = 0) -> Inputs:
+        """Inputs of ``split`` for a bundle folder and a data file (None: synthetic)."""
+        if split not in SPLITS:
+            raise ValueError(f"unknown split {split!r}; use one of {SPLITS}")
+        from oceanlab.registry import load_bundle
+
+        bundle = str(Path(bundle).resolve())
+        manifest = load_bundle(bundle).manifest
+        stamp = None
+        if data is not None:
+            data = str(Path(data).resolve())
+            if not Path(data).is_file():
+                raise FileNotFoundError(f"no data file {data}")
+            stat = os.stat(data)
+            stamp = (stat.st_size, stat.st_mtime_ns)
+        return cls(bundle, bundle_identity(manifest), split, bundle_split_config(manifest),
+                   data, data_seed, stamp)
+
+    @property
+    def data_name(self) -> str:
+        return f"synthetic (seed {self.data_seed})" if self.data is None else self.data
+
+    def manifest(self) -> dict:
+        return self._checked_bundle().manifest
+
+    def videos(self) -> VideoSet:
+        """The split's videos (frames are read from the ocean on demand)."""
+        ocean = _ocean(self.data, self.data_seed, self.data_stamp)
+        return make_splits(ocean, self.split_config)[self.split]
+
+    def model_names(self, requested: Sequence[str] | None = None) -> list[str]:
+        """``requested`` (checked), or every model the bundle provides."""
+        from oceanlab.models import load_forecasters
+
+        names = None if requested is None else list(requested)
+        return list(load_forecasters(self._checked_bundle(), names))
+
+    def forecasters(self, names: Sequence[str]) -> dict[str, Forecaster]:
+        """The named forecasters, each built once per process."""
+        self._checked_bundle()
+        return {name: _forecaster(self.bundle, self.identity, name) for name in names}
+
+    def _checked_bundle(self):
+        """The bundle, loaded once per process (again when its weights changed)."""
+        bundle = _bundle(self.bundle)
+        if bundle_identity(bundle.manifest) != self.identity:
+            _bundle.cache_clear()
+            _forecaster.cache_clear()
+            bundle = _bundle(self.bundle)
+        if bundle_identity(bundle.manifest) != self.identity:
+            raise ValueError(f"the bundle at {self.bundle} is not the one these inputs name "
+                             "(other weights); resolve the inputs again")
+        return bundle
+
+
+@functools.lru_cache(maxsize=2)
+def _ocean(data: str | None, data_seed: int, data_stamp: tuple[int, int] | None) -> xr.Dataset:
+    """The ocean Dataset of a NetCDF file (an ocean file, else a temperature file), or the
+    synthetic ocean of ``data_seed`` (a progress bar while it is first generated).
+    ``data_stamp`` only keys the cache."""
+    if data is None:
+        from oceanlab.data.synthetic import load_synthetic
+        return load_synthetic(data_seed, progress=True)
+    from oceanlab.data.io import open_ocean
+
+    try:
+        ds = xr.open_dataset(data)
+    except (OSError, ValueError):  # not for xarray's engines: open_ocean says why
+        return open_ocean(data)
+    with ds:
+        if "mask" in ds and "sst" in ds and ds["sst"].dims == ("region", "time", "y", "x"):
+            return ds.load()
+    return open_ocean(data)
+
+
+@functools.lru_cache(maxsize=2)
+def _bundle(path: str):
+    from oceanlab.registry import load_bundle
+    return load_bundle(path)
+
+
+@functools.lru_cache(maxsize=16)
+def _forecaster(bundle: str, identity: str, name: str) -> Forecaster:
+    from oceanlab.models import load_forecasters
+    return load_forecasters(_bundle(bundle), [name])[name]
+
+
+def bundle_split_config(manifest: dict) -> SplitConfig:
+    """The split the bundle was trained with (``manifest["split"]["config"]``), else the default."""
+    config = manifest.get("split", {}).get("config")
+    if not config:
+        return SplitConfig()
+    return SplitConfig(**{**config, "pattern": tuple(config["pattern"])})
+
+
+def bundle_identity(manifest: dict) -> str:
+    """A hash of the bundle's weight files (their SHA-256s) and configs."""
+    digest = hashlib.sha256()
+    for name, entry in sorted(manifest.get("components", {}).items()):
+        digest.update(f"{name}:{entry.get('sha256')}:{entry.get('config')}".encode())
+    return digest.hexdigest()
+
+
+def spread_indices(n_videos: int, n: int | None) -> list[int]:
+    """Indices of ``n`` videos spread evenly over ``n_videos`` (all when ``n`` is None or too
+    big)."""
+    if n is not None and n < 1:
+        raise ValueError(f"--videos must be at least 1, got {n}")
+    if n is None or n >= n_videos:
+        return list(range(n_videos))
+    return [int(i) for i in np.unique(np.linspace(0, n_videos - 1, n).round().astype(int))]
+
+
+def evaluate_video_unit(inputs: Inputs, models: tuple[str, ...], index: int, leads: int,
+                        first_init: int, z: float, levels: tuple[float, ...], init_chunk: int,
+                        use_cache: bool) -> dict:
+    """A unit of ``evaluate_units``: ``video_summary`` of every model on video ``index`` of
+    the split. use_cache: use the statistics cache of this machine (``cache_dir()``)."""
+    from oceanlab.paths import cache_dir
+
+    cache = cache_dir() / "evaluate" if use_cache else None
+    return video_summary(inputs.forecasters(models), inputs.videos()[index], leads, first_init,
+                         cache, inputs.identity, z, levels, init_chunk)
+
+
+def evaluate_units(inputs: Inputs, models: Sequence[str], indices: Sequence[int] | None = None,
+                   leads: int = DEFAULT_LEADS, first_init: int = 10, scale: float | None = None,
+                   use_cache: bool = False, *, z: float = 1.0,
+                   levels: Sequence[float] | None = None, init_chunk: int = 64,
+                   store: str | Path | None = None, progress: Callable | None = None,
+                   **run_options) -> xr.Dataset:
+    """``evaluate`` of the ``models`` of ``inputs`` on the videos ``indices`` of its split
+    (default all), one unit of work per video run by ``oceanlab.executor.run_units``.
+
+    The same Dataset as ``evaluate`` on those videos, whichever executor runs the units.
+    store: folder of finished units (a rerun resumes); progress: ``(done, total, key)`` per
+    unit; run_options: ``executor``, ``workers``, ``scheduler``, ``retries`` of ``run_units``.
+    """
+    from oceanlab.executor import Unit, run_units
+
+    models = tuple(models)
+    if not models:
+        raise ValueError("no forecasters to evaluate")
+    if indices is None:
+        indices = range(len(inputs.videos()))
+    if len(indices) == 0:
+        raise ValueError("no videos to evaluate on")
+    levels = default_levels() if levels is None else tuple(float(q) for q in levels)
+    options = {"inputs": inputs, "models": models, "leads": leads, "first_init": first_init,
+               "z": z, "levels": levels, "init_chunk": init_chunk, "use_cache": use_cache}
+    units = [Unit(f"evaluate-{inputs.split}-{int(i):04d}", evaluate_video_unit,
+                  {**options, "index": int(i)}) for i in indices]
+    results = run_units(units, store=store, progress=progress, **run_options)
+    ds = _results_from_summaries(list(models), list(results.values()), leads, levels, z, scale)
+    ds.attrs.update(first_init=first_init, split=inputs.split, data=inputs.data_name)
     return ds
 
 

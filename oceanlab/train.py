@@ -5,7 +5,8 @@ Stages (each resumable from a checkpoint written after every epoch):
 1. members: B ConvLSTMs as one grouped net, member ``b`` drawing its windows from its own
    resample (without replacement) of Training Set A. Objective ``"next-frame"`` (the paper:
    MSE of one-step predictions, all inputs true frames) or ``"rollout"`` (``warmup`` true
-   frames, then ``horizon - 1`` steps fed with the member's own predictions; MSE over all).
+   frames, then the rest of the window fed with the member's own predictions; MSE over all;
+   optionally after ``next_frame_epochs`` of next-frame training as a warm start).
 2. residual: one ConvLSTM on Training Set B predicting ln s^2 with the paper's loss
    0.5 * mean(ln s^2 + r^2 / s^2), r^2 = max((t - y)^2 - s_model^2, 0) from the frozen members
    over the same windows (with ``"rollout"`` the residual net is fed the ensemble mean past the
@@ -61,6 +62,7 @@ class TrainConfig:
     delta: bool = True  # predict the change from the last frame
     clock: bool = True  # hour-of-day and day-of-year input channels
     objective: str = "rollout"
+    next_frame_epochs: int = 0  # rollout: first member epochs on next-frame MSE (a warm start)
     epochs: int = 10
     steps_per_epoch: int = 60
     batch: int = 4  # windows per member per step
@@ -104,11 +106,13 @@ class TrainConfig:
 
 
 PRESETS = {
-    # 2 CPU cores shared: 4 members of 3x8 filters with clock inputs, trained on rollouts (8 true
-    # frames, then 10 leads of their own predictions) of 24x24 crops; 14 x 25 steps.
-    "cpu": TrainConfig(members=4, filters=(8, 8, 8), objective="rollout", epochs=14,
-                       steps_per_epoch=25, batch=2, window=18, warmup=8, crop=24, lr=3e-3,
-                       residual_epochs=3, residual_steps_per_epoch=20, calib_videos=12,
+    # 2 shared CPU cores, ~30-40 min: 4 members of 3x8 filters with clock inputs on 24x24 crops;
+    # 36 epochs of next-frame MSE (fast to learn), then 12 epochs on rollouts (8 true frames,
+    # then 10 leads of their own predictions). Rollout training from scratch learned nothing in
+    # a CPU budget; next-frame learns the diurnal cycle and short-lead dynamics quickly.
+    "cpu": TrainConfig(members=4, filters=(8, 8, 8), objective="rollout", next_frame_epochs=36,
+                       epochs=48, steps_per_epoch=25, batch=4, window=18, warmup=8, crop=24,
+                       lr=3e-3, residual_epochs=4, residual_steps_per_epoch=20, calib_videos=12,
                        calib_stride=10),
     # The paper's schedule (GPU or cluster): 20 members, 300 epochs, residual 150, next-frame MSE;
     # an epoch of 62 steps x 8 windows x 30 frames is about one pass over a member's 75 videos.
@@ -207,13 +211,18 @@ def unroll(net: ConvLSTMNet, win: Windows, warmup: int,
     return torch.cat(outs, 1)
 
 
-def warmup_of(config: TrainConfig) -> int:
-    return config.window - 1 if config.objective == "next-frame" else config.warmup
+def warmup_of(config: TrainConfig, epoch: int | None = None) -> int:
+    """True input frames per window: all but the last for next-frame training (also in the
+    first ``next_frame_epochs`` epochs of a rollout run), else ``warmup``."""
+    next_frame = config.objective == "next-frame" or (
+        epoch is not None and epoch < config.next_frame_epochs)
+    return config.window - 1 if next_frame else config.warmup
 
 
-def member_loss(net: ConvLSTMNet, win: Windows, config: TrainConfig) -> torch.Tensor:
+def member_loss(net: ConvLSTMNet, win: Windows, config: TrainConfig,
+                epoch: int | None = None) -> torch.Tensor:
     """MSE over water cells of every prediction in the windows (see module doc)."""
-    preds = unroll(net, win, warmup_of(config))
+    preds = unroll(net, win, warmup_of(config, epoch))
     return masked_mse(preds, win.frames[:, 1:], win.water[:, None])
 
 
@@ -437,7 +446,7 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
                 win = sample_windows(rng, data, stage_choices, config.batch, config.window,
                                      config.crop, config.clock).to(device)
                 if stage == "members":
-                    loss = member_loss(members, win, config)
+                    loss = member_loss(members, win, config, epoch)
                 else:
                     loss = residual_loss(residual, members, win, config)
                 opt.zero_grad(set_to_none=True)

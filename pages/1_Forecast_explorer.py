@@ -20,10 +20,12 @@ forecasters = loaded.forecasters
 labels = appcore.video_labels(videos)
 
 left, middle, right = st.columns([2, 3, 3])
+common.keep_in_range("explorer_video", 0, len(videos) - 1)
 video_index = left.selectbox("Test video", range(len(videos)), format_func=labels.__getitem__,
                              key="explorer_video")
 video = videos[video_index]
 inits = appcore.explorer_inits(video)
+common.keep_in_range("explorer_init", int(inits[0]), int(inits[-1]))
 init = middle.slider("Init (last observed frame)", int(inits[0]), int(inits[-1]),
                      value=int(inits[0]), key="explorer_init")
 default = [m for m in DEFAULT_MODELS if m in forecasters] or list(forecasters)[:1]
@@ -42,6 +44,8 @@ st.subheader("The band at one cell")
 centre_y, centre_x = appcore.default_cell(video)
 ny, nx = video.mask.shape
 cell_left, cell_right, _ = st.columns([1, 1, 4])
+common.keep_in_range("explorer_y", 0, ny - 1)
+common.keep_in_range("explorer_x", 0, nx - 1)
 y = int(cell_left.number_input("y (row)", 0, ny - 1, centre_y, key="explorer_y"))
 x = int(cell_right.number_input("x (column)", 0, nx - 1, centre_x, key="explorer_x"))
 if not video.mask[y, x]:

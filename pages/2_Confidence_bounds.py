@@ -18,6 +18,7 @@ manifest, forecasters = loaded.manifest, loaded.forecasters
 with st.expander("Recompute on test videos", expanded=False):
     videos = common.test_videos()
     if videos is not None:
+        common.keep_in_range("bounds_videos", 1, len(videos))
         n_videos = st.number_input("Number of test videos", min_value=1,
                                    max_value=len(videos), value=min(2, len(videos)),
                                    key="bounds_videos")

@@ -10,35 +10,35 @@ from pages import common
 
 SESSION_KEY = "glider"
 COMPARE_KEY = "glider_comparison"
-TICK_SECONDS = 0.3
-MAX_FORECASTS = 4  # full-video mission forecasts kept in memory
+TICK_SECONDS = 0.25
+MAX_FORECASTS = 4  # mission forecasts kept in memory (about 34 MB each without samples)
 
 
 @st.cache_resource
 def _mission_forecasts() -> dict:
-    """Process-wide store of full-video mission forecasts (filled with a progress bar)."""
+    """Process-wide store of mission forecasts (``MissionForecast``, filled as missions go)."""
     return {}
 
 
 def forecast_key(video_index: int, model: str, depth: int, keep_samples: bool) -> tuple:
     source = common.current_source()
-    return (source.path, source.tile, appcore.synthetic_size(), str(appcore.bundle_path()),
+    return (source.path, source.tile, appcore.synthetic_size(), common.bundle_key(),
             video_index, model, depth, keep_samples)
 
 
-def mission_forecast(videos, video_index: int, model: str, forecaster, depth: int,
-                     keep_samples: bool):
-    """The full-video forecast a mission plans on (computed once, with a progress bar)."""
+def mission_forecast(videos, models: appcore.LoadedModels, video_index: int, model: str,
+                     depth: int, keep_samples: bool) -> appcore.MissionForecast:
+    """The forecast a mission plans on: filled chunk by chunk as the mission goes, kept in
+    memory and, once complete, on disk."""
     key = forecast_key(video_index, model, depth, keep_samples)
     store = _mission_forecasts()
     if key not in store:
         video = videos[video_index]
         first, end = appcore.mission_span(video, depth)
-        bar = st.progress(0.0, text=f"Forecasting {end - first} inits with {model}...")
-        store[key] = appcore.mission_forecast(
-            forecaster, video, first, end, depth, keep_samples,
-            progress=lambda done, total, msg: bar.progress(done / total, text=msg))
-        bar.empty()
+        cache_file = appcore.mission_cache_file(models.manifest, model, video, first, end, depth)
+        with st.spinner(f"Forecasting the first inits with {model}..."):
+            store[key] = appcore.MissionForecast(models.forecasters[model], video, first, end,
+                                                 depth, keep_samples, cache_file=cache_file)
         while len(store) > MAX_FORECASTS:
             store.pop(next(iter(store)))
     return store[key]
@@ -56,6 +56,7 @@ forecasters = loaded.forecasters
 labels = appcore.video_labels(videos)
 
 row1 = st.columns([3, 2, 2, 1, 1, 2])
+common.keep_in_range("glider_video", 0, len(videos) - 1)
 video_index = row1[0].selectbox("Test video", range(len(videos)),
                                 format_func=labels.__getitem__, key="glider_video")
 model_names = list(forecasters)
@@ -71,6 +72,8 @@ row2 = st.columns([2, 1, 1, 1, 3])
 start_mode = row2[0].radio("Start cell", ("random", "chosen"), horizontal=True,
                            key="glider_start_mode")
 ny, nx = video.mask.shape
+common.keep_in_range("glider_y", 0, ny - 1)
+common.keep_in_range("glider_x", 0, nx - 1)
 centre_y, centre_x = appcore.default_cell(video)
 start_y = row2[1].number_input("start y", 0, ny - 1, centre_y, key="glider_y",
                                disabled=start_mode == "random")
@@ -87,7 +90,7 @@ config = appcore.GliderConfig(
     simulations=int(simulations),
     start=None if start_mode == "random" else (int(start_y), int(start_x)), seed=int(seed))
 
-buttons = st.columns([1, 1, 1, 1, 6])
+buttons = st.columns([1, 1, 1, 1, 3])
 start_clicked = buttons[0].button("Start", key="glider_start", type="primary",
                                   icon=":material/play_arrow:")
 pause_clicked = buttons[1].button("Pause", key="glider_pause", icon=":material/pause:")
@@ -104,8 +107,7 @@ try:
     needs_samples = planner == "mcts-scenarios"
     cached = forecast_key(video_index, model, depth, needs_samples) in _mission_forecasts()
     if reset_clicked or (session is None and (start_clicked or step_clicked or cached)):
-        forecast = mission_forecast(videos, video_index, model, forecasters[model], depth,
-                                    needs_samples)
+        forecast = mission_forecast(videos, loaded, video_index, model, depth, needs_samples)
         session = appcore.GliderSession(config, video, forecast)
         st.session_state[SESSION_KEY] = session
         st.session_state.pop(COMPARE_KEY, None)
@@ -122,7 +124,7 @@ if session is not None:
         session.step()
 
 
-def draw(view: dict, status: str) -> None:
+def draw(view: dict, status: str, note: str = "") -> None:
     """Metrics, the map and the running scores of a mission view (``GliderSession.view``)."""
     metrics = st.columns(4)
     metrics[0].metric("Step", f"{view['step']} / {view['total_steps']}", border=True)
@@ -133,11 +135,12 @@ def draw(view: dict, status: str) -> None:
     metrics[3].metric("Perfect knowledge", view["perfect_score"], border=True, delta=share,
                       delta_color="off")
     start = tuple(int(v) for v in view["path"][0])
-    st.caption(f"Mission {status}: {config.planner} on {config.model}, start (y, x) = {start}.")
+    st.caption(f"Mission {status}: {config.planner} on {config.model}, start (y, x) = {start}."
+               + (f" {note}" if note else ""))
     st.plotly_chart(mission_figure(
         view["field"], view["band_probability"], config.tmin, config.tmax, view["path"],
         view["planned"], title=f"frame {view['frame']}"), key="glider_map")
-    if len(view["running"]):
+    if len(view["running"]) and status != "running":  # one chart less per live tick
         st.plotly_chart(score_trace_figure(view["running"], view["perfect"]),
                         key="glider_scores")
 
@@ -149,14 +152,18 @@ def live_mission() -> None:
     if session.running:
         session.step()
     status = "running" if session.running else ("done" if session.done else "paused")
-    draw(session.view(), status)
+    source, note = session.source, ""
+    if source is not None and not source.complete:
+        note = (f"Forecast computed for {source.n_computed}/{source.inits.size} inits so far "
+                "(the rest as the mission reaches them).")
+    draw(session.view(), status, note)
     if was_running and not session.running:  # finished: stop ticking
         st.rerun(scope="app")
 
 
 if session is None:
-    st.info(f"Press Start or Step: the mission first forecasts every init of this video with "
-            f"{model} (once per video and model), then replans on it each step.")
+    st.info(f"Press Start or Step: the mission forecasts its first inits with {model}, then "
+            "the later ones as it reaches them (kept for the next mission on this video).")
     draw(preview, "not started")
 else:
     live_mission()
@@ -175,9 +182,11 @@ if session is not None and session.done:
             st.error("Pick at least one planner and one model.")
         else:
             depth = session.mission.planner.depth
-            forecasts = {m: mission_forecast(videos, video_index, m, forecasters[m], depth,
-                                             "mcts-scenarios" in planners) for m in models}
-            bar = st.progress(0.0, text="missions")
+            bar = st.progress(0.0, text="forecasts")
+            forecasts = {m: mission_forecast(videos, loaded, video_index, m, depth,
+                                             "mcts-scenarios" in planners).ensure_all(
+                progress=lambda done, total, msg: bar.progress(done / total, text=msg))
+                for m in models}
             st.session_state[COMPARE_KEY] = appcore.compare_missions(
                 video, forecasts, planners, config, tuple(int(v) for v in session.mission.start),
                 progress=lambda done, total, msg: bar.progress(done / total, text=msg))

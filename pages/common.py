@@ -50,27 +50,34 @@ def test_videos(source: appcore.DataSource | None = None):
         return None
 
 
+def bundle_key() -> tuple[str, int]:
+    """(bundle folder, its manifest's mtime): a rewritten bundle gets fresh caches."""
+    path = appcore.bundle_path()
+    manifest = path / "manifest.json"
+    return str(path), manifest.stat().st_mtime_ns if manifest.is_file() else 0
+
+
 @st.cache_resource(show_spinner="Loading the models...", max_entries=2)
-def _models(path: str):
+def _models(path: str, stamp: int):
+    # ``stamp`` only keys the cache.
     return appcore.load_models(path)
 
 
 def models() -> appcore.LoadedModels | None:
     """The bundle's models, or None after showing an st.error."""
-    path = appcore.bundle_path()
     try:
-        return _models(str(path))
+        return _models(*bundle_key())
     except (BundleError, ValueError, OSError) as err:
         st.error(f"No models: {err}")
         return None
 
 
 @st.cache_data(show_spinner=False, max_entries=512)
-def forecast_init(path: str | None, tile: int, size: tuple, bundle: str, video: int,
-                  model: str, init: int) -> tuple[np.ndarray, np.ndarray]:
+def forecast_init(path: str | None, tile: int, size: tuple, bundle: tuple[str, int],
+                  video: int, model: str, init: int) -> tuple[np.ndarray, np.ndarray]:
     """(mean, std), each (lead, y, x), of one model at one init of one test video."""
     videos = _test_videos(path, tile, size)
-    forecaster = _models(bundle).forecasters[model]
+    forecaster = _models(*bundle).forecasters[model]
     return appcore.forecast_init(forecaster, videos[video], init)
 
 
@@ -78,9 +85,17 @@ def forecasts_at(video: int, models: list[str], init: int
                  ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Cached one-init forecasts of several models (spinner while any is computed)."""
     source = current_source()
-    key = (source.path, source.tile, appcore.synthetic_size(), str(appcore.bundle_path()))
+    key = (source.path, source.tile, appcore.synthetic_size(), bundle_key())
     with st.spinner(f"Forecasting from frame {init}..."):
         return {name: forecast_init(*key, video, name, init) for name in models}
+
+
+def keep_in_range(key: str, lo: int, hi: int) -> None:
+    """Reset a widget's kept value to ``lo`` when it left [lo, hi] (e.g. after the data source
+    changed to shorter videos or a smaller grid); call before creating the widget."""
+    value = st.session_state.get(key)
+    if value is not None and not lo <= value <= hi:
+        st.session_state[key] = lo
 
 
 def source_caption() -> None:

@@ -139,6 +139,37 @@ def test_home_rejects_a_bad_upload_and_a_bad_path(app_env, tmp_path):
     assert any("synthetic" in i.value for i in at.info)
 
 
+def sst_netcdf(ocean, frames: int) -> bytes:
+    """One region of ``ocean`` as a CF SST file in Kelvin with 1-D lat/lon, as bytes."""
+    import xarray as xr
+
+    lat, lon = ocean["lat"].values[0], ocean["lon"].values[0]
+    ds = xr.Dataset(
+        {"sst": (("time", "lat", "lon"), ocean["sst"].values[0, :frames] + 273.15,
+                 {"units": "K", "standard_name": "sea_surface_temperature"})},
+        coords={"time": ocean["time"].values[:frames],
+                "lat": ("lat", lat[:, 0], {"units": "degrees_north"}),
+                "lon": ("lon", lon[0, :], {"units": "degrees_east"})})
+    return ds.to_netcdf(engine="h5netcdf")
+
+
+def test_an_uploaded_netcdf_becomes_the_source_of_every_page(app_env, small_app_ocean):
+    at = run_page("pages/1_Forecast_explorer.py")
+    slider = at.slider(key="explorer_init")
+    slider.set_value(slider.max).run()  # beyond the uploaded file's shorter videos
+    at.switch_page("app.py").run()
+    at.radio(key="source_mode").set_value("Upload a NetCDF file").run()
+    at.get("file_uploader")[0].set_value(("sst.nc", sst_netcdf(small_app_ocean, 400),
+                                          "application/x-netcdf"))
+    at.run()
+    assert not at.exception and not errors(at), errors(at)
+    assert any("sst.nc" in s.value and "1 regions" in s.value for s in at.success)
+    at.switch_page("pages/1_Forecast_explorer.py").run()
+    assert not at.exception, [e.value for e in at.exception]
+    assert at.slider(key="explorer_init").max == 400 // 8 - 11  # 50-frame videos
+    assert len(chart(at, "explorer_animation")["frames"]) == 10
+
+
 def test_a_missing_bundle_is_an_error_on_every_page(app_env, monkeypatch, tmp_path):
     monkeypatch.setenv("OCEANLAB_BUNDLE", str(tmp_path / "no-bundle"))
     for page in (None, "pages/1_Forecast_explorer.py", "pages/2_Confidence_bounds.py",
@@ -270,23 +301,27 @@ def test_glider_steps_advance_the_path_and_the_score(app_env, small_app_ocean):
     assert metric(at, "Step").startswith("0 /")
 
 
-def test_mission_forecast_in_chunks_matches_one_call(tiny_bundle, small_app_ocean):
+def test_mission_forecast_fills_by_chunk_and_caches(tiny_bundle, small_app_ocean, tmp_path):
     from oceanlab import appcore
 
     video = appcore.test_videos(small_app_ocean)[0]
-    forecasters = appcore.load_models(tiny_bundle).forecasters
-    ensemble = forecasters["ensemble"]
+    ensemble = appcore.load_models(tiny_bundle).forecasters["ensemble"]
+    cache = tmp_path / "mission.npz"
+    lazy = appcore.MissionForecast(ensemble, video, 10, 19, 10, keep_samples=True, chunk=4,
+                                   cache_file=cache)
+    assert lazy.n_computed == 4 and not lazy.complete
+    assert np.isnan(lazy.forecast.mean[4:]).all()
+    assert lazy.ensure(13) is False and lazy.ensure(14) is True  # 14 opens the 2nd chunk
     seen = []
-    chunked = appcore.mission_forecast(ensemble, video, 10, 19, 10, keep_samples=True,
-                                       chunk=4, progress=lambda d, t, m: seen.append((d, t)))
+    lazy.ensure_all(progress=lambda done, total, msg: seen.append((done, total)))
+    assert seen == [(9, 9)] and lazy.complete and cache.is_file()
     whole = ensemble.forecast(video, np.arange(10, 19), 10)
-    assert seen == [(4, 9), (8, 9), (9, 9)]
-    np.testing.assert_array_equal(chunked.inits, np.arange(10, 19))
-    np.testing.assert_allclose(chunked.mean, whole.mean, atol=1e-5)
-    np.testing.assert_allclose(chunked.std, whole.std, atol=1e-5)
-    assert chunked.samples.shape == whole.samples.shape
-    dropped = appcore.mission_forecast(ensemble, video, 10, 12, 10)
-    assert dropped.samples is None
+    np.testing.assert_allclose(lazy.forecast.mean, whole.mean, atol=1e-5)
+    np.testing.assert_allclose(lazy.forecast.std, whole.std, atol=1e-5)
+    np.testing.assert_allclose(lazy.forecast.samples, whole.samples, atol=1e-5)
+    again = appcore.MissionForecast(ensemble, video, 10, 19, 10, chunk=4, cache_file=cache)
+    assert again.complete and again.forecast.samples is None
+    np.testing.assert_array_equal(again.forecast.mean, lazy.forecast.mean)
 
 
 def test_glider_end_compares_planners(app_env):
@@ -305,3 +340,34 @@ def test_glider_end_compares_planners(app_env):
     table = at.dataframe[0].value
     live = table[(table["planner"] == "greedy")]["score"].iloc[0]
     assert live == session.score  # the same mission, replayed whole
+
+
+# appcore helpers on their own.
+
+def test_split_config_shortens_videos_for_short_series():
+    from oceanlab import appcore
+    from oceanlab.data.videos import SplitConfig
+
+    assert appcore.split_config(3104) == SplitConfig()
+    short = appcore.split_config(800)
+    assert (short.length, short.overlap) == (100, 0)
+    with pytest.raises(ValueError, match="too few"):
+        appcore.split_config(100)
+
+
+def test_init_scores_and_mission_span(small_app_ocean):
+    from oceanlab import appcore
+
+    video = appcore.test_videos(small_app_ocean)[0]
+    truth = appcore.truth_after(video, 20)
+    scores = appcore.init_scores(truth, {"exact": (truth, np.full_like(truth, 0.1)),
+                                         "off": (truth + 1.0, np.full_like(truth, 0.5))})
+    exact, off = scores[scores.model == "exact"], scores[scores.model == "off"]
+    assert list(exact.lead) == list(range(1, 11))
+    np.testing.assert_allclose(exact.rmse, 0.0, atol=1e-6)
+    np.testing.assert_allclose(exact.coverage, 1.0)
+    np.testing.assert_allclose(off.rmse, 1.0, atol=1e-5)
+    np.testing.assert_allclose(off.coverage, 0.0)
+    assert appcore.mission_span(video, 10) == (10, video.n_frames - 10)
+    with pytest.raises(ValueError, match="fewer than"):
+        appcore.truth_after(video, video.n_frames - 5)

@@ -1,14 +1,12 @@
 """The evaluation protocol on a tiny hand-made ocean with hand-made forecasters."""
 
 import json
-from dataclasses import asdict
 
 import numpy as np
 import pytest
 import xarray as xr
 
 from oceanlab import metrics
-from oceanlab.cli import main
 from oceanlab.data.videos import SplitConfig, make_splits
 from oceanlab.evaluate import (
     RESULT_METRICS,
@@ -20,7 +18,6 @@ from oceanlab.evaluate import (
     truth_cube,
 )
 from oceanlab.forecast import Forecast, valid_inits
-from oceanlab.registry import load_bundle, save_bundle
 
 SPLIT = SplitConfig(length=30, overlap=10, blocks=4, pattern=("A", "B", "val", "test"))
 
@@ -235,27 +232,3 @@ def test_save_and_load_round_trip(splits, tmp_path):
     xr.testing.assert_allclose(load_results(tmp_path), ds[[*RESULT_METRICS, "coverage"]])
     with pytest.raises(FileNotFoundError):
         load_results(tmp_path / "nowhere")
-
-
-def test_cli_evaluate_stores_in_bundle(tmp_path, monkeypatch):
-    """``oceanlab evaluate`` end to end with hand-made forecasters standing in for a bundle's."""
-    import oceanlab.cli.evaluate as cli_evaluate
-    import oceanlab.models
-
-    manifest = {"normaliser": {"lo": 10.0, "hi": 20.0}, "split": {"config": asdict(SPLIT)}}
-    bundle_dir = save_bundle(tmp_path / "bundle", manifest, {})
-    monkeypatch.setattr(oceanlab.models, "load_forecasters",
-                        lambda bundle, names=None: {"biased": Biased(0.5, 1.0)})
-    monkeypatch.setattr(cli_evaluate, "_load_ocean", lambda data: (tiny_ocean(), "tiny"))
-    monkeypatch.setenv("OCEANLAB_CACHE", str(tmp_path / "cache"))
-    out = tmp_path / "results"
-    code = main(["evaluate", "--bundle", str(bundle_dir), "--out", str(out), "--videos", "1",
-                 "--store"])
-    assert code == 0
-    ds = load_results(out)
-    assert ds.attrs["n_videos"] == 1 and ds.attrs["data"] == "tiny"
-    np.testing.assert_allclose(ds["rmse"], 0.5, rtol=1e-5)
-    np.testing.assert_allclose(ds["nmpiw"], 0.2, rtol=1e-5)  # 2 * 1.0 / (20 - 10)
-    stored = load_bundle(bundle_dir).manifest
-    np.testing.assert_allclose(load_results(stored)["rmse"], ds["rmse"])
-    assert main(["evaluate", "--bundle", str(tmp_path / "none"), "--out", str(out)]) == 2

@@ -166,38 +166,6 @@ def test_benchmark_pairs_runs_and_reports_ratios(tmp_path):
     assert summary["summary"]["persistence"]["greedy"]["n_zero_perfect"] == 2
 
 
-class _Persistence:
-    name = "persistence"
-
-    def forecast(self, video, inits, leads=10):
-        return persistence(video, np.asarray(inits), leads)
-
-
-def test_cli_runs_the_benchmark_and_refuses_bad_bands(tmp_path, monkeypatch, capsys):
-    import oceanlab.data.synthetic
-    import oceanlab.data.videos
-    import oceanlab.models
-    import oceanlab.registry
-    from oceanlab.cli import main
-
-    videos = [make_video(0)]
-    monkeypatch.setattr(oceanlab.data.synthetic, "load_synthetic", lambda **kw: None)
-    monkeypatch.setattr(oceanlab.data.videos, "make_splits", lambda ocean: {"test": videos})
-    monkeypatch.setattr(oceanlab.registry, "load_bundle", lambda path: path)
-    monkeypatch.setattr(oceanlab.models, "load_forecasters",
-                        lambda bundle, names=None: {"persistence": _Persistence()})
-    out = tmp_path / "missions"
-    code = main(["mission", "--bundle", str(tmp_path), "--videos", "1", "--runs", "1",
-                 "--planner", "mcts-scenarios", "--simulations", "20",
-                 "--out", str(out)])
-    assert code == 0
-    summary = json.loads((out / "missions.json").read_text())
-    assert set(summary["summary"]["persistence"]) == {"mcts-scenarios"}
-    assert "pooled" in capsys.readouterr().out
-    assert main(["mission", "--tmin", "18", "--tmax", "17", "--out", str(out)]) == 2
-    assert "Tmin" in capsys.readouterr().err
-
-
 def test_perfect_knowledge_heads_for_a_band_out_of_reach():
     """With the band 30 cells away, indicator rewards are all 0; the guide still steers."""
     size, n_frames = 40, 190

@@ -13,12 +13,13 @@ from oceanlab.data.videos import SplitConfig, make_splits
 from oceanlab.forecast import Forecaster
 from oceanlab.models import load_forecasters
 from oceanlab.registry import BundleError, load_bundle
-from oceanlab.train import Run, Stopped, TrainConfig, train_ensemble
+from oceanlab.train import Run, Stopped, TrainConfig, train_ensemble, warmup_of
 
 SPLIT = SplitConfig(length=40, overlap=20)
 TINY = ["--members", "2", "--filters", "4", "--epochs", "1", "--steps-per-epoch", "2",
         "--residual-epochs", "1", "--residual-steps-per-epoch", "1", "--batch", "2",
-        "--window", "14", "--warmup", "6", "--crop", "12", "--calib-videos", "2",
+        "--window", "14", "--warmup", "6", "--next-frame-epochs", "0", "--crop", "12",
+        "--calib-videos", "2",
         "--calib-stride", "5", "--video-length", "40", "--overlap", "20", "--threads", "1",
         "--components", "ensemble", "--quiet"]
 
@@ -151,3 +152,9 @@ def test_only_components_adds_to_an_existing_bundle(tiny_data, tmp_path):
     for key, value in before.component("ensemble")[1].items():
         np.testing.assert_array_equal(after.component("ensemble")[1][key], value)
     assert "baselines" in after.manifest["training_seconds"]
+
+
+def test_rollout_objective_can_start_with_next_frame_epochs():
+    config = TrainConfig(objective="rollout", window=18, warmup=8, next_frame_epochs=2)
+    assert [warmup_of(config, e) for e in (0, 1, 2, 3)] == [17, 17, 8, 8]
+    assert warmup_of(TrainConfig(objective="next-frame", window=18), 5) == 17

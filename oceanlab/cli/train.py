@@ -40,6 +40,8 @@ def register(subparsers) -> None:
     p.add_argument("--filters", type=int, help="filters of each of the 3 ConvLSTM layers")
     p.add_argument("--objective", choices=OBJECTIVES, help="next-frame (paper) or rollout")
     p.add_argument("--epochs", type=int, help="member epochs")
+    p.add_argument("--next-frame-epochs", type=int,
+                   help="rollout objective: first member epochs on next-frame MSE")
     p.add_argument("--steps-per-epoch", type=int, help="optimiser steps per epoch")
     p.add_argument("--residual-epochs", type=int, help="residual-net epochs")
     p.add_argument("--residual-steps-per-epoch", type=int)
@@ -104,6 +106,7 @@ def run(args) -> int:
     config = preset(args.preset, seed=args.seed, members=args.members,
                     filters=None if args.filters is None else (args.filters,) * 3,
                     objective=args.objective, epochs=args.epochs,
+                    next_frame_epochs=args.next_frame_epochs,
                     steps_per_epoch=args.steps_per_epoch, residual_epochs=args.residual_epochs,
                     residual_steps_per_epoch=args.residual_steps_per_epoch, batch=args.batch,
                     window=args.window, warmup=args.warmup, crop=args.crop,

@@ -16,6 +16,10 @@ perfect forecast carries a tie-breaking guide (``attrs["guide_weight"]``, 1e-3):
 probability of the truth blurred by ``GUIDE_STD`` (0.5 C), added to the planner's reward.
 Ten steps of it are worth at most 0.01, less than one in-band cell, so it steers only where the
 true rewards tie (e.g. all zero).
+
+``run_benchmark_units`` runs the same benchmark as units of work (``oceanlab.executor``: in this
+process, on local worker processes or on a dask cluster), each loading its video and forecaster
+from plain values (``oceanlab.evaluate.Inputs``); its results equal ``run_benchmark``'s.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from oceanlab.evaluate import Inputs
 from oceanlab.forecast import Forecast, Video
 from oceanlab.planning.baselines import GreedyPlanner, LawnmowerPlanner, RandomPlanner
 from oceanlab.planning.exhaustive import ExhaustivePlanner
@@ -364,9 +369,142 @@ def run_benchmark(videos: Sequence[Video], forecasts: dict[str, Sequence[Forecas
                     score[:, p, v, r] = run_mission(video, forecasts[models[0]][v], planner,
                                                     **common).total_score
                     tick()
-    return _benchmark_dataset(score, perfect, perfect_exh, starts, models, names, videos,
+    return _benchmark_dataset(score, perfect, perfect_exh, starts, models, names,
+                              [v.region for v in videos], [v.start for v in videos],
                               {"tmin": tmin, "tmax": tmax, "first": first, "end": end,
                                "runs": runs, "seed": seed, "depth": exhaustive.depth,
+                               "simulations": simulations or MCTSPlanner().simulations})
+
+
+# The benchmark as units of work (oceanlab.executor): one per (video, model) and one per video
+# for perfect knowledge, each loading its video and forecaster from plain values (``Inputs``).
+
+def mission_model_unit(inputs: Inputs, model: str, index: int, position: int,
+                       planners: tuple[str, ...], runs: int, seed: int, tmin: float, tmax: float,
+                       first: int, end: int, simulations: int | None) -> dict:
+    """Every run of every forecast-using planner on video ``index`` of the split, planned on
+    ``model``'s forecast (computed once, inits ``first..end - 1``). ``position``: the video's
+    place in the benchmark, which seeds its runs as in ``run_benchmark``.
+
+    Returns ``{"score": (forecast-using planner, run) int64}``.
+    """
+    video = inputs.videos()[index]
+    chosen = [make_planner(name, simulations) for name in planners]
+    steering = [planner for planner in chosen if planner.uses_forecast]
+    score = np.zeros((len(steering), runs), dtype=np.int64)
+    if not steering:
+        return {"score": score}
+    forecast = inputs.forecasters([model])[model].forecast(video, np.arange(first, end))
+    if not any(planner.reward_kind == "scenarios" for planner in steering):
+        forecast.samples = None  # an ensemble's members are large and not needed
+    for r in range(runs):
+        common = _run_options(video, seed, position, r, tmin, tmax, first, end)
+        for p, planner in enumerate(steering):
+            score[p, r] = run_mission(video, forecast, planner, **common).total_score
+    return {"score": score}
+
+
+def mission_perfect_unit(inputs: Inputs, index: int, position: int, planners: tuple[str, ...],
+                         runs: int, seed: int, tmin: float, tmax: float, first: int, end: int,
+                         simulations: int | None) -> dict:
+    """Perfect knowledge on video ``index``, and the forecast-blind planners (whose score does
+    not depend on the forecast), for every run, as in ``run_benchmark``.
+
+    Returns ``{"perfect": (planner, run), "perfect_exhaustive": (run,), "blind": (blind
+    planner, run), "start": (run, 2)}``, all int64.
+    """
+    video = inputs.videos()[index]
+    chosen = [make_planner(name, simulations) for name in planners]
+    exhaustive = ExhaustivePlanner(depth=max(p.depth for p in chosen))
+    truth = perfect_forecast(video, np.arange(first, end), exhaustive.depth)
+    blind = [planner for planner in chosen if not planner.uses_forecast]
+    out = {"perfect": np.zeros((len(chosen), runs), dtype=np.int64),
+           "perfect_exhaustive": np.zeros(runs, dtype=np.int64),
+           "blind": np.zeros((len(blind), runs), dtype=np.int64),
+           "start": np.zeros((runs, 2), dtype=np.int64)}
+    for r in range(runs):
+        common = _run_options(video, seed, position, r, tmin, tmax, first, end)
+        out["start"][r] = common["start"]
+        out["perfect_exhaustive"][r] = run_mission(video, truth, exhaustive, **common).total_score
+        for p, planner in enumerate(chosen):
+            out["perfect"][p, r] = (run_mission(video, truth, planner, **common).total_score
+                                    if planner.uses_forecast else out["perfect_exhaustive"][r])
+        for b, planner in enumerate(blind):
+            out["blind"][b, r] = run_mission(video, truth, planner, **common).total_score
+    return out
+
+
+def _run_options(video: Video, seed: int, position: int, run: int, tmin: float, tmax: float,
+                 first: int, end: int) -> dict:
+    """``run_mission`` options of one (video, run): its seed and start, as ``run_benchmark``."""
+    run_seed = _run_seed(seed, position, run)
+    start = random_water_start(video.mask, np.random.default_rng(run_seed))
+    return {"start": start, "seed": run_seed, "tmin": tmin, "tmax": tmax, "first": first,
+            "end": end}
+
+
+def run_benchmark_units(inputs: Inputs, models: Sequence[str], indices: Sequence[int],
+                        planners: Sequence[str] = ("mcts",), runs: int = 5, seed: int = 0,
+                        tmin: float = DEFAULT_TMIN, tmax: float = DEFAULT_TMAX,
+                        first: int = FIRST_FRAME, end: int = END_FRAME,
+                        simulations: int | None = None, store: str | Path | None = None,
+                        progress: Callable[[int, int, str], None] | None = None,
+                        **run_options) -> xr.Dataset:
+    """``run_benchmark`` on the videos ``indices`` of ``inputs``' split (in that order) with
+    the named ``models`` and ``planners``, as units of work run by
+    ``oceanlab.executor.run_units``: one per (video, model), computing that model's forecast
+    once for all runs and planners, and one per video for perfect knowledge.
+
+    The same Dataset as ``run_benchmark`` on those videos, whichever executor runs the units.
+    store: folder of finished units (a rerun resumes); progress: ``(done, total, key)`` per
+    unit; run_options: ``executor``, ``workers``, ``scheduler``, ``retries`` of ``run_units``.
+    """
+    from oceanlab.executor import Unit, run_units
+
+    check_band(tmin, tmax)
+    models, planners = list(models), tuple(planners)
+    if not models:
+        raise ValueError("no forecasts given")
+    if runs < 1:
+        raise ValueError(f"runs must be >= 1, got {runs}")
+    if len(indices) == 0:
+        raise ValueError("no videos given")
+    chosen = [make_planner(name, simulations) for name in planners]
+    options = {"inputs": inputs, "planners": planners, "runs": runs, "seed": seed, "tmin": tmin,
+               "tmax": tmax, "first": first, "end": end, "simulations": simulations}
+    units, keys = [], {}
+    for v, index in enumerate(indices):
+        where = {"index": int(index), "position": v}
+        name = f"video{v:03d}-{inputs.split}{int(index):04d}"
+        keys[v, None] = f"{name}-perfect"
+        units.append(Unit(keys[v, None], mission_perfect_unit, {**options, **where}))
+        for model in models:
+            keys[v, model] = f"{name}-model-{model}"
+            units.append(Unit(keys[v, model], mission_model_unit,
+                              {**options, **where, "model": model}))
+    results = run_units(units, store=store, progress=progress, **run_options)
+
+    steering = [p for p, planner in enumerate(chosen) if planner.uses_forecast]
+    blind = [p for p, planner in enumerate(chosen) if not planner.uses_forecast]
+    n_v = len(indices)
+    score = np.zeros((len(models), len(chosen), n_v, runs), dtype=np.int64)
+    perfect = np.zeros((len(chosen), n_v, runs), dtype=np.int64)
+    perfect_exh = np.zeros((n_v, runs), dtype=np.int64)
+    starts = np.zeros((n_v, runs, 2), dtype=np.int64)
+    for v in range(n_v):
+        truth = results[keys[v, None]]
+        perfect[:, v], perfect_exh[v], starts[v] = (truth["perfect"], truth["perfect_exhaustive"],
+                                                    truth["start"])
+        score[:, blind, v] = truth["blind"][None]
+        for m, model in enumerate(models):
+            score[m, steering, v] = results[keys[v, model]]["score"]
+    videos = inputs.videos()
+    regions = [str(videos.ocean["region"].values[videos.region_index[i]]) for i in indices]
+    video_starts = [int(videos.start[i]) for i in indices]
+    return _benchmark_dataset(score, perfect, perfect_exh, starts, models,
+                              [planner.name for planner in chosen], regions, video_starts,
+                              {"tmin": tmin, "tmax": tmax, "first": first, "end": end,
+                               "runs": runs, "seed": seed, "depth": max(p.depth for p in chosen),
                                "simulations": simulations or MCTSPlanner().simulations})
 
 
@@ -389,8 +527,8 @@ def _ratio_summary(score: np.ndarray, perfect: np.ndarray) -> dict[str, np.ndarr
             "n_zero_perfect": (~valid).sum(axis=(-2, -1)), "n_videos": n_videos}
 
 
-def _benchmark_dataset(score, perfect, perfect_exh, starts, models, names, videos, attrs
-                       ) -> xr.Dataset:
+def _benchmark_dataset(score, perfect, perfect_exh, starts, models, names, regions,
+                       video_starts, attrs) -> xr.Dataset:
     own = _ratio_summary(score, np.broadcast_to(perfect[None], score.shape))
     exh = _ratio_summary(score, np.broadcast_to(perfect_exh[None, None], score.shape))
     run_dims = ("model", "planner", "video", "run")
@@ -411,10 +549,10 @@ def _benchmark_dataset(score, perfect, perfect_exh, starts, models, names, video
                     "n_videos"):
             name = key.replace("ratio", f"ratio{suffix}", 1) if "ratio" in key else f"{key}{suffix}"
             data[name] = (summary_dims, summ[key])
-    coords = {"model": list(models), "planner": list(names), "video": np.arange(len(videos)),
+    coords = {"model": list(models), "planner": list(names), "video": np.arange(len(regions)),
               "run": np.arange(score.shape[-1]), "cell": ["y", "x"],
-              "region": ("video", [v.region for v in videos]),
-              "video_start": ("video", np.array([v.start for v in videos], dtype=np.int64))}
+              "region": ("video", list(regions)),
+              "video_start": ("video", np.array(video_starts, dtype=np.int64))}
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 

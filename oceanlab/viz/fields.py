@@ -94,8 +94,11 @@ def forecast_animation(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray,
         updatemenus=[_play_pause(frame_duration_ms)],
         sliders=[_lead_slider(n_lead)],
     )
-    fig.update_xaxes(showticklabels=False, showgrid=False, zeroline=False, constrain="domain")
-    fig.update_yaxes(showticklabels=False, showgrid=False, zeroline=False, constrain="domain")
+    ny, nx = truth.shape[1:]
+    fig.update_xaxes(showticklabels=False, showgrid=False, zeroline=False, constrain="domain",
+                     range=[-0.5, nx - 0.5])
+    fig.update_yaxes(showticklabels=False, showgrid=False, zeroline=False, constrain="domain",
+                     range=[-0.5, ny - 0.5])
     for i in range(1, len(places) + 1):
         suffix = "" if i == 1 else str(i)
         fig.layout[f"yaxis{suffix}"].scaleanchor = f"x{suffix}"
@@ -131,7 +134,7 @@ def _play_pause(frame_duration_ms: int) -> dict:
 def _lead_slider(n_lead: int) -> dict:
     step = {"frame": {"duration": 0, "redraw": True}, "mode": "immediate",
             "transition": {"duration": 0}}
-    return {"active": 0, "x": 0.15, "len": 0.85, "y": -0.02, "yanchor": "top",
+    return {"active": 0, "x": 0.2, "len": 0.8, "y": -0.02, "yanchor": "top",
             "currentvalue": {"prefix": "lead ", "suffix": " (6-hourly steps)"},
             "steps": [{"label": str(k), "method": "animate", "args": [[str(k)], step]}
                       for k in range(1, n_lead + 1)]}

@@ -81,11 +81,13 @@ def mission_figure(field: np.ndarray, band_probability: np.ndarray | None, tmin:
 
 
 def score_trace_figure(running: np.ndarray, perfect: np.ndarray | None = None) -> go.Figure:
-    """Running score (cells in band, not revisited) per step, with perfect knowledge's beside."""
-    fig = go.Figure(go.Scatter(y=running, mode="lines", name="mission"))
+    """Running score (cells in band, not revisited) after each step 1..n, with perfect
+    knowledge's beside."""
+    steps = np.arange(1, len(running) + 1)
+    fig = go.Figure(go.Scatter(x=steps, y=running, mode="lines", name="mission"))
     if perfect is not None:
-        fig.add_trace(go.Scatter(y=perfect, mode="lines", name="perfect knowledge",
-                                 line={"dash": "dash"}))
+        fig.add_trace(go.Scatter(x=np.arange(1, len(perfect) + 1), y=perfect, mode="lines",
+                                 name="perfect knowledge", line={"dash": "dash"}))
     fig.update_layout(height=260, xaxis_title="step", yaxis_title="score",
                       margin={"l": 10, "r": 10, "t": 20, "b": 10})
     return fig
