@@ -8,6 +8,8 @@ Measures, on the shipped bundle (or ``$OCEANLAB_BUNDLE``) and the full synthetic
 - ``explorer_first_s`` / ``explorer_init_change_s``: the forecast explorer's first figure,
   then the figure after moving the init one frame (new forecasts; target < 3), and
   ``explorer_same_init_s``: moving it back (cached forecasts), the floor of a change;
+  ``background_fill_s``: until the background thread has forecast every init of the video
+  for the three default models, then ``explorer_init_change_filled_s``: a change after that;
 - ``glider_first_step_s``: the first step of a mission (it forecasts the first chunk of
   inits), then ``glider_steps_per_s``: steps per second while it runs live (target >= 2;
   the forecast of later inits is computed as the mission reaches them, unless cached on disk
@@ -15,7 +17,9 @@ Measures, on the shipped bundle (or ``$OCEANLAB_BUNDLE``) and the full synthetic
   the app (plan + perfect knowledge) and ``forecast_per_init_s``: the default model's
   forecast cost per init, the two costs a live step can wait for.
 
-The synthetic set is generated into the cache first if missing (reported, not timed).
+The synthetic set is generated into the cache first if missing (reported, not timed); the
+app's whole-video forecast caches (``app-forecasts``) are cleared first, so every number is
+of a first visit.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import socket
 import subprocess
 import sys
@@ -91,7 +96,8 @@ def offline_costs(n_steps: int = 20) -> dict:
     forecasters = appcore.load_models(appcore.bundle_path()).forecasters
     model = "ensemble" if "ensemble" in forecasters else next(iter(forecasters))
     started = time.perf_counter()
-    lazy = appcore.MissionForecast(forecasters[model], video, first, end, 10)  # one chunk
+    lazy = appcore.VideoForecast(forecasters[model], video)
+    lazy.ensure(appcore.FIRST_INIT)  # one chunk
     per_init = (time.perf_counter() - started) / lazy.n_computed
     return {"glider_step_compute_s": round(step_s, 4), "forecast_model": model,
             "forecast_per_init_s": round(per_init, 3)}
@@ -111,6 +117,7 @@ def main() -> int:
         print(json.dumps({"error": f"no bundle at {bundle}"}))
         return 2
     generated = not synthetic.cache_path().exists()
+    shutil.rmtree(appcore.cache_dir() / "app-forecasts", ignore_errors=True)
     synthetic.load_synthetic()
     env = {k: v for k, v in os.environ.items()
            if k not in (appcore.ENV_SYNTH_REGIONS, appcore.ENV_SYNTH_FRAMES)}
@@ -157,6 +164,20 @@ def main() -> int:
                     "n => (document.querySelector('.js-plotly-plot .gtitle') || {})"
                     ".textContent?.includes(`init frame ${n} `)", arg=shown, timeout=600_000)
                 result[name] = round(idle_time(page, started), 2)
+            # Once the background thread has forecast every init of the video (its disk
+            # cache files appear), an init change needs no forecast at all.
+            filled = time.monotonic()
+            folder = appcore.cache_dir() / "app-forecasts"
+            while len(list(folder.glob("*.npz"))) < 3 and time.monotonic() - filled < 900:
+                time.sleep(1.0)
+            result["background_fill_s"] = round(time.monotonic() - filled, 1)
+            started = time.monotonic()
+            slider.press("ArrowRight")
+            slider.press("ArrowRight")
+            page.wait_for_function(
+                "n => (document.querySelector('.js-plotly-plot .gtitle') || {})"
+                ".textContent?.includes(`init frame ${n} `)", arg=init + 2, timeout=600_000)
+            result["explorer_init_change_filled_s"] = round(idle_time(page, started), 2)
 
             page.get_by_role("link", name="Glider mission").first.click()
             wait_idle(page)

@@ -5,7 +5,7 @@
 - a 10-lead forecast from one init, and from every init of one test video, with the bundle;
 - skill on the test split vs persistence: RMSE per lead, PICP of the calibrated and raw bands.
 
-    .venv/bin/python benchmarks/bench_ensemble.py [--bundle assets/bundle-cpu] [--videos 20]
+    .venv/bin/python benchmarks/bench_ensemble.py [--bundle assets/bundle-cpu] [--videos 40]
 """
 
 from __future__ import annotations
@@ -67,7 +67,7 @@ def train_step_speed(filters, members: int, repeats: int) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--bundle", default=str(DEFAULT_BUNDLE))
-    parser.add_argument("--videos", type=int, default=20, help="test videos for skill")
+    parser.add_argument("--videos", type=int, default=40, help="test videos for skill")
     parser.add_argument("--stride", type=int, default=10, help="every n-th init for skill")
     parser.add_argument("--members", type=int, default=20, help="B for the speed comparison")
     parser.add_argument("--repeats", type=int, default=3)

@@ -13,7 +13,7 @@ import json
 import os
 import shutil
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -29,11 +29,16 @@ class BundleError(ValueError):
 
 @dataclass
 class Bundle:
-    """A loaded bundle: its manifest and the arrays of each component."""
+    """A loaded bundle: its manifest and the arrays of each component.
+
+    ``shared`` holds objects that several models built from this bundle share (e.g. the
+    ensemble's networks and its last rollout, used by both ``ensemble`` and ``ensemble-raw``).
+    """
 
     path: Path
     manifest: dict
     arrays: dict[str, dict[str, np.ndarray]]
+    shared: dict = field(default_factory=dict, repr=False)
 
     def component(self, name: str) -> tuple[dict, dict[str, np.ndarray]]:
         """(config, arrays) of one component; ``BundleError`` if the bundle lacks it."""

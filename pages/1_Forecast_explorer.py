@@ -39,6 +39,11 @@ truth = appcore.truth_after(video, init)
 st.plotly_chart(forecast_animation(
     truth, forecasts, title=f"{labels[video_index]}: init {appcore.init_label(video, init)}"),
     key="explorer_animation")
+ready = {name: common.video_forecast(video_index, name) for name in chosen}
+waiting = [f"{name} {f.n_computed}/{f.inits.size}" for name, f in ready.items() if not f.complete]
+st.caption("Every init of this video is forecast: a new init shows at once." if not waiting else
+           "Forecasting the other inits of this video in the background (inits done: "
+           + ", ".join(waiting) + "); until then a new init takes one forecast per model.")
 
 st.subheader("The band at one cell")
 centre_y, centre_x = appcore.default_cell(video)

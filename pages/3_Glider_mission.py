@@ -10,38 +10,7 @@ from pages import common
 
 SESSION_KEY = "glider"
 COMPARE_KEY = "glider_comparison"
-TICK_SECONDS = 0.25
-MAX_FORECASTS = 4  # mission forecasts kept in memory (about 34 MB each without samples)
-
-
-@st.cache_resource
-def _mission_forecasts() -> dict:
-    """Process-wide store of mission forecasts (``MissionForecast``, filled as missions go)."""
-    return {}
-
-
-def forecast_key(video_index: int, model: str, depth: int, keep_samples: bool) -> tuple:
-    source = common.current_source()
-    return (source.path, source.tile, appcore.synthetic_size(), common.bundle_key(),
-            video_index, model, depth, keep_samples)
-
-
-def mission_forecast(videos, models: appcore.LoadedModels, video_index: int, model: str,
-                     depth: int, keep_samples: bool) -> appcore.MissionForecast:
-    """The forecast a mission plans on: filled chunk by chunk as the mission goes, kept in
-    memory and, once complete, on disk."""
-    key = forecast_key(video_index, model, depth, keep_samples)
-    store = _mission_forecasts()
-    if key not in store:
-        video = videos[video_index]
-        first, end = appcore.mission_span(video, depth)
-        cache_file = appcore.mission_cache_file(models.manifest, model, video, first, end, depth)
-        with st.spinner(f"Forecasting the first inits with {model}..."):
-            store[key] = appcore.MissionForecast(models.forecasters[model], video, first, end,
-                                                 depth, keep_samples, cache_file=cache_file)
-        while len(store) > MAX_FORECASTS:
-            store.pop(next(iter(store)))
-    return store[key]
+TICK_SECONDS = 0.1
 
 
 st.title("Glider mission")
@@ -103,12 +72,14 @@ if session is not None and session.config != config:  # new settings: a new miss
     st.session_state.pop(SESSION_KEY, None)
     st.session_state.pop(COMPARE_KEY, None)
 try:
-    depth = appcore.make_mission_planner(config).depth
     needs_samples = planner == "mcts-scenarios"
-    cached = forecast_key(video_index, model, depth, needs_samples) in _mission_forecasts()
-    if reset_clicked or (session is None and (start_clicked or step_clicked or cached)):
-        forecast = mission_forecast(videos, loaded, video_index, model, depth, needs_samples)
-        session = appcore.GliderSession(config, video, forecast)
+    forecast = common.video_forecast(video_index, model, needs_samples, create=False)
+    ready = forecast is not None and forecast.at(appcore.FIRST_INIT) is not None
+    if reset_clicked or (session is None and (start_clicked or step_clicked or ready)):
+        forecast = common.video_forecast(video_index, model, needs_samples)
+        with st.spinner(f"Forecasting the first inits with {model}..."):
+            session = appcore.GliderSession(config, video, forecast)
+        common.filler().request(forecast)  # the later inits, ahead of the mission
         st.session_state[SESSION_KEY] = session
         st.session_state.pop(COMPARE_KEY, None)
     preview = appcore.preview_view(config, video) if session is None else None
@@ -122,6 +93,12 @@ if session is not None:
         session.running = False
     if step_clicked and not session.running:
         session.step()
+# While the mission runs live, background forecasting waits (it would slow every tick);
+# the mission computes the forecasts it reaches itself.
+if session is not None and session.running:
+    common.filler().hold()
+else:
+    common.filler().release()
 
 
 def draw(view: dict, status: str, note: str = "") -> None:
@@ -181,10 +158,9 @@ if session is not None and session.done:
         if not planners or not models:
             st.error("Pick at least one planner and one model.")
         else:
-            depth = session.mission.planner.depth
             bar = st.progress(0.0, text="forecasts")
-            forecasts = {m: mission_forecast(videos, loaded, video_index, m, depth,
-                                             "mcts-scenarios" in planners).ensure_all(
+            forecasts = {m: common.video_forecast(video_index, m,
+                                                  "mcts-scenarios" in planners).ensure_all(
                 progress=lambda done, total, msg: bar.progress(done / total, text=msg))
                 for m in models}
             st.session_state[COMPARE_KEY] = appcore.compare_missions(

@@ -72,6 +72,50 @@ def models() -> appcore.LoadedModels | None:
         return None
 
 
+MAX_VIDEO_FORECASTS = 4  # whole-video forecasts kept in memory (about 36 MB each)
+
+
+@st.cache_resource
+def _video_forecasts() -> dict:
+    """Process-wide store of ``VideoForecast`` by (source, bundle, video, model, samples)."""
+    return {}
+
+
+@st.cache_resource
+def filler() -> appcore.BackgroundFiller:
+    """The one background thread that completes whole-video forecasts."""
+    return appcore.BackgroundFiller()
+
+
+def _video_key(video: int, model: str, keep_samples: bool) -> tuple:
+    source = current_source()
+    return (source.path, source.tile, appcore.synthetic_size(), bundle_key(), video, model,
+            keep_samples)
+
+
+def video_forecast(video: int, model: str, keep_samples: bool = False,
+                   create: bool = True) -> appcore.VideoForecast | None:
+    """The whole-video forecast of (test video, model) shared by the pages, created (empty,
+    or from its disk cache) when missing and ``create``; None when missing otherwise."""
+    key = _video_key(video, model, keep_samples)
+    store = _video_forecasts()
+    if key not in store:
+        if not create:
+            return None
+        source = current_source()
+        videos = _test_videos(source.path, source.tile, appcore.synthetic_size())
+        loaded = _models(*bundle_key())
+        cache_file = appcore.forecast_cache_file(loaded.manifest, model, videos[video],
+                                                 appcore.DEFAULT_LEADS)
+        with st.spinner(f"Preparing the forecasts of {model}..."):
+            store[key] = appcore.VideoForecast(loaded.forecasters[model], videos[video],
+                                               keep_samples=keep_samples,
+                                               cache_file=cache_file)
+        while len(store) > MAX_VIDEO_FORECASTS:
+            store.pop(next(iter(store)))
+    return store[key]
+
+
 @st.cache_data(show_spinner=False, max_entries=512)
 def forecast_init(path: str | None, tile: int, size: tuple, bundle: tuple[str, int],
                   video: int, model: str, init: int) -> tuple[np.ndarray, np.ndarray]:
@@ -83,11 +127,18 @@ def forecast_init(path: str | None, tile: int, size: tuple, bundle: tuple[str, i
 
 def forecasts_at(video: int, models: list[str], init: int
                  ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Cached one-init forecasts of several models (spinner while any is computed)."""
+    """One init's forecasts of several models: from the whole-video forecast where it is
+    computed already, else one forecaster call (cached); then the whole video is queued for
+    the background thread, so later inits of this video come at once."""
     source = current_source()
     key = (source.path, source.tile, appcore.synthetic_size(), bundle_key())
+    out = {}
     with st.spinner(f"Forecasting from frame {init}..."):
-        return {name: forecast_init(*key, video, name, init) for name in models}
+        for name in models:
+            whole = video_forecast(video, name)
+            out[name] = whole.at(init) or forecast_init(*key, video, name, init)
+            filler().request(whole)
+    return out
 
 
 def keep_in_range(key: str, lo: int, hi: int) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import base64
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -266,6 +267,19 @@ def test_glider_rejects_an_empty_band(app_env):
     assert any("above Tmax" in e for e in errors(at)), errors(at)
 
 
+def test_glider_waits_for_start_before_forecasting(app_env):
+    at = run_page("pages/3_Glider_mission.py", {"glider_model": "climatology",
+                                                "glider_video": 1})
+    assert not at.exception and not errors(at)
+    assert "glider" not in at.session_state  # nothing forecast before Start or Step
+    assert metric(at, "Step").startswith("0 /")
+    spec = chart(at, "glider_map")
+    assert any("no forecast yet" in a["text"] for a in spec["layout"]["annotations"])
+    at.button(key="glider_step").click().run()
+    assert metric(at, "Step").startswith("1 /")
+    assert at.session_state["glider"].source.n_computed >= 24
+
+
 def metric(at: AppTest, label: str) -> str:
     return next(m.value for m in at.metric if m.label == label)
 
@@ -279,7 +293,6 @@ def test_glider_steps_advance_the_path_and_the_score(app_env, small_app_ocean):
     at = run_page("pages/3_Glider_mission.py", {
         **FAST_GLIDER, "glider_start_mode": "chosen", "glider_tmin": round(here - 1.0, 2),
         "glider_tmax": round(here + 1.0, 2)})
-    assert "glider" not in at.session_state  # no forecast before Start or Step
     assert not at.exception and not errors(at)
     assert metric(at, "Step").startswith("0 /")
     for _ in range(3):
@@ -301,27 +314,38 @@ def test_glider_steps_advance_the_path_and_the_score(app_env, small_app_ocean):
     assert metric(at, "Step").startswith("0 /")
 
 
-def test_mission_forecast_fills_by_chunk_and_caches(tiny_bundle, small_app_ocean, tmp_path):
+def test_video_forecast_fills_by_chunk_in_the_background_and_caches(
+        tiny_bundle, small_app_ocean, tmp_path):
     from oceanlab import appcore
 
     video = appcore.test_videos(small_app_ocean)[0]
+    short = type(video)(video.frames[:30], video.times[:30], video.mask, video.lat, video.lon,
+                        video.region, video.start)  # inits 10..19
     ensemble = appcore.load_models(tiny_bundle).forecasters["ensemble"]
-    cache = tmp_path / "mission.npz"
-    lazy = appcore.MissionForecast(ensemble, video, 10, 19, 10, keep_samples=True, chunk=4,
-                                   cache_file=cache)
-    assert lazy.n_computed == 4 and not lazy.complete
+    cache = tmp_path / "video.npz"
+    lazy = appcore.VideoForecast(ensemble, short, keep_samples=True, chunk=4, cache_file=cache)
+    assert lazy.n_computed == 4 and not lazy.complete  # samples: the first chunk at once
+    assert lazy.at(13) is not None and lazy.at(14) is None
     assert np.isnan(lazy.forecast.mean[4:]).all()
     assert lazy.ensure(13) is False and lazy.ensure(14) is True  # 14 opens the 2nd chunk
-    seen = []
-    lazy.ensure_all(progress=lambda done, total, msg: seen.append((done, total)))
-    assert seen == [(9, 9)] and lazy.complete and cache.is_file()
-    whole = ensemble.forecast(video, np.arange(10, 19), 10)
+    filler = appcore.BackgroundFiller()
+    filler.request(lazy)
+    deadline = time.monotonic() + 60
+    while not lazy.complete and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert lazy.complete and not filler.errors and cache.is_file()
+    whole = ensemble.forecast(short, np.arange(10, 20), 10)
     np.testing.assert_allclose(lazy.forecast.mean, whole.mean, atol=1e-5)
     np.testing.assert_allclose(lazy.forecast.std, whole.std, atol=1e-5)
     np.testing.assert_allclose(lazy.forecast.samples, whole.samples, atol=1e-5)
-    again = appcore.MissionForecast(ensemble, video, 10, 19, 10, chunk=4, cache_file=cache)
+    again = appcore.VideoForecast(ensemble, short, chunk=4, cache_file=cache)
     assert again.complete and again.forecast.samples is None
     np.testing.assert_array_equal(again.forecast.mean, lazy.forecast.mean)
+    fresh = appcore.VideoForecast(ensemble, short, chunk=4)
+    assert fresh.n_computed == 0  # without samples nothing is computed up front
+    seen = []
+    fresh.ensure_all(progress=lambda done, total, msg: seen.append((done, total)))
+    assert seen == [(4, 10), (8, 10), (10, 10)]
 
 
 def test_glider_end_compares_planners(app_env):

@@ -194,9 +194,11 @@ def set_number(page, label: str, value: float) -> None:
     wait_idle(page)
 
 
-def test_home_page(page):
+def test_home_page(page, app_data):
     wait_idle(page)
-    assert page.get_by_text("Recorded test metrics").count() == 1
+    assert page.get_by_text("Bundle:").count() >= 1
+    if app_data[1] is not None:  # the tiny bundle has test results (the shipped one may not)
+        assert page.get_by_text("Recorded test metrics").count() == 1
     check_clean(page, "home")
 
 
@@ -214,7 +216,8 @@ def test_forecast_explorer_plays(page):
 
 def test_confidence_bounds(page):
     open_page(page, "Confidence bounds")
-    assert page.locator(".js-plotly-plot").count() >= 4
+    if page.get_by_text("no stored test results").count() == 0:  # the shipped bundle may lack them
+        assert page.locator(".js-plotly-plot").count() >= 4
     check_clean(page, "confidence_bounds")
 
 

@@ -140,3 +140,29 @@ def test_clock_channels_change_the_forecast():
     shifted = Video(video.frames, video.times + np.timedelta64(6, "h"), video.mask, video.lat,
                     video.lon)
     assert not np.allclose(fc.mean, f.forecast(shifted, np.array([20]), LEADS).mean)
+
+
+def test_calibrated_and_raw_from_one_bundle_share_one_rollout(tmp_path, monkeypatch):
+    from oceanlab.models import load_forecasters
+    from oceanlab.registry import load_bundle, save_bundle
+
+    video = blob_video()
+    f = forecaster(np.array([0.5, 1.0, 2.0, 3.0], np.float32))
+    save_bundle(tmp_path / "b", {}, {"ensemble": to_component(f.members, f.residual,
+                                                                f.normaliser, f.calibration)})
+    models = load_forecasters(load_bundle(tmp_path / "b"), ["ensemble", "ensemble-raw"])
+    calls = []
+    original = EnsembleForecaster.rollout_normalised
+    monkeypatch.setattr(EnsembleForecaster, "rollout_normalised",
+                        lambda self, *a: calls.append(1) or original(self, *a))
+    inits = np.array([30, 12, 20])
+    cal = models["ensemble"].forecast(video, inits, LEADS)
+    raw = models["ensemble-raw"].forecast(video, inits, LEADS)
+    assert len(calls) == 1
+    np.testing.assert_array_equal(cal.mean, raw.mean)
+    np.testing.assert_allclose(cal.std[:, :, video.mask] / raw.std[:, :, video.mask],
+                               np.broadcast_to(f.calibration[None, :, None], (3, LEADS,
+                                               int(video.mask.sum()))), rtol=1e-5)
+    other = Video(video.frames + 0.5, video.times, video.mask, video.lat, video.lon, "blob")
+    models["ensemble-raw"].forecast(other, inits, LEADS)
+    assert len(calls) == 2  # a different video is computed afresh

@@ -14,10 +14,14 @@ The B members are one vectorised ``ConvLSTMNet`` (grouped convolutions). A forec
    the calibrated variant multiplies lead ``k``'s std by the factor ``c_k`` fitted on the
    validation split so the 68% band covers 68% of validation cells.
 
-Inputs to the nets are ``[normalised SST (land 0), water mask]``.
+Inputs to the nets are ``[normalised SST (land 0), water mask]`` plus, when the config says
+``clock``, sin/cos of each input frame's hour of day and day of year (future frames' times
+are the init time plus multiples of the frame spacing).
 """
 
 from __future__ import annotations
+
+import hashlib
 
 import numpy as np
 import torch
@@ -36,7 +40,6 @@ from oceanlab.registry import Bundle, BundleError
 
 COMPONENT = "ensemble"
 VAR_FLOOR = 1e-6  # floor of the residual variance, normalised units squared
-Z68 = 1.0
 
 
 def residual_variance(log_var: torch.Tensor) -> torch.Tensor:
@@ -63,6 +66,7 @@ class EnsembleForecaster:
         self.name = name
         self.chunk = chunk
         self.context = context  # true frames before the first init to run over (None: all)
+        self.rollout = LastRollout()
 
     @property
     def n_members(self) -> int:
@@ -75,10 +79,7 @@ class EnsembleForecaster:
             raise ValueError(f"inits must lie in 0..{video.n_frames - 1}, got {inits}")
         if leads < 1:
             raise ValueError(f"leads must be >= 1, got {leads}")
-        order = np.argsort(inits, kind="stable")
-        mean, member_preds, resid_var = self.rollout_normalised(video, inits[order], leads)
-        back = np.argsort(order, kind="stable")
-        mean, member_preds, resid_var = mean[back], member_preds[back], resid_var[back]
+        mean, member_preds, resid_var = self.rollout.get(self, video, inits, leads)
         std = np.sqrt(spread_var(member_preds) + resid_var)
         if self.calibration is not None:
             std = std * self.lead_factors(leads)[None, :, None, None]
@@ -146,6 +147,26 @@ class EnsembleForecaster:
         member_preds = np.concatenate(rollouts)  # (init, lead, member, y, x)
         member_preds = np.ascontiguousarray(member_preds.transpose(0, 2, 1, 3, 4))
         return member_preds.mean(1), member_preds, np.concatenate(resid)
+
+
+class LastRollout:
+    """Remembers the last rollout, so forecasters sharing one network (``ensemble`` and
+    ``ensemble-raw``) compute it once for the same video, inits and leads."""
+
+    def __init__(self):
+        self.key, self.value = None, None
+
+    def get(self, forecaster: EnsembleForecaster, video: Video, inits: np.ndarray, leads: int):
+        """(mean, member rollouts, residual variance) in the order of ``inits``."""
+        digest = hashlib.sha1(np.ascontiguousarray(video.frames).view(np.uint8)).hexdigest()
+        key = (digest, video.times[0], inits.tobytes(), leads)
+        if key != self.key:
+            order = np.argsort(inits, kind="stable")
+            mean, member_preds, resid_var = forecaster.rollout_normalised(video, inits[order],
+                                                                          leads)
+            back = np.argsort(order, kind="stable")
+            self.key, self.value = key, (mean[back], member_preds[back], resid_var[back])
+        return self.value
 
 
 def spread_var(member_preds: np.ndarray) -> np.ndarray:
@@ -242,13 +263,26 @@ def from_component(config: dict, arrays: dict, calibrated: bool = True,
                               calibration if calibrated else None, name=name)
 
 
+def _load_shared(bundle: Bundle, calibrated: bool, name: str) -> EnsembleForecaster:
+    """A forecaster on the bundle's one copy of the networks and of their last rollout."""
+    key = "ensemble-forecaster"
+    if key not in bundle.shared:
+        bundle.shared[key] = from_component(*bundle.component(COMPONENT))
+    base = bundle.shared[key]
+    forecaster = EnsembleForecaster(base.members, base.residual, base.normaliser,
+                                    base.calibration if calibrated else None, name=name,
+                                    chunk=base.chunk, context=base.context)
+    forecaster.rollout = base.rollout
+    return forecaster
+
+
 @register("ensemble")
 def load_calibrated(bundle: Bundle) -> EnsembleForecaster:
     """The ensemble with per-lead calibrated bands."""
-    return from_component(*bundle.component(COMPONENT), calibrated=True, name="ensemble")
+    return _load_shared(bundle, calibrated=True, name="ensemble")
 
 
 @register("ensemble-raw")
 def load_raw(bundle: Bundle) -> EnsembleForecaster:
-    """The ensemble with the paper's uncalibrated bands."""
-    return from_component(*bundle.component(COMPONENT), calibrated=False, name="ensemble-raw")
+    """The ensemble with the paper's uncalibrated bands (the same networks and rollouts)."""
+    return _load_shared(bundle, calibrated=False, name="ensemble-raw")
