@@ -62,6 +62,7 @@ def save_bundle(path: str | Path, manifest: dict,
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
+    tmp.chmod(0o755)  # mkdtemp makes it private; a bundle is meant to be read by others
     try:
         entries = {}
         for name, (config, arrays) in components.items():
