@@ -68,6 +68,7 @@ def save_bundle(path: str | Path, manifest: dict,
         for name, (config, arrays) in components.items():
             file = f"{name}.safetensors"
             save_file({k: np.ascontiguousarray(v) for k, v in arrays.items()}, str(tmp / file))
+            (tmp / file).chmod(0o644)
             entries[name] = {"file": file, "sha256": _sha256(tmp / file), "config": config}
         full = {"format": FORMAT, "version": VERSION, **manifest, "components": entries}
         (tmp / "manifest.json").write_text(json.dumps(full, indent=2, default=_json_default))
