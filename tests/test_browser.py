@@ -238,7 +238,7 @@ def test_glider_runs_live(page, app_data):
     page.wait_for_function(
         "() => [...document.querySelectorAll('[data-testid=\"stMetric\"]')].some(m => "
         "m.innerText.includes('Step') && /\\b([6-9]|\\d\\d+) \\//.test(m.innerText))",
-        timeout=30_000)
+        timeout=IDLE_TIMEOUT_S * 1000)
     click(page, "glider_pause")
     wait_idle(page)
     steps = int(re.match(r"(\d+)", metric_value(page, "Step")).group(1))
