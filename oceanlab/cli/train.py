@@ -89,18 +89,16 @@ def load_data(args):
     return ocean, info
 
 
-def command_line() -> str:
-    """The command as typed (``oceanlab ...``), or the Python entry point that called us."""
-    if Path(sys.argv[0]).name in ("oceanlab", "__main__.py"):
-        return shlex.join(["oceanlab", *sys.argv[1:]])
-    return f"oceanlab.cli.main (from {shlex.join(sys.argv)})"
+def command_line(args) -> str:
+    """The command as given (``oceanlab train ...``), whether typed or passed to ``main``."""
+    return shlex.join(["oceanlab", *args.argv])
 
 
 def run(args) -> int:
     ocean, info = load_data(args)
     if args.only_components:
         path = add_components(args.out, ocean, parse_components(args.only_components),
-                              command=command_line())
+                              command=command_line(args))
         print(f"added {args.only_components} to {path}")
         return 0
     config = preset(args.preset, seed=args.seed, members=args.members,
@@ -118,7 +116,7 @@ def run(args) -> int:
     components = tuple(c for c in parse_components(args.components) if c != "ensemble")
     try:
         path = train_ensemble(ocean, config, run_, info, split, components,
-                              command=command_line())
+                              command=command_line(args))
     except Stopped as stop:
         print(f"oceanlab train: {stop} (checkpoint {run_.checkpoint})", file=sys.stderr)
         return 3
