@@ -12,12 +12,7 @@ st.title("Forecast explorer")
 st.caption("Pick a test video and the last observed frame (the init); press play to step "
            "through leads 1-10 (6 hours each). Coverage: green where the truth lies inside "
            "mean ± std, red outside; land is grey.")
-videos = common.test_videos()
-loaded = common.models()
-if videos is None or loaded is None:
-    st.stop()
-forecasters = loaded.forecasters
-labels = appcore.video_labels(videos)
+videos, forecasters, labels = common.videos_and_models()
 
 left, middle, right = st.columns([2, 3, 3])
 common.keep_in_range("explorer_video", 0, len(videos) - 1)

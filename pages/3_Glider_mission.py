@@ -17,12 +17,7 @@ st.title("Glider mission")
 st.caption("Score: one point per step landing on a cell not visited before whose TRUE "
            "temperature is inside [Tmin, Tmax]. The planner sees only the forecast made "
            "from the frames observed so far; perfect knowledge plans on the true future.")
-videos = common.test_videos()
-loaded = common.models()
-if videos is None or loaded is None:
-    st.stop()
-forecasters = loaded.forecasters
-labels = appcore.video_labels(videos)
+videos, forecasters, labels = common.videos_and_models()
 
 row1 = st.columns([3, 2, 2, 1, 1, 2])
 common.keep_in_range("glider_video", 0, len(videos) - 1)

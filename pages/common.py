@@ -141,6 +141,16 @@ def forecasts_at(video: int, models: list[str], init: int
     return out
 
 
+def videos_and_models():
+    """(test videos, forecasters by name, video labels); stops the page if either is missing
+    (``test_videos`` and ``models`` have already shown why)."""
+    videos = test_videos()
+    loaded = models()
+    if videos is None or loaded is None:
+        st.stop()
+    return videos, loaded.forecasters, appcore.video_labels(videos)
+
+
 def keep_in_range(key: str, lo: int, hi: int) -> None:
     """Reset a widget's kept value to ``lo`` when it left [lo, hi] (e.g. after the data source
     changed to shorter videos or a smaller grid); call before creating the widget."""
