@@ -9,6 +9,7 @@ from dataclasses import asdict
 import numpy as np
 import pytest
 import xarray as xr
+from oceans import drifting_blob_ocean
 
 from oceanlab import evaluate as evaluation
 from oceanlab.cli import main
@@ -29,26 +30,8 @@ MISSION = {"runs": 2, "seed": 3, "end": 24, "simulations": 20}
 
 def tiny_ocean(n_regions=2, n_time=800, size=16, seed=0) -> xr.Dataset:
     """Warm blobs drifting across a 16x16 grid around the 17-17.5 C band, a land corner."""
-    rng = np.random.default_rng(seed)
-    t = np.arange(n_time)[:, None, None]
-    y, x = np.mgrid[0:size, 0:size]
-    sst, mask = [], []
-    for r in range(n_regions):
-        cy, cx = (3 + 0.05 * t + r) % size, (2 + 0.07 * t) % size
-        field = 16.2 + 1.6 * np.exp(-((y - cy) ** 2 + (x - cx) ** 2) / 10.0)
-        field = field + 0.05 * rng.normal(size=field.shape)
-        water = ~((y < 3) & (x > size - 4 + r))
-        sst.append(np.where(water, field, np.nan))
-        mask.append(water)
-    lat = 33 + 0.03 * np.broadcast_to(y, (n_regions, size, size))
-    lon = 240 + 0.03 * np.broadcast_to(x, (n_regions, size, size))
-    return xr.Dataset(
-        {"sst": (("region", "time", "y", "x"), np.array(sst, dtype=np.float32)),
-         "mask": (("region", "y", "x"), np.array(mask))},
-        coords={"region": [f"r{i}" for i in range(n_regions)],
-                "time": np.datetime64("2014-03-01T03") + np.arange(n_time) * np.timedelta64(6, "h"),
-                "lat": (("region", "y", "x"), lat), "lon": (("region", "y", "x"), lon)},
-    )
+    return drifting_blob_ocean(n_regions, n_time, size, seed, base=16.2, amplitude=1.6,
+                               width=10.0, speed=(0.05, 0.07))
 
 
 @pytest.fixture(scope="module")

@@ -5,6 +5,7 @@ import json
 import numpy as np
 import pytest
 import xarray as xr
+from oceans import drifting_blob_ocean
 
 from oceanlab import metrics
 from oceanlab.data.videos import SplitConfig, make_splits
@@ -24,26 +25,8 @@ SPLIT = SplitConfig(length=30, overlap=10, blocks=4, pattern=("A", "B", "val", "
 
 def tiny_ocean(n_regions=2, n_time=160, size=12, seed=0) -> xr.Dataset:
     """Warm blobs drifting across a 12x12 grid, a land corner, a little noise."""
-    rng = np.random.default_rng(seed)
-    t = np.arange(n_time)[:, None, None]
-    y, x = np.mgrid[0:size, 0:size]
-    sst, mask = [], []
-    for r in range(n_regions):
-        cy, cx = (3 + 0.1 * t + r) % size, (2 + 0.15 * t) % size
-        field = 15 + 2 * np.exp(-((y - cy) ** 2 + (x - cx) ** 2) / 8.0) + 0.01 * t / n_time
-        field = field + 0.05 * rng.normal(size=field.shape)
-        water = ~((y < 3) & (x > size - 4 + r))
-        sst.append(np.where(water, field, np.nan))
-        mask.append(water)
-    lat = 33 + 0.03 * np.broadcast_to(y, (n_regions, size, size))
-    lon = 240 + 0.03 * np.broadcast_to(x, (n_regions, size, size))
-    return xr.Dataset(
-        {"sst": (("region", "time", "y", "x"), np.array(sst, dtype=np.float32)),
-         "mask": (("region", "y", "x"), np.array(mask))},
-        coords={"region": [f"r{i}" for i in range(n_regions)],
-                "time": np.datetime64("2014-03-01T03") + np.arange(n_time) * np.timedelta64(6, "h"),
-                "lat": (("region", "y", "x"), lat), "lon": (("region", "y", "x"), lon)},
-    )
+    return drifting_blob_ocean(n_regions, n_time, size, seed, base=15.0, amplitude=2.0,
+                               width=8.0, speed=(0.1, 0.15), trend=0.01)
 
 
 class Perfect:
