@@ -2,10 +2,13 @@
 
 - training step (forward + backward) of the vectorised B-member net vs a Python loop over B
   separate 1-member nets holding the same weights, on the same inputs;
-- a 10-lead forecast from one init, and from every init of one test video, with the bundle;
+  at a fixed small shape and at the shape of one step of the bundle's training preset;
+- a 10-lead forecast from one init, and from every init of one test video, with the bundle, in
+  float32 and with bf16 convolutions (``precision="bf16"``), and how far the two differ;
 - skill on the test split vs persistence: RMSE per lead, PICP of the calibrated and raw bands.
 
     .venv/bin/python benchmarks/bench_ensemble.py [--bundle assets/bundle-cpu] [--videos 40]
+        [--store]   # --store: record the test skill in the bundle manifest as "test"
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from oceanlab.forecast import valid_inits
 from oceanlab.models import load_forecasters
 from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, split_members, stack_inputs
 from oceanlab.paths import DEFAULT_BUNDLE
-from oceanlab.registry import load_bundle
+from oceanlab.registry import load_bundle, update_manifest
 from oceanlab.train import evaluation_inits, evaluation_videos, forecast_errors, skill
 
 
@@ -35,13 +38,15 @@ def best_time(fn, repeats: int) -> float:
     return min(times)
 
 
-def train_step_speed(filters, members: int, repeats: int) -> dict:
-    """Seconds per forward+backward: one grouped net vs a loop over separate nets."""
+def train_step_speed(filters, members: int, repeats: int, batch: int = 2, window: int = 10,
+                     size: int = 32) -> dict:
+    """Seconds per forward+backward on (batch, window, size x size) inputs: one grouped net vs a
+    loop over separate nets."""
     torch.manual_seed(0)
     grouped = ConvLSTMNet(ConvLSTMConfig(filters=tuple(filters), members=members))
     singles = split_members(grouped)
-    frames = torch.rand(2, 10, members, 32, 32)
-    x = stack_inputs(frames, torch.ones(2, members, 32, 32))
+    frames = torch.rand(batch, window, members, size, size)
+    x = stack_inputs(frames, torch.ones(batch, members, size, size))
 
     def vectorised():
         grouped.zero_grad()
@@ -64,6 +69,37 @@ def train_step_speed(filters, members: int, repeats: int) -> dict:
             "speedup": round(t_loop / t_vec, 2), "max_abs_output_difference": same}
 
 
+def forecast_speed(model, video, all_inits, leads: int, repeats: int) -> dict:
+    """Seconds for one init (the last) and for every init of ``video`` (no rollout reuse)."""
+    def forecast(inits):
+        model.rollout.key = None  # time the rollout, not the cache
+        model.forecast(video, inits, leads)
+    return {"one_init_s": round(best_time(lambda: forecast(all_inits[-1:]), repeats), 4),
+            "all_inits_s": round(best_time(lambda: forecast(all_inits), 1), 3),
+            "n_inits": int(all_inits.size), "leads": leads, "members": model.n_members,
+            "context_frames": model.context}
+
+
+def precision_difference(model, video, inits, leads: int) -> dict:
+    """RMSE per lead (C) of float32 and bf16 forecasts of ``video`` and their largest gap."""
+    out = {}
+    truth = np.stack([video.frames[inits + k] for k in range(1, leads + 1)], 1)
+    for precision in ("fp32", "bf16"):
+        model.precision, model.rollout.key = precision, None
+        out[precision] = model.forecast(video, inits, leads)
+    model.precision, model.rollout.key = "fp32", None
+    water = video.mask
+
+    def rmse(fc):
+        return [round(float(r), 4) for r in
+                np.sqrt(np.mean((fc.mean - truth)[:, :, water] ** 2, axis=(0, 2)))]
+    return {"inits": inits.tolist(), "rmse_fp32": rmse(out["fp32"]), "rmse_bf16": rmse(out["bf16"]),
+            "max_abs_mean_difference_c": round(float(np.nanmax(
+                np.abs(out["fp32"].mean - out["bf16"].mean))), 4),
+            "max_abs_std_difference_c": round(float(np.nanmax(
+                np.abs(out["fp32"].std - out["bf16"].std))), 4)}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--bundle", default=str(DEFAULT_BUNDLE))
@@ -72,13 +108,18 @@ def main() -> None:
     parser.add_argument("--members", type=int, default=20, help="B for the speed comparison")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--store", action="store_true",
+                        help="record the test skill in the bundle manifest (key 'test')")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     bundle = load_bundle(args.bundle)
     manifest = bundle.manifest
     config = manifest["config"]
     result = {"bundle": args.bundle, "threads": args.threads,
-              "train_step": train_step_speed(config["filters"], args.members, args.repeats)}
+              "train_step": train_step_speed(config["filters"], args.members, args.repeats),
+              "train_step_preset_shape": train_step_speed(
+                  config["filters"], args.members, args.repeats, config["batch"],
+                  config["window"], config["crop"] or 50)}
 
     from oceanlab.data.synthetic import load_synthetic
     if manifest["data"]["source"] != "synthetic":
@@ -90,11 +131,12 @@ def main() -> None:
     model, leads = models["ensemble"], config["leads"]
     video = splits["test"][0]
     all_inits = valid_inits(video.n_frames, leads)
-    result["forecast"] = {
-        "one_init_s": round(best_time(lambda: model.forecast(video, all_inits[-1:], leads),
-                                      args.repeats), 4),
-        "all_inits_s": round(best_time(lambda: model.forecast(video, all_inits, leads), 1), 3),
-        "n_inits": int(all_inits.size), "leads": leads, "members": model.n_members}
+    for precision in ("fp32", "bf16"):
+        model.precision = precision
+        result[f"forecast_{precision}"] = forecast_speed(model, video, all_inits, leads,
+                                                         args.repeats)
+    model.precision = "fp32"
+    result["bf16_vs_fp32"] = precision_difference(model, video, all_inits[::10], leads)
 
     test = splits["test"]
     video_ids = evaluation_videos(len(test), args.videos)
@@ -109,6 +151,8 @@ def main() -> None:
                                                strict=True)]
     result["test_skill"] = {"videos": video_ids.tolist(), "inits": inits.tolist(),
                             "seconds": round(time.perf_counter() - started, 1), **scores}
+    if args.store:
+        update_manifest(args.bundle, test={"ensemble": result["test_skill"]})
     print(json.dumps(result, indent=2))
 
 

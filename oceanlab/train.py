@@ -2,11 +2,15 @@
 
 Stages (each resumable from a checkpoint written after every epoch):
 
-1. members: B ConvLSTMs as one grouped net, member ``b`` drawing its windows from its own
-   resample (without replacement) of Training Set A. Objective ``"next-frame"`` (the paper:
-   MSE of one-step predictions, all inputs true frames) or ``"rollout"`` (``warmup`` true
-   frames, then the rest of the window fed with the member's own predictions; MSE over all;
-   optionally after ``next_frame_epochs`` of next-frame training as a warm start).
+1. members: B ConvLSTMs in ``member_groups`` contiguous groups, each group one vectorised
+   (grouped) net; groups are independent units of work (``oceanlab.executor``), joined into
+   one B-member net afterwards. Member ``b``'s training depends only on ``(seed, b)``: its
+   initial weights, its resample (without replacement) of Training Set A, its own random
+   stream of windows, and its own masked MSE (the loss is the sum over members), so results do
+   not depend on the grouping nor on the executor. Objective ``"next-frame"`` (the paper: MSE
+   of one-step predictions, all inputs true frames) or ``"rollout"`` (``warmup`` true frames,
+   then the rest of the window fed with the member's own predictions; MSE over all; optionally
+   after ``next_frame_epochs`` of next-frame training as a warm start).
 2. residual: one ConvLSTM on Training Set B predicting ln s^2 with the paper's loss
    0.5 * mean(ln s^2 + r^2 / s^2), r^2 = max((t - y)^2 - s_model^2, 0) from the frozen members
    over the same windows (with ``"rollout"`` the residual net is fed the ensemble mean past the
@@ -14,11 +18,14 @@ Stages (each resumable from a checkpoint written after every epoch):
 3. calibration: per-lead factor c_k = the 68.27% quantile of |error| / std over validation cells.
 
 An epoch is ``steps_per_epoch`` optimiser steps on random windows (time windows, optionally
-spatial crops: the nets are fully convolutional). Everything is in normalised units.
+spatial crops: the nets are fully convolutional). Everything is in normalised units. On CUDA the
+convolutions may run in bf16/fp16 (``Run.precision``); recurrent cell states, losses and saved
+weights stay float32.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import datetime as dt
 import hashlib
@@ -27,7 +34,7 @@ import math
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -35,12 +42,13 @@ import torch
 from tqdm import tqdm
 
 from oceanlab.data.videos import Normaliser, SplitConfig, VideoSet, make_splits
+from oceanlab.executor import ProgressBar, Unit, run_units
 from oceanlab.forecast import valid_inits
+from oceanlab.member_groups import group_bounds, join_members
 from oceanlab.models.convlstm import (
     ConvLSTMConfig,
     ConvLSTMNet,
     clock_features,
-    masked_mse,
     stack_inputs,
 )
 from oceanlab.models.ensemble import EnsembleForecaster, residual_variance, spread, to_component
@@ -77,6 +85,7 @@ class TrainConfig:
     calib_videos: int = 16  # validation videos used for calibration and metrics
     calib_stride: int = 10  # every n-th valid init of those videos
     seed: int = 0
+    member_groups: int = 1  # contiguous groups of members, each trained as one unit of work
 
     def __post_init__(self):
         if self.objective not in OBJECTIVES:
@@ -86,6 +95,7 @@ class TrainConfig:
                              f"{self.window}")
         if self.members < 2:
             raise ValueError("the bootstrap ensemble needs at least 2 members")
+        group_bounds(self.members, self.member_groups)  # raises for a bad number of groups
 
     def member_net(self) -> ConvLSTMConfig:
         return ConvLSTMConfig(clock=self.clock, filters=tuple(self.filters), kernel=self.kernel,
@@ -94,6 +104,10 @@ class TrainConfig:
     def residual_net(self) -> ConvLSTMConfig:
         return ConvLSTMConfig(clock=self.clock, filters=tuple(self.filters), kernel=self.kernel,
                               head_time=self.head_time, delta=False, members=1)
+
+    def groups(self) -> list[tuple[int, int]]:
+        """Member ranges ``[b0, b1)`` of the member groups."""
+        return group_bounds(self.members, self.member_groups)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -106,13 +120,13 @@ class TrainConfig:
 
 
 PRESETS = {
-    # 2 shared CPU cores, ~25-35 min: 4 members of 3x8 filters with clock inputs on 24x24 crops;
+    # 2 shared CPU cores, ~35-45 min: 4 members of 3x8 filters with clock inputs on 24x24 crops;
     # 20 epochs of next-frame MSE (a fast warm start: it learns the diurnal cycle and short
-    # leads), then 70 epochs on rollouts (8 true frames, then 10 leads of their own
+    # leads), then 130 epochs on rollouts (8 true frames, then 10 leads of their own
     # predictions), which is what improves the long leads. Rollout training from scratch
     # learned nothing in a CPU budget; next-frame alone plateaus after ~8 epochs.
     "cpu": TrainConfig(members=4, filters=(8, 8, 8), objective="rollout", next_frame_epochs=20,
-                       epochs=90, steps_per_epoch=25, batch=4, window=18, warmup=8, crop=24,
+                       epochs=150, steps_per_epoch=25, batch=4, window=18, warmup=8, crop=24,
                        lr=3e-3, residual_epochs=4, residual_steps_per_epoch=20, calib_videos=12,
                        calib_stride=10),
     # The paper's schedule (GPU or cluster): 20 members, 300 epochs, residual 150, next-frame MSE;
@@ -170,17 +184,24 @@ class Windows:
                        None if self.clock is None else self.clock.expand(-1, -1, b, -1))
 
 
-def sample_windows(rng: np.random.Generator, data: SplitArrays, choices: np.ndarray, batch: int,
-                   length: int, crop: int, clock: bool) -> Windows:
-    """Random windows of ``length`` frames: member ``b`` draws ``batch`` videos from
-    ``choices[b]``, a random start and a random ``crop`` x ``crop`` square (0: whole frames)."""
+def window_streams(seed: int, stage_index: int, epoch: int,
+                   members: range) -> list[np.random.Generator]:
+    """One random stream of training windows per member (of one stage and epoch)."""
+    return [np.random.default_rng([seed, 2, stage_index, epoch, b]) for b in members]
+
+
+def sample_windows(rngs: list[np.random.Generator], data: SplitArrays, choices: np.ndarray,
+                   batch: int, length: int, crop: int, clock: bool) -> Windows:
+    """Random windows of ``length`` frames: member ``b`` draws, from its own ``rngs[b]``,
+    ``batch`` videos from ``choices[b]``, a random start and a random ``crop`` x ``crop`` square
+    (0: whole frames)."""
     n_members = choices.shape[0]
     _, n_time, ny, nx = data.frames.shape
     size_y, size_x = (min(crop, ny), min(crop, nx)) if crop else (ny, nx)
     frames = np.empty((batch, length, n_members, size_y, size_x), np.float32)
     water = np.empty((batch, n_members, size_y, size_x), np.float32)
     clocks = np.empty((batch, length, n_members, data.clock.shape[-1]), np.float32)
-    for b in range(n_members):
+    for b, rng in zip(range(n_members), rngs, strict=True):
         for n in range(batch):
             v = rng.choice(choices[b])
             t0 = rng.integers(0, n_time - length + 1)
@@ -196,19 +217,20 @@ def sample_windows(rng: np.random.Generator, data: SplitArrays, choices: np.ndar
 
 def unroll(net: ConvLSTMNet, win: Windows, warmup: int,
            feed: torch.Tensor | None = None) -> torch.Tensor:
-    """Predictions of frames 1..T-1 of the windows (N, T-1, B, Y, X).
+    """Predictions of frames 1..T-1 of the windows (N, T-1, B, Y, X), float32.
 
     Inputs ``0..warmup-1`` are true frames; from then on the input for step s is the net's own
     prediction of frame s, or ``feed[:, s - 1]`` when ``feed`` (N, T-1, B, Y, X) is given.
+    Under autocast the net's outputs are cast back to float32 at every step.
     """
     def clock(a, b):
         return None if win.clock is None else win.clock[:, a:b]
     preds, state = net(stack_inputs(win.frames[:, :warmup], win.water, clock(0, warmup)))
-    outs = [preds]
+    outs = [preds.float()]
     for s in range(warmup, win.frames.shape[1] - 1):
         last = outs[-1][:, -1:] if feed is None else feed[:, s - 1:s]
         out, state = net(stack_inputs(last, win.water, clock(s, s + 1)), state)
-        outs.append(out)
+        outs.append(out.float())
     return torch.cat(outs, 1)
 
 
@@ -220,11 +242,20 @@ def warmup_of(config: TrainConfig, epoch: int | None = None) -> int:
     return config.window - 1 if next_frame else config.warmup
 
 
+def member_mse(preds: torch.Tensor, target: torch.Tensor, water: torch.Tensor) -> torch.Tensor:
+    """Each member's MSE over its water cells (B,): preds, target (N, T, B, Y, X), water
+    (N, 1, B, Y, X) float 0/1."""
+    water = water.expand_as(preds)
+    dims = (0, 1, 3, 4)
+    return ((preds - target) ** 2 * water).sum(dims) / water.sum(dims).clamp_min(1.0)
+
+
 def member_loss(net: ConvLSTMNet, win: Windows, config: TrainConfig,
                 epoch: int | None = None) -> torch.Tensor:
-    """MSE over water cells of every prediction in the windows (see module doc)."""
+    """Per member (B,): MSE over water cells of every prediction in its windows (module doc).
+    Training minimises their sum, so each member's updates are those it would get alone."""
     preds = unroll(net, win, warmup_of(config, epoch))
-    return masked_mse(preds, win.frames[:, 1:], win.water[:, None])
+    return member_mse(preds, win.frames[:, 1:], win.water[:, None])
 
 
 def residual_loss(residual: ConvLSTMNet, members: ConvLSTMNet, win: Windows,
@@ -340,9 +371,15 @@ def load_checkpoint(path: Path, config: TrainConfig) -> dict:
 
 # --- the run -------------------------------------------------------------------------------
 
+PRECISIONS = ("auto", "fp32", "bf16", "fp16")
+
+
 @dataclass
 class Run:
-    """Where a run reads and writes. ``max_epochs_this_run`` stops early (tests, budgets)."""
+    """Where and how a run reads, writes and computes. ``max_epochs_this_run`` stops early
+    (tests, budgets). ``executor``: ``run_units`` options for the member groups (``{}``: this
+    process). ``precision``: autocast of the nets' forward passes in training, one of
+    ``PRECISIONS`` ("auto": bf16 on CUDA where supported, else fp16; fp32 on CPU)."""
 
     out: Path
     checkpoint_dir: Path | None = None
@@ -352,17 +389,80 @@ class Run:
     max_epochs_this_run: int | None = None
     progress: bool = True
     on_epoch: Callable[[str, int, float], None] | None = None
+    executor: dict = field(default_factory=dict)
+    precision: str = "auto"
 
     @property
     def checkpoint(self) -> Path:
         folder = self.checkpoint_dir or self.out.with_name(self.out.name + ".partial")
         return Path(folder) / CHECKPOINT
 
+    def group_checkpoint(self, first: int, stop: int) -> Path:
+        """The checkpoint of member group ``[first, stop)`` (next to ``checkpoint``)."""
+        return self.checkpoint.with_name(f"members-{first:03d}-{stop:03d}.pt")
+
+    @property
+    def in_process(self) -> bool:
+        """Whether ``executor`` runs units in this process (local, 1 worker)."""
+        return (self.executor.get("executor", "local") == "local"
+                and self.executor.get("workers", 1) == 1)
+
+    def groups_as_units(self, config: TrainConfig) -> bool:
+        """Members train as group units with group checkpoints when there are several groups
+        or an executor other than this process; else in this process with ``checkpoint``."""
+        return config.member_groups > 1 or not self.in_process
+
 
 def pick_device(name: str) -> torch.device:
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(name)
+    device = torch.device(name)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"device {name!r}: no CUDA device here (use --device auto or cpu)")
+    return device
+
+
+@dataclass(frozen=True)
+class Precision:
+    """Autocast of the nets' forward passes on ``device_type``; ``dtype`` None: float32.
+
+    Under autocast only the convolutions run in ``dtype``: the cell states, gates and
+    predictions of ``ConvLSTMNet`` stay float32 (float32 peephole weights and states promote
+    them), ``unroll`` returns float32, and the losses are float32.
+    """
+
+    device_type: str
+    dtype: torch.dtype | None
+
+    @property
+    def name(self) -> str:
+        return {None: "fp32", torch.bfloat16: "bf16", torch.float16: "fp16"}[self.dtype]
+
+    def autocast(self):
+        if self.dtype is None:
+            return contextlib.nullcontext()
+        return torch.autocast(self.device_type, dtype=self.dtype)
+
+    def scaler(self) -> torch.amp.GradScaler:
+        """Loss scaling against fp16 gradient underflow; a pass-through for fp32 and bf16."""
+        return torch.amp.GradScaler(self.device_type, enabled=self.dtype == torch.float16)
+
+
+def pick_precision(name: str, device: torch.device) -> Precision:
+    """The ``Precision`` a ``Run.precision`` name means on ``device``."""
+    if name not in PRECISIONS:
+        raise ValueError(f"precision must be one of {PRECISIONS}, got {name!r}")
+    if name == "auto":
+        name = "fp32" if device.type != "cuda" else (
+            "bf16" if torch.cuda.is_bf16_supported() else "fp16")
+    dtype = {"fp32": None, "bf16": torch.bfloat16, "fp16": torch.float16}[name]
+    return Precision(device.type, dtype)
+
+
+def load_scaler(scaler: torch.amp.GradScaler, state: dict) -> None:
+    """Restore a checkpointed loss scale (skipped when either side does not scale)."""
+    if scaler.is_enabled() and state:
+        scaler.load_state_dict(state)
 
 
 def resamples(config: TrainConfig, n_videos: int) -> np.ndarray:
@@ -373,12 +473,188 @@ def resamples(config: TrainConfig, n_videos: int) -> np.ndarray:
                      for _ in range(config.members)])
 
 
+def stream_seed(*key: int) -> int:
+    """A torch seed for the random stream named by ``key``."""
+    return int(np.random.SeedSequence(list(key)).generate_state(1)[0])
+
+
+def initial_members(config: TrainConfig, first: int, stop: int) -> ConvLSTMNet:
+    """Members ``first..stop-1`` at their initial weights, as one net; member ``b``'s weights
+    depend on ``(config.seed, b)`` only. The global torch random state is left as it was."""
+    single = dataclasses.replace(config.member_net(), members=1)
+    nets = []
+    for b in range(first, stop):
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(stream_seed(config.seed, 3, b))
+            nets.append(ConvLSTMNet(single))
+    return join_members(nets)
+
+
+def initial_residual(config: TrainConfig) -> ConvLSTMNet:
+    """The residual net at its initial weights, its output near a small variance."""
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(stream_seed(config.seed, 4))
+        residual = ConvLSTMNet(config.residual_net())
+    with torch.no_grad():
+        residual.head.bias.fill_(math.log(1e-4))
+    return residual
+
+
 def cosine_lr(config: TrainConfig, epoch: int, epochs: int) -> float:
     return config.lr * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * epoch / max(1, epochs))))
 
 
 class Stopped(Exception):
     """Raised when ``max_epochs_this_run`` is reached; the checkpoint holds the progress."""
+
+
+@dataclass
+class Stage:
+    """A training loop: ``epochs`` epochs of ``steps`` optimiser steps of ``net`` on windows of
+    ``data`` for ``members`` (global indices; their rows of videos are ``choices``).
+    ``loss(windows, epoch)`` is summed over the members."""
+
+    name: str
+    index: int  # 0 members, 1 residual: names the windows' random streams
+    net: ConvLSTMNet
+    opt: torch.optim.Optimizer
+    scaler: torch.amp.GradScaler
+    epochs: int
+    steps: int
+    data: SplitArrays
+    choices: np.ndarray
+    members: range
+    loss: Callable[[Windows, int], torch.Tensor]
+
+
+def train_epochs(stage: Stage, config: TrainConfig, start: int, stop: int, device: torch.device,
+                 precision: Precision, progress: bool,
+                 after_epoch: Callable[[int, float, float], None]) -> None:
+    """Epochs ``start..stop-1`` of ``stage``; ``after_epoch(epoch, mean loss per member,
+    seconds)`` after each (it writes the checkpoint)."""
+    stage.net.train()
+    for epoch in range(start, stop):
+        started = time.perf_counter()
+        rngs = window_streams(config.seed, stage.index, epoch, stage.members)
+        for group in stage.opt.param_groups:
+            group["lr"] = cosine_lr(config, epoch, stage.epochs)
+        bar = tqdm(range(stage.steps), desc=f"{stage.name} epoch {epoch + 1}/{stage.epochs}",
+                   disable=not progress, file=sys.stderr, leave=False)
+        losses = []
+        for _ in bar:
+            win = sample_windows(rngs, stage.data, stage.choices, config.batch, config.window,
+                                 config.crop, config.clock).to(device)
+            with precision.autocast():
+                loss = stage.loss(win, epoch)
+            stage.opt.zero_grad(set_to_none=True)
+            stage.scaler.scale(loss).backward()
+            stage.scaler.step(stage.opt)
+            stage.scaler.update()
+            losses.append(loss.item() / len(stage.members))
+            bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3g}")
+        bar.close()
+        mean_loss = float(np.mean(losses))
+        if progress:
+            print(f"{stage.name} epoch {epoch + 1}/{stage.epochs}: loss {mean_loss:.4g} "
+                  f"({time.perf_counter() - started:.0f} s)", file=sys.stderr)
+        after_epoch(epoch, mean_loss, time.perf_counter() - started)
+
+
+def float32_arrays(net: ConvLSTMNet) -> dict[str, np.ndarray]:
+    """The net's weights as float32 CPU arrays (whatever device and dtype it is on)."""
+    return {k: v.detach().to("cpu", torch.float32).numpy() for k, v in net.state_dict().items()}
+
+
+def net_of(config: ConvLSTMConfig, arrays: dict) -> ConvLSTMNet:
+    """A float32 CPU net of ``config`` with the weights ``arrays``."""
+    net = ConvLSTMNet(config)
+    net.load_state_dict({k: torch.tensor(np.asarray(v, np.float32)) for k, v in arrays.items()})
+    return net
+
+
+def train_group(config: TrainConfig, data: SplitArrays, choices: np.ndarray, first: int,
+                stop: int, checkpoint: str, device: str = "auto", precision: str = "auto",
+                threads: int = 1, max_epochs: int | None = None, progress: bool = False) -> dict:
+    """Unit of work: members ``first..stop-1`` trained as one vectorised net for the member
+    epochs. ``data`` is Training Set A, ``choices`` (stop - first, videos) those members'
+    resamples. Resumes from ``checkpoint`` and rewrites it after every epoch; trains at most
+    ``max_epochs`` epochs in this call.
+
+    Returns ``{"params": float32 weights, "done": epochs finished, "epochs": the epochs trained
+    in this call, "losses": their mean loss per member}``.
+    """
+    torch.set_num_threads(threads)
+    device_, path = pick_device(device), Path(checkpoint)
+    precision_ = pick_precision(precision, device_)
+    net = initial_members(config, first, stop).to(device_)
+    opt = torch.optim.Adam(net.parameters(), lr=config.lr)
+    scaler = precision_.scaler()
+    done = 0
+    if path.is_file():
+        payload = load_checkpoint(path, config)
+        if list(payload["group"]) != [first, stop]:
+            raise ValueError(f"checkpoint {path} holds members {payload['group']}, not "
+                             f"{[first, stop]}")
+        net.load_state_dict(payload["net"])
+        opt.load_state_dict(payload["opt"])
+        load_scaler(scaler, payload["scaler"])
+        done = int(payload["done"])
+    trained, losses = [], []
+
+    def after_epoch(epoch: int, loss: float, seconds: float) -> None:
+        save_checkpoint(path, {"config": json.dumps(config.to_dict()), "group": [first, stop],
+                               "done": epoch + 1, "net": net.state_dict(),
+                               "opt": opt.state_dict(), "scaler": scaler.state_dict()})
+        trained.append(epoch)
+        losses.append(loss)
+
+    stage = Stage(f"members {first}-{stop - 1}", 0, net, opt, scaler, config.epochs,
+                  config.steps_per_epoch, data, choices, range(first, stop),
+                  lambda win, epoch: member_loss(net, win, config, epoch).sum())
+    end = config.epochs if max_epochs is None else min(config.epochs, done + max_epochs)
+    train_epochs(stage, config, done, end, device_, precision_, progress, after_epoch)
+    return {"params": float32_arrays(net), "done": max(done, end),
+            "epochs": np.array(trained, np.int64), "losses": np.array(losses, np.float64)}
+
+
+def train_member_groups(config: TrainConfig, data: SplitArrays, choices: np.ndarray,
+                        run: Run) -> tuple[ConvLSTMNet, int]:
+    """All member groups as units on ``run.executor``, joined into one B-member float32 CPU
+    net; also returns the most epochs a group trained in this call. Raises ``Stopped`` when
+    ``run.max_epochs_this_run`` left a group unfinished (its checkpoint holds its progress)."""
+    bounds = config.groups()
+    if not run.resume:
+        for first, stop in bounds:
+            run.group_checkpoint(first, stop).unlink(missing_ok=True)
+    units = [Unit(f"members-{first:03d}-{stop:03d}", train_group, {
+        "config": config, "data": data, "choices": choices[first:stop], "first": first,
+        "stop": stop, "checkpoint": str(run.group_checkpoint(first, stop)),
+        "device": run.device, "precision": run.precision, "threads": run.threads,
+        "max_epochs": run.max_epochs_this_run, "progress": run.progress and run.in_process})
+        for first, stop in bounds]
+    bar = ProgressBar("member groups") if run.progress and not run.in_process else None
+    results = run_units(units, progress=bar, **run.executor)
+    for unit, (first, stop) in zip(units, bounds, strict=True):
+        result = results[unit.key]
+        for epoch, loss in zip(result["epochs"], result["losses"], strict=True):
+            if run.on_epoch:
+                run.on_epoch(f"members {first}-{stop - 1}", int(epoch), float(loss))
+    unfinished = [key for key, result in results.items() if result["done"] < config.epochs]
+    if unfinished:
+        raise Stopped(f"stopped with member groups {unfinished} unfinished; resume with --resume")
+    single = dataclasses.replace(config.member_net(), members=1)
+    nets = [net_of(dataclasses.replace(single, members=stop - first), results[unit.key]["params"])
+            for unit, (first, stop) in zip(units, bounds, strict=True)]
+    return join_members(nets), max(len(result["epochs"]) for result in results.values())
+
+
+def ensemble_component(members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normaliser,
+                       factors: np.ndarray, config: TrainConfig) -> tuple[dict, dict]:
+    """The bundle's "ensemble" component, weights as float32 CPU arrays whatever the nets'
+    device and dtype."""
+    return to_component(net_of(members.config, float32_arrays(members)),
+                        net_of(residual.config, float32_arrays(residual)), normaliser, factors,
+                        {"train_config": config.to_dict()})
 
 
 def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
@@ -388,15 +664,14 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
     split_config = split_config or SplitConfig()
     torch.set_num_threads(run.threads)
     device = pick_device(run.device)
+    precision = pick_precision(run.precision, device)
     splits = make_splits(ocean, split_config)
     normaliser = Normaliser.fit(splits["A"].frames())
-    torch.manual_seed(config.seed)
-    members = ConvLSTMNet(config.member_net()).to(device)
-    residual = ConvLSTMNet(config.residual_net()).to(device)
-    with torch.no_grad():  # start the residual net near a small variance
-        residual.head.bias.fill_(math.log(1e-4))
+    members = initial_members(config, 0, config.members).to(device)
+    residual = initial_residual(config).to(device)
     opt_m = torch.optim.Adam(members.parameters(), lr=config.lr)
     opt_r = torch.optim.Adam(residual.parameters(), lr=config.lr)
+    scalers = {"members": precision.scaler(), "residual": precision.scaler()}
     done = {"members": 0, "residual": 0}
     seconds = {"members": 0.0, "residual": 0.0}
     if run.resume and run.checkpoint.is_file():
@@ -405,66 +680,72 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
         residual.load_state_dict(payload["residual"])
         opt_m.load_state_dict(payload["opt_members"])
         opt_r.load_state_dict(payload["opt_residual"])
+        for stage, state in payload["scalers"].items():
+            load_scaler(scalers[stage], state)
         done = {k: int(v) for k, v in payload["done"].items()}
         seconds = {k: float(v) for k, v in payload["seconds"].items()}
 
     epochs_this_run = 0
 
-    def checkpoint(stage: str, epoch: int, loss: float, spent: float):
-        nonlocal epochs_this_run
-        done[stage] = epoch + 1
-        seconds[stage] += spent
+    def checkpoint() -> None:
         save_checkpoint(run.checkpoint, {
             "config": json.dumps(config.to_dict()), "done": done, "seconds": seconds,
             "members": members.state_dict(), "residual": residual.state_dict(),
-            "opt_members": opt_m.state_dict(), "opt_residual": opt_r.state_dict()})
-        if run.on_epoch:
-            run.on_epoch(stage, epoch, loss)
-        epochs_this_run += 1
+            "opt_members": opt_m.state_dict(), "opt_residual": opt_r.state_dict(),
+            "scalers": {k: s.state_dict() for k, s in scalers.items()}})
+
+    def count_epochs(n: int) -> None:
+        nonlocal epochs_this_run
+        epochs_this_run += n
         if run.max_epochs_this_run is not None and epochs_this_run >= run.max_epochs_this_run:
             raise Stopped(f"stopped after {epochs_this_run} epochs; resume with --resume")
 
-    choices = resamples(config, len(splits["A"]))
-    stages = [("members", config.epochs, config.steps_per_epoch, splits["A"], choices),
-              ("residual", config.residual_epochs, config.residual_steps_per_epoch, splits["B"],
-               np.arange(len(splits["B"]))[None])]
-    for stage_index, (stage, epochs, steps, videos, stage_choices) in enumerate(stages):
-        if done[stage] >= epochs:
-            continue
-        data = SplitArrays.of(videos, normaliser)
-        net, opt = (members, opt_m) if stage == "members" else (residual, opt_r)
-        net.train()
-        members.train(stage == "members")
-        for epoch in range(done[stage], epochs):
+    def after_epoch(stage: str):
+        def record(epoch: int, loss: float, spent: float) -> None:
+            done[stage] = epoch + 1
+            seconds[stage] += spent
+            checkpoint()
+            if run.on_epoch:
+                run.on_epoch(stage, epoch, loss)
+            count_epochs(1)
+        return record
+
+    if done["members"] < config.epochs:
+        data = SplitArrays.of(splits["A"], normaliser)
+        choices = resamples(config, len(splits["A"]))
+        if not run.groups_as_units(config):
+            stage = Stage("members", 0, members, opt_m, scalers["members"], config.epochs,
+                          config.steps_per_epoch, data, choices, range(config.members),
+                          lambda win, epoch: member_loss(members, win, config, epoch).sum())
+            train_epochs(stage, config, done["members"], config.epochs, device, precision,
+                         run.progress, after_epoch("members"))
+        elif done["members"] > 0:
+            raise ValueError(f"checkpoint {run.checkpoint} was made by training the members in "
+                             "this process; resume it without --member-groups/--workers/"
+                             "--executor")
+        else:
             started = time.perf_counter()
-            rng = np.random.default_rng([config.seed, 2, stage_index, epoch])
-            for group in opt.param_groups:
-                group["lr"] = cosine_lr(config, epoch, epochs)
-            bar = tqdm(range(steps), desc=f"{stage} epoch {epoch + 1}/{epochs}",
-                       disable=not run.progress, file=sys.stderr, leave=False)
-            losses = []
-            for _ in bar:
-                win = sample_windows(rng, data, stage_choices, config.batch, config.window,
-                                     config.crop, config.clock).to(device)
-                if stage == "members":
-                    loss = member_loss(members, win, config, epoch)
-                else:
-                    loss = residual_loss(residual, members, win, config)
-                opt.zero_grad(set_to_none=True)
-                loss.backward()
-                opt.step()
-                losses.append(loss.item())
-                bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3g}")
-            bar.close()
-            mean_loss = float(np.mean(losses))
-            if run.progress:
-                print(f"{stage} epoch {epoch + 1}/{epochs}: loss {mean_loss:.4g} "
-                      f"({time.perf_counter() - started:.0f} s)", file=sys.stderr)
-            checkpoint(stage, epoch, mean_loss, time.perf_counter() - started)
+            joined, trained = train_member_groups(config, data, choices, run)
+            members.load_state_dict(joined.state_dict())
+            done["members"] = config.epochs
+            seconds["members"] += time.perf_counter() - started
+            checkpoint()
+            count_epochs(trained)
         del data
 
-    members.eval().cpu()
-    residual.eval().cpu()
+    if done["residual"] < config.residual_epochs:
+        data = SplitArrays.of(splits["B"], normaliser)
+        members.train(False)
+        stage = Stage("residual", 1, residual, opt_r, scalers["residual"],
+                      config.residual_epochs, config.residual_steps_per_epoch, data,
+                      np.arange(len(splits["B"]))[None], range(1),
+                      lambda win, epoch: residual_loss(residual, members, win, config))
+        train_epochs(stage, config, done["residual"], config.residual_epochs, device, precision,
+                     run.progress, after_epoch("residual"))
+        del data
+
+    members = members.eval().to("cpu", torch.float32)
+    residual = residual.eval().to("cpu", torch.float32)
     started = time.perf_counter()
     raw = EnsembleForecaster(members, residual, normaliser, None, name="ensemble-raw")
     val = splits["val"]
@@ -478,8 +759,7 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
     calibrated = EnsembleForecaster(members, residual, normaliser, factors, name="ensemble")
     check = check_slice(calibrated, val, config.leads)
     seconds["calibration"] = time.perf_counter() - started
-    built = {"ensemble": to_component(members, residual, normaliser, factors,
-                                      {"train_config": config.to_dict()})}
+    built = {"ensemble": ensemble_component(members, residual, normaliser, factors, config)}
     manifest = {
         "created": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
         "command": command or "oceanlab.train.train_ensemble (python)",
@@ -493,12 +773,14 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
         "check": check,
         "torch": torch.__version__,
         "device": str(device),
+        "precision": precision.name,
     }
     path = save_bundle(run.out, manifest, built)
-    if run.checkpoint.is_file():
-        run.checkpoint.unlink()
-        if not any(run.checkpoint.parent.iterdir()):
-            run.checkpoint.parent.rmdir()
+    folder = run.checkpoint.parent
+    for finished in [run.checkpoint, *(run.group_checkpoint(*g) for g in config.groups())]:
+        finished.unlink(missing_ok=True)
+    if folder.is_dir() and not any(folder.iterdir()):
+        folder.rmdir()
     for name in components:  # the teammates' components; the ensemble is safe on disk already
         try:
             add_components(path, ocean, [name])

@@ -66,7 +66,7 @@ def test_runs_on_other_grid_sizes():
     net = tiny_net()
     out, state = net(inputs(ny=24, nx=40))
     assert out.shape == (2, 6, 1, 24, 40)
-    assert state.h[0].shape == (2, 1, 4, 24, 40)
+    assert state.h[0].shape == (2, 24, 40, 1, 4)
 
 
 def test_land_is_masked_out_of_the_loss():

@@ -166,3 +166,20 @@ def test_calibrated_and_raw_from_one_bundle_share_one_rollout(tmp_path, monkeypa
     other = Video(video.frames + 0.5, video.times, video.mask, video.lat, video.lon, "blob")
     models["ensemble-raw"].forecast(other, inits, LEADS)
     assert len(calls) == 2  # a different video is computed afresh
+
+
+def test_bf16_precision_stays_close_to_float32_and_bad_precision_is_refused():
+    video = blob_video()
+    exact = forecaster(clock=True)
+    fast = EnsembleForecaster(exact.members, exact.residual, exact.normaliser, None,
+                              context=None, chunk=4, precision="bf16")
+    inits = np.array([10, 25])
+    a, b = exact.forecast(video, inits, LEADS), fast.forecast(video, inits, LEADS)
+    water = video.mask
+    assert b.mean.dtype == np.float32 and b.std.dtype == np.float32
+    assert not np.array_equal(a.mean[:, :, water], b.mean[:, :, water])  # bf16 really ran
+    np.testing.assert_allclose(b.mean[:, :, water], a.mean[:, :, water], atol=0.02)
+    np.testing.assert_allclose(b.std[:, :, water], a.std[:, :, water], rtol=0.05, atol=0.02)
+    with pytest.raises(ValueError, match="precision"):
+        EnsembleForecaster(exact.members, exact.residual, exact.normaliser, None,
+                           precision="fp8")

@@ -8,9 +8,11 @@ import sys
 from pathlib import Path
 
 from oceanlab.data.videos import SplitConfig
+from oceanlab.executor import add_executor_args, executor_from_args
 from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.train import (
     OBJECTIVES,
+    PRECISIONS,
     PRESETS,
     Run,
     Stopped,
@@ -34,9 +36,15 @@ def register(subparsers) -> None:
     p.add_argument("--checkpoint", type=Path, help="checkpoint folder (default OUT.partial)")
     p.add_argument("--resume", action="store_true", help="continue from the checkpoint")
     p.add_argument("--device", default="auto", help="auto (cuda if available), cpu, cuda")
+    p.add_argument("--precision", choices=PRECISIONS, default="auto",
+                   help="autocast of the convolutions in training; auto: bf16 (or fp16 with "
+                        "loss scaling) on CUDA, fp32 on CPU")
     p.add_argument("--threads", type=int, default=2, help="torch CPU threads")
     p.add_argument("--seed", type=int, help="training seed (default: the preset's)")
     p.add_argument("--members", type=int, help="ensemble members B")
+    p.add_argument("--member-groups", type=int,
+                   help="train the members in this many groups, each one unit of work for "
+                        "the executor (default 1)")
     p.add_argument("--filters", type=int, help="filters of each of the 3 ConvLSTM layers")
     p.add_argument("--objective", choices=OBJECTIVES, help="next-frame (paper) or rollout")
     p.add_argument("--epochs", type=int, help="member epochs")
@@ -61,6 +69,7 @@ def register(subparsers) -> None:
                    help="add these components (gp, baselines) to the existing bundle OUT")
     p.add_argument("--max-epochs-this-run", type=int, help=argparse.SUPPRESS)
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    add_executor_args(p)
     p.set_defaults(func=run)
 
 
@@ -95,6 +104,7 @@ def command_line(args) -> str:
 
 
 def run(args) -> int:
+    executor = executor_from_args(args)  # a bad option or an unreachable scheduler fails fast
     ocean, info = load_data(args)
     if args.only_components:
         path = add_components(args.out, ocean, parse_components(args.only_components),
@@ -102,6 +112,7 @@ def run(args) -> int:
         print(f"added {args.only_components} to {path}")
         return 0
     config = preset(args.preset, seed=args.seed, members=args.members,
+                    member_groups=args.member_groups,
                     filters=None if args.filters is None else (args.filters,) * 3,
                     objective=args.objective, epochs=args.epochs,
                     next_frame_epochs=args.next_frame_epochs,
@@ -112,7 +123,8 @@ def run(args) -> int:
     split = SplitConfig(length=args.video_length, overlap=args.overlap)
     run_ = Run(out=args.out, checkpoint_dir=args.checkpoint, resume=args.resume,
                device=args.device, threads=args.threads,
-               max_epochs_this_run=args.max_epochs_this_run, progress=not args.quiet)
+               max_epochs_this_run=args.max_epochs_this_run, progress=not args.quiet,
+               executor=executor, precision=args.precision)
     components = tuple(c for c in parse_components(args.components) if c != "ensemble")
     try:
         path = train_ensemble(ocean, config, run_, info, split, components,

@@ -51,7 +51,12 @@ class ConvLSTMConfig:
 
 
 class ConvLSTMCell(nn.Module):
-    """One ConvLSTM layer (eqs. 8-12) for ``members`` networks at once."""
+    """One ConvLSTM layer (eqs. 8-12) for ``members`` networks at once.
+
+    Works channels-last: ``x`` (N, Y, X, B, Cin), ``h`` and ``c`` (N, Y, X, B, F), so the
+    grouped convolution runs on oneDNN's fast NHWC path and the gate arithmetic on contiguous
+    memory (about 2x faster on CPU than the NCHW layout).
+    """
 
     def __init__(self, in_channels: int, filters: int, kernel: int, members: int):
         super().__init__()
@@ -65,21 +70,30 @@ class ConvLSTMCell(nn.Module):
             self.gates.bias.view(members, 4, filters)[:, 1] = 1.0
 
     def forward(self, x: torch.Tensor, h: torch.Tensor, c: torch.Tensor):
-        """x: (N, B, Cin, Y, X); h, c: (N, B, F, Y, X) -> new (h, c)."""
-        n, b, _, ny, nx = x.shape
-        z = self.gates(torch.cat([x, h], dim=2).reshape(n, -1, ny, nx))
-        zi, zf, zc, zo = z.view(n, b, 4, self.filters, ny, nx).unbind(2)
-        i = torch.sigmoid(zi + self.w_ci * c)
-        f = torch.sigmoid(zf + self.w_cf * c)
-        c = f * c + i * torch.tanh(zc)
-        o = torch.sigmoid(zo + self.w_co * c)
+        """x: (N, Y, X, B, Cin); h, c: (N, Y, X, B, F) -> new (h, c)."""
+        n, ny, nx, b, _ = x.shape
+        z = channels_last_conv(self.gates, torch.cat([x, h], dim=-1).view(n, ny, nx, -1))
+        # gate-major copy: each gate's (N, Y, X, B, F) is contiguous for the elementwise math
+        gates = z.reshape(n, ny, nx, b, 4, self.filters).permute(4, 0, 1, 2, 3, 5).contiguous()
+        zi, zf, zc, zo = gates.unbind(0)
+        w_ci, w_cf, w_co = (w.view(b, self.filters) for w in (self.w_ci, self.w_cf, self.w_co))
+        i = torch.sigmoid(torch.addcmul(zi, w_ci, c))
+        f = torch.sigmoid(torch.addcmul(zf, w_cf, c))
+        c = torch.addcmul(i * torch.tanh(zc), f, c)
+        o = torch.sigmoid(torch.addcmul(zo, w_co, c))
         return o * torch.tanh(c), c
+
+
+def channels_last_conv(conv: nn.Conv2d, x: torch.Tensor) -> torch.Tensor:
+    """``conv`` on x (N, Y, X, C) -> (N, Y, X, C_out), in NHWC memory throughout."""
+    out = conv(x.permute(0, 3, 1, 2))  # an NCHW view of NHWC memory: oneDNN keeps NHWC
+    return out.permute(0, 2, 3, 1)
 
 
 @dataclass
 class State:
-    """Recurrent state: per layer (h, c) ``(N, B, F, Y, X)`` and the head's past hidden states
-    ``(N, B, F, head_time - 1, Y, X)``."""
+    """Recurrent state: per layer (h, c) ``(N, Y, X, B, F)`` and the head's past hidden states
+    ``(N, head_time - 1, Y, X, B, F)``."""
 
     h: list[torch.Tensor]
     c: list[torch.Tensor]
@@ -118,23 +132,25 @@ class ConvLSTMNet(nn.Module):
                 self.head.bias.zero_()
 
     def apply_head(self, seq: torch.Tensor) -> torch.Tensor:
-        """The causal 3D conv over hidden states seq (N, B, F, T + kt - 1, Y, X) -> (N, T, B, Y, X).
+        """The causal 3D conv over hidden states seq (N, T + kt - 1, Y, X, B, F) ->
+        (N, T, B, Y, X).
 
         Computed as a 2D conv over the ``kt`` stacked time taps (the same arithmetic as
         ``Conv3d`` without time padding; much faster on CPU for grouped kernels).
         """
         kt = self.config.head_time
-        n, b, f, t_all, ny, nx = seq.shape
-        taps = seq.unfold(3, kt, 1)  # (N, B, F, T, Y, X, kt)
-        taps = taps.permute(0, 3, 1, 2, 6, 4, 5).reshape(n * (t_all - kt + 1), b * f * kt, ny, nx)
+        n, t_all, ny, nx, b, f = seq.shape
+        t = t_all - kt + 1
+        taps = seq.unfold(1, kt, 1).reshape(n * t, ny, nx, b * f * kt)  # channel (b, f, tap)
         weight = self.head.weight.reshape(b, f * kt, *self.head.weight.shape[3:])
-        out = F.conv2d(taps, weight, self.head.bias, padding=self.config.kernel // 2, groups=b)
-        return out.reshape(n, t_all - kt + 1, b, ny, nx)
+        out = F.conv2d(taps.permute(0, 3, 1, 2), weight, self.head.bias,
+                       padding=self.config.kernel // 2, groups=b)
+        return out.reshape(n, t, b, ny, nx)
 
     def init_state(self, n: int, ny: int, nx: int, device=None) -> State:
         b, fs = self.config.members, self.config.filters
-        zeros = [torch.zeros(n, b, f, ny, nx, device=device) for f in fs]
-        past = torch.zeros(n, b, fs[-1], self.config.head_time - 1, ny, nx, device=device)
+        zeros = [torch.zeros(n, ny, nx, b, f, device=device) for f in fs]
+        past = torch.zeros(n, self.config.head_time - 1, ny, nx, b, fs[-1], device=device)
         return State(list(zeros), [z.clone() for z in zeros], past)
 
     def forward(self, x: torch.Tensor, state: State | None = None) -> tuple[torch.Tensor, State]:
@@ -143,18 +159,19 @@ class ConvLSTMNet(nn.Module):
         if state is None:
             state = self.init_state(n, ny, nx, x.device)
         h, c = list(state.h), list(state.c)
+        x_last = x.permute(0, 1, 4, 5, 2, 3).contiguous()  # (N, T, Y, X, B, Cin)
         tops = []
         for step in range(t):
-            inp = x[:, step]
+            inp = x_last[:, step]
             for k, cell in enumerate(self.cells):
                 h[k], c[k] = cell(inp, h[k], c[k])
                 inp = h[k]
             tops.append(inp)
-        seq = torch.cat([state.past, torch.stack(tops, dim=3)], dim=3)  # (N, B, F, T+kt-1, Y, X)
+        seq = torch.cat([state.past, torch.stack(tops, dim=1)], dim=1)  # (N, T+kt-1, Y, X, B, F)
         out = self.apply_head(seq)  # (N, T, B, Y, X)
         if self.config.delta:
             out = out + x[:, :, :, 0]
-        past = seq[:, :, :, seq.shape[3] - (self.config.head_time - 1):]
+        past = seq[:, seq.shape[1] - (self.config.head_time - 1):]
         return out, State(h, c, past)
 
 

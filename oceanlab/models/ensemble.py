@@ -4,7 +4,9 @@ The B members are one vectorised ``ConvLSTMNet`` (grouped convolutions). A forec
 
 1. runs the members and the residual net over the true frames up to each init (teacher
    forcing), once per video, keeping the recurrent state at every init; the pass starts
-   ``context`` frames (default 40, i.e. 10 days) before the first init, or at frame 0;
+   ``context`` frames (default 16, i.e. 4 days) before the first init, or at frame 0 (the
+   members are trained from a zero state on 8 true frames; on the validation split contexts of
+   16, 40 and 60 frames give the same RMSE to 4 decimals, 8 frames a slightly larger one);
 2. rolls every member out autoregressively from each init (its own prediction becomes its next
    input), all inits of a chunk in one batch;
 3. rolls the residual net out on the members' mean rollout: at lead ``k`` it has seen the true
@@ -13,6 +15,11 @@ The B members are one vectorised ``ConvLSTMNet`` (grouped convolutions). A forec
 4. std = sqrt(model var + residual var), model var = members' spread around their mean (ddof=1);
    the calibrated variant multiplies lead ``k``'s std by the factor ``c_k`` fitted on the
    validation split so the 68% band covers 68% of validation cells.
+
+``precision="bf16"`` runs the convolutions in bfloat16 (``torch.autocast``; oneDNN's AMX kernels
+on CPUs that have them), keeping the cell states and outputs in float32: about 2x faster for
+batches of inits here, with validation RMSE unchanged to 4 decimals (max difference of a mean
+0.005 C). The default is float32.
 
 Inputs to the nets are ``[normalised SST (land 0), water mask]`` plus, when the config says
 ``clock``, sin/cos of each input frame's hour of day and day of year (future frames' times
@@ -40,11 +47,12 @@ from oceanlab.registry import Bundle, BundleError
 
 COMPONENT = "ensemble"
 VAR_FLOOR = 1e-6  # floor of the residual variance, normalised units squared
+PRECISIONS = ("fp32", "bf16")
 
 
 def residual_variance(log_var: torch.Tensor) -> torch.Tensor:
     """The residual net's output ln s^2 -> s^2 with a floor (normalised units squared)."""
-    return torch.exp(log_var.clamp(max=20.0)) + VAR_FLOOR
+    return torch.exp(log_var.float().clamp(max=20.0)) + VAR_FLOOR
 
 
 def spread(preds: torch.Tensor, dim: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -59,13 +67,16 @@ class EnsembleForecaster:
 
     def __init__(self, members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normaliser,
                  calibration: np.ndarray | None, name: str = "ensemble", chunk: int = 32,
-                 context: int | None = 40):
+                 context: int | None = 16, precision: str = "fp32"):
+        if precision not in PRECISIONS:
+            raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
         self.members, self.residual = members.eval(), residual.eval()
         self.normaliser = normaliser
         self.calibration = None if calibration is None else np.asarray(calibration, np.float32)
         self.name = name
         self.chunk = chunk
         self.context = context  # true frames before the first init to run over (None: all)
+        self.precision = precision
         self.rollout = LastRollout()
 
     @property
@@ -107,11 +118,15 @@ class EnsembleForecaster:
         device = next(self.members.parameters()).device
         return torch.as_tensor(clock_features(times), device=device)[None, :, None]
 
-    @torch.no_grad()
     def rollout_normalised(self, video: Video, inits: np.ndarray, leads: int):
         """Sorted ``inits`` -> member rollouts (init, member, lead, y, x), ensemble mean
         (init, lead, y, x) and residual variance (init, lead, y, x), normalised units."""
         device = next(self.members.parameters()).device
+        with torch.no_grad(), torch.autocast(device.type, dtype=torch.bfloat16,
+                                             enabled=self.precision == "bf16"):
+            return self._rollout(video, inits, leads, device)
+
+    def _rollout(self, video: Video, inits: np.ndarray, leads: int, device: torch.device):
         water = torch.as_tensor(video.mask, dtype=torch.float32, device=device)[None]
         frames = torch.as_tensor(self.normaliser.transform(video.frames[:inits.max() + 1]),
                                  device=device)[None]
@@ -142,7 +157,7 @@ class EnsembleForecaster:
             member_preds, log_var = roll_out(self.members, self.residual, State.stack(kept_m),
                                              State.stack(kept_r), torch.cat(first_m),
                                              torch.cat(first_r), water, leads, clock)
-            rollouts.append(member_preds.cpu().numpy())
+            rollouts.append(member_preds.float().cpu().numpy())
             resid.append(residual_variance(log_var).cpu().numpy())
         member_preds = np.concatenate(rollouts)  # (init, lead, member, y, x)
         member_preds = np.ascontiguousarray(member_preds.transpose(0, 2, 1, 3, 4))
@@ -271,7 +286,8 @@ def _load_shared(bundle: Bundle, calibrated: bool, name: str) -> EnsembleForecas
     base = bundle.shared[key]
     forecaster = EnsembleForecaster(base.members, base.residual, base.normaliser,
                                     base.calibration if calibrated else None, name=name,
-                                    chunk=base.chunk, context=base.context)
+                                    chunk=base.chunk, context=base.context,
+                                    precision=base.precision)
     forecaster.rollout = base.rollout
     return forecaster
 

@@ -1,0 +1,45 @@
+"""Ensemble members in contiguous groups: the groups' bounds, and joining group nets into one.
+
+A vectorised ``ConvLSTMNet`` holds its members side by side: every parameter's first axis is
+member-major (grouped convolutions), so the nets of consecutive member groups concatenate, axis
+0 of every parameter, into the net of all their members (the inverse of ``split_members``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import torch
+
+from oceanlab.models.convlstm import ConvLSTMNet
+
+
+def group_bounds(members: int, groups: int) -> list[tuple[int, int]]:
+    """``groups`` contiguous ranges ``[b0, b1)`` covering members ``0..members-1``, sizes
+    differing by at most one (the first groups take the extra members)."""
+    if not 1 <= groups <= members:
+        raise ValueError(f"member groups must lie in 1..{members} (the members), got {groups}")
+    edges = np.concatenate([[0], np.cumsum([len(g) for g in np.array_split(range(members),
+                                                                         groups)])])
+    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+
+
+def join_members(nets: list[ConvLSTMNet]) -> ConvLSTMNet:
+    """One net with the members of ``nets`` in order (same architecture apart from
+    ``members``); its weights are copies, on the CPU, in the first net's dtype. The global torch
+    random state is left as it was."""
+    if not nets:
+        raise ValueError("join_members needs at least one net")
+    first = nets[0].config
+    for net in nets[1:]:
+        if dataclasses.replace(net.config, members=first.members) != first:
+            raise ValueError(f"cannot join nets of different architectures: {first} and "
+                             f"{net.config}")
+    config = dataclasses.replace(first, members=sum(net.config.members for net in nets))
+    with torch.random.fork_rng(devices=[]):  # its initial weights are replaced at once
+        joined = ConvLSTMNet(config)
+    states = [net.state_dict() for net in nets]
+    joined.load_state_dict({key: torch.cat([state[key].detach().cpu() for state in states])
+                            for key in states[0]})
+    return joined.to(next(nets[0].parameters()).dtype)

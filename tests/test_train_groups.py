@@ -1,0 +1,327 @@
+"""Ensemble members trained in groups (units of work): per-member randomness and losses, joining
+group nets, grouping and executor invariance, resumed groups, mixed precision round trip."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+from oceans import drifting_blob_ocean
+
+from oceanlab import train as training
+from oceanlab.cli import main
+from oceanlab.cli import train as train_cli
+from oceanlab.data.videos import Normaliser, SplitConfig, make_splits
+from oceanlab.member_groups import group_bounds, join_members
+from oceanlab.models import load_forecasters
+from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, masked_mse, split_members
+from oceanlab.models.ensemble import from_component
+from oceanlab.registry import load_bundle, save_bundle
+from oceanlab.train import (
+    Run,
+    SplitArrays,
+    Stopped,
+    TrainConfig,
+    ensemble_component,
+    frames_digest,
+    initial_members,
+    initial_residual,
+    member_mse,
+    preset,
+    resamples,
+    sample_windows,
+    slice_rmse,
+    train_ensemble,
+    train_group,
+    window_streams,
+)
+
+torch.set_num_threads(1)
+SPLIT = SplitConfig(length=40, overlap=20)
+TINY = preset("cpu", members=3, filters=(4, 4, 4), next_frame_epochs=0, epochs=2,
+              steps_per_epoch=2, residual_epochs=1, residual_steps_per_epoch=1, batch=2,
+              window=14, warmup=6, crop=12, calib_videos=1, calib_stride=10)
+TINY_ARGS = ["--members", "3", "--filters", "4", "--next-frame-epochs", "0", "--epochs", "2",
+             "--steps-per-epoch", "2", "--residual-epochs", "1", "--residual-steps-per-epoch",
+             "1", "--batch", "2", "--window", "14", "--warmup", "6", "--crop", "12",
+             "--calib-videos", "1", "--calib-stride", "10", "--video-length", "40",
+             "--overlap", "20", "--threads", "1", "--components", "ensemble", "--quiet"]
+# Grouped convolutions of 1, 2 or 3 members round differently in the last bits (measured 0.4 to
+# 1.4e-7 after 2 epochs; a pooled loss or windows drawn by position in the group: > 3e-3), so
+# results of different groupings agree to a tight tolerance only.
+GROUPING_ATOL = 1e-6
+
+
+@pytest.fixture(scope="module")
+def ocean():
+    return drifting_blob_ocean(1, 320, 16, 0, base=15.0, amplitude=3.0, width=10.0,
+                               speed=(0.05, 0.4))
+
+
+@pytest.fixture(scope="module")
+def set_a(ocean):
+    """Training Set A as train_ensemble sees it."""
+    videos = make_splits(ocean, SPLIT)["A"]
+    return SplitArrays.of(videos, Normaliser.fit(videos.frames()))
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=":0") as local_cluster:
+        yield local_cluster
+
+
+def train(ocean, folder, config=TINY, **run_options):
+    run = Run(folder / "bundle", progress=False, threads=1, **run_options)
+    return train_ensemble(ocean, config, run, {"source": "blobs"}, SPLIT, components=())
+
+
+@pytest.fixture(scope="module")
+def single(ocean, tmp_path_factory):
+    """The default run: 1 member group, in this process, float32."""
+    return train(ocean, tmp_path_factory.mktemp("single"))
+
+
+GROUPED_EPOCHS = []  # (stage, epoch) as the `grouped` run reported them
+
+
+@pytest.fixture(scope="module")
+def grouped(ocean, tmp_path_factory):
+    """2 member groups, as units run one after the other in this process."""
+    return train(ocean, tmp_path_factory.mktemp("grouped"),
+                 dataclasses.replace(TINY, member_groups=2),
+                 on_epoch=lambda *e: GROUPED_EPOCHS.append(e[:2]))
+
+
+def weights(path) -> dict:
+    return load_bundle(path).component("ensemble")[1]
+
+
+def assert_same_weights(path, expected):
+    a, b = weights(path), weights(expected)
+    assert a.keys() == b.keys()
+    for key in a:
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+
+
+def test_groups_are_contiguous_and_cover_the_members():
+    assert group_bounds(5, 2) == [(0, 3), (3, 5)]
+    assert group_bounds(4, 4) == [(0, 1), (1, 2), (2, 3), (3, 4)]
+    assert TrainConfig(members=20, member_groups=3).groups() == [(0, 7), (7, 14), (14, 20)]
+    for groups in (0, 6):
+        with pytest.raises(ValueError, match="member groups"):
+            group_bounds(5, groups)
+    with pytest.raises(ValueError, match="member groups"):
+        TrainConfig(members=2, member_groups=3)
+
+
+def test_join_members_is_the_inverse_of_split_members():
+    torch.manual_seed(0)
+    net = ConvLSTMNet(ConvLSTMConfig(filters=(4, 5), members=3, clock=True))
+    singles = split_members(net)
+    for joined in (join_members(singles), join_members([join_members(singles[:2]), singles[2]])):
+        assert joined.config == net.config
+        for key, value in net.state_dict().items():
+            assert torch.equal(joined.state_dict()[key], value), key
+    x = torch.rand(2, 3, 3, 6, 8, 8)
+    assert torch.equal(join_members(singles)(x)[0], net(x)[0])
+    other = ConvLSTMNet(ConvLSTMConfig(filters=(4, 4), members=1, clock=True))
+    with pytest.raises(ValueError, match="architectures"):
+        join_members([singles[0], other])
+
+
+def test_initial_weights_depend_only_on_the_seed_and_the_member():
+    whole = initial_members(TINY, 0, 3).state_dict()
+    parts = join_members([initial_members(TINY, 0, 1), initial_members(TINY, 1, 3)])
+    two = dataclasses.replace(TINY, members=2)
+    torch.manual_seed(5)
+    before = torch.rand(3)
+    alone = initial_members(two, 1, 2).state_dict()  # member 1 of a 2-member ensemble
+    torch.manual_seed(5)
+    initial_members(TINY, 0, 3)
+    assert torch.equal(torch.rand(3), before)  # the global random state is untouched
+    reseeded = initial_members(dataclasses.replace(TINY, seed=1), 0, 3).state_dict()
+    for key, value in whole.items():
+        assert torch.equal(parts.state_dict()[key], value), key
+        assert torch.equal(alone[key], value.chunk(3)[1]), key
+    assert not torch.equal(reseeded["cells.0.gates.weight"], whole["cells.0.gates.weight"])
+
+
+def test_the_loss_is_each_members_own_masked_mse():
+    g = torch.Generator().manual_seed(0)
+    preds, target = torch.rand(2, 5, 3, 6, 6, generator=g), torch.rand(2, 5, 3, 6, 6, generator=g)
+    water = (torch.rand(2, 1, 3, 6, 6, generator=g) > 0.3).float()  # another mask per member
+    per_member = member_mse(preds, target, water)
+    assert per_member.shape == (3,)
+    for b in range(3):
+        own = masked_mse(preds[:, :, b], target[:, :, b], water[:, :, b])
+        torch.testing.assert_close(per_member[b], own, rtol=1e-6, atol=0)
+
+
+def test_each_member_draws_its_windows_from_its_own_stream(set_a):
+    choices = resamples(TINY, len(set_a.frames))
+    args = (set_a, 2, 14, 12, True)
+    whole = sample_windows(window_streams(0, 0, 3, range(3)), set_a, choices, *args[1:])
+    tail = sample_windows(window_streams(0, 0, 3, range(1, 3)), set_a, choices[1:], *args[1:])
+    assert torch.equal(whole.frames[:, :, 1:], tail.frames)
+    assert torch.equal(whole.water[:, 1:], tail.water)
+    assert torch.equal(whole.clock[:, :, 1:], tail.clock)
+    later = sample_windows(window_streams(0, 0, 4, range(3)), set_a, choices, *args[1:])
+    assert not torch.equal(later.frames, whole.frames)  # another epoch, other windows
+
+
+def test_group_training_does_not_depend_on_the_grouping(set_a, single, tmp_path):
+    choices = resamples(TINY, len(set_a.frames))
+    whole = train_group(TINY, set_a, choices, 0, 3, str(tmp_path / "whole.pt"))
+    parts = [train_group(TINY, set_a, choices[a:b], a, b, str(tmp_path / f"part{a}.pt"))
+             for a, b in [(0, 1), (1, 3)]]
+    assert whole["done"] == 2 and whole["epochs"].tolist() == [0, 1]
+    in_process = weights(single)  # the default loop: exactly the one-group unit's members
+    for key, value in whole["params"].items():
+        np.testing.assert_array_equal(in_process[f"members.{key}"], value, err_msg=key)
+    start = initial_members(TINY, 0, 3).state_dict()
+    for key, value in whole["params"].items():
+        assert value.dtype == np.float32
+        joined = np.concatenate([part["params"][key] for part in parts])
+        np.testing.assert_allclose(joined, value, rtol=0, atol=GROUPING_ATOL, err_msg=key)
+    moved = max(np.abs(value - start[key].numpy()).max() for key, value in
+                whole["params"].items())
+    assert moved > 1e-3  # it trained: the agreement is not that of untouched weights
+
+
+def test_member_groups_give_the_in_process_result(single, grouped):
+    assert sorted(GROUPED_EPOCHS) == [("members 0-1", 0), ("members 0-1", 1), ("members 2-2", 0),
+                                      ("members 2-2", 1), ("residual", 0)]
+    assert not grouped.with_name("bundle.partial").exists()  # group checkpoints cleaned up
+    a, b = weights(single), weights(grouped)
+    assert a.keys() == b.keys()
+    for key in a:
+        np.testing.assert_allclose(b[key], a[key], rtol=0, atol=GROUPING_ATOL, err_msg=key)
+    assert load_bundle(single).manifest["precision"] == "fp32"
+
+
+@pytest.mark.slow  # 2 worker processes import torch
+def test_training_is_the_same_on_2_local_workers(ocean, grouped, tmp_path):
+    """Exactly the weights of the groups run in this process (the next test: on dask)."""
+    local = train(ocean, tmp_path, dataclasses.replace(TINY, member_groups=2),
+                  executor={"executor": "local", "workers": 2})
+    assert_same_weights(local, grouped)
+
+
+@pytest.mark.slow  # 2 dask worker processes import torch
+def test_cli_trains_member_groups_on_a_dask_scheduler(ocean, grouped, cluster, tmp_path,
+                                                      monkeypatch, capsys):
+    """``--member-groups 2 --executor dask``: the weights of the in-process groups."""
+    monkeypatch.setattr(train_cli, "load_data", lambda args: (ocean, {"source": "blobs"}))
+    out = tmp_path / "bundle"
+    assert main(["train", "--out", str(out), *TINY_ARGS, "--member-groups", "2",
+                 "--executor", "dask", "--scheduler", cluster.scheduler_address]) == 0
+    assert load_bundle(out).manifest["config"] == load_bundle(grouped).manifest["config"]
+    assert_same_weights(out, grouped)
+    capsys.readouterr()
+    assert main(["train", "--out", str(out), *TINY_ARGS, "--member-groups", "4"]) == 2
+    assert "member groups" in capsys.readouterr().err
+    assert main(["train", "--out", str(out), *TINY_ARGS, "--scheduler", "tcp://x:1"]) == 2
+    assert "--executor dask" in capsys.readouterr().err
+    if not torch.cuda.is_available():
+        assert main(["train", "--out", str(out), *TINY_ARGS, "--device", "cuda"]) == 2
+        assert "no CUDA device" in capsys.readouterr().err
+
+
+def test_a_failed_try_of_a_group_is_retried_from_its_checkpoint(ocean, grouped, tmp_path,
+                                                                monkeypatch):
+    save = training.save_checkpoint
+    failed = []
+
+    def save_then_fail_once(path, payload):
+        save(path, payload)
+        if payload.get("group") == [2, 3] and not failed:  # after group 2-2's first epoch
+            failed.append(path)
+            raise OSError("the worker went away")
+
+    monkeypatch.setattr(training, "save_checkpoint", save_then_fail_once)
+    seen = []
+    path = train(ocean, tmp_path, dataclasses.replace(TINY, member_groups=2),
+                 on_epoch=lambda *e: seen.append(e[:2]))
+    assert failed and ("members 2-2", 1) in seen and ("members 2-2", 0) not in seen
+    assert_same_weights(path, grouped)
+
+
+def test_a_rerun_continues_unfinished_groups_and_keeps_finished_ones(ocean, set_a, grouped,
+                                                                     tmp_path):
+    config = dataclasses.replace(TINY, member_groups=2)
+    seen = []
+    run = Run(tmp_path / "resumed" / "bundle", progress=False, threads=1, max_epochs_this_run=1,
+              on_epoch=lambda *e: seen.append(e[:2]))
+    with pytest.raises(Stopped, match="unfinished"):
+        train_ensemble(ocean, config, run, {"source": "blobs"}, SPLIT, components=())
+    assert sorted(seen) == [("members 0-1", 0), ("members 2-2", 0)]
+    first = run.group_checkpoint(0, 2)
+    assert torch.load(first, weights_only=True)["done"] == 1 and not run.checkpoint.exists()
+    # group 0-1 finishes on its own (as a retried unit would), group 2-2 stays at epoch 1
+    choices = resamples(config, len(set_a.frames))
+    assert train_group(config, set_a, choices[:2], 0, 2, str(first))["epochs"].tolist() == [1]
+    seen.clear()
+    run.resume, run.max_epochs_this_run = True, None
+    train_ensemble(ocean, config, run, {"source": "blobs"}, SPLIT, components=())
+    assert seen == [("members 2-2", 1), ("residual", 0)]  # nothing redone
+    assert_same_weights(run.out, grouped)  # = the uninterrupted run
+
+
+def test_mixed_precision_bundle_is_float32_and_reproduces_its_check(ocean, single, tmp_path):
+    """bf16 autocast on the CPU runs the CUDA code path; the bundle loads, its nets are float32
+    on the CPU, and they reproduce the manifest's check slice."""
+    path = train(ocean, tmp_path, precision="bf16")
+    bundle = load_bundle(path)
+    assert bundle.manifest["precision"] == "bf16" and bundle.manifest["device"] == "cpu"
+    arrays = bundle.component("ensemble")[1]
+    assert all(a.dtype == np.float32 for a in arrays.values())
+    fp32 = weights(single)
+    assert max(np.abs(arrays[k] - fp32[k]).max() for k in arrays) > 1e-5  # autocast was on
+    model = load_forecasters(bundle, ["ensemble"])["ensemble"]
+    for net in (model.members, model.residual):
+        assert {(p.dtype, p.device.type) for p in net.parameters()} == {(torch.float32, "cpu")}
+    check = bundle.manifest["check"]
+    val = make_splits(ocean, SPLIT)["val"]
+    videos = [val[i] for i in range(len(val))
+              if val[i].start in check["starts"] and val.region_index[i] == check["region_index"]]
+    assert frames_digest(videos) == check["frames_sha256"]
+    rmse = slice_rmse(model, videos, np.array(check["inits"]), check["leads"])
+    np.testing.assert_allclose([rmse[0], rmse[-1]],
+                               [check["rmse_lead_1"], check["rmse_lead_last"]], rtol=1e-5)
+
+
+def test_nets_in_bf16_are_saved_as_float32(ocean, tmp_path):
+    members = initial_members(TINY, 0, 3).to(torch.bfloat16)
+    residual = initial_residual(TINY).to(torch.bfloat16)
+    normaliser = Normaliser.fit(make_splits(ocean, SPLIT)["A"].frames())
+    component = ensemble_component(members, residual, normaliser, np.ones(10, np.float32), TINY)
+    for prefix, net in (("members", members), ("residual", residual)):
+        for key, value in net.state_dict().items():
+            saved = component[1][f"{prefix}.{key}"]
+            assert saved.dtype == np.float32 and value.dtype == torch.bfloat16  # not converted
+            np.testing.assert_array_equal(saved, value.float().numpy())
+    bundle = load_bundle(save_bundle(tmp_path / "bundle", {}, {"ensemble": component}))
+    model = from_component(*bundle.component("ensemble"))
+    video = make_splits(ocean, SPLIT)["test"][0]
+    fc = model.forecast(video, np.array([20]), 3)
+    assert fc.mean.dtype == np.float32 and np.isfinite(fc.mean[:, :, video.mask]).all()
+
+
+def test_fp16_training_scales_the_loss_and_resumes_the_scale(set_a, tmp_path):
+    """fp16 autocast (on the CPU here) with a GradScaler whose state is checkpointed."""
+    choices = resamples(TINY, len(set_a.frames))[:1]
+    checkpoint = str(tmp_path / "group.pt")
+    first = train_group(TINY, set_a, choices, 0, 1, checkpoint, precision="fp16", max_epochs=1)
+    assert first["done"] == 1
+    assert torch.load(checkpoint, weights_only=True)["scaler"]["_growth_tracker"] == 2
+    rest = train_group(TINY, set_a, choices, 0, 1, checkpoint, precision="fp16")
+    assert rest["done"] == 2 and rest["epochs"].tolist() == [1]
+    scaler = torch.load(checkpoint, weights_only=True)["scaler"]
+    assert scaler["scale"] > 1 and scaler["_growth_tracker"] == 4  # 2 steps x 2 epochs: resumed
+    fp32 = train_group(TINY, set_a, choices, 0, 1, str(tmp_path / "fp32.pt"), precision="fp32")
+    for value in rest["params"].values():
+        assert value.dtype == np.float32 and np.isfinite(value).all()
+    assert max(np.abs(rest["params"][k] - fp32["params"][k]).max() for k in fp32["params"]) > 0
