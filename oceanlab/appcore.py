@@ -414,12 +414,13 @@ class VideoForecast:
         self.forecast.mean[part], self.forecast.std[part] = fc.mean, fc.std
         if self.forecast.samples is not None:
             self.forecast.samples[part] = fc.samples
-        self.computed[k] = True
-        if self.complete and self.cache_file is not None and not self.cache_file.is_file():
+        last = int((~self.computed).sum()) == 1 and not self.computed[k]
+        if last and self.cache_file is not None and not self.cache_file.is_file():
             self.cache_file.parent.mkdir(parents=True, exist_ok=True)
             tmp = self.cache_file.with_name(self.cache_file.name + ".part.npz")
             np.savez(tmp, mean=self.forecast.mean, std=self.forecast.std)
             os.replace(tmp, self.cache_file)
+        self.computed[k] = True  # after the cache file: complete means cached
 
 
 class BackgroundFiller:

@@ -1,6 +1,7 @@
 """Session fixtures shared by the whole suite."""
 
 import os
+import sys
 
 import pytest
 
@@ -17,6 +18,16 @@ def _private_cache(tmp_path_factory):
         os.environ.pop("OCEANLAB_CACHE", None)
     else:
         os.environ["OCEANLAB_CACHE"] = previous
+
+
+@pytest.fixture(autouse=True)
+def _keep_main_module():
+    """Streamlit's AppTest leaves ``app.py`` as ``sys.modules["__main__"]``; worker processes
+    started later by spawn (dask's nannies) would then run the app. Put the real one back."""
+    main = sys.modules.get("__main__")
+    yield
+    if main is not None:
+        sys.modules["__main__"] = main
 
 
 @pytest.fixture(scope="session")

@@ -335,9 +335,13 @@ def test_video_forecast_fills_by_chunk_in_the_background_and_caches(
         time.sleep(0.05)
     assert lazy.complete and not filler.errors and cache.is_file()
     whole = ensemble.forecast(short, np.arange(10, 20), 10)
-    np.testing.assert_allclose(lazy.forecast.mean, whole.mean, atol=1e-5)
-    np.testing.assert_allclose(lazy.forecast.std, whole.std, atol=1e-5)
-    np.testing.assert_allclose(lazy.forecast.samples, whole.samples, atol=1e-5)
+    # the first two chunks see the same history as the whole call (their teacher pass starts at
+    # frame 0); the third starts 16 frames (the forecaster's context) before its first init
+    same = slice(0, 8)
+    np.testing.assert_allclose(lazy.forecast.mean[same], whole.mean[same], atol=1e-5)
+    np.testing.assert_allclose(lazy.forecast.std[same], whole.std[same], atol=1e-5)
+    np.testing.assert_allclose(lazy.forecast.samples[same], whole.samples[same], atol=1e-5)
+    np.testing.assert_allclose(lazy.forecast.mean, whole.mean, atol=0.05)
     again = appcore.VideoForecast(ensemble, short, chunk=4, cache_file=cache)
     assert again.complete and again.forecast.samples is None
     np.testing.assert_array_equal(again.forecast.mean, lazy.forecast.mean)
