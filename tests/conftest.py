@@ -31,6 +31,15 @@ def _keep_main_module():
 
 
 @pytest.fixture(scope="session")
+def local_cluster():
+    """A dask ``LocalCluster`` of 2 single-thread worker processes, shared by the session."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=":0") as cluster:
+        yield cluster
+
+
+@pytest.fixture(scope="session")
 def small_ocean():
     """Two regions, 800 six-hourly frames of the synthetic ocean (a few seconds to make)."""
     return generate(regions=2, n_frames=800)

@@ -46,18 +46,10 @@ def inputs(tmp_path_factory) -> Inputs:
     return Inputs.resolve(bundle, "test", folder / "ocean.nc")
 
 
-@pytest.fixture(scope="module")
-def cluster():
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=":0") as local_cluster:
-        yield local_cluster
-
-
-def executors(cluster):
+def executors(local_cluster):
     """In-process and dask; local workers are tested with a store (each pool start costs
     seconds: its workers import and load everything)."""
-    return [{}, {"executor": "dask", "scheduler": cluster}]
+    return [{}, {"executor": "dask", "scheduler": local_cluster}]
 
 
 def test_inputs_are_plain_and_load_the_bundle_and_data(inputs, tmp_path):
@@ -73,12 +65,12 @@ def test_inputs_are_plain_and_load_the_bundle_and_data(inputs, tmp_path):
         changed.forecasters(["persistence"])
 
 
-def test_evaluation_is_the_same_on_every_executor_and_resumes(inputs, cluster, tmp_path,
+def test_evaluation_is_the_same_on_every_executor_and_resumes(inputs, local_cluster, tmp_path,
                                                               monkeypatch):
     videos = inputs.videos()
     expected = evaluate(inputs.forecasters(MODELS), [videos[1], videos[0]], scale=5.0,
                         identity=inputs.identity, split="test", data=inputs.data)
-    for options in executors(cluster):
+    for options in executors(local_cluster):
         ds = evaluate_units(inputs, MODELS, [1, 0], scale=5.0, **options)
         xr.testing.assert_identical(ds, expected)
     assert float(expected["rmse"].sel(model="persistence", lead=10)) > 0
@@ -97,7 +89,7 @@ def test_evaluation_is_the_same_on_every_executor_and_resumes(inputs, cluster, t
     xr.testing.assert_identical(first, expected)
 
 
-def test_missions_are_the_same_on_every_executor_and_resume(inputs, cluster, tmp_path,
+def test_missions_are_the_same_on_every_executor_and_resume(inputs, local_cluster, tmp_path,
                                                             monkeypatch):
     videos = inputs.videos()
     chosen = [videos[1], videos[0]]
@@ -108,7 +100,7 @@ def test_missions_are_the_same_on_every_executor_and_resume(inputs, cluster, tmp
     expected = run_benchmark(chosen, forecasts, PLANNERS, **MISSION)
     assert int(expected["perfect_exhaustive"].sum()) > 0
     assert int(expected["score"].sel(planner="greedy").sum()) > 0
-    for options in executors(cluster):
+    for options in executors(local_cluster):
         ds = run_benchmark_units(inputs, MODELS, [1, 0], PLANNERS, **MISSION, **options)
         xr.testing.assert_identical(ds, expected)
 
@@ -128,9 +120,9 @@ def test_missions_are_the_same_on_every_executor_and_resume(inputs, cluster, tmp
     xr.testing.assert_identical(first, expected)
 
 
-def test_cli_mission_and_evaluate_take_executor_options(inputs, cluster, tmp_path, capsys):
+def test_cli_mission_and_evaluate_take_executor_options(inputs, local_cluster, tmp_path, capsys):
     common = ["--bundle", inputs.bundle, "--data", inputs.data]
-    dask = ["--executor", "dask", "--scheduler", cluster.scheduler_address]
+    dask = ["--executor", "dask", "--scheduler", local_cluster.scheduler_address]
     out = tmp_path / "missions"
     mission = ["mission", *common, "--videos", "1", "--runs", "1", "--planner", "greedy",
                "--models", "persistence", "--out", str(out)]

@@ -65,14 +65,6 @@ def set_a(ocean):
     return SplitArrays.of(videos, Normaliser.fit(videos.frames()))
 
 
-@pytest.fixture(scope="module")
-def cluster():
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=":0") as local_cluster:
-        yield local_cluster
-
-
 def train(ocean, folder, config=TINY, **run_options):
     run = Run(folder / "bundle", progress=False, threads=1, **run_options)
     return train_ensemble(ocean, config, run, {"source": "blobs"}, SPLIT, components=())
@@ -211,13 +203,13 @@ def test_training_is_the_same_on_2_local_workers(ocean, grouped, tmp_path):
 
 
 @pytest.mark.slow  # 2 dask worker processes import torch
-def test_cli_trains_member_groups_on_a_dask_scheduler(ocean, grouped, cluster, tmp_path,
+def test_cli_trains_member_groups_on_a_dask_scheduler(ocean, grouped, local_cluster, tmp_path,
                                                       monkeypatch, capsys):
     """``--member-groups 2 --executor dask``: the weights of the in-process groups."""
     monkeypatch.setattr(train_cli, "load_data", lambda args: (ocean, {"source": "blobs"}))
     out = tmp_path / "bundle"
     assert main(["train", "--out", str(out), *TINY_ARGS, "--member-groups", "2",
-                 "--executor", "dask", "--scheduler", cluster.scheduler_address]) == 0
+                 "--executor", "dask", "--scheduler", local_cluster.scheduler_address]) == 0
     assert load_bundle(out).manifest["config"] == load_bundle(grouped).manifest["config"]
     assert_same_weights(out, grouped)
     capsys.readouterr()
