@@ -120,13 +120,13 @@ class TrainConfig:
 
 
 PRESETS = {
-    # 2 shared CPU cores, ~35-45 min: 4 members of 3x8 filters with clock inputs on 24x24 crops;
+    # 2 shared CPU cores, ~25-35 min: 4 members of 3x8 filters with clock inputs on 24x24 crops;
     # 20 epochs of next-frame MSE (a fast warm start: it learns the diurnal cycle and short
-    # leads), then 130 epochs on rollouts (8 true frames, then 10 leads of their own
+    # leads), then 70 epochs on rollouts (8 true frames, then 10 leads of their own
     # predictions), which is what improves the long leads. Rollout training from scratch
     # learned nothing in a CPU budget; next-frame alone plateaus after ~8 epochs.
     "cpu": TrainConfig(members=4, filters=(8, 8, 8), objective="rollout", next_frame_epochs=20,
-                       epochs=150, steps_per_epoch=25, batch=4, window=18, warmup=8, crop=24,
+                       epochs=90, steps_per_epoch=25, batch=4, window=18, warmup=8, crop=24,
                        lr=3e-3, residual_epochs=4, residual_steps_per_epoch=20, calib_videos=12,
                        calib_stride=10),
     # The paper's schedule (GPU or cluster): 20 members, 300 epochs, residual 150, next-frame MSE;
