@@ -17,9 +17,9 @@ The B members are one vectorised ``ConvLSTMNet`` (grouped convolutions). A forec
    validation split so the 68% band covers 68% of validation cells.
 
 ``precision="bf16"`` runs the convolutions in bfloat16 (``torch.autocast``; oneDNN's AMX kernels
-on CPUs that have them), keeping the cell states and outputs in float32: about 2x faster for
-batches of inits here, with validation RMSE unchanged to 4 decimals (max difference of a mean
-0.005 C). The default is float32.
+on CPUs that have them), keeping the cell states and outputs in float32: 1.2x faster here
+(``benchmarks/bench_ensemble.py``), RMSE within 0.001 C of float32, single cells within 0.05 C.
+The default is float32.
 
 Inputs to the nets are ``[normalised SST (land 0), water mask]`` plus, when the config says
 ``clock``, sin/cos of each input frame's hour of day and day of year (future frames' times
