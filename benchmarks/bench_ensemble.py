@@ -21,12 +21,13 @@ import numpy as np
 import torch
 
 from oceanlab.data.videos import SplitConfig, make_splits
+from oceanlab.evaluate import spread_indices
 from oceanlab.forecast import valid_inits
 from oceanlab.models import load_forecasters
 from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, split_members, stack_inputs
 from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.registry import load_bundle, update_manifest
-from oceanlab.train import evaluation_inits, evaluation_videos, forecast_errors, skill
+from oceanlab.train import evaluation_inits, forecast_errors, skill
 
 
 def best_time(fn, repeats: int) -> float:
@@ -139,7 +140,7 @@ def main() -> None:
     result["bf16_vs_fp32"] = precision_difference(model, video, all_inits[::10], leads)
 
     test = splits["test"]
-    video_ids = evaluation_videos(len(test), args.videos)
+    video_ids = spread_indices(len(test), args.videos)
     inits = evaluation_inits(test.length, leads, args.stride)
     started = time.perf_counter()
     errs = forecast_errors(models["ensemble-raw"], test, video_ids, inits, leads)
@@ -149,7 +150,7 @@ def main() -> None:
     scores["rmse_ratio_to_persistence"] = [round(a / b, 4) for a, b in
                                            zip(scores["rmse"], scores["persistence_rmse"],
                                                strict=True)]
-    result["test_skill"] = {"videos": video_ids.tolist(), "inits": inits.tolist(),
+    result["test_skill"] = {"videos": video_ids, "inits": inits.tolist(),
                             "seconds": round(time.perf_counter() - started, 1), **scores}
     if args.store:
         update_manifest(args.bundle, test={"ensemble": result["test_skill"]})

@@ -42,6 +42,7 @@ import torch
 from tqdm import tqdm
 
 from oceanlab.data.videos import Normaliser, SplitConfig, VideoSet, make_splits
+from oceanlab.evaluate import spread_indices
 from oceanlab.executor import ProgressBar, Unit, run_units
 from oceanlab.forecast import valid_inits
 from oceanlab.member_groups import group_bounds, join_members
@@ -49,6 +50,7 @@ from oceanlab.models.convlstm import (
     ConvLSTMConfig,
     ConvLSTMNet,
     clock_features,
+    float32_arrays,
     stack_inputs,
 )
 from oceanlab.models.ensemble import EnsembleForecaster, residual_variance, spread, to_component
@@ -277,11 +279,6 @@ def residual_loss(residual: ConvLSTMNet, members: ConvLSTMNet, win: Windows,
 
 def evaluation_inits(n_frames: int, leads: int, stride: int) -> np.ndarray:
     return valid_inits(n_frames, leads)[::stride]
-
-
-def evaluation_videos(n_videos: int, count: int) -> np.ndarray:
-    """``count`` videos spread evenly over a split (all when it has fewer)."""
-    return np.unique(np.linspace(0, n_videos - 1, min(count, n_videos)).round().astype(int))
 
 
 def forecast_errors(forecaster: EnsembleForecaster, videos: VideoSet, video_ids, inits,
@@ -560,11 +557,6 @@ def train_epochs(stage: Stage, config: TrainConfig, start: int, stop: int, devic
         after_epoch(epoch, mean_loss, time.perf_counter() - started)
 
 
-def float32_arrays(net: ConvLSTMNet) -> dict[str, np.ndarray]:
-    """The net's weights as float32 CPU arrays (whatever device and dtype it is on)."""
-    return {k: v.detach().to("cpu", torch.float32).numpy() for k, v in net.state_dict().items()}
-
-
 def net_of(config: ConvLSTMConfig, arrays: dict) -> ConvLSTMNet:
     """A float32 CPU net of ``config`` with the weights ``arrays``."""
     net = ConvLSTMNet(config)
@@ -646,15 +638,6 @@ def train_member_groups(config: TrainConfig, data: SplitArrays, choices: np.ndar
     nets = [net_of(dataclasses.replace(single, members=stop - first), results[unit.key]["params"])
             for unit, (first, stop) in zip(units, bounds, strict=True)]
     return join_members(nets), max(len(result["epochs"]) for result in results.values())
-
-
-def ensemble_component(members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normaliser,
-                       factors: np.ndarray, config: TrainConfig) -> tuple[dict, dict]:
-    """The bundle's "ensemble" component, weights as float32 CPU arrays whatever the nets'
-    device and dtype."""
-    return to_component(net_of(members.config, float32_arrays(members)),
-                        net_of(residual.config, float32_arrays(residual)), normaliser, factors,
-                        {"train_config": config.to_dict()})
 
 
 def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
@@ -750,16 +733,17 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
     raw = EnsembleForecaster(members, residual, normaliser, None, name="ensemble-raw")
     val = splits["val"]
     inits = evaluation_inits(val.length, config.leads, config.calib_stride)
-    video_ids = evaluation_videos(len(val), config.calib_videos)
+    video_ids = spread_indices(len(val), config.calib_videos)
     errs = forecast_errors(raw, val, video_ids, inits, config.leads)
     err, std, pers = (np.concatenate(errs[k], 1) for k in ("err", "std", "persistence"))
     factors = calibrate(err, std)
-    validation = {"videos": video_ids.tolist(), "inits": inits.tolist(),
+    validation = {"videos": video_ids, "inits": inits.tolist(),
                   "calibration_factors": factors.tolist(), **skill(err, std, pers, factors)}
     calibrated = EnsembleForecaster(members, residual, normaliser, factors, name="ensemble")
     check = check_slice(calibrated, val, config.leads)
     seconds["calibration"] = time.perf_counter() - started
-    built = {"ensemble": ensemble_component(members, residual, normaliser, factors, config)}
+    built = {"ensemble": to_component(members, residual, normaliser, factors,
+                                      {"train_config": config.to_dict()})}
     manifest = {
         "created": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
         "command": command or "oceanlab.train.train_ensemble (python)",

@@ -15,14 +15,13 @@ from oceanlab.data.videos import Normaliser, SplitConfig, make_splits
 from oceanlab.member_groups import group_bounds, join_members
 from oceanlab.models import load_forecasters
 from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, masked_mse, split_members
-from oceanlab.models.ensemble import from_component
+from oceanlab.models.ensemble import from_component, to_component
 from oceanlab.registry import load_bundle, save_bundle
 from oceanlab.train import (
     Run,
     SplitArrays,
     Stopped,
     TrainConfig,
-    ensemble_component,
     frames_digest,
     initial_members,
     initial_residual,
@@ -289,7 +288,8 @@ def test_nets_in_bf16_are_saved_as_float32(ocean, tmp_path):
     members = initial_members(TINY, 0, 3).to(torch.bfloat16)
     residual = initial_residual(TINY).to(torch.bfloat16)
     normaliser = Normaliser.fit(make_splits(ocean, SPLIT)["A"].frames())
-    component = ensemble_component(members, residual, normaliser, np.ones(10, np.float32), TINY)
+    component = to_component(members, residual, normaliser, np.ones(10, np.float32),
+                             {"train_config": TINY.to_dict()})
     for prefix, net in (("members", members), ("residual", residual)):
         for key, value in net.state_dict().items():
             saved = component[1][f"{prefix}.{key}"]

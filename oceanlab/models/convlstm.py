@@ -211,6 +211,11 @@ def clock_features(times: np.ndarray) -> np.ndarray:
                      np.cos(year_phase)], -1).astype(np.float32)
 
 
+def float32_arrays(net: ConvLSTMNet) -> dict[str, np.ndarray]:
+    """The net's weights as float32 CPU arrays (whatever device and dtype it is on)."""
+    return {k: v.detach().to("cpu", torch.float32).numpy() for k, v in net.state_dict().items()}
+
+
 def split_members(net: ConvLSTMNet) -> list[ConvLSTMNet]:
     """The members of a grouped net as separate 1-member nets with the same weights.
 

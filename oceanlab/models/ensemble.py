@@ -41,6 +41,7 @@ from oceanlab.models.convlstm import (
     ConvLSTMNet,
     State,
     clock_features,
+    float32_arrays,
     stack_inputs,
 )
 from oceanlab.registry import Bundle, BundleError
@@ -227,10 +228,10 @@ def roll_out(members: ConvLSTMNet, residual: ConvLSTMNet, state_m: State, state_
 
 def to_component(members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normaliser,
                  calibration: np.ndarray, extra: dict | None = None) -> tuple[dict, dict]:
-    """(config, arrays) for ``save_bundle``: weights as float32 arrays, architecture in config."""
-    arrays = {f"members.{k}": v.detach().cpu().numpy() for k, v in members.state_dict().items()}
-    arrays.update({f"residual.{k}": v.detach().cpu().numpy()
-                   for k, v in residual.state_dict().items()})
+    """(config, arrays) for ``save_bundle``: weights as float32 CPU arrays whatever the nets'
+    device and dtype, architecture in config."""
+    arrays = {f"members.{k}": v for k, v in float32_arrays(members).items()}
+    arrays.update({f"residual.{k}": v for k, v in float32_arrays(residual).items()})
     config = {"members_net": members.config.to_dict(), "residual_net": residual.config.to_dict(),
               "normaliser": normaliser.to_dict(),
               "calibration": [float(c) for c in np.asarray(calibration)],

@@ -339,7 +339,6 @@ def run_benchmark(videos: Sequence[Video], forecasts: dict[str, Sequence[Forecas
     blind = sum(not p.uses_forecast for p in chosen)
     per_run = 1 + sum(p.uses_forecast for p in chosen) * (1 + n_m) + blind
     total, done = n_v * runs * per_run, 0
-    options = {"tmin": tmin, "tmax": tmax, "first": first, "end": end}
 
     def tick():
         nonlocal done
@@ -350,10 +349,8 @@ def run_benchmark(videos: Sequence[Video], forecasts: dict[str, Sequence[Forecas
     for v, video in enumerate(videos):
         truth = perfect_forecast(video, np.arange(first, end), exhaustive.depth)
         for r in range(runs):
-            run_seed = _run_seed(seed, v, r)
-            start = random_water_start(video.mask, np.random.default_rng(run_seed))
-            starts[v, r] = start
-            common = {"start": start, "seed": run_seed, **options}
+            common = _run_options(video, seed, v, r, tmin, tmax, first, end)
+            starts[v, r] = common["start"]
             perfect_exh[v, r] = run_mission(video, truth, exhaustive, **common).total_score
             tick()
             for p, planner in enumerate(chosen):
@@ -436,7 +433,8 @@ def mission_perfect_unit(inputs: Inputs, index: int, position: int, planners: tu
 
 def _run_options(video: Video, seed: int, position: int, run: int, tmin: float, tmax: float,
                  first: int, end: int) -> dict:
-    """``run_mission`` options of one (video, run): its seed and start, as ``run_benchmark``."""
+    """``run_mission`` options of one (video, run): its seed and start (``position``: the
+    video's place in the benchmark)."""
     run_seed = _run_seed(seed, position, run)
     start = random_water_start(video.mask, np.random.default_rng(run_seed))
     return {"start": start, "seed": run_seed, "tmin": tmin, "tmax": tmax, "first": first,
