@@ -10,7 +10,9 @@ Stages (each resumable from a checkpoint written after every epoch):
    not depend on the grouping nor on the executor. Objective ``"next-frame"`` (the paper: MSE
    of one-step predictions, all inputs true frames) or ``"rollout"`` (``warmup`` true frames,
    then the rest of the window fed with the member's own predictions; MSE over all; optionally
-   after ``next_frame_epochs`` of next-frame training as a warm start).
+   after ``next_frame_epochs`` of next-frame training as a warm start). With ``select_every``,
+   each member's rollouts on fixed validation windows are scored every few epochs and the
+   member keeps the weights of its best check (``Selection``).
 2. residual: one ConvLSTM on Training Set B predicting ln s^2 with the paper's loss
    0.5 * mean(ln s^2 + r^2 / s^2), r^2 = max((t - y)^2 - s_model^2, 0) from the frozen members
    over the same windows (with ``"rollout"`` the residual net is fed the ensemble mean past the
@@ -88,6 +90,8 @@ class TrainConfig:
     calib_stride: int = 10  # every n-th valid init of those videos
     seed: int = 0
     member_groups: int = 1  # contiguous groups of members, each trained as one unit of work
+    select_every: int = 0  # keep each member's best check on validation rollouts (0: the last)
+    select_videos: int = 8  # validation videos of those checks (none of the calibration ones)
 
     def __post_init__(self):
         if self.objective not in OBJECTIVES:
@@ -98,6 +102,9 @@ class TrainConfig:
         if self.members < 2:
             raise ValueError("the bootstrap ensemble needs at least 2 members")
         group_bounds(self.members, self.member_groups)  # raises for a bad number of groups
+        if self.select_every < 0 or self.select_videos < 1:
+            raise ValueError(f"select_every must be >= 0 and select_videos >= 1, got "
+                             f"{self.select_every}, {self.select_videos}")
 
     def member_net(self) -> ConvLSTMConfig:
         return ConvLSTMConfig(clock=self.clock, filters=tuple(self.filters), kernel=self.kernel,
@@ -165,6 +172,10 @@ class SplitArrays:
         clock = np.stack([clock_features(videos[i].times) for i in range(len(videos))])
         return cls(normaliser.transform(videos.frames()), videos.masks().astype(np.float32),
                    clock)
+
+    def take(self, videos: list[int]) -> SplitArrays:
+        """The rows of some videos."""
+        return SplitArrays(self.frames[videos], self.water[videos], self.clock[videos])
 
 
 @dataclass
@@ -273,6 +284,93 @@ def residual_loss(residual: ConvLSTMNet, members: ConvLSTMNet, win: Windows,
     per_cell = 0.5 * (torch.log(s2) + r2 / s2)
     weight = win.water.expand_as(per_cell)
     return (per_cell * weight).sum() / weight.sum().clamp_min(1.0)
+
+
+# --- member selection ----------------------------------------------------------------------
+
+SELECTION_CONTEXT = 16  # true frames before a selection rollout (the forecaster's context)
+SELECTION_STARTS = 2  # selection windows per video
+
+
+def selection_videos(n_videos: int, n: int, calibration: list[int]) -> list[int]:
+    """``n`` videos spread over those of ``n_videos`` not in ``calibration``."""
+    free = [i for i in range(n_videos) if i not in set(calibration)] or list(range(n_videos))
+    return [free[i] for i in spread_indices(len(free), n)]
+
+
+def selection_windows(data: SplitArrays, leads: int, clock: bool) -> Windows:
+    """Fixed one-member windows of whole frames, ``SELECTION_CONTEXT + leads`` long,
+    ``SELECTION_STARTS`` evenly spaced starts per video of ``data``."""
+    length = SELECTION_CONTEXT + leads
+    if data.frames.shape[1] < length:
+        raise ValueError(f"member selection needs videos of at least {length} frames "
+                         f"({SELECTION_CONTEXT} of context + {leads} leads), got "
+                         f"{data.frames.shape[1]}")
+    starts = np.linspace(0, data.frames.shape[1] - length, SELECTION_STARTS).round().astype(int)
+    rows = [(v, t) for v in range(len(data.frames)) for t in starts]
+    frames = np.stack([data.frames[v, t:t + length] for v, t in rows])[:, :, None]
+    water = np.stack([data.water[v] for v, _ in rows])[:, None]
+    clocks = np.stack([data.clock[v, t:t + length] for v, t in rows])[:, :, None]
+    return Windows(torch.from_numpy(frames), torch.from_numpy(water),
+                   torch.from_numpy(clocks) if clock else None)
+
+
+def rollout_scores(net: ConvLSTMNet, win: Windows, precision: Precision) -> np.ndarray:
+    """Per member (B,): MSE over water (normalised units^2) of leads 1..L of rollouts after
+    ``SELECTION_CONTEXT`` true frames of the one-member windows ``win``."""
+    many = win.members(net.config.members)
+    with torch.no_grad(), precision.autocast():
+        preds = unroll(net, many, SELECTION_CONTEXT)[:, SELECTION_CONTEXT - 1:]
+    return member_mse(preds, many.frames[:, SELECTION_CONTEXT:],
+                      many.water[:, None]).cpu().numpy().astype(np.float64)
+
+
+@dataclass
+class Selection:
+    """Each member's best weights by ``rollout_scores`` on fixed validation ``windows``,
+    checked every ``every`` epochs and after the last: member ``b`` ends with the weights of its
+    best check (early stopping without stopping: a member that diverges late keeps its best)."""
+
+    windows: Windows
+    every: int
+    score: np.ndarray  # (B,) best score so far; inf before the first check
+    epoch: np.ndarray  # (B,) the epoch of that check; -1 before the first check
+    best: dict[str, torch.Tensor]  # a state dict of the net holding each member's best weights
+
+    @classmethod
+    def start(cls, net: ConvLSTMNet, windows: Windows, every: int) -> Selection:
+        b = net.config.members
+        return cls(windows, every, np.full(b, np.inf), np.full(b, -1, np.int64),
+                   {k: v.detach().clone() for k, v in net.state_dict().items()})
+
+    def due(self, epoch: int, epochs: int) -> bool:
+        return (epoch + 1) % self.every == 0 or epoch + 1 == epochs
+
+    def check(self, net: ConvLSTMNet, epoch: int, precision: Precision) -> np.ndarray:
+        """Score the members now; keep the weights of those that improved. Returns the scores."""
+        scores = rollout_scores(net, self.windows, precision)
+        better = scores < self.score  # a NaN (diverged) score never wins
+        b = len(scores)
+        for k, value in net.state_dict().items():
+            for m in np.flatnonzero(better):  # parameters are member-major on their first axis
+                self.best[k].chunk(b, 0)[m].copy_(value.detach().chunk(b, 0)[m])
+        self.score = np.where(better, scores, self.score)
+        self.epoch = np.where(better, epoch, self.epoch)
+        return scores
+
+    def state_dict(self) -> dict:
+        return {"score": torch.from_numpy(self.score.copy()),
+                "epoch": torch.from_numpy(self.epoch.copy()), "best": self.best}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.score = state["score"].numpy().astype(np.float64)
+        self.epoch = state["epoch"].numpy().astype(np.int64)
+        self.best = {k: v.clone() for k, v in state["best"].items()}
+
+    def summary(self) -> dict:
+        """For the manifest: the epoch (0-based) and score of each member's best check."""
+        return {"every": self.every, "epoch": self.epoch.tolist(),
+                "rollout_mse": [round(float(x), 9) for x in self.score]}
 
 
 # --- evaluation and calibration ------------------------------------------------------------
@@ -522,6 +620,7 @@ class Stage:
     choices: np.ndarray
     members: range
     loss: Callable[[Windows, int], torch.Tensor]
+    selection: Selection | None = None
 
 
 def train_epochs(stage: Stage, config: TrainConfig, start: int, stop: int, device: torch.device,
@@ -551,9 +650,14 @@ def train_epochs(stage: Stage, config: TrainConfig, start: int, stop: int, devic
             bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3g}")
         bar.close()
         mean_loss = float(np.mean(losses))
+        checked = ""
+        if stage.selection is not None and stage.selection.due(epoch, stage.epochs):
+            scores = stage.selection.check(stage.net, epoch, precision)
+            stage.net.train()
+            checked = ", validation rollout MSE " + " ".join(f"{x:.3g}" for x in scores)
         if progress:
-            print(f"{stage.name} epoch {epoch + 1}/{stage.epochs}: loss {mean_loss:.4g} "
-                  f"({time.perf_counter() - started:.0f} s)", file=sys.stderr)
+            print(f"{stage.name} epoch {epoch + 1}/{stage.epochs}: loss {mean_loss:.4g}"
+                  f"{checked} ({time.perf_counter() - started:.0f} s)", file=sys.stderr)
         after_epoch(epoch, mean_loss, time.perf_counter() - started)
 
 
@@ -564,16 +668,30 @@ def net_of(config: ConvLSTMConfig, arrays: dict) -> ConvLSTMNet:
     return net
 
 
+def member_selection(config: TrainConfig, net: ConvLSTMNet, select_data: SplitArrays | None,
+                     device: torch.device) -> Selection | None:
+    """The ``Selection`` of ``net``'s members on ``select_data`` (None when not selecting)."""
+    if not config.select_every:
+        return None
+    if select_data is None:
+        raise ValueError("select_every needs validation videos (select_data)")
+    windows = selection_windows(select_data, config.leads, config.clock).to(device)
+    return Selection.start(net, windows, config.select_every)
+
+
 def train_group(config: TrainConfig, data: SplitArrays, choices: np.ndarray, first: int,
                 stop: int, checkpoint: str, device: str = "auto", precision: str = "auto",
-                threads: int = 1, max_epochs: int | None = None, progress: bool = False) -> dict:
+                threads: int = 1, max_epochs: int | None = None, progress: bool = False,
+                select_data: SplitArrays | None = None) -> dict:
     """Unit of work: members ``first..stop-1`` trained as one vectorised net for the member
     epochs. ``data`` is Training Set A, ``choices`` (stop - first, videos) those members'
-    resamples. Resumes from ``checkpoint`` and rewrites it after every epoch; trains at most
-    ``max_epochs`` epochs in this call.
+    resamples, ``select_data`` the validation videos of the member selection (when
+    ``config.select_every``). Resumes from ``checkpoint`` and rewrites it after every epoch;
+    trains at most ``max_epochs`` epochs in this call.
 
-    Returns ``{"params": float32 weights, "done": epochs finished, "epochs": the epochs trained
-    in this call, "losses": their mean loss per member}``.
+    Returns ``{"params": float32 weights (each member's selected ones once all epochs are done),
+    "done": epochs finished, "epochs": the epochs trained in this call, "losses": their mean loss
+    per member, "selection": ``Selection.summary()`` or None}``.
     """
     torch.set_num_threads(threads)
     device_, path = pick_device(device), Path(checkpoint)
@@ -581,6 +699,7 @@ def train_group(config: TrainConfig, data: SplitArrays, choices: np.ndarray, fir
     net = initial_members(config, first, stop).to(device_)
     opt = torch.optim.Adam(net.parameters(), lr=config.lr)
     scaler = precision_.scaler()
+    selection = member_selection(config, net, select_data, device_)
     done = 0
     if path.is_file():
         payload = load_checkpoint(path, config)
@@ -590,30 +709,40 @@ def train_group(config: TrainConfig, data: SplitArrays, choices: np.ndarray, fir
         net.load_state_dict(payload["net"])
         opt.load_state_dict(payload["opt"])
         load_scaler(scaler, payload["scaler"])
+        if selection is not None:
+            selection.load_state_dict(payload["selection"])
         done = int(payload["done"])
     trained, losses = [], []
 
     def after_epoch(epoch: int, loss: float, seconds: float) -> None:
         save_checkpoint(path, {"config": json.dumps(config.to_dict()), "group": [first, stop],
                                "done": epoch + 1, "net": net.state_dict(),
-                               "opt": opt.state_dict(), "scaler": scaler.state_dict()})
+                               "opt": opt.state_dict(), "scaler": scaler.state_dict(),
+                               "selection": None if selection is None else
+                               selection.state_dict()})
         trained.append(epoch)
         losses.append(loss)
 
     stage = Stage(f"members {first}-{stop - 1}", 0, net, opt, scaler, config.epochs,
                   config.steps_per_epoch, data, choices, range(first, stop),
-                  lambda win, epoch: member_loss(net, win, config, epoch).sum())
+                  lambda win, epoch: member_loss(net, win, config, epoch).sum(), selection)
     end = config.epochs if max_epochs is None else min(config.epochs, done + max_epochs)
     train_epochs(stage, config, done, end, device_, precision_, progress, after_epoch)
+    finished = max(done, end) >= config.epochs
+    if selection is not None and finished:
+        net.load_state_dict(selection.best)
     return {"params": float32_arrays(net), "done": max(done, end),
-            "epochs": np.array(trained, np.int64), "losses": np.array(losses, np.float64)}
+            "epochs": np.array(trained, np.int64), "losses": np.array(losses, np.float64),
+            "selection": None if selection is None else selection.summary()}
 
 
 def train_member_groups(config: TrainConfig, data: SplitArrays, choices: np.ndarray,
-                        run: Run) -> tuple[ConvLSTMNet, int]:
+                        run: Run, select_data: SplitArrays | None = None
+                        ) -> tuple[ConvLSTMNet, int, dict | None]:
     """All member groups as units on ``run.executor``, joined into one B-member float32 CPU
-    net; also returns the most epochs a group trained in this call. Raises ``Stopped`` when
-    ``run.max_epochs_this_run`` left a group unfinished (its checkpoint holds its progress)."""
+    net; also returns the most epochs a group trained in this call and the members' selection
+    summary (None when not selecting). Raises ``Stopped`` when ``run.max_epochs_this_run`` left
+    a group unfinished (its checkpoint holds its progress)."""
     bounds = config.groups()
     if not run.resume:
         for first, stop in bounds:
@@ -622,7 +751,8 @@ def train_member_groups(config: TrainConfig, data: SplitArrays, choices: np.ndar
         "config": config, "data": data, "choices": choices[first:stop], "first": first,
         "stop": stop, "checkpoint": str(run.group_checkpoint(first, stop)),
         "device": run.device, "precision": run.precision, "threads": run.threads,
-        "max_epochs": run.max_epochs_this_run, "progress": run.progress and run.in_process})
+        "max_epochs": run.max_epochs_this_run, "progress": run.progress and run.in_process,
+        "select_data": select_data})
         for first, stop in bounds]
     bar = ProgressBar("member groups") if run.progress and not run.in_process else None
     results = run_units(units, progress=bar, **run.executor)
@@ -637,7 +767,12 @@ def train_member_groups(config: TrainConfig, data: SplitArrays, choices: np.ndar
     single = dataclasses.replace(config.member_net(), members=1)
     nets = [net_of(dataclasses.replace(single, members=stop - first), results[unit.key]["params"])
             for unit, (first, stop) in zip(units, bounds, strict=True)]
-    return join_members(nets), max(len(result["epochs"]) for result in results.values())
+    summaries = [results[unit.key]["selection"] for unit in units]
+    selected = None if summaries[0] is None else {
+        "every": summaries[0]["every"],
+        **{k: [x for part in summaries for x in part[k]] for k in ("epoch", "rollout_mse")}}
+    return (join_members(nets), max(len(result["epochs"]) for result in results.values()),
+            selected)
 
 
 def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
@@ -655,6 +790,14 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
     opt_m = torch.optim.Adam(members.parameters(), lr=config.lr)
     opt_r = torch.optim.Adam(residual.parameters(), lr=config.lr)
     scalers = {"members": precision.scaler(), "residual": precision.scaler()}
+    val = splits["val"]
+    calib_videos = spread_indices(len(val), config.calib_videos)
+    select_videos = selection_videos(len(val), config.select_videos, calib_videos)
+    select_data = (SplitArrays.of(val, normaliser).take(select_videos) if config.select_every
+                   else None)
+    selection = (None if run.groups_as_units(config) else
+                 member_selection(config, members, select_data, device))
+    selected = None  # the members' selection summary, once they are trained
     done = {"members": 0, "residual": 0}
     seconds = {"members": 0.0, "residual": 0.0}
     if run.resume and run.checkpoint.is_file():
@@ -665,6 +808,9 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
         opt_r.load_state_dict(payload["opt_residual"])
         for stage, state in payload["scalers"].items():
             load_scaler(scalers[stage], state)
+        if selection is not None and payload["selection"] is not None:
+            selection.load_state_dict(payload["selection"])
+        selected = json.loads(payload["selected"])
         done = {k: int(v) for k, v in payload["done"].items()}
         seconds = {k: float(v) for k, v in payload["seconds"].items()}
 
@@ -675,7 +821,9 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
             "config": json.dumps(config.to_dict()), "done": done, "seconds": seconds,
             "members": members.state_dict(), "residual": residual.state_dict(),
             "opt_members": opt_m.state_dict(), "opt_residual": opt_r.state_dict(),
-            "scalers": {k: s.state_dict() for k, s in scalers.items()}})
+            "scalers": {k: s.state_dict() for k, s in scalers.items()},
+            "selection": None if selection is None else selection.state_dict(),
+            "selected": json.dumps(selected)})
 
     def count_epochs(n: int) -> None:
         nonlocal epochs_this_run
@@ -699,7 +847,8 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
         if not run.groups_as_units(config):
             stage = Stage("members", 0, members, opt_m, scalers["members"], config.epochs,
                           config.steps_per_epoch, data, choices, range(config.members),
-                          lambda win, epoch: member_loss(members, win, config, epoch).sum())
+                          lambda win, epoch: member_loss(members, win, config, epoch).sum(),
+                          selection)
             train_epochs(stage, config, done["members"], config.epochs, device, precision,
                          run.progress, after_epoch("members"))
         elif done["members"] > 0:
@@ -708,13 +857,17 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
                              "--executor")
         else:
             started = time.perf_counter()
-            joined, trained = train_member_groups(config, data, choices, run)
+            joined, trained, selected = train_member_groups(config, data, choices, run,
+                                                            select_data)
             members.load_state_dict(joined.state_dict())
             done["members"] = config.epochs
             seconds["members"] += time.perf_counter() - started
             checkpoint()
             count_epochs(trained)
         del data
+    if selection is not None:  # trained in this process: each member's best check
+        members.load_state_dict(selection.best)
+        selected = selection.summary()
 
     if done["residual"] < config.residual_epochs:
         data = SplitArrays.of(splits["B"], normaliser)
@@ -731,9 +884,8 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
     residual = residual.eval().to("cpu", torch.float32)
     started = time.perf_counter()
     raw = EnsembleForecaster(members, residual, normaliser, None, name="ensemble-raw")
-    val = splits["val"]
     inits = evaluation_inits(val.length, config.leads, config.calib_stride)
-    video_ids = spread_indices(len(val), config.calib_videos)
+    video_ids = calib_videos
     errs = forecast_errors(raw, val, video_ids, inits, config.leads)
     err, std, pers = (np.concatenate(errs[k], 1) for k in ("err", "std", "persistence"))
     factors = calibrate(err, std)
@@ -754,6 +906,7 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
         "normaliser": normaliser.to_dict(),
         "training_seconds": {k: round(v, 1) for k, v in seconds.items()},
         "validation": {"ensemble": validation},
+        "selection": None if selected is None else {"videos": select_videos, **selected},
         "check": check,
         "torch": torch.__version__,
         "device": str(device),

@@ -57,6 +57,9 @@ def register(subparsers) -> None:
     p.add_argument("--window", type=int, help="frames per training window")
     p.add_argument("--warmup", type=int, help="true frames before a rollout (rollout objective)")
     p.add_argument("--crop", type=int, help="spatial crop of training windows (0: none)")
+    p.add_argument("--select-every", type=int,
+                   help="score each member's validation rollouts every N epochs and keep its "
+                        "best weights (0: keep the last)")
     p.add_argument("--calib-videos", type=int, help="validation videos for calibration")
     p.add_argument("--calib-stride", type=int, help="every n-th valid init for calibration")
     p.add_argument("--video-length", type=int, default=SplitConfig.length,
@@ -119,7 +122,8 @@ def run(args) -> int:
                     steps_per_epoch=args.steps_per_epoch, residual_epochs=args.residual_epochs,
                     residual_steps_per_epoch=args.residual_steps_per_epoch, batch=args.batch,
                     window=args.window, warmup=args.warmup, crop=args.crop,
-                    calib_videos=args.calib_videos, calib_stride=args.calib_stride)
+                    calib_videos=args.calib_videos, calib_stride=args.calib_stride,
+                    select_every=args.select_every)
     split = SplitConfig(length=args.video_length, overlap=args.overlap)
     run_ = Run(out=args.out, checkpoint_dir=args.checkpoint, resume=args.resume,
                device=args.device, threads=args.threads,

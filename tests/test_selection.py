@@ -1,0 +1,153 @@
+"""Member selection: each member keeps the weights of its best check on validation rollouts,
+the same in this process and in member groups, and across an interrupted, resumed run."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+from oceans import drifting_blob_ocean
+
+from oceanlab.data.videos import Normaliser, SplitConfig, make_splits
+from oceanlab.models import load_forecasters
+from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet
+from oceanlab.registry import load_bundle
+from oceanlab.train import (
+    SELECTION_CONTEXT,
+    Precision,
+    Run,
+    Selection,
+    SplitArrays,
+    Stopped,
+    preset,
+    rollout_scores,
+    selection_videos,
+    selection_windows,
+    train_ensemble,
+)
+
+torch.set_num_threads(1)
+SPLIT = SplitConfig(length=40, overlap=20)
+TINY = preset("cpu", members=2, filters=(4, 4, 4), next_frame_epochs=0, epochs=3,
+              steps_per_epoch=2, residual_epochs=1, residual_steps_per_epoch=1, batch=2,
+              window=14, warmup=6, crop=12, calib_videos=1, calib_stride=10, select_every=2,
+              select_videos=2)
+FP32 = Precision("cpu", None)
+GROUPING_ATOL = 1e-6  # grouped convolutions of other widths round differently (test_train_groups)
+
+
+@pytest.fixture(scope="module")
+def ocean():
+    return drifting_blob_ocean(1, 320, 16, 0, base=15.0, amplitude=3.0, width=10.0,
+                               speed=(0.05, 0.4))
+
+
+@pytest.fixture(scope="module")
+def val(ocean):
+    splits = make_splits(ocean, SPLIT)
+    return SplitArrays.of(splits["val"], Normaliser.fit(splits["A"].frames()))
+
+
+def train(ocean, folder, config=TINY, **run_options):
+    run = Run(folder / "bundle", progress=False, threads=1, **run_options)
+    return train_ensemble(ocean, config, run, {"source": "blobs"}, SPLIT, components=())
+
+
+@pytest.fixture(scope="module")
+def selected(ocean, tmp_path_factory):
+    return train(ocean, tmp_path_factory.mktemp("selected"))
+
+
+def test_selection_videos_avoid_the_calibration_videos():
+    chosen = selection_videos(80, 8, [0, 10, 20])
+    assert len(chosen) == 8 and chosen[0] == 1 and chosen[-1] == 79
+    assert not set(chosen) & {0, 10, 20} and np.all(np.diff(chosen) >= 9)
+    assert not set(selection_videos(80, 8, list(range(0, 80, 2)))) & set(range(0, 80, 2))
+    assert selection_videos(3, 8, [0, 1, 2]) == [0, 1, 2]  # nothing left: all of them
+
+
+def test_selection_windows_are_whole_frames_of_context_and_leads(val):
+    win = selection_windows(val, leads=4, clock=True)
+    n_videos, _, ny, nx = val.frames.shape
+    assert win.frames.shape == (2 * n_videos, SELECTION_CONTEXT + 4, 1, ny, nx)
+    assert win.clock.shape == (2 * n_videos, SELECTION_CONTEXT + 4, 1, 4)
+    np.testing.assert_array_equal(win.frames[1, :, 0].numpy(),
+                                  val.frames[0, -(SELECTION_CONTEXT + 4):])
+    with pytest.raises(ValueError, match="frames"):
+        selection_windows(val.take([0]), leads=100, clock=True)
+
+
+def test_selection_keeps_each_members_best_check(val):
+    torch.manual_seed(0)
+    net = ConvLSTMNet(ConvLSTMConfig(clock=True, filters=(4, 4, 4), members=2))
+    bias = net.head.bias  # member b's constant change per step
+    win = selection_windows(val, leads=3, clock=True)
+    selection = Selection.start(net, win, every=1)
+    with torch.no_grad():
+        bias.copy_(torch.tensor([0.2, 0.1]))
+    first = selection.check(net, 0, FP32)
+    with torch.no_grad():
+        bias.copy_(torch.tensor([0.0, 0.3]))  # member 0 gets better, member 1 worse
+    second = selection.check(net, 1, FP32)
+    assert second[0] < first[0] and second[1] > first[1]
+    assert selection.epoch.tolist() == [1, 0]
+    np.testing.assert_allclose(selection.score, [second[0], first[1]])
+    assert selection.best["head.bias"].tolist() == pytest.approx([0.0, 0.1])
+    net.load_state_dict(selection.best)
+    np.testing.assert_allclose(rollout_scores(net, win, FP32), selection.score, rtol=1e-6)
+
+
+def test_a_diverged_member_keeps_its_last_good_weights(val):
+    net = ConvLSTMNet(ConvLSTMConfig(clock=True, filters=(4, 4, 4), members=2))
+    selection = Selection.start(net, selection_windows(val, leads=3, clock=True), every=1)
+    selection.check(net, 0, FP32)
+    with torch.no_grad():
+        net.head.bias.copy_(torch.tensor([float("nan"), 0.0]))
+    scores = selection.check(net, 1, FP32)
+    assert np.isnan(scores[0])
+    assert selection.epoch[0] == 0 and np.isfinite(selection.score[0])
+    assert not torch.isnan(selection.best["head.bias"]).any()
+
+
+def test_checks_are_every_n_epochs_and_after_the_last(val):
+    net = ConvLSTMNet(ConvLSTMConfig(filters=(4,), members=2))
+    selection = Selection.start(net, selection_windows(val, leads=2, clock=False), every=2)
+    assert [e for e in range(5) if selection.due(e, 5)] == [1, 3, 4]
+
+
+def test_the_bundle_holds_the_selected_members(selected, ocean):
+    bundle = load_bundle(selected)
+    summary = bundle.manifest["selection"]
+    assert summary["every"] == 2
+    assert all(epoch in (1, 2) for epoch in summary["epoch"])  # checks after epochs 2 and 3
+    splits = make_splits(ocean, SPLIT)
+    calib = bundle.manifest["validation"]["ensemble"]["videos"]
+    assert summary["videos"] == selection_videos(len(splits["val"]), 2, calib)
+    assert not set(summary["videos"]) & set(calib)
+    val = SplitArrays.of(splits["val"], Normaliser.fit(splits["A"].frames()))
+    win = selection_windows(val.take(summary["videos"]), TINY.leads, TINY.clock)
+    members = load_forecasters(bundle, ["ensemble"])["ensemble"].members
+    np.testing.assert_allclose(rollout_scores(members, win, FP32), summary["rollout_mse"],
+                               rtol=1e-5)
+
+
+def test_member_groups_select_the_same_members(selected, ocean, tmp_path):
+    grouped = train(ocean, tmp_path, dataclasses.replace(TINY, member_groups=2))
+    a, b = load_bundle(selected), load_bundle(grouped)
+    assert a.manifest["selection"]["epoch"] == b.manifest["selection"]["epoch"]
+    np.testing.assert_allclose(a.manifest["selection"]["rollout_mse"],
+                               b.manifest["selection"]["rollout_mse"], rtol=1e-5)
+    wa, wb = a.component("ensemble")[1], b.component("ensemble")[1]
+    for key in wa:
+        np.testing.assert_allclose(wa[key], wb[key], atol=GROUPING_ATOL, err_msg=key)
+
+
+def test_a_resumed_run_keeps_its_selection(selected, ocean, tmp_path):
+    with pytest.raises(Stopped):
+        train(ocean, tmp_path, max_epochs_this_run=2)
+    resumed = train(ocean, tmp_path, resume=True)
+    a, b = load_bundle(selected), load_bundle(resumed)
+    assert a.manifest["selection"] == b.manifest["selection"]
+    wa, wb = a.component("ensemble")[1], b.component("ensemble")[1]
+    for key in wa:
+        np.testing.assert_array_equal(wa[key], wb[key], err_msg=key)
