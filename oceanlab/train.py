@@ -129,15 +129,18 @@ class TrainConfig:
 
 
 PRESETS = {
-    # 2 shared CPU cores, ~25-35 min: 4 members of 3x8 filters with clock inputs on 24x24 crops;
-    # 20 epochs of next-frame MSE (a fast warm start: it learns the diurnal cycle and short
-    # leads), then 70 epochs on rollouts (8 true frames, then 10 leads of their own
-    # predictions), which is what improves the long leads. Rollout training from scratch
-    # learned nothing in a CPU budget; next-frame alone plateaus after ~8 epochs.
+    # 2 CPU cores, ~30 min with --workers 2: 4 members of 3x8 filters with clock inputs on 24x24
+    # crops, in 2 groups (one per core); 20 epochs of next-frame MSE (a fast warm start: it
+    # learns the diurnal cycle and short leads), then 280 epochs on rollouts (8 true frames,
+    # then 10 leads of their own predictions), which is what improves the long leads; every 5
+    # epochs each member's validation rollouts are scored and it keeps its best weights (long
+    # runs made some members diverge). Rollout training from scratch learned nothing in a CPU
+    # budget; next-frame alone plateaus after ~8 epochs; 3x16 filters learned no more per epoch
+    # than 3x8 at twice the time.
     "cpu": TrainConfig(members=4, filters=(8, 8, 8), objective="rollout", next_frame_epochs=20,
-                       epochs=90, steps_per_epoch=25, batch=4, window=18, warmup=8, crop=24,
+                       epochs=300, steps_per_epoch=25, batch=4, window=18, warmup=8, crop=24,
                        lr=3e-3, residual_epochs=4, residual_steps_per_epoch=20, calib_videos=12,
-                       calib_stride=10),
+                       calib_stride=10, member_groups=2, select_every=5),
     # The paper's schedule (GPU or cluster): 20 members, 300 epochs, residual 150, next-frame MSE;
     # an epoch of 62 steps x 8 windows x 30 frames is about one pass over a member's 75 videos.
     "paper": TrainConfig(members=20, filters=(16, 16, 16), objective="next-frame", clock=False,

@@ -30,8 +30,8 @@ torch.set_num_threads(1)
 SPLIT = SplitConfig(length=40, overlap=20)
 TINY = preset("cpu", members=2, filters=(4, 4, 4), next_frame_epochs=0, epochs=3,
               steps_per_epoch=2, residual_epochs=1, residual_steps_per_epoch=1, batch=2,
-              window=14, warmup=6, crop=12, calib_videos=1, calib_stride=10, select_every=2,
-              select_videos=2)
+              window=14, warmup=6, crop=12, calib_videos=1, calib_stride=10, member_groups=1,
+              select_every=2, select_videos=2)
 FP32 = Precision("cpu", None)
 GROUPING_ATOL = 1e-6  # grouped convolutions of other widths round differently (test_train_groups)
 

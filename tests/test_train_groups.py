@@ -39,11 +39,13 @@ torch.set_num_threads(1)
 SPLIT = SplitConfig(length=40, overlap=20)
 TINY = preset("cpu", members=3, filters=(4, 4, 4), next_frame_epochs=0, epochs=2,
               steps_per_epoch=2, residual_epochs=1, residual_steps_per_epoch=1, batch=2,
-              window=14, warmup=6, crop=12, calib_videos=1, calib_stride=10)
+              window=14, warmup=6, crop=12, calib_videos=1, calib_stride=10,
+              member_groups=1, select_every=0)
 TINY_ARGS = ["--members", "3", "--filters", "4", "--next-frame-epochs", "0", "--epochs", "2",
              "--steps-per-epoch", "2", "--residual-epochs", "1", "--residual-steps-per-epoch",
              "1", "--batch", "2", "--window", "14", "--warmup", "6", "--crop", "12",
-             "--calib-videos", "1", "--calib-stride", "10", "--video-length", "40",
+             "--calib-videos", "1", "--calib-stride", "10", "--select-every", "0",
+             "--video-length", "40",
              "--overlap", "20", "--threads", "1", "--components", "ensemble", "--quiet"]
 # Grouped convolutions of 1, 2 or 3 members round differently in the last bits (measured 0.4 to
 # 1.4e-7 after 2 epochs; a pooled loss or windows drawn by position in the group: > 3e-3), so

@@ -129,23 +129,25 @@ class EnsembleForecaster:
 
     def _rollout(self, video: Video, inits: np.ndarray, leads: int, device: torch.device):
         water = torch.as_tensor(video.mask, dtype=torch.float32, device=device)[None]
-        frames = torch.as_tensor(self.normaliser.transform(video.frames[:inits.max() + 1]),
-                                 device=device)[None]
+        first = 0 if self.context is None else max(0, int(inits[0]) - self.context)
+        used = slice(first, int(inits.max()) + 1)  # the frames the nets read: from the context
+        frames = torch.as_tensor(self.normaliser.transform(video.frames[used]), device=device)
         b = self.n_members
-        clock = self.clock(video.times[:inits.max() + 1])
-        x_resid = stack_inputs(frames[:, :, None], water[:, None], clock)  # (1, T, 1, C, Y, X)
+        clock = self.clock(video.times[used])
+        x_resid = stack_inputs(frames[None, :, None], water[:, None], clock)  # (1, T, 1, C, Y, X)
         x_members = x_resid.expand(-1, -1, b, -1, -1, -1)
         step = frame_step(video.times)
         state_m = state_r = None
-        fed = 0 if self.context is None else max(0, int(inits[0]) - self.context)
+        fed = first  # frames 0..fed-1 of the video have been fed (x_* start at frame ``first``)
         rollouts, resid = [], []
         for start in range(0, inits.size, self.chunk):
             chunk = inits[start:start + self.chunk]
             kept_m, kept_r, first_m, first_r = [], [], [], []
             for init in chunk:
                 if init + 1 > fed:
-                    pred_m, state_m = self.members(x_members[:, fed:init + 1], state_m)
-                    pred_r, state_r = self.residual(x_resid[:, fed:init + 1], state_r)
+                    new = slice(fed - first, init + 1 - first)
+                    pred_m, state_m = self.members(x_members[:, new], state_m)
+                    pred_r, state_r = self.residual(x_resid[:, new], state_r)
                     fed = init + 1
                     last_m, last_r = pred_m[:, -1], pred_r[:, -1]
                 kept_m.append(state_m)
