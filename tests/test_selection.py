@@ -6,40 +6,33 @@ import dataclasses
 import numpy as np
 import pytest
 import torch
-from oceans import drifting_blob_ocean
+from tiny_training import SPLIT, blob_ocean, tiny_config
+from tiny_training import train as train_tiny
 
-from oceanlab.data.videos import Normaliser, SplitConfig, make_splits
+from oceanlab.data.videos import Normaliser, make_splits
 from oceanlab.models import load_forecasters
 from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet
 from oceanlab.registry import load_bundle
 from oceanlab.train import (
     SELECTION_CONTEXT,
     Precision,
-    Run,
     Selection,
     SplitArrays,
     Stopped,
-    preset,
     rollout_scores,
     selection_videos,
     selection_windows,
-    train_ensemble,
 )
 
 torch.set_num_threads(1)
-SPLIT = SplitConfig(length=40, overlap=20)
-TINY = preset("cpu", members=2, filters=(4, 4, 4), next_frame_epochs=0, epochs=3,
-              steps_per_epoch=2, residual_epochs=1, residual_steps_per_epoch=1, batch=2,
-              window=14, warmup=6, crop=12, calib_videos=1, calib_stride=10, member_groups=1,
-              select_every=2, select_videos=2)
+TINY = tiny_config(members=2, epochs=3, select_every=2, select_videos=2)
 FP32 = Precision("cpu", None)
 GROUPING_ATOL = 1e-6  # grouped convolutions of other widths round differently (test_train_groups)
 
 
 @pytest.fixture(scope="module")
 def ocean():
-    return drifting_blob_ocean(1, 320, 16, 0, base=15.0, amplitude=3.0, width=10.0,
-                               speed=(0.05, 0.4))
+    return blob_ocean()
 
 
 @pytest.fixture(scope="module")
@@ -49,8 +42,7 @@ def val(ocean):
 
 
 def train(ocean, folder, config=TINY, **run_options):
-    run = Run(folder / "bundle", progress=False, threads=1, **run_options)
-    return train_ensemble(ocean, config, run, {"source": "blobs"}, SPLIT, components=())
+    return train_tiny(ocean, folder, config, **run_options)
 
 
 @pytest.fixture(scope="module")

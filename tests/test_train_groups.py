@@ -6,12 +6,13 @@ import dataclasses
 import numpy as np
 import pytest
 import torch
-from oceans import drifting_blob_ocean
+from tiny_training import SPLIT, blob_ocean, tiny_config
+from tiny_training import train as train_tiny
 
 from oceanlab import train as training
 from oceanlab.cli import main
 from oceanlab.cli import train as train_cli
-from oceanlab.data.videos import Normaliser, SplitConfig, make_splits
+from oceanlab.data.videos import Normaliser, make_splits
 from oceanlab.member_groups import group_bounds, join_members
 from oceanlab.models import load_forecasters
 from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, masked_mse, split_members
@@ -26,7 +27,6 @@ from oceanlab.train import (
     initial_members,
     initial_residual,
     member_mse,
-    preset,
     resamples,
     sample_windows,
     slice_rmse,
@@ -36,11 +36,7 @@ from oceanlab.train import (
 )
 
 torch.set_num_threads(1)
-SPLIT = SplitConfig(length=40, overlap=20)
-TINY = preset("cpu", members=3, filters=(4, 4, 4), next_frame_epochs=0, epochs=2,
-              steps_per_epoch=2, residual_epochs=1, residual_steps_per_epoch=1, batch=2,
-              window=14, warmup=6, crop=12, calib_videos=1, calib_stride=10,
-              member_groups=1, select_every=0)
+TINY = tiny_config(members=3, epochs=2)
 TINY_ARGS = ["--members", "3", "--filters", "4", "--next-frame-epochs", "0", "--epochs", "2",
              "--steps-per-epoch", "2", "--residual-epochs", "1", "--residual-steps-per-epoch",
              "1", "--batch", "2", "--window", "14", "--warmup", "6", "--crop", "12",
@@ -55,8 +51,7 @@ GROUPING_ATOL = 1e-6
 
 @pytest.fixture(scope="module")
 def ocean():
-    return drifting_blob_ocean(1, 320, 16, 0, base=15.0, amplitude=3.0, width=10.0,
-                               speed=(0.05, 0.4))
+    return blob_ocean()
 
 
 @pytest.fixture(scope="module")
@@ -67,8 +62,7 @@ def set_a(ocean):
 
 
 def train(ocean, folder, config=TINY, **run_options):
-    run = Run(folder / "bundle", progress=False, threads=1, **run_options)
-    return train_ensemble(ocean, config, run, {"source": "blobs"}, SPLIT, components=())
+    return train_tiny(ocean, folder, config, **run_options)
 
 
 @pytest.fixture(scope="module")
