@@ -176,10 +176,6 @@ class SplitArrays:
         return cls(normaliser.transform(videos.frames()), videos.masks().astype(np.float32),
                    clock)
 
-    def take(self, videos: list[int]) -> SplitArrays:
-        """The rows of some videos."""
-        return SplitArrays(self.frames[videos], self.water[videos], self.clock[videos])
-
 
 @dataclass
 class Windows:
@@ -297,7 +293,8 @@ SELECTION_STARTS = 2  # selection windows per video
 
 def selection_videos(n_videos: int, n: int, calibration: list[int]) -> list[int]:
     """``n`` videos spread over those of ``n_videos`` not in ``calibration``."""
-    free = [i for i in range(n_videos) if i not in set(calibration)] or list(range(n_videos))
+    used = set(calibration)
+    free = [i for i in range(n_videos) if i not in used] or list(range(n_videos))
     return [free[i] for i in spread_indices(len(free), n)]
 
 
@@ -796,7 +793,7 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
     val = splits["val"]
     calib_videos = spread_indices(len(val), config.calib_videos)
     select_videos = selection_videos(len(val), config.select_videos, calib_videos)
-    select_data = (SplitArrays.of(val, normaliser).take(select_videos) if config.select_every
+    select_data = (SplitArrays.of(val.take(select_videos), normaliser) if config.select_every
                    else None)
     selection = (None if run.groups_as_units(config) else
                  member_selection(config, members, select_data, device))
@@ -888,11 +885,10 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
     started = time.perf_counter()
     raw = EnsembleForecaster(members, residual, normaliser, None, name="ensemble-raw")
     inits = evaluation_inits(val.length, config.leads, config.calib_stride)
-    video_ids = calib_videos
-    errs = forecast_errors(raw, val, video_ids, inits, config.leads)
+    errs = forecast_errors(raw, val, calib_videos, inits, config.leads)
     err, std, pers = (np.concatenate(errs[k], 1) for k in ("err", "std", "persistence"))
     factors = calibrate(err, std)
-    validation = {"videos": video_ids, "inits": inits.tolist(),
+    validation = {"videos": calib_videos, "inits": inits.tolist(),
                   "calibration_factors": factors.tolist(), **skill(err, std, pers, factors)}
     calibrated = EnsembleForecaster(members, residual, normaliser, factors, name="ensemble")
     check = check_slice(calibrated, val, config.leads)

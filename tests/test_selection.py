@@ -66,7 +66,8 @@ def test_selection_windows_are_whole_frames_of_context_and_leads(val):
     np.testing.assert_array_equal(win.frames[1, :, 0].numpy(),
                                   val.frames[0, -(SELECTION_CONTEXT + 4):])
     with pytest.raises(ValueError, match="frames"):
-        selection_windows(val.take([0]), leads=100, clock=True)
+        selection_windows(SplitArrays(val.frames[:1], val.water[:1], val.clock[:1]), leads=100,
+                          clock=True)
 
 
 def test_selection_keeps_each_members_best_check(val):
@@ -116,8 +117,9 @@ def test_the_bundle_holds_the_selected_members(selected, ocean):
     calib = bundle.manifest["validation"]["ensemble"]["videos"]
     assert summary["videos"] == selection_videos(len(splits["val"]), 2, calib)
     assert not set(summary["videos"]) & set(calib)
-    val = SplitArrays.of(splits["val"], Normaliser.fit(splits["A"].frames()))
-    win = selection_windows(val.take(summary["videos"]), TINY.leads, TINY.clock)
+    val = SplitArrays.of(splits["val"].take(summary["videos"]),
+                         Normaliser.fit(splits["A"].frames()))
+    win = selection_windows(val, TINY.leads, TINY.clock)
     members = load_forecasters(bundle, ["ensemble"])["ensemble"].members
     np.testing.assert_allclose(rollout_scores(members, win, FP32), summary["rollout_mse"],
                                rtol=1e-5)

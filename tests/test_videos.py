@@ -44,6 +44,14 @@ def test_video_frames_match_the_series(default_shape_ocean):
     assert video.times[0] == default_shape_ocean["time"].values[video.start]
 
 
+def test_take_keeps_the_chosen_videos_in_order(default_shape_ocean):
+    videos = make_splits(default_shape_ocean)["val"]
+    taken = videos.take([5, 1])
+    assert len(taken) == 2 and taken[0].start == videos[5].start
+    np.testing.assert_array_equal(taken.frames(), videos.frames()[[5, 1]])
+    np.testing.assert_array_equal(taken.masks(), videos.masks()[[5, 1]])
+
+
 def test_rotated_pattern_gives_the_test_split_every_season(default_shape_ocean):
     test = make_splits(default_shape_ocean)["test"]
     months = {int(str(default_shape_ocean["time"].values[s])[5:7]) for s in test.start}

@@ -11,7 +11,7 @@ block edge, so no frame is in two splits.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import xarray as xr
@@ -79,6 +79,10 @@ class VideoSet:
 
     def __iter__(self):
         return (self[i] for i in range(len(self)))
+
+    def take(self, videos: list[int]) -> VideoSet:
+        """The split's videos ``videos`` (indices into it), as a VideoSet."""
+        return replace(self, region_index=self.region_index[videos], start=self.start[videos])
 
     def frames(self) -> np.ndarray:
         """All videos stacked: (video, time, y, x) float32 degC, NaN on land."""
