@@ -2,7 +2,8 @@
 
 - training step (forward + backward) of the vectorised B-member net vs a Python loop over B
   separate 1-member nets holding the same weights, on the same inputs;
-  at a fixed small shape and at the shape of one step of the bundle's training preset;
+  at a fixed small shape and at the shape of one step of the bundle's training preset; and the
+  gate convolutions of that small step alone, grouped vs separate, which bound the speedup;
 - a 10-lead forecast from one init, and from every init of one test video, with the bundle, in
   float32 and with bf16 convolutions (``precision="bf16"``), and how far the two differ;
 - skill on the test split vs persistence: RMSE per lead, PICP of the calibrated and raw bands.
@@ -70,6 +71,41 @@ def train_step_speed(filters, members: int, repeats: int, batch: int = 2, window
             "speedup": round(t_loop / t_vec, 2), "max_abs_output_difference": same}
 
 
+def conv_bound(filters, members: int, repeats: int, batch: int = 2, window: int = 10,
+               size: int = 32) -> dict:
+    """The gate convolutions alone (forward + backward, every layer and step of one
+    ``train_step_speed`` step): one grouped convolution vs a loop over ``members`` separate ones.
+
+    The vectorised step runs its grouped convolutions and more, so ``loop_step_s / grouped_s``
+    (a measured loop step over this time) bounds the speedup any vectorised cell built on these
+    convolutions can reach.
+    """
+    torch.manual_seed(0)
+    chans = (ConvLSTMConfig(filters=tuple(filters)).in_channels, *filters)
+    shapes = [(chans[k] + filters[k], 4 * filters[k]) for k in range(len(filters))]
+    grouped = [torch.nn.Conv2d(members * c_in, members * c_out, 3, padding=1, groups=members)
+               for c_in, c_out in shapes]
+    single = [torch.nn.Conv2d(c_in, c_out, 3, padding=1) for c_in, c_out in shapes]
+    inputs = [torch.rand(batch, members * c_in, size, size).contiguous(
+        memory_format=torch.channels_last).requires_grad_() for c_in, _ in shapes]
+
+    def run_grouped():
+        for _ in range(window):
+            for conv, x in zip(grouped, inputs, strict=True):
+                conv(x).square().mean().backward()
+
+    def run_loop():
+        for _ in range(window):
+            for conv, x in zip(single, inputs, strict=True):
+                for chunk in x.chunk(members, 1):
+                    conv(chunk).square().mean().backward()
+
+    run_grouped(), run_loop()  # warm up
+    t_grouped, t_loop = best_time(run_grouped, repeats), best_time(run_loop, repeats)
+    return {"grouped_s": round(t_grouped, 4), "loop_s": round(t_loop, 4),
+            "speedup": round(t_loop / t_grouped, 2)}
+
+
 def forecast_speed(model, video, all_inits, leads: int, repeats: int) -> dict:
     """Seconds for one init (the last) and for every init of ``video`` (no rollout reuse)."""
     def forecast(inits):
@@ -118,9 +154,12 @@ def main() -> None:
     config = manifest["config"]
     result = {"bundle": args.bundle, "threads": args.threads,
               "train_step": train_step_speed(config["filters"], args.members, args.repeats),
+              "gate_convolutions": conv_bound(config["filters"], args.members, args.repeats),
               "train_step_preset_shape": train_step_speed(
                   config["filters"], args.members, args.repeats, config["batch"],
                   config["window"], config["crop"] or 50)}
+    result["gate_convolutions"]["speedup_bound"] = round(
+        result["train_step"]["loop_s"] / result["gate_convolutions"]["grouped_s"], 2)
 
     from oceanlab.data.synthetic import load_synthetic
     if manifest["data"]["source"] != "synthetic":

@@ -25,15 +25,19 @@ def group_bounds(members: int, groups: int) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
 
 
-def join_members(nets: list[ConvLSTMNet]) -> ConvLSTMNet:
+def join_members(nets: list[ConvLSTMNet], delta: bool | None = None) -> ConvLSTMNet:
     """One net with the members of ``nets`` in order (same architecture apart from
-    ``members``); its weights are copies, on the CPU, in the first net's dtype. The global torch
-    random state is left as it was."""
+    ``members``, and from ``delta`` when it is given: the joined net's ``delta``); its weights
+    are copies, on the CPU, in the first net's dtype. The global torch random state is left as
+    it was."""
     if not nets:
         raise ValueError("join_members needs at least one net")
     first = nets[0].config
+    if delta is not None:
+        first = dataclasses.replace(first, delta=delta)
     for net in nets[1:]:
-        if dataclasses.replace(net.config, members=first.members) != first:
+        other = net.config if delta is None else dataclasses.replace(net.config, delta=delta)
+        if dataclasses.replace(other, members=first.members) != first:
             raise ValueError(f"cannot join nets of different architectures: {first} and "
                              f"{net.config}")
     config = dataclasses.replace(first, members=sum(net.config.members for net in nets))

@@ -92,6 +92,9 @@ class TrainConfig:
     member_groups: int = 1  # contiguous groups of members, each trained as one unit of work
     select_every: int = 0  # keep each member's best check on validation rollouts (0: the last)
     select_videos: int = 8  # validation videos of those checks (none of the calibration ones)
+    select_starts: int = 2  # evenly spaced rollout windows per selection video
+    sst_gain: float = 1.0  # the nets see (sst - sst_offset) * sst_gain (normalised units)
+    sst_offset: float = 0.0
 
     def __post_init__(self):
         if self.objective not in OBJECTIVES:
@@ -102,17 +105,20 @@ class TrainConfig:
         if self.members < 2:
             raise ValueError("the bootstrap ensemble needs at least 2 members")
         group_bounds(self.members, self.member_groups)  # raises for a bad number of groups
-        if self.select_every < 0 or self.select_videos < 1:
-            raise ValueError(f"select_every must be >= 0 and select_videos >= 1, got "
-                             f"{self.select_every}, {self.select_videos}")
+        if self.select_every < 0 or self.select_videos < 1 or self.select_starts < 1:
+            raise ValueError(f"select_every must be >= 0, select_videos and select_starts >= 1, "
+                             f"got {self.select_every}, {self.select_videos}, "
+                             f"{self.select_starts}")
 
     def member_net(self) -> ConvLSTMConfig:
         return ConvLSTMConfig(clock=self.clock, filters=tuple(self.filters), kernel=self.kernel,
-                              head_time=self.head_time, delta=self.delta, members=self.members)
+                              head_time=self.head_time, delta=self.delta, members=self.members,
+                              sst_gain=self.sst_gain, sst_offset=self.sst_offset)
 
     def residual_net(self) -> ConvLSTMConfig:
         return ConvLSTMConfig(clock=self.clock, filters=tuple(self.filters), kernel=self.kernel,
-                              head_time=self.head_time, delta=False, members=1)
+                              head_time=self.head_time, delta=False, members=1,
+                              sst_gain=self.sst_gain, sst_offset=self.sst_offset)
 
     def groups(self) -> list[tuple[int, int]]:
         """Member ranges ``[b0, b1)`` of the member groups."""
@@ -129,18 +135,21 @@ class TrainConfig:
 
 
 PRESETS = {
-    # 2 CPU cores, ~30 min with --workers 2: 4 members of 3x8 filters with clock inputs on 24x24
-    # crops, in 2 groups (one per core); 20 epochs of next-frame MSE (a fast warm start: it
-    # learns the diurnal cycle and short leads), then 280 epochs on rollouts (8 true frames,
-    # then 10 leads of their own predictions), which is what improves the long leads; every 5
-    # epochs each member's validation rollouts are scored and it keeps its best weights (long
-    # runs made some members diverge). Rollout training from scratch learned nothing in a CPU
-    # budget; next-frame alone plateaus after ~8 epochs; 3x16 filters learned no more per epoch
-    # than 3x8 at twice the time.
+    # 2 CPU cores, ~40 min with --workers 2: 4 members of 3x8 filters with clock inputs on 24x24
+    # crops, in 2 groups (one per core); the SST channel enters as (sst - 0.5) * 10 (with the
+    # plain [0, 1] SST, 80 epochs were 1.24x persistence at lead 10 on validation; with gains 5,
+    # 10, 30: 0.87x, 0.86x, 0.88x); 20 epochs of next-frame MSE (a fast warm start: it learns the
+    # diurnal cycle and short leads), then 340 epochs on rollouts (8 true frames, then 10 leads
+    # of their own predictions), which is what improves the long leads; every 10 epochs each
+    # member's validation rollouts (8 videos x 4 windows) are scored and it keeps its best
+    # weights (long runs made some members diverge). Rollout training from scratch learned
+    # nothing in a CPU budget; next-frame alone plateaus after ~8 epochs; 3x16 filters learned no
+    # more per epoch than 3x8 at twice the time.
     "cpu": TrainConfig(members=4, filters=(8, 8, 8), objective="rollout", next_frame_epochs=20,
-                       epochs=300, steps_per_epoch=25, batch=4, window=18, warmup=8, crop=24,
+                       epochs=360, steps_per_epoch=25, batch=4, window=18, warmup=8, crop=24,
                        lr=3e-3, residual_epochs=4, residual_steps_per_epoch=20, calib_videos=12,
-                       calib_stride=10, member_groups=2, select_every=5),
+                       calib_stride=10, member_groups=2, select_every=10, select_starts=4,
+                       sst_gain=10.0, sst_offset=0.5),
     # The paper's schedule (GPU or cluster): 20 members, 300 epochs, residual 150, next-frame MSE;
     # an epoch of 62 steps x 8 windows x 30 frames is about one pass over a member's 75 videos.
     "paper": TrainConfig(members=20, filters=(16, 16, 16), objective="next-frame", clock=False,
@@ -288,7 +297,6 @@ def residual_loss(residual: ConvLSTMNet, members: ConvLSTMNet, win: Windows,
 # --- member selection ----------------------------------------------------------------------
 
 SELECTION_CONTEXT = 16  # true frames before a selection rollout (the forecaster's context)
-SELECTION_STARTS = 2  # selection windows per video
 
 
 def selection_videos(n_videos: int, n: int, calibration: list[int]) -> list[int]:
@@ -298,16 +306,16 @@ def selection_videos(n_videos: int, n: int, calibration: list[int]) -> list[int]
     return [free[i] for i in spread_indices(len(free), n)]
 
 
-def selection_windows(data: SplitArrays, leads: int, clock: bool) -> Windows:
-    """Fixed one-member windows of whole frames, ``SELECTION_CONTEXT + leads`` long,
-    ``SELECTION_STARTS`` evenly spaced starts per video of ``data``."""
+def selection_windows(data: SplitArrays, leads: int, clock: bool, starts: int = 2) -> Windows:
+    """Fixed one-member windows of whole frames, ``SELECTION_CONTEXT + leads`` long, ``starts``
+    evenly spaced starts per video of ``data``."""
     length = SELECTION_CONTEXT + leads
     if data.frames.shape[1] < length:
         raise ValueError(f"member selection needs videos of at least {length} frames "
                          f"({SELECTION_CONTEXT} of context + {leads} leads), got "
                          f"{data.frames.shape[1]}")
-    starts = np.linspace(0, data.frames.shape[1] - length, SELECTION_STARTS).round().astype(int)
-    rows = [(v, t) for v in range(len(data.frames)) for t in starts]
+    firsts = np.linspace(0, data.frames.shape[1] - length, starts).round().astype(int)
+    rows = [(v, t) for v in range(len(data.frames)) for t in firsts]
     frames = np.stack([data.frames[v, t:t + length] for v, t in rows])[:, :, None]
     water = np.stack([data.water[v] for v, _ in rows])[:, None]
     clocks = np.stack([data.clock[v, t:t + length] for v, t in rows])[:, :, None]
@@ -675,7 +683,8 @@ def member_selection(config: TrainConfig, net: ConvLSTMNet, select_data: SplitAr
         return None
     if select_data is None:
         raise ValueError("select_every needs validation videos (select_data)")
-    windows = selection_windows(select_data, config.leads, config.clock).to(device)
+    windows = selection_windows(select_data, config.leads, config.clock,
+                                config.select_starts).to(device)
     return Selection.start(net, windows, config.select_every)
 
 

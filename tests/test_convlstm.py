@@ -102,3 +102,23 @@ def test_delta_net_starts_near_persistence():
     x = inputs()
     out, _ = net(x)
     assert (out - x[:, :, :, 0]).abs().mean() < 0.1
+
+
+def test_sst_gain_is_a_reparametrisation_of_the_first_layer_and_head():
+    """A net that sees (sst - o) * g equals a plain net whose first layer weighs SST by g and
+    the water mask by (its weight - g * o * SST weight), and whose head is divided by g."""
+    gain, offset = 10.0, 0.5
+    scaled = tiny_net(delta=True, sst_gain=gain, sst_offset=offset)
+    plain = tiny_net(delta=True)
+    state = {k: v.clone() for k, v in scaled.state_dict().items()}
+    w = state["cells.0.gates.weight"]  # (4F, Cin + F, k, k): input channel 0 SST, 1 water
+    w[:, 1] -= gain * offset * w[:, 0]
+    w[:, 0] *= gain
+    state["head.weight"] /= gain
+    state["head.bias"] /= gain
+    plain.load_state_dict(state)
+    x = inputs()
+    out_scaled, _ = scaled(x)
+    out_plain, _ = plain(x)
+    assert torch.allclose(out_scaled, out_plain, atol=1e-5)
+    assert not torch.allclose(out_scaled, tiny_net(delta=True)(x)[0], atol=1e-3)

@@ -6,7 +6,7 @@ import torch
 
 from oceanlab.data.videos import Normaliser
 from oceanlab.forecast import Forecaster, Video
-from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet
+from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, stack_inputs
 from oceanlab.models.ensemble import (
     VAR_FLOOR,
     EnsembleForecaster,
@@ -183,3 +183,33 @@ def test_bf16_precision_stays_close_to_float32_and_bad_precision_is_refused():
     with pytest.raises(ValueError, match="precision"):
         EnsembleForecaster(exact.members, exact.residual, exact.normaliser, None,
                            precision="fp8")
+
+
+def test_joint_step_equals_the_members_and_residual_net_run_apart():
+    """The forecaster runs members and residual net as one grouped net; a plain rollout with
+    the two nets (members fed their own predictions, the residual net their mean) agrees."""
+    video = blob_video()
+    f = forecaster(clock=True)
+    init = 25
+    mean, member_preds, resid_var = f.rollout_normalised(video, np.array([init]), LEADS)
+    water = torch.as_tensor(video.mask, dtype=torch.float32)[None]
+    frames = torch.as_tensor(f.normaliser.transform(video.frames[:init + 1]))[None, :, None]
+    clock = f.clock(video.times[:init + LEADS])
+    x = stack_inputs(frames, water[:, None], clock[:, :init + 1])
+    with torch.no_grad():
+        pred_m, state_m = f.members(x.expand(-1, -1, 3, -1, -1, -1))
+        pred_r, state_r = f.residual(x)
+        preds, log_vars = [pred_m[:, -1]], [pred_r[:, -1, 0]]
+        for k in range(1, LEADS):
+            clock_k = clock[:, init + k:init + k + 1]
+            out_m, state_m = f.members(stack_inputs(preds[-1][:, None], water.expand(1, 3, -1, -1),
+                                                    clock_k.expand(-1, -1, 3, -1)), state_m)
+            out_r, state_r = f.residual(stack_inputs(preds[-1].mean(1, keepdim=True)[:, None],
+                                                     water[:, None], clock_k), state_r)
+            preds.append(out_m[:, 0])
+            log_vars.append(out_r[:, 0, 0])
+    expected = torch.stack(preds, 1).transpose(1, 2).numpy()  # (1, member, lead, y, x)
+    np.testing.assert_allclose(member_preds, expected, atol=1e-5)
+    np.testing.assert_allclose(resid_var, np.exp(torch.stack(log_vars, 1).numpy()) + VAR_FLOOR,
+                               rtol=1e-4)
+    np.testing.assert_allclose(mean, expected.mean(1), atol=1e-5)

@@ -65,6 +65,10 @@ def test_selection_windows_are_whole_frames_of_context_and_leads(val):
     assert win.clock.shape == (2 * n_videos, SELECTION_CONTEXT + 4, 1, 4)
     np.testing.assert_array_equal(win.frames[1, :, 0].numpy(),
                                   val.frames[0, -(SELECTION_CONTEXT + 4):])
+    three = selection_windows(val, leads=4, clock=True, starts=3)
+    assert three.frames.shape[0] == 3 * n_videos
+    np.testing.assert_array_equal(three.frames[0].numpy(), win.frames[0].numpy())
+    np.testing.assert_array_equal(three.frames[2].numpy(), win.frames[1].numpy())
     with pytest.raises(ValueError, match="frames"):
         selection_windows(SplitArrays(val.frames[:1], val.water[:1], val.clock[:1]), leads=100,
                           clock=True)
@@ -119,7 +123,7 @@ def test_the_bundle_holds_the_selected_members(selected, ocean):
     assert not set(summary["videos"]) & set(calib)
     val = SplitArrays.of(splits["val"].take(summary["videos"]),
                          Normaliser.fit(splits["A"].frames()))
-    win = selection_windows(val, TINY.leads, TINY.clock)
+    win = selection_windows(val, TINY.leads, TINY.clock, TINY.select_starts)
     members = load_forecasters(bundle, ["ensemble"])["ensemble"].members
     np.testing.assert_allclose(rollout_scores(members, win, FP32), summary["rollout_mse"],
                                rtol=1e-5)

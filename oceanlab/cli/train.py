@@ -60,6 +60,11 @@ def register(subparsers) -> None:
     p.add_argument("--select-every", type=int,
                    help="score each member's validation rollouts every N epochs and keep its "
                         "best weights (0: keep the last)")
+    p.add_argument("--select-starts", type=int,
+                   help="rollout windows per selection video (the preset's selection windows)")
+    p.add_argument("--sst-gain", type=float,
+                   help="the nets see (SST - sst_offset) * GAIN, with SST normalised to [0, 1] "
+                        "and the preset's sst_offset")
     p.add_argument("--calib-videos", type=int, help="validation videos for calibration")
     p.add_argument("--calib-stride", type=int, help="every n-th valid init for calibration")
     p.add_argument("--video-length", type=int, default=SplitConfig.length,
@@ -123,7 +128,8 @@ def run(args) -> int:
                     residual_steps_per_epoch=args.residual_steps_per_epoch, batch=args.batch,
                     window=args.window, warmup=args.warmup, crop=args.crop,
                     calib_videos=args.calib_videos, calib_stride=args.calib_stride,
-                    select_every=args.select_every)
+                    select_every=args.select_every, select_starts=args.select_starts,
+                    sst_gain=args.sst_gain)
     split = SplitConfig(length=args.video_length, overlap=args.overlap)
     run_ = Run(out=args.out, checkpoint_dir=args.checkpoint, resume=args.resume,
                device=args.device, threads=args.threads,

@@ -27,7 +27,10 @@ CLOCK_CHANNELS = 4
 class ConvLSTMConfig:
     """Architecture. ``delta``: the head predicts the change from the input's first channel;
     ``clock``: 4 more input channels, sin/cos of the input frame's hour of day and day of year
-    (constant over space), so the net knows the phase of the diurnal and seasonal cycles."""
+    (constant over space), so the net knows the phase of the diurnal and seasonal cycles.
+    ``sst_gain``, ``sst_offset``: the SST channel enters the cells as ``(sst - offset) * gain``
+    over water and a delta head's output is divided by ``gain`` (normalised SST varies by a few
+    hundredths between frames; a gain brings that to order 0.1-1)."""
 
     clock: bool = False
     filters: tuple[int, ...] = (16, 16, 16)
@@ -35,6 +38,8 @@ class ConvLSTMConfig:
     head_time: int = 2  # the head sees the last ``head_time`` top-layer hidden states
     delta: bool = True
     members: int = 1
+    sst_gain: float = 1.0
+    sst_offset: float = 0.0
 
     @property
     def in_channels(self) -> int:
@@ -148,6 +153,14 @@ class ConvLSTMNet(nn.Module):
                        padding=self.config.kernel // 2, groups=b)
         return out.reshape(n, t, b, ny, nx)
 
+    def scale_sst(self, x: torch.Tensor) -> torch.Tensor:
+        """x (N, T, B, Cin, Y, X) with channel 0 as ``(sst - offset) * gain`` over water."""
+        gain, offset = self.config.sst_gain, self.config.sst_offset
+        if gain == 1.0 and offset == 0.0:
+            return x
+        sst = (x[:, :, :, :1] - offset * x[:, :, :, 1:2]) * gain
+        return torch.cat([sst, x[:, :, :, 1:]], dim=3)
+
     def init_state(self, n: int, ny: int, nx: int, device=None) -> State:
         b, fs = self.config.members, self.config.filters
         zeros = [torch.zeros(n, ny, nx, b, f, device=device) for f in fs]
@@ -160,7 +173,7 @@ class ConvLSTMNet(nn.Module):
         if state is None:
             state = self.init_state(n, ny, nx, x.device)
         h, c = list(state.h), list(state.c)
-        x_last = x.permute(0, 1, 4, 5, 2, 3).contiguous()  # (N, T, Y, X, B, Cin)
+        x_last = self.scale_sst(x).permute(0, 1, 4, 5, 2, 3).contiguous()  # (N, T, Y, X, B, Cin)
         tops = []
         for step in range(t):
             inp = x_last[:, step]
@@ -171,7 +184,7 @@ class ConvLSTMNet(nn.Module):
         seq = torch.cat([state.past, torch.stack(tops, dim=1)], dim=1)  # (N, T+kt-1, Y, X, B, F)
         out = self.apply_head(seq)  # (N, T, B, Y, X)
         if self.config.delta:
-            out = out + x[:, :, :, 0]
+            out = out / self.config.sst_gain + x[:, :, :, 0]
         past = seq[:, seq.shape[1] - (self.config.head_time - 1):]
         return out, State(h, c, past)
 

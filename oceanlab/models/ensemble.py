@@ -35,6 +35,7 @@ import torch
 
 from oceanlab.data.videos import Normaliser
 from oceanlab.forecast import DEFAULT_LEADS, Forecast, Video
+from oceanlab.member_groups import join_members
 from oceanlab.models import register
 from oceanlab.models.convlstm import (
     ConvLSTMConfig,
@@ -125,46 +126,68 @@ class EnsembleForecaster:
         device = next(self.members.parameters()).device
         with torch.no_grad(), torch.autocast(device.type, dtype=torch.bfloat16,
                                              enabled=self.precision == "bf16"):
-            return self._rollout(video, inits, leads, device)
+            return self._rollout(JointNet(self.members, self.residual), video, inits, leads,
+                                 device)
 
-    def _rollout(self, video: Video, inits: np.ndarray, leads: int, device: torch.device):
+    def _rollout(self, joint: JointNet, video: Video, inits: np.ndarray, leads: int,
+                 device: torch.device):
         water = torch.as_tensor(video.mask, dtype=torch.float32, device=device)[None]
         first = 0 if self.context is None else max(0, int(inits[0]) - self.context)
         used = slice(first, int(inits.max()) + 1)  # the frames the nets read: from the context
         frames = torch.as_tensor(self.normaliser.transform(video.frames[used]), device=device)
-        b = self.n_members
         clock = self.clock(video.times[used])
-        x_resid = stack_inputs(frames[None, :, None], water[:, None], clock)  # (1, T, 1, C, Y, X)
-        x_members = x_resid.expand(-1, -1, b, -1, -1, -1)
+        x = stack_inputs(frames[None, :, None], water[:, None], clock)  # (1, T, 1, C, Y, X)
+        x = x.expand(-1, -1, self.n_members + 1, -1, -1, -1)  # the members and the residual net
         step = frame_step(video.times)
-        state_m = state_r = None
-        fed = first  # frames 0..fed-1 of the video have been fed (x_* start at frame ``first``)
+        state = None
+        fed = first  # frames 0..fed-1 of the video have been fed (x starts at frame ``first``)
         rollouts, resid = [], []
         for start in range(0, inits.size, self.chunk):
             chunk = inits[start:start + self.chunk]
-            kept_m, kept_r, first_m, first_r = [], [], [], []
+            kept, first_m, first_r = [], [], []
             for init in chunk:
                 if init + 1 > fed:
-                    new = slice(fed - first, init + 1 - first)
-                    pred_m, state_m = self.members(x_members[:, new], state_m)
-                    pred_r, state_r = self.residual(x_resid[:, new], state_r)
+                    pred_m, pred_r, state = joint(x[:, fed - first:init + 1 - first], state)
                     fed = init + 1
                     last_m, last_r = pred_m[:, -1], pred_r[:, -1]
-                kept_m.append(state_m)
-                kept_r.append(state_r)
+                kept.append(state)
                 first_m.append(last_m)
                 first_r.append(last_r)
             future = video.times[chunk][:, None] + step * np.arange(1, leads)
             clock = self.clock(future.reshape(-1))
             clock = None if clock is None else clock.reshape(chunk.size, leads - 1, 1, -1)
-            member_preds, log_var = roll_out(self.members, self.residual, State.stack(kept_m),
-                                             State.stack(kept_r), torch.cat(first_m),
+            member_preds, log_var = roll_out(joint, State.stack(kept), torch.cat(first_m),
                                              torch.cat(first_r), water, leads, clock)
             rollouts.append(member_preds.float().cpu().numpy())
             resid.append(residual_variance(log_var).cpu().numpy())
         member_preds = np.concatenate(rollouts)  # (init, lead, member, y, x)
         member_preds = np.ascontiguousarray(member_preds.transpose(0, 2, 1, 3, 4))
         return member_preds.mean(1), member_preds, np.concatenate(resid)
+
+
+class JointNet:
+    """The B members and the residual net as one (B + 1)-member grouped net (member B is the
+    residual net), so every recurrent step of a forecast is one call. It holds copies of the
+    weights (made per rollout, about a millisecond); same outputs as calling the two nets, to
+    float rounding."""
+
+    def __init__(self, members: ConvLSTMNet, residual: ConvLSTMNet):
+        self.b, self.config = members.config.members, members.config
+        device = next(members.parameters()).device
+        try:
+            self.net = join_members([members, residual], delta=False).to(device).eval()
+        except ValueError as err:
+            raise ValueError(f"the members and the residual net need the same architecture: "
+                             f"{err}") from None
+
+    def __call__(self, x: torch.Tensor, state: State | None):
+        """x (N, T, B + 1, C, Y, X) -> member predictions (N, T, B, Y, X), the residual net's
+        ln s^2 (N, T, Y, X) and the state."""
+        out, state = self.net(x, state)
+        preds = out[:, :, :self.b]
+        if self.config.delta:
+            preds = preds / self.config.sst_gain + x[:, :, :self.b, 0]
+        return preds, out[:, :, self.b], state
 
 
 class LastRollout:
@@ -202,27 +225,23 @@ def frame_step(times: np.ndarray) -> np.timedelta64:
         "timedelta64[s]")
 
 
-def roll_out(members: ConvLSTMNet, residual: ConvLSTMNet, state_m: State, state_r: State,
-             first_m: torch.Tensor, first_r: torch.Tensor, water: torch.Tensor, leads: int,
-             clock: torch.Tensor | None = None):
-    """Autoregressive rollout from states whose lead-1 outputs are ``first_m`` (N, B, Y, X) and
-    ``first_r`` (N, 1, Y, X); ``clock`` (N, leads - 1, 1, 4) of the fed frames or None.
-    Returns member predictions (N, lead, B, Y, X) and the residual net's ln s^2
-    (N, lead, Y, X). Each member is fed its own predictions, the residual net the members'
-    mean."""
+def roll_out(joint: JointNet, state: State, first_m: torch.Tensor, first_r: torch.Tensor,
+             water: torch.Tensor, leads: int, clock: torch.Tensor | None = None):
+    """Autoregressive rollout from a state whose lead-1 outputs are ``first_m`` (N, B, Y, X)
+    (members) and ``first_r`` (N, Y, X) (residual net); ``clock`` (N, leads - 1, 1, 4) of the
+    fed frames or None. Returns member predictions (N, lead, B, Y, X) and the residual net's
+    ln s^2 (N, lead, Y, X). Each member is fed its own predictions, the residual net the
+    members' mean."""
     n, b = first_m.shape[:2]
-    water_m = water.expand(n, b, -1, -1)
-    preds, log_vars = [first_m], [first_r[:, 0]]
-    for _ in range(leads - 1):
+    water = water.expand(n, b + 1, -1, -1)
+    preds, log_vars = [first_m], [first_r]
+    for k in range(leads - 1):
         last = preds[-1]
-        k = len(preds) - 1
-        clock_k = None if clock is None else clock[:, k:k + 1]
-        out_m, state_m = members(stack_inputs(last[:, None], water_m, None if clock_k is None
-                                              else clock_k.expand(-1, -1, b, -1)), state_m)
-        out_r, state_r = residual(stack_inputs(last.mean(1, keepdim=True)[:, None],
-                                               water_m[:, :1], clock_k), state_r)
+        fed = torch.cat([last, last.mean(1, keepdim=True)], 1)[:, None]  # (N, 1, B + 1, Y, X)
+        clock_k = None if clock is None else clock[:, k:k + 1].expand(-1, -1, b + 1, -1)
+        out_m, out_r, state = joint(stack_inputs(fed, water, clock_k), state)
         preds.append(out_m[:, 0])
-        log_vars.append(out_r[:, 0, 0])
+        log_vars.append(out_r[:, 0])
     return torch.stack(preds, 1), torch.stack(log_vars, 1)
 
 
