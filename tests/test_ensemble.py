@@ -131,6 +131,9 @@ def test_component_round_trip_and_bad_components():
         from_component({**config, "members_net": {"filters": [4], "colour": 1}}, arrays)
     with pytest.raises(BundleError, match="lacks"):
         from_component({k: v for k, v in config.items() if k != "calibration"}, arrays)
+    unlike = {**config, "residual_net": {**config["residual_net"], "sst_gain": 3.0}}
+    with pytest.raises(BundleError, match="same architecture"):
+        from_component(unlike, arrays)
 
 
 def test_clock_channels_change_the_forecast():

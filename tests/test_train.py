@@ -53,10 +53,12 @@ def tiny_data(monkeypatch):
 
 def test_cli_trains_a_bundle_that_loads_and_forecasts(tiny_data, tmp_path):
     out = tmp_path / "bundle"
-    assert main(["train", "--out", str(out), *TINY]) == 0
+    assert main(["train", "--out", str(out), *TINY, "--sst-gain", "5", "--select-starts",
+                 "3"]) == 0
     bundle = load_bundle(out)
     manifest = bundle.manifest
     assert manifest["config"]["members"] == 2 and manifest["config"]["filters"] == [4, 4, 4]
+    assert manifest["config"]["sst_gain"] == 5.0 and manifest["config"]["select_starts"] == 3
     assert manifest["split"]["videos"] == {"A": 3, "B": 2, "val": 2, "test": 1}
     validation = manifest["validation"]["ensemble"]
     assert len(validation["rmse"]) == len(validation["calibration_factors"]) == 10
@@ -68,6 +70,7 @@ def test_cli_trains_a_bundle_that_loads_and_forecasts(tiny_data, tmp_path):
     cal = models["ensemble"].forecast(video, np.array([12, 20]), 10)
     raw = models["ensemble-raw"].forecast(video, np.array([12, 20]), 10)
     assert isinstance(models["ensemble"], Forecaster)
+    assert models["ensemble"].members.config.sst_gain == 5.0
     assert cal.mean.shape == (2, 10, 16, 16) and cal.samples.shape == (2, 2, 10, 16, 16)
     factors = np.array(validation["calibration_factors"], np.float32)
     water = video.mask

@@ -2,11 +2,12 @@
 
 The B members are one vectorised ``ConvLSTMNet`` (grouped convolutions). A forecast:
 
-1. runs the members and the residual net over the true frames up to each init (teacher
-   forcing), once per video, keeping the recurrent state at every init; the pass starts
-   ``context`` frames (default 16, i.e. 4 days) before the first init, or at frame 0 (the
-   members are trained from a zero state on 8 true frames; on the validation split contexts of
-   16, 40 and 60 frames give the same RMSE to 4 decimals, 8 frames a slightly larger one);
+1. runs the members and the residual net (as one grouped net, ``JointNet``) over the true
+   frames up to each init (teacher forcing), once per video, keeping the recurrent state at
+   every init; the pass starts ``context`` frames (default 16, i.e. 4 days) before the first
+   init, or at frame 0 (the members are trained from a zero state on 8 true frames; on the
+   validation split contexts of 16, 40 and 60 frames give the same RMSE to 4 decimals, 8 frames
+   a slightly larger one);
 2. rolls every member out autoregressively from each init (its own prediction becomes its next
    input), all inits of a chunk in one batch;
 3. rolls the residual net out on the members' mean rollout: at lead ``k`` it has seen the true
@@ -73,6 +74,7 @@ class EnsembleForecaster:
         if precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
         self.members, self.residual = members.eval(), residual.eval()
+        JointNet(members, residual)  # fails now, not at the first forecast, if they cannot join
         self.normaliser = normaliser
         self.calibration = None if calibration is None else np.asarray(calibration, np.float32)
         self.name = name
@@ -296,8 +298,11 @@ def from_component(config: dict, arrays: dict, calibrated: bool = True,
     calibration = np.asarray(config["calibration"], dtype=np.float32)
     if calibration.ndim != 1 or calibration.size == 0 or not np.all(calibration > 0):
         raise BundleError(f"ensemble component: bad calibration factors {config['calibration']}")
-    return EnsembleForecaster(members, residual, Normaliser.from_dict(config["normaliser"]),
-                              calibration if calibrated else None, name=name)
+    try:
+        return EnsembleForecaster(members, residual, Normaliser.from_dict(config["normaliser"]),
+                                  calibration if calibrated else None, name=name)
+    except ValueError as err:
+        raise BundleError(f"ensemble component: {err}") from None
 
 
 def _load_shared(bundle: Bundle, calibrated: bool, name: str) -> EnsembleForecaster:
