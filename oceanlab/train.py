@@ -55,7 +55,13 @@ from oceanlab.models.convlstm import (
     float32_arrays,
     stack_inputs,
 )
-from oceanlab.models.ensemble import EnsembleForecaster, residual_variance, spread, to_component
+from oceanlab.models.ensemble import (
+    EnsembleForecaster,
+    from_component,
+    residual_variance,
+    spread,
+    to_component,
+)
 from oceanlab.registry import BundleError, load_bundle, save_bundle
 
 OBJECTIVES = ("next-frame", "rollout")
@@ -892,18 +898,10 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
     members = members.eval().to("cpu", torch.float32)
     residual = residual.eval().to("cpu", torch.float32)
     started = time.perf_counter()
-    raw = EnsembleForecaster(members, residual, normaliser, None, name="ensemble-raw")
-    inits = evaluation_inits(val.length, config.leads, config.calib_stride)
-    errs = forecast_errors(raw, val, calib_videos, inits, config.leads)
-    err, std, pers = (np.concatenate(errs[k], 1) for k in ("err", "std", "persistence"))
-    factors = calibrate(err, std)
-    validation = {"videos": calib_videos, "inits": inits.tolist(),
-                  "calibration_factors": factors.tolist(), **skill(err, std, pers, factors)}
-    calibrated = EnsembleForecaster(members, residual, normaliser, factors, name="ensemble")
-    check = check_slice(calibrated, val, config.leads)
+    component, validation, check = calibrated_component(members, residual, normaliser, val,
+                                                        config)
     seconds["calibration"] = time.perf_counter() - started
-    built = {"ensemble": to_component(members, residual, normaliser, factors,
-                                      {"train_config": config.to_dict()})}
+    built = {"ensemble": component}
     manifest = {
         "created": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
         "command": command or "oceanlab.train.train_ensemble (python)",
@@ -934,6 +932,53 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
                   f"add it later with `oceanlab train --only-components {name} --out {path}`",
                   file=sys.stderr)
     return path
+
+
+def calibrated_component(members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normaliser,
+                         val: VideoSet, config: TrainConfig) -> tuple[tuple[dict, dict], dict,
+                                                                      dict]:
+    """Fit the per-lead calibration on the validation split's calibration videos: the bundle
+    component, the validation metrics and the check slice."""
+    calib_videos = spread_indices(len(val), config.calib_videos)
+    train_config = {"train_config": config.to_dict()}
+    raw = from_component(*to_component(members, residual, normaliser, np.ones(config.leads),
+                                       train_config), calibrated=False)
+    inits = evaluation_inits(val.length, config.leads, config.calib_stride)
+    errs = forecast_errors(raw, val, calib_videos, inits, config.leads)
+    err, std, pers = (np.concatenate(errs[k], 1) for k in ("err", "std", "persistence"))
+    factors = calibrate(err, std)
+    validation = {"videos": calib_videos, "inits": inits.tolist(),
+                  "calibration_factors": factors.tolist(), **skill(err, std, pers, factors)}
+    component = to_component(members, residual, normaliser, factors, train_config)
+    check = check_slice(from_component(*component), val, config.leads)
+    return component, validation, check
+
+
+def recalibrate(out: Path, ocean, command: str | None = None) -> Path:
+    """Refit an existing bundle's calibration, validation metrics and check slice with this
+    version's forecaster (the weights stay as trained); the manifest records it under
+    ``recalibrated``."""
+    bundle = load_bundle(out)
+    manifest = {k: v for k, v in bundle.manifest.items()
+                if k not in ("format", "version", "components")}
+    config = TrainConfig.from_dict(manifest["config"])
+    split = manifest["split"]["config"]
+    splits = make_splits(ocean, SplitConfig(**{**split, "pattern": tuple(split["pattern"])}))
+    forecaster = from_component(*bundle.component("ensemble"))
+    started = time.perf_counter()
+    component, validation, check = calibrated_component(
+        forecaster.members, forecaster.residual, forecaster.normaliser, splits["val"], config)
+    manifest["validation"] = {"ensemble": validation}
+    manifest["check"] = check
+    manifest.pop("test", None)  # test figures of the old calibration no longer hold
+    manifest.pop("test_results", None)
+    manifest["recalibrated"] = {
+        "created": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+        "command": command or "oceanlab.train.recalibrate (python)",
+        "seconds": round(time.perf_counter() - started, 1)}
+    existing = {name: bundle.component(name) for name in bundle.arrays}
+    existing["ensemble"] = component
+    return save_bundle(out, manifest, existing)
 
 
 def fit_components(splits: dict, names, seed: int, seconds: dict) -> dict:

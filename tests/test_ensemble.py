@@ -8,6 +8,7 @@ from oceanlab.data.videos import Normaliser
 from oceanlab.forecast import Forecaster, Video
 from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, stack_inputs
 from oceanlab.models.ensemble import (
+    DEFAULT_CONTEXT,
     VAR_FLOOR,
     EnsembleForecaster,
     from_component,
@@ -70,6 +71,25 @@ def test_all_inits_in_one_call_equal_one_init_at_a_time(clock):
         np.testing.assert_allclose(batched.std[i], alone.std[0], atol=1e-5)
 
 
+@pytest.mark.parametrize("context", [3, 8])
+def test_each_init_reads_its_context_frames_only(context):
+    video = blob_video()
+    f = forecaster(context=context, clock=True)
+    inits = np.array([4, 12, 20, 27])  # the first has fewer frames than the context
+    batched = f.forecast(video, inits, LEADS)
+    for i, init in enumerate(inits):
+        older = video.frames.copy()
+        older[:max(0, init - context + 1)] = 30.0  # frames before the context do not matter
+        changed = Video(older, video.times, video.mask, video.lat, video.lon)
+        alone = f.forecast(changed, np.array([init]), LEADS)
+        np.testing.assert_allclose(batched.mean[i], alone.mean[0], atol=1e-5)
+        np.testing.assert_allclose(batched.std[i], alone.std[0], atol=1e-5)
+    first = video.frames.copy()
+    first[20 - context + 1] += 1.0  # the context's first frame does
+    moved = Video(first, video.times, video.mask, video.lat, video.lon)
+    assert not np.allclose(batched.mean[2], f.forecast(moved, np.array([20]), LEADS).mean[0])
+
+
 def test_uses_no_frame_after_the_init():
     video = blob_video()
     f = forecaster(clock=True)
@@ -114,9 +134,14 @@ def test_calibration_scales_each_lead():
 
 def test_component_round_trip_and_bad_components():
     video = blob_video()
-    f = forecaster(np.ones(LEADS, np.float32))
+    f = forecaster(np.ones(LEADS, np.float32), context=DEFAULT_CONTEXT)
     config, arrays = to_component(f.members, f.residual, f.normaliser, f.calibration)
     back = from_component(config, arrays)
+    assert back.context == DEFAULT_CONTEXT  # no training config: the default
+    rollout = {"objective": "rollout", "warmup": 5, "window": 12}
+    assert from_component({**config, "train_config": rollout}, arrays).context == 5
+    next_frame = {**rollout, "objective": "next-frame"}
+    assert from_component({**config, "train_config": next_frame}, arrays).context == 11
     np.testing.assert_allclose(back.forecast(video, np.array([12]), LEADS).mean,
                                f.forecast(video, np.array([12]), LEADS).mean, atol=1e-6)
     key = next(k for k in arrays if k.startswith("members.") and k.endswith("gates.weight"))

@@ -12,7 +12,7 @@ from oceanlab.cli import train as train_cli
 from oceanlab.data.videos import SplitConfig, make_splits
 from oceanlab.forecast import Forecaster
 from oceanlab.models import load_forecasters
-from oceanlab.registry import BundleError, load_bundle
+from oceanlab.registry import BundleError, load_bundle, update_manifest
 from oceanlab.train import Run, Stopped, TrainConfig, train_ensemble, warmup_of
 
 SPLIT = SplitConfig(length=40, overlap=20)
@@ -155,6 +155,27 @@ def test_only_components_adds_to_an_existing_bundle(tiny_data, tmp_path):
     for key, value in before.component("ensemble")[1].items():
         np.testing.assert_array_equal(after.component("ensemble")[1][key], value)
     assert "baselines" in after.manifest["training_seconds"]
+
+
+def test_recalibrate_refits_the_calibration_and_keeps_the_weights(tiny_data, tmp_path):
+    out = tmp_path / "bundle"
+    assert main(["train", "--out", str(out), *TINY]) == 0
+    before = load_bundle(out)
+    update_manifest(out, test={"ensemble": {"rmse": [1.0]}})  # figures of the old calibration
+    manifest_path = out / "manifest.json"
+    manifest = json.loads(manifest_path.read_text())
+    manifest["validation"]["ensemble"]["rmse"] = [0.0] * 10  # as if from an older forecaster
+    manifest_path.write_text(json.dumps(manifest))
+    assert main(["train", "--recalibrate", "--out", str(out), "--quiet"]) == 0
+    after = load_bundle(out)
+    # the same forecaster refits the same factors and metrics; the stale figures are gone
+    assert after.manifest["validation"] == before.manifest["validation"]
+    assert after.manifest["check"] == before.manifest["check"]
+    assert "test" not in after.manifest
+    assert after.manifest["recalibrated"]["command"].startswith("oceanlab train --recalibrate")
+    assert after.manifest["command"] == before.manifest["command"]
+    for key, value in before.component("ensemble")[1].items():
+        np.testing.assert_array_equal(after.component("ensemble")[1][key], value)
 
 
 def test_rollout_objective_can_start_with_next_frame_epochs():

@@ -18,6 +18,7 @@ from oceanlab.train import (
     Stopped,
     add_components,
     preset,
+    recalibrate,
     train_ensemble,
 )
 
@@ -75,6 +76,9 @@ def register(subparsers) -> None:
                    help="bundle components to build (comma list of ensemble, gp, baselines)")
     p.add_argument("--only-components", metavar="LIST",
                    help="add these components (gp, baselines) to the existing bundle OUT")
+    p.add_argument("--recalibrate", action="store_true",
+                   help="refit the calibration, validation metrics and check slice of the bundle "
+                        "at --out with this version's forecaster (no training)")
     p.add_argument("--max-epochs-this-run", type=int, help=argparse.SUPPRESS)
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     add_executor_args(p)
@@ -114,6 +118,10 @@ def command_line(args) -> str:
 def run(args) -> int:
     executor = executor_from_args(args)  # a bad option or an unreachable scheduler fails fast
     ocean, info = load_data(args)
+    if args.recalibrate:
+        path = recalibrate(args.out, ocean, command=command_line(args))
+        print(f"recalibrated {path}")
+        return 0
     if args.only_components:
         path = add_components(args.out, ocean, parse_components(args.only_components),
                               command=command_line(args))

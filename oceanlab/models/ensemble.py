@@ -2,14 +2,14 @@
 
 The B members are one vectorised ``ConvLSTMNet`` (grouped convolutions). A forecast:
 
-1. runs the members and the residual net (as one grouped net, ``JointNet``) over the true
-   frames up to each init (teacher forcing), once per video, keeping the recurrent state at
-   every init; the pass starts ``context`` frames (default 16, i.e. 4 days) before the first
-   init, or at frame 0 (the members are trained from a zero state on 8 true frames; on the
-   validation split contexts of 16, 40 and 60 frames give the same RMSE to 4 decimals, 8 frames
-   a slightly larger one);
+1. runs the members and the residual net (as one grouped net, ``JointNet``) from a zero state
+   over the ``context`` true frames up to and including each init (teacher forcing), all
+   inits of a chunk in one batch: the regime the members were trained in (``warmup`` true
+   frames from a zero state; a bundle's forecaster uses its training warmup). Carrying one
+   state through a whole video instead is an untrained regime: one member of the cpu bundle
+   drifted there, from 0.82x persistence at lead 10 with 8 frames of context to 1.44x with 64;
 2. rolls every member out autoregressively from each init (its own prediction becomes its next
-   input), all inits of a chunk in one batch;
+   input);
 3. rolls the residual net out on the members' mean rollout: at lead ``k`` it has seen the true
    frames up to ``init`` and the ensemble-mean forecasts of leads ``1..k-1`` and predicts
    ``ln s_eps^2`` of lead ``k``. (The paper's net is one-step only; this is our roll-out rule.)
@@ -51,6 +51,7 @@ from oceanlab.registry import Bundle, BundleError
 COMPONENT = "ensemble"
 VAR_FLOOR = 1e-6  # floor of the residual variance, normalised units squared
 PRECISIONS = ("fp32", "bf16")
+DEFAULT_CONTEXT = 8  # true frames per init, from a zero state: the cpu preset's training warmup
 
 
 def residual_variance(log_var: torch.Tensor) -> torch.Tensor:
@@ -70,7 +71,7 @@ class EnsembleForecaster:
 
     def __init__(self, members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normaliser,
                  calibration: np.ndarray | None, name: str = "ensemble", chunk: int = 32,
-                 context: int | None = 16, precision: str = "fp32"):
+                 context: int | None = DEFAULT_CONTEXT, precision: str = "fp32"):
         if precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
         self.members, self.residual = members.eval(), residual.eval()
@@ -79,7 +80,7 @@ class EnsembleForecaster:
         self.calibration = None if calibration is None else np.asarray(calibration, np.float32)
         self.name = name
         self.chunk = chunk
-        self.context = context  # true frames before the first init to run over (None: all)
+        self.context = context  # true frames up to each init it starts from (None: all)
         self.precision = precision
         self.rollout = LastRollout()
 
@@ -134,37 +135,35 @@ class EnsembleForecaster:
     def _rollout(self, joint: JointNet, video: Video, inits: np.ndarray, leads: int,
                  device: torch.device):
         water = torch.as_tensor(video.mask, dtype=torch.float32, device=device)[None]
-        first = 0 if self.context is None else max(0, int(inits[0]) - self.context)
-        used = slice(first, int(inits.max()) + 1)  # the frames the nets read: from the context
+        context = int(inits.max()) + 1 if self.context is None else self.context
+        starts = np.maximum(inits - context + 1, 0)  # each init's first true frame
+        used = slice(int(starts.min()), int(inits.max()) + 1)  # the frames the nets read
         frames = torch.as_tensor(self.normaliser.transform(video.frames[used]), device=device)
         clock = self.clock(video.times[used])
-        x = stack_inputs(frames[None, :, None], water[:, None], clock)  # (1, T, 1, C, Y, X)
-        x = x.expand(-1, -1, self.n_members + 1, -1, -1, -1)  # the members and the residual net
+        x = stack_inputs(frames[None, :, None], water[:, None], clock)[0]  # (T, 1, C, Y, X)
+        b = self.n_members
         step = frame_step(video.times)
-        state = None
-        fed = first  # frames 0..fed-1 of the video have been fed (x starts at frame ``first``)
-        rollouts, resid = [], []
-        for start in range(0, inits.size, self.chunk):
-            chunk = inits[start:start + self.chunk]
-            kept, first_m, first_r = [], [], []
-            for init in chunk:
-                if init + 1 > fed:
-                    pred_m, pred_r, state = joint(x[:, fed - first:init + 1 - first], state)
-                    fed = init + 1
-                    last_m, last_r = pred_m[:, -1], pred_r[:, -1]
-                kept.append(state)
-                first_m.append(last_m)
-                first_r.append(last_r)
+        rollouts = []
+        for first in range(0, inits.size, self.chunk):
+            chunk, chunk_starts = inits[first:first + self.chunk], starts[first:first + self.chunk]
             future = video.times[chunk][:, None] + step * np.arange(1, leads)
-            clock = self.clock(future.reshape(-1))
-            clock = None if clock is None else clock.reshape(chunk.size, leads - 1, 1, -1)
-            member_preds, log_var = roll_out(joint, State.stack(kept), torch.cat(first_m),
-                                             torch.cat(first_r), water, leads, clock)
-            rollouts.append(member_preds.float().cpu().numpy())
-            resid.append(residual_variance(log_var).cpu().numpy())
-        member_preds = np.concatenate(rollouts)  # (init, lead, member, y, x)
+            clock_f = self.clock(future.reshape(-1))
+            clock_f = None if clock_f is None else clock_f.reshape(chunk.size, leads - 1, 1, -1)
+            for length in np.unique(chunk + 1 - chunk_starts):  # inits with as many true frames
+                rows = np.flatnonzero(chunk + 1 - chunk_starts == length)
+                frame_ids = (chunk_starts[rows, None] - used.start + np.arange(length))
+                windows = x[torch.as_tensor(frame_ids, device=device)]  # (N, T, 1, C, Y, X)
+                pred_m, pred_r, state = joint(windows.expand(-1, -1, b + 1, -1, -1, -1), None)
+                member_preds, log_var = roll_out(
+                    joint, state, pred_m[:, -1], pred_r[:, -1], water, leads,
+                    None if clock_f is None else clock_f[torch.as_tensor(rows, device=device)])
+                rollouts.append((first + rows, member_preds.float().cpu().numpy(),
+                                 residual_variance(log_var).cpu().numpy()))
+        order = np.argsort(np.concatenate([rows for rows, _, _ in rollouts]), kind="stable")
+        member_preds = np.concatenate([preds for _, preds, _ in rollouts])[order]
         member_preds = np.ascontiguousarray(member_preds.transpose(0, 2, 1, 3, 4))
-        return member_preds.mean(1), member_preds, np.concatenate(resid)
+        resid = np.concatenate([var for _, _, var in rollouts])[order]
+        return member_preds.mean(1), member_preds, resid
 
 
 class JointNet:
@@ -285,6 +284,16 @@ def _load_net(config: dict, arrays: dict, prefix: str) -> ConvLSTMNet:
     return net
 
 
+def trained_context(train_config: dict | None) -> int:
+    """True frames per init that the members were trained on: the rollout warmup, or all but
+    the last frame of a next-frame window (``DEFAULT_CONTEXT`` when unknown)."""
+    if not train_config:
+        return DEFAULT_CONTEXT
+    if train_config.get("objective") == "next-frame":
+        return int(train_config["window"]) - 1
+    return int(train_config.get("warmup", DEFAULT_CONTEXT))
+
+
 def from_component(config: dict, arrays: dict, calibrated: bool = True,
                    name: str = "ensemble") -> EnsembleForecaster:
     """Rebuild the forecaster from a bundle component; ``BundleError`` if it does not fit."""
@@ -300,7 +309,8 @@ def from_component(config: dict, arrays: dict, calibrated: bool = True,
         raise BundleError(f"ensemble component: bad calibration factors {config['calibration']}")
     try:
         return EnsembleForecaster(members, residual, Normaliser.from_dict(config["normaliser"]),
-                                  calibration if calibrated else None, name=name)
+                                  calibration if calibrated else None, name=name,
+                                  context=trained_context(config.get("train_config")))
     except ValueError as err:
         raise BundleError(f"ensemble component: {err}") from None
 
