@@ -44,7 +44,7 @@ import torch
 from tqdm import tqdm
 
 from oceanlab.data.videos import Normaliser, SplitConfig, VideoSet, make_splits
-from oceanlab.evaluate import spread_indices
+from oceanlab.evaluate import bundle_split_config, spread_indices
 from oceanlab.executor import ProgressBar, Unit, run_units
 from oceanlab.forecast import valid_inits
 from oceanlab.member_groups import group_bounds, join_members
@@ -61,6 +61,7 @@ from oceanlab.models.ensemble import (
     residual_variance,
     spread,
     to_component,
+    trained_context,
 )
 from oceanlab.registry import BundleError, load_bundle, save_bundle
 
@@ -302,7 +303,8 @@ def residual_loss(residual: ConvLSTMNet, members: ConvLSTMNet, win: Windows,
 
 # --- member selection ----------------------------------------------------------------------
 
-SELECTION_CONTEXT = 16  # true frames before a selection rollout (the forecaster's context)
+SELECTION_CONTEXT = 16  # true frames before a selection rollout (the forecaster now uses the
+# training warmup, 8 for the cpu preset; selection should follow it, which needs a retrain)
 
 
 def selection_videos(n_videos: int, n: int, calibration: list[int]) -> list[int]:
@@ -940,17 +942,19 @@ def calibrated_component(members: ConvLSTMNet, residual: ConvLSTMNet, normaliser
     """Fit the per-lead calibration on the validation split's calibration videos: the bundle
     component, the validation metrics and the check slice."""
     calib_videos = spread_indices(len(val), config.calib_videos)
-    train_config = {"train_config": config.to_dict()}
-    raw = from_component(*to_component(members, residual, normaliser, np.ones(config.leads),
-                                       train_config), calibrated=False)
+    context = trained_context(config.to_dict())  # what the bundle's forecaster will use
+    raw = EnsembleForecaster(members, residual, normaliser, None, name="ensemble-raw",
+                             context=context)
     inits = evaluation_inits(val.length, config.leads, config.calib_stride)
     errs = forecast_errors(raw, val, calib_videos, inits, config.leads)
     err, std, pers = (np.concatenate(errs[k], 1) for k in ("err", "std", "persistence"))
     factors = calibrate(err, std)
     validation = {"videos": calib_videos, "inits": inits.tolist(),
                   "calibration_factors": factors.tolist(), **skill(err, std, pers, factors)}
-    component = to_component(members, residual, normaliser, factors, train_config)
-    check = check_slice(from_component(*component), val, config.leads)
+    calibrated = EnsembleForecaster(members, residual, normaliser, factors, context=context)
+    check = check_slice(calibrated, val, config.leads)
+    component = to_component(members, residual, normaliser, factors,
+                             {"train_config": config.to_dict()})
     return component, validation, check
 
 
@@ -962,8 +966,7 @@ def recalibrate(out: Path, ocean, command: str | None = None) -> Path:
     manifest = {k: v for k, v in bundle.manifest.items()
                 if k not in ("format", "version", "components")}
     config = TrainConfig.from_dict(manifest["config"])
-    split = manifest["split"]["config"]
-    splits = make_splits(ocean, SplitConfig(**{**split, "pattern": tuple(split["pattern"])}))
+    splits = make_splits(ocean, bundle_split_config(manifest))
     forecaster = from_component(*bundle.component("ensemble"))
     started = time.perf_counter()
     component, validation, check = calibrated_component(

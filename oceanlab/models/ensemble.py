@@ -149,9 +149,10 @@ class EnsembleForecaster:
             future = video.times[chunk][:, None] + step * np.arange(1, leads)
             clock_f = self.clock(future.reshape(-1))
             clock_f = None if clock_f is None else clock_f.reshape(chunk.size, leads - 1, 1, -1)
-            for length in np.unique(chunk + 1 - chunk_starts):  # inits with as many true frames
-                rows = np.flatnonzero(chunk + 1 - chunk_starts == length)
-                frame_ids = (chunk_starts[rows, None] - used.start + np.arange(length))
+            lengths = chunk + 1 - chunk_starts  # true frames per init
+            for length in np.unique(lengths):  # inits with as many true frames, in one batch
+                rows = np.flatnonzero(lengths == length)
+                frame_ids = chunk_starts[rows, None] - used.start + np.arange(length)
                 windows = x[torch.as_tensor(frame_ids, device=device)]  # (N, T, 1, C, Y, X)
                 pred_m, pred_r, state = joint(windows.expand(-1, -1, b + 1, -1, -1, -1), None)
                 member_preds, log_var = roll_out(
