@@ -303,10 +303,6 @@ def residual_loss(residual: ConvLSTMNet, members: ConvLSTMNet, win: Windows,
 
 # --- member selection ----------------------------------------------------------------------
 
-SELECTION_CONTEXT = 16  # true frames before a selection rollout (the forecaster now uses the
-# training warmup, 8 for the cpu preset; selection should follow it, which needs a retrain)
-
-
 def selection_videos(n_videos: int, n: int, calibration: list[int]) -> list[int]:
     """``n`` videos spread over those of ``n_videos`` not in ``calibration``."""
     used = set(calibration)
@@ -314,13 +310,14 @@ def selection_videos(n_videos: int, n: int, calibration: list[int]) -> list[int]
     return [free[i] for i in spread_indices(len(free), n)]
 
 
-def selection_windows(data: SplitArrays, leads: int, clock: bool, starts: int = 2) -> Windows:
-    """Fixed one-member windows of whole frames, ``SELECTION_CONTEXT + leads`` long, ``starts``
-    evenly spaced starts per video of ``data``."""
-    length = SELECTION_CONTEXT + leads
+def selection_windows(data: SplitArrays, context: int, leads: int, clock: bool,
+                      starts: int = 2) -> Windows:
+    """Fixed one-member windows of whole frames, ``context + leads`` long, ``starts`` evenly
+    spaced starts per video of ``data``."""
+    length = context + leads
     if data.frames.shape[1] < length:
         raise ValueError(f"member selection needs videos of at least {length} frames "
-                         f"({SELECTION_CONTEXT} of context + {leads} leads), got "
+                         f"({context} of context + {leads} leads), got "
                          f"{data.frames.shape[1]}")
     firsts = np.linspace(0, data.frames.shape[1] - length, starts).round().astype(int)
     rows = [(v, t) for v in range(len(data.frames)) for t in firsts]
@@ -331,32 +328,35 @@ def selection_windows(data: SplitArrays, leads: int, clock: bool, starts: int = 
                    torch.from_numpy(clocks) if clock else None)
 
 
-def rollout_scores(net: ConvLSTMNet, win: Windows, precision: Precision) -> np.ndarray:
+def rollout_scores(net: ConvLSTMNet, win: Windows, context: int,
+                   precision: Precision) -> np.ndarray:
     """Per member (B,): MSE over water (normalised units^2) of leads 1..L of rollouts after
-    ``SELECTION_CONTEXT`` true frames of the one-member windows ``win``."""
+    the first ``context`` true frames of the one-member windows ``win``."""
     many = win.members(net.config.members)
     with torch.no_grad(), precision.autocast():
-        preds = unroll(net, many, SELECTION_CONTEXT)[:, SELECTION_CONTEXT - 1:]
-    return member_mse(preds, many.frames[:, SELECTION_CONTEXT:],
+        preds = unroll(net, many, context)[:, context - 1:]
+    return member_mse(preds, many.frames[:, context:],
                       many.water[:, None]).cpu().numpy().astype(np.float64)
 
 
 @dataclass
 class Selection:
-    """Each member's best weights by ``rollout_scores`` on fixed validation ``windows``,
-    checked every ``every`` epochs and after the last: member ``b`` ends with the weights of its
-    best check (early stopping without stopping: a member that diverges late keeps its best)."""
+    """Each member's best weights by ``rollout_scores`` on fixed validation ``windows`` after
+    ``context`` true frames (the forecaster's context), checked every ``every`` epochs and after
+    the last: member ``b`` ends with the weights of its best check (early stopping without
+    stopping: a member that diverges late keeps its best)."""
 
     windows: Windows
+    context: int
     every: int
     score: np.ndarray  # (B,) best score so far; inf before the first check
     epoch: np.ndarray  # (B,) the epoch of that check; -1 before the first check
     best: dict[str, torch.Tensor]  # a state dict of the net holding each member's best weights
 
     @classmethod
-    def start(cls, net: ConvLSTMNet, windows: Windows, every: int) -> Selection:
+    def start(cls, net: ConvLSTMNet, windows: Windows, context: int, every: int) -> Selection:
         b = net.config.members
-        return cls(windows, every, np.full(b, np.inf), np.full(b, -1, np.int64),
+        return cls(windows, context, every, np.full(b, np.inf), np.full(b, -1, np.int64),
                    {k: v.detach().clone() for k, v in net.state_dict().items()})
 
     def due(self, epoch: int, epochs: int) -> bool:
@@ -364,7 +364,7 @@ class Selection:
 
     def check(self, net: ConvLSTMNet, epoch: int, precision: Precision) -> np.ndarray:
         """Score the members now; keep the weights of those that improved. Returns the scores."""
-        scores = rollout_scores(net, self.windows, precision)
+        scores = rollout_scores(net, self.windows, self.context, precision)
         better = scores < self.score  # a NaN (diverged) score never wins
         b = len(scores)
         for k, value in net.state_dict().items():
@@ -384,8 +384,9 @@ class Selection:
         self.best = {k: v.clone() for k, v in state["best"].items()}
 
     def summary(self) -> dict:
-        """For the manifest: the epoch (0-based) and score of each member's best check."""
-        return {"every": self.every, "epoch": self.epoch.tolist(),
+        """For the manifest: the context, and the epoch (0-based) and score of each member's best
+        check."""
+        return {"every": self.every, "context": self.context, "epoch": self.epoch.tolist(),
                 "rollout_mse": [round(float(x), 9) for x in self.score]}
 
 
@@ -691,9 +692,10 @@ def member_selection(config: TrainConfig, net: ConvLSTMNet, select_data: SplitAr
         return None
     if select_data is None:
         raise ValueError("select_every needs validation videos (select_data)")
-    windows = selection_windows(select_data, config.leads, config.clock,
+    context = warmup_of(config)  # the forecaster's context (ensemble.trained_context)
+    windows = selection_windows(select_data, context, config.leads, config.clock,
                                 config.select_starts).to(device)
-    return Selection.start(net, windows, config.select_every)
+    return Selection.start(net, windows, context, config.select_every)
 
 
 def train_group(config: TrainConfig, data: SplitArrays, choices: np.ndarray, first: int,

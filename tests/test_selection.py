@@ -14,7 +14,6 @@ from oceanlab.models import load_forecasters
 from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet
 from oceanlab.registry import load_bundle
 from oceanlab.train import (
-    SELECTION_CONTEXT,
     Precision,
     Selection,
     SplitArrays,
@@ -22,11 +21,13 @@ from oceanlab.train import (
     rollout_scores,
     selection_videos,
     selection_windows,
+    warmup_of,
 )
 
 torch.set_num_threads(1)
 TINY = tiny_config(members=2, epochs=3, select_every=2, select_videos=2)
 FP32 = Precision("cpu", None)
+CONTEXT = 6  # true frames before the test's selection rollouts
 GROUPING_ATOL = 1e-6  # grouped convolutions of other widths round differently (test_train_groups)
 
 
@@ -59,18 +60,19 @@ def test_selection_videos_avoid_the_calibration_videos():
 
 
 def test_selection_windows_are_whole_frames_of_context_and_leads(val):
-    win = selection_windows(val, leads=4, clock=True)
+    win = selection_windows(val, CONTEXT, leads=4, clock=True)
     n_videos, _, ny, nx = val.frames.shape
-    assert win.frames.shape == (2 * n_videos, SELECTION_CONTEXT + 4, 1, ny, nx)
-    assert win.clock.shape == (2 * n_videos, SELECTION_CONTEXT + 4, 1, 4)
+    assert win.frames.shape == (2 * n_videos, CONTEXT + 4, 1, ny, nx)
+    assert win.clock.shape == (2 * n_videos, CONTEXT + 4, 1, 4)
     np.testing.assert_array_equal(win.frames[1, :, 0].numpy(),
-                                  val.frames[0, -(SELECTION_CONTEXT + 4):])
-    three = selection_windows(val, leads=4, clock=True, starts=3)
+                                  val.frames[0, -(CONTEXT + 4):])
+    three = selection_windows(val, CONTEXT, leads=4, clock=True, starts=3)
     assert three.frames.shape[0] == 3 * n_videos
     np.testing.assert_array_equal(three.frames[0].numpy(), win.frames[0].numpy())
     np.testing.assert_array_equal(three.frames[2].numpy(), win.frames[1].numpy())
     with pytest.raises(ValueError, match="frames"):
-        selection_windows(SplitArrays(val.frames[:1], val.water[:1], val.clock[:1]), leads=100,
+        selection_windows(SplitArrays(val.frames[:1], val.water[:1], val.clock[:1]), CONTEXT,
+                          leads=100,
                           clock=True)
 
 
@@ -78,8 +80,8 @@ def test_selection_keeps_each_members_best_check(val):
     torch.manual_seed(0)
     net = ConvLSTMNet(ConvLSTMConfig(clock=True, filters=(4, 4, 4), members=2))
     bias = net.head.bias  # member b's constant change per step
-    win = selection_windows(val, leads=3, clock=True)
-    selection = Selection.start(net, win, every=1)
+    win = selection_windows(val, CONTEXT, leads=3, clock=True)
+    selection = Selection.start(net, win, CONTEXT, every=1)
     with torch.no_grad():
         bias.copy_(torch.tensor([0.2, 0.1]))
     first = selection.check(net, 0, FP32)
@@ -91,12 +93,13 @@ def test_selection_keeps_each_members_best_check(val):
     np.testing.assert_allclose(selection.score, [second[0], first[1]])
     assert selection.best["head.bias"].tolist() == pytest.approx([0.0, 0.1])
     net.load_state_dict(selection.best)
-    np.testing.assert_allclose(rollout_scores(net, win, FP32), selection.score, rtol=1e-6)
+    np.testing.assert_allclose(rollout_scores(net, win, CONTEXT, FP32), selection.score, rtol=1e-6)
 
 
 def test_a_diverged_member_keeps_its_last_good_weights(val):
     net = ConvLSTMNet(ConvLSTMConfig(clock=True, filters=(4, 4, 4), members=2))
-    selection = Selection.start(net, selection_windows(val, leads=3, clock=True), every=1)
+    selection = Selection.start(net, selection_windows(val, CONTEXT, leads=3, clock=True), CONTEXT,
+                                every=1)
     selection.check(net, 0, FP32)
     with torch.no_grad():
         net.head.bias.copy_(torch.tensor([float("nan"), 0.0]))
@@ -108,14 +111,15 @@ def test_a_diverged_member_keeps_its_last_good_weights(val):
 
 def test_checks_are_every_n_epochs_and_after_the_last(val):
     net = ConvLSTMNet(ConvLSTMConfig(filters=(4,), members=2))
-    selection = Selection.start(net, selection_windows(val, leads=2, clock=False), every=2)
+    selection = Selection.start(net, selection_windows(val, CONTEXT, leads=2, clock=False), CONTEXT,
+                                every=2)
     assert [e for e in range(5) if selection.due(e, 5)] == [1, 3, 4]
 
 
 def test_the_bundle_holds_the_selected_members(selected, ocean):
     bundle = load_bundle(selected)
     summary = bundle.manifest["selection"]
-    assert summary["every"] == 2
+    assert summary["every"] == 2 and summary["context"] == warmup_of(TINY)
     assert all(epoch in (1, 2) for epoch in summary["epoch"])  # checks after epochs 2 and 3
     splits = make_splits(ocean, SPLIT)
     calib = bundle.manifest["validation"]["ensemble"]["videos"]
@@ -123,9 +127,11 @@ def test_the_bundle_holds_the_selected_members(selected, ocean):
     assert not set(summary["videos"]) & set(calib)
     val = SplitArrays.of(splits["val"].take(summary["videos"]),
                          Normaliser.fit(splits["A"].frames()))
-    win = selection_windows(val, TINY.leads, TINY.clock, TINY.select_starts)
-    members = load_forecasters(bundle, ["ensemble"])["ensemble"].members
-    np.testing.assert_allclose(rollout_scores(members, win, FP32), summary["rollout_mse"],
+    win = selection_windows(val, warmup_of(TINY), TINY.leads, TINY.clock, TINY.select_starts)
+    forecaster = load_forecasters(bundle, ["ensemble"])["ensemble"]
+    assert forecaster.context == summary["context"]  # selected as they forecast
+    np.testing.assert_allclose(rollout_scores(forecaster.members, win, warmup_of(TINY), FP32),
+                               summary["rollout_mse"],
                                rtol=1e-5)
 
 
