@@ -263,11 +263,11 @@ def unroll(net: ConvLSTMNet, win: Windows, warmup: int,
 
 
 def warmup_of(config: TrainConfig, epoch: int | None = None) -> int:
-    """True input frames per window: all but the last for next-frame training (also in the
-    first ``next_frame_epochs`` epochs of a rollout run), else ``warmup``."""
-    next_frame = config.objective == "next-frame" or (
-        epoch is not None and epoch < config.next_frame_epochs)
-    return config.window - 1 if next_frame else config.warmup
+    """True input frames per window: all but the last in the first ``next_frame_epochs`` epochs
+    of a rollout run, else the frames the forecaster will use (``trained_context``)."""
+    if epoch is not None and epoch < config.next_frame_epochs:
+        return config.window - 1
+    return trained_context(config.to_dict())
 
 
 def member_mse(preds: torch.Tensor, target: torch.Tensor, water: torch.Tensor) -> torch.Tensor:
@@ -692,7 +692,7 @@ def member_selection(config: TrainConfig, net: ConvLSTMNet, select_data: SplitAr
         return None
     if select_data is None:
         raise ValueError("select_every needs validation videos (select_data)")
-    context = warmup_of(config)  # the forecaster's context (ensemble.trained_context)
+    context = warmup_of(config)  # the forecaster's context
     windows = selection_windows(select_data, context, config.leads, config.clock,
                                 config.select_starts).to(device)
     return Selection.start(net, windows, context, config.select_every)
@@ -944,7 +944,7 @@ def calibrated_component(members: ConvLSTMNet, residual: ConvLSTMNet, normaliser
     """Fit the per-lead calibration on the validation split's calibration videos: the bundle
     component, the validation metrics and the check slice."""
     calib_videos = spread_indices(len(val), config.calib_videos)
-    context = trained_context(config.to_dict())  # what the bundle's forecaster will use
+    context = warmup_of(config)  # what the bundle's forecaster will use
     raw = EnsembleForecaster(members, residual, normaliser, None, name="ensemble-raw",
                              context=context)
     inits = evaluation_inits(val.length, config.leads, config.calib_stride)
