@@ -5,7 +5,8 @@
   at a fixed small shape and at the shape of one step of the bundle's training preset; and the
   gate convolutions of that small step alone, grouped vs separate, which bound the speedup;
 - a 10-lead forecast from one init, and from every init of one test video, with the bundle, in
-  float32 and with bf16 convolutions (``precision="bf16"``), and how far the two differ;
+  float32 and with bf16 convolutions (``precision="bf16"``), and how far the two differ; and
+  32 inits forecast in batches of 1, 4, 16 and 32 inits (the forecaster's ``chunk``);
 - skill on the test split vs persistence: RMSE per lead, PICP of the calibrated and raw bands.
 
     .venv/bin/python benchmarks/bench_ensemble.py [--bundle assets/bundle-cpu] [--videos 40]
@@ -117,6 +118,21 @@ def forecast_speed(model, video, all_inits, leads: int, repeats: int) -> dict:
             "context_frames": model.context}
 
 
+def chunk_speed(model, video, inits, leads: int, chunks=(1, 4, 16, 32), repeats: int = 2) -> dict:
+    """Seconds (best of ``repeats``, sizes interleaved) to forecast ``inits`` of ``video`` in
+    batches of each size in ``chunks``; restores the model's own chunk."""
+    own, times = model.chunk, {c: [] for c in chunks}
+    for _ in range(repeats):
+        for c in chunks:
+            model.chunk, model.rollout.key = c, None
+            started = time.perf_counter()
+            model.forecast(video, inits, leads)
+            times[c].append(time.perf_counter() - started)
+    model.chunk, model.rollout.key = own, None
+    return {"n_inits": int(inits.size), "default_chunk": own,
+            "seconds": {str(c): round(min(t), 3) for c, t in times.items()}}
+
+
 def precision_difference(model, video, inits, leads: int) -> dict:
     """RMSE per lead (C) of float32 and bf16 forecasts of ``video`` and their largest gap."""
     out = {}
@@ -176,6 +192,7 @@ def main() -> None:
         result[f"forecast_{precision}"] = forecast_speed(model, video, all_inits, leads,
                                                          args.repeats)
     model.precision = "fp32"
+    result["forecast_chunks"] = chunk_speed(model, video, all_inits[40:72], leads)
     result["bf16_vs_fp32"] = precision_difference(model, video, all_inits[::10], leads)
 
     test = splits["test"]
