@@ -788,7 +788,7 @@ def train_member_groups(config: TrainConfig, data: SplitArrays, choices: np.ndar
             for unit, (first, stop) in zip(units, bounds, strict=True)]
     summaries = [results[unit.key]["selection"] for unit in units]
     selected = None if summaries[0] is None else {
-        "every": summaries[0]["every"],
+        "every": summaries[0]["every"], "context": summaries[0]["context"],
         **{k: [x for part in summaries for x in part[k]] for k in ("epoch", "rollout_mse")}}
     return (join_members(nets), max(len(result["epochs"]) for result in results.values()),
             selected)

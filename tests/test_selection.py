@@ -138,6 +138,7 @@ def test_the_bundle_holds_the_selected_members(selected, ocean):
 def test_member_groups_select_the_same_members(selected, ocean, tmp_path):
     grouped = train(ocean, tmp_path, dataclasses.replace(TINY, member_groups=2))
     a, b = load_bundle(selected), load_bundle(grouped)
+    assert a.manifest["selection"]["context"] == b.manifest["selection"]["context"]
     assert a.manifest["selection"]["epoch"] == b.manifest["selection"]["epoch"]
     np.testing.assert_allclose(a.manifest["selection"]["rollout_mse"],
                                b.manifest["selection"]["rollout_mse"], rtol=1e-5)

@@ -70,7 +70,7 @@ class EnsembleForecaster:
     """``Forecaster`` of the bootstrap ensemble. ``calibration`` is ``None`` for raw bands."""
 
     def __init__(self, members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normaliser,
-                 calibration: np.ndarray | None, name: str = "ensemble", chunk: int = 32,
+                 calibration: np.ndarray | None, name: str = "ensemble", chunk: int = 8,
                  context: int | None = DEFAULT_CONTEXT, precision: str = "fp32"):
         if precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
@@ -79,7 +79,7 @@ class EnsembleForecaster:
         self.normaliser = normaliser
         self.calibration = None if calibration is None else np.asarray(calibration, np.float32)
         self.name = name
-        self.chunk = chunk
+        self.chunk = chunk  # inits per batch (8 ran fastest on 2 CPU cores: bench_ensemble)
         self.context = context  # true frames up to each init it starts from (None: all)
         self.precision = precision
         self.rollout = LastRollout()
