@@ -6,7 +6,7 @@
   gate convolutions of that small step alone, grouped vs separate, which bound the speedup;
 - a 10-lead forecast from one init, and from every init of one test video, with the bundle, in
   float32 and with bf16 convolutions (``precision="bf16"``), and how far the two differ; and
-  32 inits forecast in batches of 1, 4, 16 and 32 inits (the forecaster's ``chunk``);
+  32 inits forecast in batches of 1, 4, 8, 16 and 32 inits (the forecaster's ``chunk``);
 - skill on the test split vs persistence: RMSE per lead, PICP of the calibrated and raw bands.
 
     .venv/bin/python benchmarks/bench_ensemble.py [--bundle assets/bundle-cpu] [--videos 40]
@@ -118,7 +118,8 @@ def forecast_speed(model, video, all_inits, leads: int, repeats: int) -> dict:
             "context_frames": model.context}
 
 
-def chunk_speed(model, video, inits, leads: int, chunks=(1, 4, 16, 32), repeats: int = 2) -> dict:
+def chunk_speed(model, video, inits, leads: int, chunks=(1, 4, 8, 16, 32),
+                repeats: int = 2) -> dict:
     """Seconds (best of ``repeats``, sizes interleaved) to forecast ``inits`` of ``video`` in
     batches of each size in ``chunks``; restores the model's own chunk."""
     own, times = model.chunk, {c: [] for c in chunks}
