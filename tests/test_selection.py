@@ -72,8 +72,7 @@ def test_selection_windows_are_whole_frames_of_context_and_leads(val):
     np.testing.assert_array_equal(three.frames[2].numpy(), win.frames[1].numpy())
     with pytest.raises(ValueError, match="frames"):
         selection_windows(SplitArrays(val.frames[:1], val.water[:1], val.clock[:1]), CONTEXT,
-                          leads=100,
-                          clock=True)
+                          leads=100, clock=True)
 
 
 def test_selection_keeps_each_members_best_check(val):
@@ -98,8 +97,8 @@ def test_selection_keeps_each_members_best_check(val):
 
 def test_a_diverged_member_keeps_its_last_good_weights(val):
     net = ConvLSTMNet(ConvLSTMConfig(clock=True, filters=(4, 4, 4), members=2))
-    selection = Selection.start(net, selection_windows(val, CONTEXT, leads=3, clock=True), CONTEXT,
-                                every=1)
+    win = selection_windows(val, CONTEXT, leads=3, clock=True)
+    selection = Selection.start(net, win, CONTEXT, every=1)
     selection.check(net, 0, FP32)
     with torch.no_grad():
         net.head.bias.copy_(torch.tensor([float("nan"), 0.0]))
@@ -111,8 +110,8 @@ def test_a_diverged_member_keeps_its_last_good_weights(val):
 
 def test_checks_are_every_n_epochs_and_after_the_last(val):
     net = ConvLSTMNet(ConvLSTMConfig(filters=(4,), members=2))
-    selection = Selection.start(net, selection_windows(val, CONTEXT, leads=2, clock=False), CONTEXT,
-                                every=2)
+    win = selection_windows(val, CONTEXT, leads=2, clock=False)
+    selection = Selection.start(net, win, CONTEXT, every=2)
     assert [e for e in range(5) if selection.due(e, 5)] == [1, 3, 4]
 
 
@@ -131,8 +130,7 @@ def test_the_bundle_holds_the_selected_members(selected, ocean):
     forecaster = load_forecasters(bundle, ["ensemble"])["ensemble"]
     assert forecaster.context == summary["context"]  # selected as they forecast
     np.testing.assert_allclose(rollout_scores(forecaster.members, win, warmup_of(TINY), FP32),
-                               summary["rollout_mse"],
-                               rtol=1e-5)
+                               summary["rollout_mse"], rtol=1e-5)
 
 
 def test_member_groups_select_the_same_members(selected, ocean, tmp_path):
