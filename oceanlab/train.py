@@ -94,7 +94,7 @@ class TrainConfig:
     resample_fraction: float = 5 / 8  # the paper's "50 of 80" videos per member
     leads: int = 10
     calib_videos: int = 16  # validation videos used for calibration and metrics
-    calib_stride: int = 10  # every n-th valid init of those videos
+    calib_stride: int = 9  # every n-th valid init of those videos (coprime with 4 frames a day)
     seed: int = 0
     member_groups: int = 1  # contiguous groups of members, each trained as one unit of work
     select_every: int = 0  # keep each member's best check on validation rollouts (0: the last)
@@ -112,6 +112,9 @@ class TrainConfig:
         if self.members < 2:
             raise ValueError("the bootstrap ensemble needs at least 2 members")
         group_bounds(self.members, self.member_groups)  # raises for a bad number of groups
+        if self.calib_videos < 1 or self.calib_stride < 1:
+            raise ValueError(f"calib_videos and calib_stride must be >= 1, got "
+                             f"{self.calib_videos}, {self.calib_stride}")
         if self.select_every < 0 or self.select_videos < 1 or self.select_starts < 1:
             raise ValueError(f"select_every must be >= 0, select_videos and select_starts >= 1, "
                              f"got {self.select_every}, {self.select_videos}, "
@@ -151,11 +154,12 @@ PRESETS = {
     # member's validation rollouts (8 videos x 4 windows) are scored and it keeps its best
     # weights (long runs made some members diverge). Rollout training from scratch learned
     # nothing in a CPU budget; next-frame alone plateaus after ~8 epochs; 3x16 filters learned no
-    # more per epoch than 3x8 at twice the time.
+    # more per epoch than 3x8 at twice the time. Calibration takes every 9th init: a stride
+    # coprime with the 4 frames a day sees every diurnal phase (every 10th saw only two).
     "cpu": TrainConfig(members=4, filters=(8, 8, 8), objective="rollout", next_frame_epochs=20,
                        epochs=360, steps_per_epoch=25, batch=4, window=18, warmup=8, crop=24,
                        lr=3e-3, residual_epochs=4, residual_steps_per_epoch=20, calib_videos=12,
-                       calib_stride=10, member_groups=2, select_every=10, select_starts=4,
+                       calib_stride=9, member_groups=2, select_every=10, select_starts=4,
                        sst_gain=10.0, sst_offset=0.5),
     # The paper's schedule (GPU or cluster): 20 members, 300 epochs, residual 150, next-frame MSE;
     # an epoch of 62 steps x 8 windows x 30 frames is about one pass over a member's 75 videos.
@@ -960,14 +964,21 @@ def calibrated_component(members: ConvLSTMNet, residual: ConvLSTMNet, normaliser
     return component, validation, check
 
 
-def recalibrate(out: Path, ocean, command: str | None = None) -> Path:
+def recalibrate(out: Path, ocean, command: str | None = None, **overrides) -> Path:
     """Refit an existing bundle's calibration, validation metrics and check slice with this
     version's forecaster (the weights stay as trained); the manifest records it under
-    ``recalibrated``."""
+    ``recalibrated``. ``overrides`` replace calibration fields of the bundle's config
+    (``calib_videos``, ``calib_stride``; None values are ignored) and are written to it."""
+    unknown = sorted(set(overrides) - {"calib_videos", "calib_stride"})
+    if unknown:
+        raise ValueError(f"recalibrate can only override calib_videos and calib_stride, "
+                         f"not {unknown}")
+    changed = {k: v for k, v in overrides.items() if v is not None}
     bundle = load_bundle(out)
     manifest = {k: v for k, v in bundle.manifest.items()
                 if k not in ("format", "version", "components")}
-    config = TrainConfig.from_dict(manifest["config"])
+    config = dataclasses.replace(TrainConfig.from_dict(manifest["config"]), **changed)
+    manifest["config"] = config.to_dict()
     splits = make_splits(ocean, bundle_split_config(manifest))
     forecaster = from_component(*bundle.component("ensemble"))
     started = time.perf_counter()
@@ -980,6 +991,7 @@ def recalibrate(out: Path, ocean, command: str | None = None) -> Path:
     manifest["recalibrated"] = {
         "created": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
         "command": command or "oceanlab.train.recalibrate (python)",
+        "overrides": changed,
         "seconds": round(time.perf_counter() - started, 1)}
     existing = {name: bundle.component(name) for name in bundle.arrays}
     existing["ensemble"] = component

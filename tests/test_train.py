@@ -178,6 +178,25 @@ def test_recalibrate_refits_the_calibration_and_keeps_the_weights(tiny_data, tmp
         np.testing.assert_array_equal(after.component("ensemble")[1][key], value)
 
 
+def test_recalibrate_can_change_the_calibration_inits(tiny_data, tmp_path, capsys):
+    out = tmp_path / "bundle"
+    assert main(["train", "--out", str(out), *TINY]) == 0
+    before = load_bundle(out)
+    assert main(["train", "--recalibrate", "--out", str(out), "--calib-stride", "3",
+                 "--quiet"]) == 0
+    after = load_bundle(out)
+    assert after.manifest["config"]["calib_stride"] == 3
+    assert after.manifest["recalibrated"]["overrides"] == {"calib_stride": 3}
+    inits_before = before.manifest["validation"]["ensemble"]["inits"]
+    inits_after = after.manifest["validation"]["ensemble"]["inits"]
+    assert inits_after[:2] == [inits_before[0], inits_before[0] + 3]
+    assert len(inits_after) > len(inits_before)
+    code = main(["train", "--recalibrate", "--out", str(out), "--calib-stride", "0", "--quiet"])
+    assert code != 0
+    assert "calib_stride must be >= 1" in capsys.readouterr().err
+    assert load_bundle(out).manifest == after.manifest  # a bad override changes nothing
+
+
 def test_rollout_objective_can_start_with_next_frame_epochs():
     config = TrainConfig(objective="rollout", window=18, warmup=8, next_frame_epochs=2)
     assert [warmup_of(config, e) for e in (0, 1, 2, 3)] == [17, 17, 8, 8]

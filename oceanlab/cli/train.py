@@ -78,7 +78,8 @@ def register(subparsers) -> None:
                    help="add these components (gp, baselines) to the existing bundle OUT")
     p.add_argument("--recalibrate", action="store_true",
                    help="refit the calibration, validation metrics and check slice of the bundle "
-                        "at --out with this version's forecaster (no training)")
+                        "at --out with this version's forecaster (no training); "
+                        "--calib-videos and --calib-stride replace the bundle's")
     p.add_argument("--max-epochs-this-run", type=int, help=argparse.SUPPRESS)
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     add_executor_args(p)
@@ -119,7 +120,8 @@ def run(args) -> int:
     executor = executor_from_args(args)  # a bad option or an unreachable scheduler fails fast
     ocean, info = load_data(args)
     if args.recalibrate:
-        path = recalibrate(args.out, ocean, command=command_line(args))
+        path = recalibrate(args.out, ocean, command=command_line(args),
+                           calib_videos=args.calib_videos, calib_stride=args.calib_stride)
         print(f"recalibrated {path}")
         return 0
     if args.only_components:
