@@ -2,6 +2,7 @@
 
 import argparse
 import os
+import re
 import time
 import uuid
 from pathlib import Path
@@ -200,6 +201,15 @@ def test_progress_bar_draws_on_stderr(capsys):
     run_units(toy_units(range(3)), progress=bar)
     err = capsys.readouterr().err
     assert "toy units" in err and "3/3" in err and bar.bar is None
+
+
+def test_progress_bar_rate_counts_the_wait_for_the_first_result(capsys):
+    bar = executor.ProgressBar("toy units")
+    time.sleep(0.3)  # the first unit's work
+    bar(1, 2, "first")
+    rate = float(re.search(r"([\d.]+)unit/s", capsys.readouterr().err).group(1))
+    assert rate < 5  # 1 unit in >= 0.3 s, not 1 unit in the microseconds since the bar appeared
+    bar.close()
 
 
 def test_unit_rejects_lambdas_and_duplicate_keys():
