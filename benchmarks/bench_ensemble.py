@@ -158,7 +158,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--bundle", default=str(DEFAULT_BUNDLE))
     parser.add_argument("--videos", type=int, default=40, help="test videos for skill")
-    parser.add_argument("--stride", type=int, default=10, help="every n-th init for skill")
+    parser.add_argument("--stride", type=int, default=9,
+                        help="every n-th init for skill (9, coprime with the 4 frames a day, "
+                             "samples every diurnal phase)")
     parser.add_argument("--members", type=int, default=20, help="B for the speed comparison")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--threads", type=int, default=2)
