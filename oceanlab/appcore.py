@@ -190,7 +190,7 @@ def load_models(path: str | Path) -> LoadedModels:
 
 def bundle_facts(manifest: dict) -> dict[str, str]:
     """A few human-readable facts of a manifest: components, when and how it was trained,
-    on what data, how long it took."""
+    on what data, how long it took, and when and how it was recalibrated."""
     def scalars(d: dict) -> str:
         return ", ".join(f"{k}={v}" for k, v in d.items() if isinstance(v, str | int | float))
 
@@ -209,6 +209,10 @@ def bundle_facts(manifest: dict) -> dict[str, str]:
         seconds = sum(v for v in seconds.values() if isinstance(v, int | float))
     if isinstance(seconds, int | float) and seconds > 0:
         facts["training time"] = f"{seconds / 60:.1f} min"
+    recalibrated = manifest.get("recalibrated")
+    if isinstance(recalibrated, dict):
+        facts["recalibrated"] = " ".join(str(recalibrated[k]) for k in ("created", "command")
+                                         if isinstance(recalibrated.get(k), str))
     return facts
 
 

@@ -383,6 +383,23 @@ def test_split_config_shortens_videos_for_short_series():
         appcore.split_config(100)
 
 
+def test_bundle_facts_name_the_training_and_the_recalibration():
+    from oceanlab import appcore
+
+    manifest = {"components": {"ensemble": {}, "gp": {}}, "created": "2026-12-14T03:38:45",
+                "command": "oceanlab train --preset cpu", "training_seconds": {"a": 60, "b": 30},
+                "config": {"members": 4, "filters": [8, 8, 8], "epochs": 360},
+                "recalibrated": {"created": "2026-12-14T05:18:40",
+                                 "command": "oceanlab train --recalibrate --calib-stride 9"}}
+    facts = appcore.bundle_facts(manifest)
+    assert facts["components"] == "ensemble, gp"
+    assert facts["training time"] == "1.5 min"
+    assert facts["ensemble"].startswith("4 members, filters (8, 8, 8), 360 epochs")
+    assert facts["recalibrated"] == ("2026-12-14T05:18:40 "
+                                     "oceanlab train --recalibrate --calib-stride 9")
+    assert "recalibrated" not in appcore.bundle_facts({"components": {}})
+
+
 def test_init_scores_and_mission_span(small_app_ocean):
     from oceanlab import appcore
 

@@ -79,7 +79,7 @@ class EnsembleForecaster:
         self.normaliser = normaliser
         self.calibration = None if calibration is None else np.asarray(calibration, np.float32)
         self.name = name
-        self.chunk = chunk  # inits per batch (4-16 ran fastest on 2 CPU cores: bench_ensemble)
+        self.chunk = chunk  # inits per batch (32 ran slowest on 2 CPU cores: bench_ensemble)
         self.context = context  # true frames up to each init it starts from (None: all)
         self.precision = precision
         self.rollout = LastRollout()
