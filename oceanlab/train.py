@@ -964,16 +964,14 @@ def calibrated_component(members: ConvLSTMNet, residual: ConvLSTMNet, normaliser
     return component, validation, check
 
 
-def recalibrate(out: Path, ocean, command: str | None = None, **overrides) -> Path:
+def recalibrate(out: Path, ocean, command: str | None = None, calib_videos: int | None = None,
+                calib_stride: int | None = None) -> Path:
     """Refit an existing bundle's calibration, validation metrics and check slice with this
     version's forecaster (the weights stay as trained); the manifest records it under
-    ``recalibrated``. ``overrides`` replace calibration fields of the bundle's config
-    (``calib_videos``, ``calib_stride``; None values are ignored) and are written to it."""
-    unknown = sorted(set(overrides) - {"calib_videos", "calib_stride"})
-    if unknown:
-        raise ValueError(f"recalibrate can only override calib_videos and calib_stride, "
-                         f"not {unknown}")
-    changed = {k: v for k, v in overrides.items() if v is not None}
+    ``recalibrated``. ``calib_videos`` and ``calib_stride`` (None: the bundle's) replace those
+    fields of the bundle's config and are written to it."""
+    changed = {k: v for k, v in (("calib_videos", calib_videos), ("calib_stride", calib_stride))
+               if v is not None}
     bundle = load_bundle(out)
     manifest = {k: v for k, v in bundle.manifest.items()
                 if k not in ("format", "version", "components")}
