@@ -82,6 +82,7 @@ def offline_costs(n_steps: int = 20) -> dict:
     truth as forecast, planning costs the same, plus perfect knowledge) and of the default
     model's forecast per init (one chunk of a mission forecast)."""
     from oceanlab import appcore
+    from oceanlab.constants import FIRST_INIT
     from oceanlab.planning import perfect_forecast
 
     video = appcore.test_videos(appcore.load_ocean(appcore.DataSource()))[0]
@@ -97,7 +98,7 @@ def offline_costs(n_steps: int = 20) -> dict:
     model = "ensemble" if "ensemble" in forecasters else next(iter(forecasters))
     started = time.perf_counter()
     lazy = appcore.VideoForecast(forecasters[model], video)
-    lazy.ensure(appcore.FIRST_INIT)  # one chunk
+    lazy.ensure(FIRST_INIT)  # one chunk
     per_init = (time.perf_counter() - started) / lazy.n_computed
     return {"glider_step_compute_s": round(step_s, 4), "forecast_model": model,
             "forecast_per_init_s": round(per_init, 3)}

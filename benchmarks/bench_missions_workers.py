@@ -27,11 +27,12 @@ from pathlib import Path
 
 import xarray as xr
 
+from oceanlab.constants import FIRST_INIT
 from oceanlab.data.synthetic import generate
 from oceanlab.data.videos import SplitConfig, make_splits
 from oceanlab.evaluate import Inputs, spread_indices
 from oceanlab.models.baselines import fit_component
-from oceanlab.planning.mission import FIRST_FRAME, run_benchmark_units
+from oceanlab.planning.mission import run_benchmark_units
 from oceanlab.registry import save_bundle
 
 PLANNERS = ("greedy", "mcts")
@@ -75,7 +76,7 @@ def main() -> None:
                 times[workers].append(round(time.perf_counter() - start, 2))
         xr.testing.assert_identical(results[1], results[2])
         start = time.perf_counter()  # the same units with 1-step missions: the pool's fixed cost
-        run_benchmark_units(inputs, workers=2, end=FIRST_FRAME + 1, **options)
+        run_benchmark_units(inputs, workers=2, end=FIRST_INIT + 1, **options)
         pool_fixed_s = time.perf_counter() - start
         scores = results[1]["score"].sel(model="persistence")
     report = {

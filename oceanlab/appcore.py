@@ -15,7 +15,6 @@ import atexit
 import hashlib
 import json
 import os
-import tempfile
 import threading
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,14 +23,16 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from oceanlab import atomic
+from oceanlab.constants import DEFAULT_LEADS, DEFAULT_TMAX, DEFAULT_TMIN, END_FRAME, FIRST_INIT
 from oceanlab.data.videos import SplitConfig, VideoSet, make_splits
-from oceanlab.forecast import DEFAULT_LEADS, Forecast, Forecaster, Video, valid_inits
+from oceanlab.forecast import Forecast, Forecaster, Video, valid_inits
 from oceanlab.paths import DEFAULT_BUNDLE, cache_dir
+from oceanlab.registry import bundle_identity
 
 ENV_BUNDLE = "OCEANLAB_BUNDLE"
 ENV_SYNTH_REGIONS = "OCEANLAB_SYNTH_REGIONS"
 ENV_SYNTH_FRAMES = "OCEANLAB_SYNTH_FRAMES"
-FIRST_INIT = 10  # the first init the benchmark and the missions use
 MIN_VIDEO_FRAMES = FIRST_INIT + DEFAULT_LEADS + 1
 
 
@@ -102,10 +103,7 @@ def save_upload(name: str, data: bytes) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{digest}-{Path(name).name}"
     if not path.exists():
-        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".part")
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
+        atomic.write_bytes(path, data)
     return path
 
 
@@ -281,12 +279,6 @@ def check_cell(video: Video, y: int, x: int) -> tuple[int, int]:
 
 # Recomputed test results.
 
-def bundle_identity(manifest: dict) -> str:
-    """A short hash of the bundle's weights (its components' SHA-256s), for result caches."""
-    shas = sorted(entry.get("sha256", "") for entry in manifest.get("components", {}).values())
-    return hashlib.sha256("".join(shas).encode()).hexdigest()[:16]
-
-
 def normalised_scale(forecasters: dict[str, Forecaster]) -> float | None:
     """degC per normalised unit (for NMPIW/CWC) from the first model with a normaliser."""
     for forecaster in forecasters.values():
@@ -317,13 +309,12 @@ MCTS_PLANNERS = ("mcts", "mcts-scenarios")
 def mission_span(video: Video, depth: int) -> tuple[int, int]:
     """(first, end) frames of a mission on ``video``: the paper's 10..180, shortened to what a
     shorter video allows (it needs ``end + depth`` frames)."""
-    from oceanlab.planning.mission import END_FRAME, FIRST_FRAME
 
     end = min(END_FRAME, video.n_frames - depth)
-    if end <= FIRST_FRAME:
+    if end <= FIRST_INIT:
         raise ValueError(f"a video of {video.n_frames} frames is too short for a mission from "
-                         f"frame {FIRST_FRAME} with a {depth}-step horizon")
-    return FIRST_FRAME, end
+                         f"frame {FIRST_INIT} with a {depth}-step horizon")
+    return FIRST_INIT, end
 
 
 class VideoForecast:
@@ -420,10 +411,8 @@ class VideoForecast:
             self.forecast.samples[part] = fc.samples
         last = int((~self.computed).sum()) == 1 and not self.computed[k]
         if last and self.cache_file is not None and not self.cache_file.is_file():
-            self.cache_file.parent.mkdir(parents=True, exist_ok=True)
-            tmp = self.cache_file.with_name(self.cache_file.name + ".part.npz")
-            np.savez(tmp, mean=self.forecast.mean, std=self.forecast.std)
-            os.replace(tmp, self.cache_file)
+            with atomic.atomic_path(self.cache_file) as tmp:
+                np.savez(tmp, mean=self.forecast.mean, std=self.forecast.std)
         self.computed[k] = True  # after the cache file: complete means cached
 
 
@@ -520,8 +509,8 @@ class GliderConfig:
     video: int
     model: str
     planner: str = "mcts"
-    tmin: float = 17.0
-    tmax: float = 17.5
+    tmin: float = DEFAULT_TMIN
+    tmax: float = DEFAULT_TMAX
     simulations: int = 2000
     start: tuple[int, int] | None = None
     seed: int = 0

@@ -21,7 +21,6 @@ import hashlib
 import json
 import math
 import os
-import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,9 +28,11 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from oceanlab import metrics
+from oceanlab import atomic, metrics
+from oceanlab.constants import DEFAULT_LEADS, FIRST_INIT
 from oceanlab.data.videos import SPLITS, SplitConfig, VideoSet, make_splits
-from oceanlab.forecast import DEFAULT_LEADS, Forecaster, Video, valid_inits
+from oceanlab.forecast import Forecaster, Video, valid_inits
+from oceanlab.registry import bundle_identity
 
 RESULT_METRICS = ("rmse", "mae", "picp", "mpiw", "nmpiw", "cwc", "crps")
 CACHE_VERSION = 1
@@ -142,15 +143,8 @@ def _load_cached(file: Path | None) -> dict[str, np.ndarray] | None:
 
 
 def _save_cached(file: Path, stats: dict[str, np.ndarray]) -> None:
-    file.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{file.stem}.", suffix=".npz", dir=file.parent)
-    os.close(fd)
-    try:
+    with atomic.atomic_path(file) as tmp:
         np.savez(tmp, **stats)
-        os.replace(tmp, file)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _forecast_stats(forecaster: Forecaster, name: str, video: Video, inits: np.ndarray,
@@ -173,7 +167,7 @@ def _forecast_stats(forecaster: Forecaster, name: str, video: Video, inits: np.n
 
 
 def evaluate(forecasters: dict[str, Forecaster], videos: Sequence[Video],
-             leads: int = DEFAULT_LEADS, first_init: int = 10, scale: float | None = None,
+             leads: int = DEFAULT_LEADS, first_init: int = FIRST_INIT, scale: float | None = None,
              cache_dir: str | Path | None = None, progress: Progress | None = None, *,
              identity: str | None = None, z: float = 1.0,
              levels: Sequence[float] | None = None, init_chunk: int = 64, split: str = "",
@@ -421,14 +415,6 @@ def bundle_split_config(manifest: dict) -> SplitConfig:
     return SplitConfig(**{**config, "pattern": tuple(config["pattern"])})
 
 
-def bundle_identity(manifest: dict) -> str:
-    """A hash of the bundle's weight files (their SHA-256s) and configs."""
-    digest = hashlib.sha256()
-    for name, entry in sorted(manifest.get("components", {}).items()):
-        digest.update(f"{name}:{entry.get('sha256')}:{entry.get('config')}".encode())
-    return digest.hexdigest()
-
-
 def spread_indices(n_videos: int, n: int | None) -> list[int]:
     """Indices of ``n`` videos spread evenly over ``n_videos`` (all when ``n`` is None or too
     big)."""
@@ -452,8 +438,8 @@ def evaluate_video_unit(inputs: Inputs, models: tuple[str, ...], index: int, lea
 
 
 def evaluate_units(inputs: Inputs, models: Sequence[str], indices: Sequence[int] | None = None,
-                   leads: int = DEFAULT_LEADS, first_init: int = 10, scale: float | None = None,
-                   use_cache: bool = False, *, z: float = 1.0,
+                   leads: int = DEFAULT_LEADS, first_init: int = FIRST_INIT,
+                   scale: float | None = None, use_cache: bool = False, *, z: float = 1.0,
                    levels: Sequence[float] | None = None, init_chunk: int = 64,
                    store: str | Path | None = None, progress: Callable | None = None,
                    **run_options) -> xr.Dataset:
@@ -515,8 +501,9 @@ def save_results(ds: xr.Dataset, out_dir: str | Path) -> Path:
     """Write ``results.nc`` and ``results.json`` (see ``results_to_json``) into ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    ds.to_netcdf(out / "results.nc")
-    (out / "results.json").write_text(json.dumps(results_to_json(ds), indent=2))
+    with atomic.atomic_path(out / "results.nc") as tmp:
+        ds.to_netcdf(tmp)
+    atomic.write_text(out / "results.json", json.dumps(results_to_json(ds), indent=2))
     return out
 
 

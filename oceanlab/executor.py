@@ -41,6 +41,8 @@ from urllib.parse import quote
 
 import numpy as np
 
+from oceanlab import atomic
+
 EXECUTORS = ("local", "dask")
 SCHEDULER_TIMEOUT_S = 5.0
 STORE_FORMAT = 1
@@ -465,15 +467,10 @@ def _save_result(store: Path, unit: Unit, fingerprint: str, tree, arrays) -> Non
     entries = {f"a{index}": array for index, array in enumerate(arrays)}
     entries["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
     final = store / f"{_file_stem(unit.key)}.npz"
-    temporary = store / f".{final.name}.{uuid.uuid4().hex}.tmp"
-    try:
-        with open(temporary, "wb") as handle:
-            np.savez(handle, **entries)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(temporary, final)
-    finally:
-        temporary.unlink(missing_ok=True)
+    with atomic.atomic_path(final) as temporary, open(temporary, "wb") as handle:
+        np.savez(handle, **entries)
+        handle.flush()
+        os.fsync(handle.fileno())
 
 
 def _load_result(store: Path, unit: Unit, fingerprint: str) -> tuple[Any] | None:

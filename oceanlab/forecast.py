@@ -19,7 +19,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 import xarray as xr
 
-DEFAULT_LEADS = 10
+from oceanlab.constants import DEFAULT_LEADS, FIRST_INIT
 
 
 @dataclass(frozen=True)
@@ -67,7 +67,7 @@ class Video:
         )
 
 
-def valid_inits(n_frames: int, leads: int = DEFAULT_LEADS, first: int = 10) -> np.ndarray:
+def valid_inits(n_frames: int, leads: int = DEFAULT_LEADS, first: int = FIRST_INIT) -> np.ndarray:
     """Every init ``t >= first`` whose ``leads`` future frames lie inside ``n_frames`` frames."""
     last = n_frames - 1 - leads
     if last < first:

@@ -19,6 +19,8 @@ from pathlib import Path
 import numpy as np
 from safetensors.numpy import load_file, save_file
 
+from oceanlab import atomic
+
 FORMAT = "oceanlab-bundle"
 VERSION = 1
 
@@ -127,10 +129,17 @@ def update_manifest(path: str | Path, **fields) -> dict:
     path = Path(path)
     manifest = read_manifest(path)
     manifest.update(fields)
-    tmp = path / ".manifest.json.tmp"
-    tmp.write_text(json.dumps(manifest, indent=2, default=_json_default))
-    os.replace(tmp, path / "manifest.json")
+    atomic.write_text(path / "manifest.json", json.dumps(manifest, indent=2, default=_json_default))
     return manifest
+
+
+def bundle_identity(manifest: dict) -> str:
+    """A hash of the bundle's weight files (their SHA-256s) and configs: the key of result
+    caches, which a retrained or recalibrated bundle must not reuse."""
+    digest = hashlib.sha256()
+    for name, entry in sorted(manifest.get("components", {}).items()):
+        digest.update(f"{name}:{entry.get('sha256')}:{entry.get('config')}".encode())
+    return digest.hexdigest()
 
 
 def _json_default(value):

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import xarray as xr
 
+from oceanlab import atomic
 from oceanlab.viz import skill
 
 MISSION_FILES = ("missions.nc", "missions.json")
@@ -118,6 +119,5 @@ def write_report(out: str | Path, results: xr.Dataset, missions: xr.Dataset | No
                  title: str = "oceanlab skill report") -> Path:
     """Write ``build_report`` to ``out`` (an .html file)."""
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(build_report(results, missions, title), encoding="utf-8")
+    atomic.write_text(out, build_report(results, missions, title))
     return out

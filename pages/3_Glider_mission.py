@@ -4,6 +4,7 @@ band; it runs live, one step per tick, beside a glider with perfect knowledge.""
 import streamlit as st
 
 from oceanlab import appcore
+from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN, FIRST_INIT
 from oceanlab.planning import PLANNERS
 from oceanlab.viz.mission import comparison_bars, mission_figure, score_trace_figure
 from pages import common
@@ -27,8 +28,10 @@ model_names = list(forecasters)
 model = row1[1].selectbox("Model", model_names, key="glider_model",
                           index=model_names.index("ensemble") if "ensemble" in model_names else 0)
 planner = row1[2].selectbox("Planner", PLANNERS, key="glider_planner")
-tmin = row1[3].number_input("Tmin (°C)", value=17.0, step=0.1, format="%.2f", key="glider_tmin")
-tmax = row1[4].number_input("Tmax (°C)", value=17.5, step=0.1, format="%.2f", key="glider_tmax")
+tmin = row1[3].number_input("Tmin (°C)", value=DEFAULT_TMIN, step=0.1, format="%.2f",
+                            key="glider_tmin")
+tmax = row1[4].number_input("Tmax (°C)", value=DEFAULT_TMAX, step=0.1, format="%.2f",
+                            key="glider_tmax")
 simulations = row1[5].number_input("MCTS budget (simulations)", 10, 50000, 2000, step=100,
                                    key="glider_sims", disabled=planner not in appcore.MCTS_PLANNERS)
 video = videos[video_index]
@@ -69,7 +72,7 @@ if session is not None and session.config != config:  # new settings: a new miss
 try:
     needs_samples = planner == "mcts-scenarios"
     forecast = common.video_forecast(video_index, model, needs_samples, create=False)
-    ready = forecast is not None and forecast.at(appcore.FIRST_INIT) is not None
+    ready = forecast is not None and forecast.at(FIRST_INIT) is not None
     if reset_clicked or (session is None and (start_clicked or step_clicked or ready)):
         forecast = common.video_forecast(video_index, model, needs_samples)
         with st.spinner(f"Forecasting the first inits with {model}..."):

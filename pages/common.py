@@ -10,6 +10,7 @@ import numpy as np
 import streamlit as st
 
 from oceanlab import appcore
+from oceanlab.constants import DEFAULT_LEADS
 from oceanlab.registry import BundleError
 
 SOURCE_KEY = "source"
@@ -106,7 +107,7 @@ def video_forecast(video: int, model: str, keep_samples: bool = False,
         videos = _test_videos(source.path, source.tile, appcore.synthetic_size())
         loaded = _models(*bundle_key())
         cache_file = appcore.forecast_cache_file(loaded.manifest, model, videos[video],
-                                                 appcore.DEFAULT_LEADS)
+                                                 DEFAULT_LEADS)
         with st.spinner(f"Preparing the forecasts of {model}..."):
             store[key] = appcore.VideoForecast(loaded.forecasters[model], videos[video],
                                                keep_samples=keep_samples,

@@ -13,6 +13,7 @@ from oceans import drifting_blob_ocean
 
 from oceanlab import evaluate as evaluation
 from oceanlab.cli import main
+from oceanlab.constants import FIRST_INIT
 from oceanlab.data.videos import SplitConfig, make_splits
 from oceanlab.evaluate import Inputs, evaluate, evaluate_units, load_results
 from oceanlab.forecast import Forecast
@@ -94,7 +95,7 @@ def test_missions_are_the_same_on_every_executor_and_resume(inputs, local_cluste
     videos = inputs.videos()
     chosen = [videos[1], videos[0]]
     forecasters = inputs.forecasters(MODELS)
-    inits = np.arange(missions.FIRST_FRAME, MISSION["end"])
+    inits = np.arange(FIRST_INIT, MISSION["end"])
     forecasts = {name: [f.forecast(video, inits) for video in chosen]
                  for name, f in forecasters.items()}
     expected = run_benchmark(chosen, forecasts, PLANNERS, **MISSION)

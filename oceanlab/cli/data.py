@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser("data", help="build the synthetic ocean cache; describe data",
@@ -40,8 +42,10 @@ def register(subparsers) -> None:
     info.add_argument("--tile", type=int, default=50, help="tile size in cells (default 50)")
     info.add_argument("--min-water", type=float, default=0.2,
                       help="drop tiles with a smaller water share (default 0.2)")
-    info.add_argument("--tmin", type=float, default=17.0, help="band low edge, degC (17)")
-    info.add_argument("--tmax", type=float, default=17.5, help="band high edge, degC (17.5)")
+    info.add_argument("--tmin", type=float, default=DEFAULT_TMIN,
+                      help="band low edge, degC (%(default)s)")
+    info.add_argument("--tmax", type=float, default=DEFAULT_TMAX,
+                      help="band high edge, degC (%(default)s)")
     info.add_argument("--json", action="store_true", help="print the summary as JSON")
     info.set_defaults(func=run_info)
 
@@ -79,7 +83,7 @@ def run_info(args: argparse.Namespace) -> int:
     return 0
 
 
-def summarise(ocean: xr.Dataset, tmin: float = 17.0, tmax: float = 17.5) -> dict:
+def summarise(ocean: xr.Dataset, tmin: float = DEFAULT_TMIN, tmax: float = DEFAULT_TMAX) -> dict:
     """Plain-number facts about an ocean Dataset (JSON-ready)."""
     from oceanlab.data.videos import SplitConfig, make_splits
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN
 from oceanlab.executor import add_executor_args
 from oceanlab.paths import DEFAULT_BUNDLE
 
@@ -36,8 +37,10 @@ def register(subparsers) -> None:
                         help="models to compare (default: every model in the bundle)")
     parser.add_argument("--simulations", type=int, default=None,
                         help="MCTS simulations per step (default 2000)")
-    parser.add_argument("--tmin", type=float, default=17.0, help="band low edge, degC (17)")
-    parser.add_argument("--tmax", type=float, default=17.5, help="band high edge, degC (17.5)")
+    parser.add_argument("--tmin", type=float, default=DEFAULT_TMIN,
+                        help="band low edge, degC (%(default)s)")
+    parser.add_argument("--tmax", type=float, default=DEFAULT_TMAX,
+                        help="band high edge, degC (%(default)s)")
     parser.add_argument("--seed", type=int, default=0, help="seed of starts and planners (0)")
     parser.add_argument("--out", type=Path, required=True,
                         help="output folder (finished units are kept in OUT/units)")

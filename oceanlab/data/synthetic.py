@@ -33,8 +33,6 @@ a region is the same whichever others are generated with it.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -44,6 +42,7 @@ import xarray as xr
 from scipy import ndimage
 from threadpoolctl import threadpool_limits
 
+from oceanlab import atomic
 from oceanlab.paths import cache_dir
 
 VERSION = 3
@@ -518,15 +517,8 @@ def load_synthetic(seed: int = 0, progress: bool = False) -> xr.Dataset:
     path = cache_path(seed)
     if not path.exists():
         ocean = generate(seed=seed, progress=progress)
-        fd, tmp = tempfile.mkstemp(suffix=".nc.tmp", dir=path.parent)
-        os.close(fd)
-        try:
+        with atomic.atomic_path(path) as tmp:
             ocean.to_netcdf(tmp, engine="h5netcdf")
-            os.chmod(tmp, 0o644)  # mkstemp makes it private; the cache may be shared
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.remove(tmp)
         return ocean
     with xr.open_dataset(path, engine="h5netcdf") as ds:
         ocean = ds.load()

@@ -20,8 +20,9 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from oceanlab.constants import DEFAULT_LEADS
 from oceanlab.data.videos import VideoSet
-from oceanlab.forecast import DEFAULT_LEADS, Forecast, Video, valid_inits
+from oceanlab.forecast import Forecast, Video, valid_inits
 from oceanlab.models import register
 
 YEAR_DAYS = 365.2425

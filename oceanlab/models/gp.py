@@ -34,8 +34,9 @@ from scipy.linalg import cho_factor, cho_solve
 from scipy.optimize import minimize
 from threadpoolctl import threadpool_limits  # ships with scikit-learn
 
+from oceanlab.constants import DEFAULT_LEADS
 from oceanlab.data.videos import VideoSet
-from oceanlab.forecast import DEFAULT_LEADS, Forecast, Video
+from oceanlab.forecast import Forecast, Video
 from oceanlab.models import register
 
 HISTORY = 10  # frames t-9..t, the last observed frame included

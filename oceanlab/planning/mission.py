@@ -33,14 +33,14 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from oceanlab import atomic
+from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN, END_FRAME, FIRST_INIT
 from oceanlab.evaluate import Inputs
 from oceanlab.forecast import Forecast, Video
 from oceanlab.planning.baselines import GreedyPlanner, LawnmowerPlanner, RandomPlanner
 from oceanlab.planning.exhaustive import ExhaustivePlanner
 from oceanlab.planning.mcts import MCTSPlanner
 from oceanlab.planning.reward import (
-    DEFAULT_TMAX,
-    DEFAULT_TMIN,
     band_probability,
     check_band,
     in_band,
@@ -55,8 +55,6 @@ from oceanlab.planning.world import (
     random_water_start,
 )
 
-FIRST_FRAME = 10
-END_FRAME = 180
 PERFECT_GUIDE_WEIGHT = 1e-3
 GUIDE_STD = 0.5  # degC
 PLANNERS = ("mcts", "mcts-scenarios", "exhaustive", "greedy", "lawnmower", "random")
@@ -162,7 +160,7 @@ class Mission:
     start: tuple[int, int] | None = None
     tmin: float = DEFAULT_TMIN
     tmax: float = DEFAULT_TMAX
-    first: int = FIRST_FRAME
+    first: int = FIRST_INIT
     end: int = END_FRAME
     seed: int = 0
     draws: int = 1
@@ -299,7 +297,7 @@ def _run_seed(seed: int, video: int, run: int) -> int:
 def run_benchmark(videos: Sequence[Video], forecasts: dict[str, Sequence[Forecast]],
                   planners: Sequence[str | Planner] = ("mcts",), runs: int = 5, seed: int = 0,
                   tmin: float = DEFAULT_TMIN, tmax: float = DEFAULT_TMAX,
-                  first: int = FIRST_FRAME, end: int = END_FRAME, simulations: int | None = None,
+                  first: int = FIRST_INIT, end: int = END_FRAME, simulations: int | None = None,
                   progress: Callable[[int, int], None] | None = None) -> xr.Dataset:
     """Score every (model, planner) on ``runs`` missions per video, against perfect knowledge.
 
@@ -444,7 +442,7 @@ def _run_options(video: Video, seed: int, position: int, run: int, tmin: float, 
 def run_benchmark_units(inputs: Inputs, models: Sequence[str], indices: Sequence[int],
                         planners: Sequence[str] = ("mcts",), runs: int = 5, seed: int = 0,
                         tmin: float = DEFAULT_TMIN, tmax: float = DEFAULT_TMAX,
-                        first: int = FIRST_FRAME, end: int = END_FRAME,
+                        first: int = FIRST_INIT, end: int = END_FRAME,
                         simulations: int | None = None, store: str | Path | None = None,
                         progress: Callable[[int, int, str], None] | None = None,
                         **run_options) -> xr.Dataset:
@@ -577,10 +575,7 @@ def save_benchmark(ds: xr.Dataset, out_dir: str | Path) -> tuple[Path, Path]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     nc_path, json_path = out / "missions.nc", out / "missions.json"
-    tmp_nc = nc_path.with_suffix(".nc.tmp")
-    ds.to_netcdf(tmp_nc)
-    tmp_nc.replace(nc_path)
-    tmp_json = json_path.with_suffix(".json.tmp")
-    tmp_json.write_text(json.dumps(benchmark_summary(ds), indent=2))
-    tmp_json.replace(json_path)
+    with atomic.atomic_path(nc_path) as tmp:
+        ds.to_netcdf(tmp)
+    atomic.write_text(json_path, json.dumps(benchmark_summary(ds), indent=2))
     return nc_path, json_path

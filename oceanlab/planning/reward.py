@@ -13,8 +13,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.special import ndtr
 
-DEFAULT_TMIN = 17.0
-DEFAULT_TMAX = 17.5
+from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN
 
 
 def check_band(tmin: float, tmax: float) -> tuple[float, float]:
