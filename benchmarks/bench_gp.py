@@ -24,8 +24,8 @@ from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 from threadpoolctl import threadpool_limits
 
 from oceanlab.data.synthetic import load_synthetic
-from oceanlab.data.videos import make_splits
-from oceanlab.forecast import Video, valid_inits
+from oceanlab.data.videos import Video, make_splits
+from oceanlab.forecast import valid_inits
 from oceanlab.models import baselines, gp
 
 LEADS = 10

@@ -25,8 +25,8 @@ import xarray as xr
 
 from oceanlab import atomic
 from oceanlab.constants import DEFAULT_LEADS, DEFAULT_TMAX, DEFAULT_TMIN, END_FRAME, FIRST_INIT
-from oceanlab.data.videos import SplitConfig, VideoSet, make_splits
-from oceanlab.forecast import Forecast, Forecaster, Video, valid_inits
+from oceanlab.data.videos import SplitConfig, Video, VideoSet, make_splits
+from oceanlab.forecast import Forecast, Forecaster, valid_inits
 from oceanlab.paths import DEFAULT_BUNDLE, cache_dir
 from oceanlab.registry import bundle_identity
 

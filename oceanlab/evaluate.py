@@ -30,8 +30,8 @@ import xarray as xr
 
 from oceanlab import atomic, metrics
 from oceanlab.constants import DEFAULT_LEADS, FIRST_INIT
-from oceanlab.data.videos import SPLITS, SplitConfig, VideoSet, make_splits
-from oceanlab.forecast import Forecaster, Video, valid_inits
+from oceanlab.data.videos import SPLITS, SplitConfig, Video, VideoSet, make_splits
+from oceanlab.forecast import Forecaster, valid_inits
 from oceanlab.registry import bundle_identity
 
 RESULT_METRICS = ("rmse", "mae", "picp", "mpiw", "nmpiw", "cwc", "crps")

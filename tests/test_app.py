@@ -25,9 +25,8 @@ def make_tiny_bundle(path: Path, ocean) -> Path:
     import torch
 
     from oceanlab import appcore
-    from oceanlab.data.videos import Normaliser, make_splits
+    from oceanlab.data.videos import Normaliser, Video, make_splits
     from oceanlab.evaluate import evaluate, results_info, results_to_json
-    from oceanlab.forecast import Video
     from oceanlab.models import baselines, ensemble, load_forecasters
     from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet
     from oceanlab.models.gp import GPParams

@@ -5,7 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from oceanlab.forecast import Forecaster, Video, valid_inits
+from oceanlab.data.videos import Video
+from oceanlab.forecast import Forecaster, valid_inits
 from oceanlab.models import MODELS, baselines
 from oceanlab.registry import load_bundle, save_bundle
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from oceanlab.forecast import Video
+from oceanlab.data.videos import Video
 from oceanlab.models import load_forecasters
 from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.registry import load_bundle

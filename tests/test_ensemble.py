@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import torch
 
-from oceanlab.data.videos import Normaliser
-from oceanlab.forecast import Forecaster, Video
+from oceanlab.data.videos import Normaliser, Video
+from oceanlab.forecast import Forecaster
 from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, stack_inputs
 from oceanlab.models.ensemble import (
     DEFAULT_CONTEXT,

@@ -7,7 +7,8 @@ import pytest
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
-from oceanlab.forecast import Forecaster, Video
+from oceanlab.data.videos import Video
+from oceanlab.forecast import Forecaster
 from oceanlab.models import MODELS, gp
 from oceanlab.registry import load_bundle, save_bundle
 

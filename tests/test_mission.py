@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from oceanlab.forecast import Forecast, Video
+from oceanlab.data.videos import Video
+from oceanlab.forecast import Forecast
 from oceanlab.planning import (
     Mission,
     make_planner,

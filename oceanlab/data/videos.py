@@ -16,10 +16,53 @@ from dataclasses import dataclass, replace
 import numpy as np
 import xarray as xr
 
-from oceanlab.forecast import Video
-
 SPLITS = ("A", "B", "val", "test")
 DEFAULT_PATTERN = ("A", "B", "val", "A", "test", "B", "val", "A")
+
+
+@dataclass(frozen=True)
+class Video:
+    """A stretch of true frames of one region.
+
+    frames: (time, y, x) float32, degC, NaN on land.
+    times: (time,) datetime64[ns].
+    mask: (y, x) bool, True on water.
+    lat, lon: (y, x) float degrees north / east.
+    region: name of the region (or tile) the video was cut from.
+    start: index of the video's first frame in the region's full series.
+    """
+
+    frames: np.ndarray
+    times: np.ndarray
+    mask: np.ndarray
+    lat: np.ndarray
+    lon: np.ndarray
+    region: str = ""
+    start: int = 0
+
+    def __post_init__(self):
+        if self.frames.ndim != 3:
+            raise ValueError(f"Video.frames must be (time, y, x), got shape {self.frames.shape}")
+        if self.times.shape != (self.frames.shape[0],):
+            raise ValueError("Video.times must have one entry per frame")
+        if self.mask.shape != self.frames.shape[1:]:
+            raise ValueError("Video.mask must be (y, x) like the frames")
+
+    @property
+    def n_frames(self) -> int:
+        return self.frames.shape[0]
+
+    def to_xarray(self) -> xr.DataArray:
+        """The frames as a CF-annotated ``(time, y, x)`` DataArray with lat/lon coords."""
+        return xr.DataArray(
+            self.frames,
+            dims=("time", "y", "x"),
+            coords={"time": self.times,
+                    "lat": (("y", "x"), self.lat), "lon": (("y", "x"), self.lon)},
+            name="sst",
+            attrs={"units": "degC", "standard_name": "sea_surface_temperature",
+                   "region": self.region},
+        )
 
 
 @dataclass(frozen=True)

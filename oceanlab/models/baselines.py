@@ -21,8 +21,8 @@ from collections.abc import Iterable
 import numpy as np
 
 from oceanlab.constants import DEFAULT_LEADS
-from oceanlab.data.videos import VideoSet
-from oceanlab.forecast import Forecast, Video, valid_inits
+from oceanlab.data.videos import Video, VideoSet
+from oceanlab.forecast import Forecast, valid_inits
 from oceanlab.models import register
 
 YEAR_DAYS = 365.2425

@@ -35,8 +35,8 @@ import numpy as np
 import torch
 
 from oceanlab.constants import DEFAULT_LEADS
-from oceanlab.data.videos import Normaliser
-from oceanlab.forecast import Forecast, Video
+from oceanlab.data.videos import Normaliser, Video
+from oceanlab.forecast import Forecast
 from oceanlab.member_groups import join_members
 from oceanlab.models import register
 from oceanlab.models.convlstm import (

@@ -35,8 +35,8 @@ from scipy.optimize import minimize
 from threadpoolctl import threadpool_limits  # ships with scikit-learn
 
 from oceanlab.constants import DEFAULT_LEADS
-from oceanlab.data.videos import VideoSet
-from oceanlab.forecast import Forecast, Video
+from oceanlab.data.videos import Video, VideoSet
+from oceanlab.forecast import Forecast
 from oceanlab.models import register
 
 HISTORY = 10  # frames t-9..t, the last observed frame included

@@ -35,8 +35,9 @@ import xarray as xr
 
 from oceanlab import atomic
 from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN, END_FRAME, FIRST_INIT
+from oceanlab.data.videos import Video
 from oceanlab.evaluate import Inputs
-from oceanlab.forecast import Forecast, Video
+from oceanlab.forecast import Forecast
 from oceanlab.planning.baselines import GreedyPlanner, LawnmowerPlanner, RandomPlanner
 from oceanlab.planning.exhaustive import ExhaustivePlanner
 from oceanlab.planning.mcts import MCTSPlanner
