@@ -31,7 +31,7 @@ import xarray as xr
 from oceanlab import atomic, metrics
 from oceanlab.constants import DEFAULT_LEADS, FIRST_INIT
 from oceanlab.data.videos import SPLITS, SplitConfig, Video, VideoSet, make_splits
-from oceanlab.forecast import Forecaster, valid_inits
+from oceanlab.forecast import Forecaster, truth_cube, valid_inits
 from oceanlab.registry import bundle_identity
 
 RESULT_METRICS = ("rmse", "mae", "picp", "mpiw", "nmpiw", "cwc", "crps")
@@ -56,12 +56,6 @@ _ATTRS = {
 def default_levels() -> tuple[float, ...]:
     """Nominal coverage levels scored: the headline ones and the reliability grid."""
     return tuple(sorted(set(metrics.COVERAGE_LEVELS) | set(metrics.RELIABILITY_LEVELS)))
-
-
-def truth_cube(video: Video, inits: np.ndarray, leads: int) -> np.ndarray:
-    """True frames ``(init, lead, y, x)`` degC: element [i, k-1] is frame ``inits[i] + k``."""
-    index = inits[:, None] + np.arange(1, leads + 1)[None, :]
-    return np.where(video.mask, video.frames[index], np.nan).astype(np.float32)
 
 
 def video_stats(truth: np.ndarray, mean: np.ndarray, std: np.ndarray, z: float,

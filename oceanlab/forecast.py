@@ -34,6 +34,12 @@ def valid_inits(n_frames: int, leads: int = DEFAULT_LEADS, first: int = FIRST_IN
     return np.arange(first, last + 1)
 
 
+
+def truth_cube(video: Video, inits: np.ndarray, leads: int) -> np.ndarray:
+    """True frames ``(init, lead, y, x)`` degC: element [i, k-1] is frame ``inits[i] + k``."""
+    index = inits[:, None] + np.arange(1, leads + 1)[None, :]
+    return np.where(video.mask, video.frames[index], np.nan).astype(np.float32)
+
 @dataclass
 class Forecast:
     """Gaussian forecasts of a video for several inits and leads (see module doc for shapes)."""

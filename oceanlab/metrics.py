@@ -1,4 +1,4 @@
-"""Skill metrics of Gaussian forecasts, as pinned in DESIGN.md (Metrics).
+"""Skill metrics of Gaussian forecasts, with the definitions of docs/design.md (Metrics).
 
 xarray in, xarray out. Every reducing metric takes ``dim=``, the dims to average over
 (default: every dim except ``lead`` and ``model``), and keeps the others, as xskillscore
@@ -150,3 +150,16 @@ def reliability(truth: xr.DataArray, mean: xr.DataArray, std: xr.DataArray,
                 levels: Sequence[float] = RELIABILITY_LEVELS, dim: Dims = None) -> xr.DataArray:
     """Observed coverage at nominal levels 0.05..0.95 (dim ``level``): a reliability diagram."""
     return coverage(truth, mean, std, levels, dim)
+
+
+def lead_scores(err: np.ndarray, std: np.ndarray) -> dict[str, np.ndarray]:
+    """Per lead, over the cells where both are finite: ``rmse`` (degC), ``picp`` (fraction of
+    ``|err| <= std``) and ``mean_std`` (degC), each (lead,) float64, NaN where a lead has no
+    cell. err, std: (lead, cell) arrays, forecast minus truth and the 1-sigma band in degC."""
+    ok = np.isfinite(err) & np.isfinite(std)
+    count = ok.sum(1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        def mean(values):
+            return np.where(ok, values, 0.0).sum(1, dtype=np.float64) / count
+        return {"rmse": np.sqrt(mean(np.square(err, dtype=np.float64))),
+                "picp": mean(np.abs(err) <= std), "mean_std": mean(std)}

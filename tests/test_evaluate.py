@@ -16,9 +16,8 @@ from oceanlab.evaluate import (
     results_info,
     results_to_json,
     save_results,
-    truth_cube,
 )
-from oceanlab.forecast import Forecast, valid_inits
+from oceanlab.forecast import Forecast, truth_cube, valid_inits
 
 SPLIT = SplitConfig(length=30, overlap=10, blocks=4, pattern=("A", "B", "val", "test"))
 

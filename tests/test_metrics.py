@@ -176,3 +176,13 @@ def test_crps_bounds(truth, mean, std):
     assert (crps >= -1e-9).all()
     bound = abs(truth - mean) + std * (np.sqrt(2 / np.pi) - 1 / np.sqrt(np.pi))
     assert (crps <= bound + 1e-6).all()
+
+
+def test_lead_scores_skip_non_finite_cells_and_keep_empty_leads_nan():
+    err = np.array([[1.0, -3.0, np.nan], [np.nan, np.nan, np.nan]])
+    std = np.array([[2.0, 2.0, 1.0], [1.0, 1.0, 1.0]])
+    scores = metrics.lead_scores(err, std)
+    np.testing.assert_allclose(scores["rmse"][0], np.sqrt(5.0))
+    np.testing.assert_allclose(scores["picp"][0], 0.5)
+    np.testing.assert_allclose(scores["mean_std"][0], 2.0)
+    assert all(np.isnan(scores[key][1]) for key in scores)
