@@ -1,10 +1,21 @@
 """Videos, splits and the normaliser."""
 
+import re
+
 import numpy as np
 import pytest
 
 from oceanlab.data.synthetic import N_FRAMES, generate
-from oceanlab.data.videos import SPLITS, Normaliser, SplitConfig, make_splits
+from oceanlab.data.videos import (
+    MIN_SPLIT_VIDEOS,
+    SPLITS,
+    Normaliser,
+    SplitConfig,
+    auto_split,
+    describe_split,
+    make_splits,
+    split_sizes,
+)
 
 
 @pytest.fixture(scope="module")
@@ -93,3 +104,27 @@ def test_normaliser_fits_on_water_and_inverts(small_ocean):
 
 def test_default_frame_count_is_eight_blocks_of_four_videos():
     assert SplitConfig().videos_per_block(N_FRAMES // 8) == 4
+
+
+
+def test_auto_split_keeps_the_papers_split_on_long_series():
+    assert auto_split(3104, 10, min_frames=21) == SplitConfig()
+
+
+def test_auto_split_fits_a_monthly_series_and_counts_match_the_videos_cut():
+    config = auto_split(54, 4, min_frames=13)
+    assert config.length >= 13
+    sizes = split_sizes(54, 4, config)
+    assert min(sizes.values()) >= MIN_SPLIT_VIDEOS
+    splits = make_splits(generate(regions=4, n_frames=54, size=16), config)
+    assert {name: len(videos) for name, videos in splits.items()} == sizes
+    assert f"videos of {config.length} frames" in describe_split(config, sizes)
+
+
+def test_auto_split_says_how_many_frames_would_fit():
+    with pytest.raises(ValueError, match=r"too few") as failure:
+        auto_split(30, 1, min_frames=21)
+    needed = int(re.search(r"(\d+) frames would fit", str(failure.value)).group(1))
+    auto_split(needed, 1, 21)
+    with pytest.raises(ValueError):
+        auto_split(needed - 1, 1, 21)

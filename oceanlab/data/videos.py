@@ -18,6 +18,8 @@ import xarray as xr
 
 SPLITS = ("A", "B", "val", "test")
 DEFAULT_PATTERN = ("A", "B", "val", "A", "test", "B", "val", "A")
+AUTO_PATTERNS = (DEFAULT_PATTERN, ("A", "val", "test", "B"))
+MIN_SPLIT_VIDEOS = 2  # the fewest videos ``auto_split`` gives any split
 
 
 @dataclass(frozen=True)
@@ -143,24 +145,15 @@ class VideoSet:
                 for f in range(s, s + self.length)}
 
 
-def make_splits(ocean: xr.Dataset, config: SplitConfig = SplitConfig()) -> dict[str, VideoSet]:
-    """Cut ``ocean`` into videos and assign them to the splits A, B, val, test."""
-    n_time = ocean.sizes["time"]
+def video_index(n_time: int, n_regions: int, config: SplitConfig
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every video of ``config`` on a series of ``n_time`` frames in ``n_regions`` regions:
+    (region, first frame, split name), each (video,). Empty when a block is shorter than a
+    video."""
     block_len = n_time // config.blocks
     per_block = config.videos_per_block(block_len)
-    if per_block == 0:
-        fits_length = block_len
-        fits_blocks = n_time // config.length
-        raise ValueError(
-            f"{n_time} frames make {config.blocks} blocks of {block_len} frames, too short for "
-            f"videos of {config.length} frames; use videos of at most {fits_length} frames, "
-            f"or at most {fits_blocks} blocks (with a pattern of that length)"
-        )
-    missing = [s for s in SPLITS if s not in config.pattern]
-    if missing:
-        raise ValueError(f"the split pattern gives no block to {missing}")
     regions, starts, names = [], [], []
-    for r in range(ocean.sizes["region"]):
+    for r in range(n_regions):
         shift = r if config.rotate else 0
         for b in range(config.blocks):
             split = config.pattern[(b + shift) % config.blocks]
@@ -168,7 +161,68 @@ def make_splits(ocean: xr.Dataset, config: SplitConfig = SplitConfig()) -> dict[
                 regions.append(r)
                 starts.append(b * block_len + k * config.stride)
                 names.append(split)
-    regions, starts, names = np.array(regions), np.array(starts), np.array(names)
+    return np.array(regions, int), np.array(starts, int), np.array(names, dtype=object)
+
+
+def split_sizes(n_time: int, n_regions: int, config: SplitConfig) -> dict[str, int]:
+    """Videos per split that ``config`` cuts from ``n_time`` frames in ``n_regions`` regions."""
+    per_block = config.videos_per_block(n_time // config.blocks)
+    return {split: per_block * n_regions * config.pattern.count(split) for split in SPLITS}
+
+
+def auto_split(n_time: int, n_regions: int, min_frames: int,
+               min_videos: int = MIN_SPLIT_VIDEOS) -> SplitConfig:
+    """The split with the longest videos, up to the paper's 200 frames with a quarter of a
+    video between starts, that gives every split at least ``min_videos`` videos of at least
+    ``min_frames`` frames (a forecast's first init + leads + 1). The paper's 8-block pattern
+    is preferred; 4 blocks (one per split) serve shorter series."""
+    for length in range(SplitConfig.length, min_frames - 1, -1):
+        for pattern in AUTO_PATTERNS:
+            config = SplitConfig(length=length, overlap=length - max(1, length // 4),
+                                 blocks=len(pattern), pattern=pattern)
+            if min(split_sizes(n_time, n_regions, config).values()) >= min_videos:
+                return config
+    raise ValueError(
+        f"{n_time} frames in {n_regions} region(s) are too few to give every split "
+        f"{min_videos} videos of {min_frames} frames (first init + leads + 1); "
+        f"{_frames_needed(n_regions, min_frames, min_videos)} frames would fit, or use fewer "
+        "leads, an earlier first init or more tiles (a smaller --tile)")
+
+
+def _frames_needed(n_regions: int, min_frames: int, min_videos: int) -> int:
+    """The fewest frames for which ``auto_split`` finds a split."""
+    n_time = min_frames * len(AUTO_PATTERNS[-1])
+    while True:
+        for pattern in AUTO_PATTERNS:
+            config = SplitConfig(length=min_frames, overlap=min_frames - max(1, min_frames // 4),
+                                 blocks=len(pattern), pattern=pattern)
+            if min(split_sizes(n_time, n_regions, config).values()) >= min_videos:
+                return n_time
+        n_time += 1
+
+
+def describe_split(config: SplitConfig, sizes: dict[str, int]) -> str:
+    """One line: the videos and how many each split holds."""
+    counts = ", ".join(f"{split} {sizes[split]}" for split in SPLITS)
+    return (f"videos of {config.length} frames, {config.overlap} shared by neighbours, "
+            f"{config.blocks} time blocks ({','.join(config.pattern)}): {counts} videos")
+
+
+def make_splits(ocean: xr.Dataset, config: SplitConfig = SplitConfig()) -> dict[str, VideoSet]:
+    """Cut ``ocean`` into videos and assign them to the splits A, B, val, test."""
+    n_time = ocean.sizes["time"]
+    block_len = n_time // config.blocks
+    if config.videos_per_block(block_len) == 0:
+        raise ValueError(
+            f"{n_time} frames make {config.blocks} blocks of {block_len} frames, too short for "
+            f"videos of {config.length} frames; use videos of at most {block_len} frames, "
+            f"at most {n_time // config.length} blocks (with a pattern of that length), "
+            "or the split 'auto'"
+        )
+    missing = [s for s in SPLITS if s not in config.pattern]
+    if missing:
+        raise ValueError(f"the split pattern gives no block to {missing}")
+    regions, starts, names = video_index(n_time, ocean.sizes["region"], config)
     return {s: VideoSet(ocean, regions[names == s], starts[names == s], config.length)
             for s in SPLITS}
 
