@@ -23,11 +23,11 @@ import numpy as np
 import torch
 
 from oceanlab.data.videos import SplitConfig, make_splits
-from oceanlab.evaluate import spread_indices
 from oceanlab.forecast import valid_inits
 from oceanlab.models import load_forecasters
 from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, split_members, stack_inputs
 from oceanlab.paths import DEFAULT_BUNDLE
+from oceanlab.protocol.inputs import spread_indices
 from oceanlab.registry import load_bundle, update_manifest
 from oceanlab.train import evaluation_inits, forecast_errors, skill
 

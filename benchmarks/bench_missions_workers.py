@@ -30,9 +30,9 @@ import xarray as xr
 from oceanlab.constants import FIRST_INIT
 from oceanlab.data.synthetic import generate
 from oceanlab.data.videos import SplitConfig, make_splits
-from oceanlab.evaluate import Inputs, spread_indices
 from oceanlab.models.baselines import fit_component
-from oceanlab.planning.mission import run_benchmark_units
+from oceanlab.protocol.inputs import Inputs, spread_indices
+from oceanlab.protocol.missions import run_benchmark_units
 from oceanlab.registry import save_bundle
 
 PLANNERS = ("greedy", "mcts")

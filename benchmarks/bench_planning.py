@@ -32,9 +32,9 @@ import time
 import numpy as np
 
 from oceanlab.forecast import Forecast
-from oceanlab.planning import ExhaustivePlanner, MCTSPlanner, band_probability, run_benchmark
-from oceanlab.planning.mission import benchmark_summary
+from oceanlab.planning import ExhaustivePlanner, MCTSPlanner, band_probability
 from oceanlab.planning.world import MOVES, random_water_start
+from oceanlab.protocol.missions import benchmark_summary, run_benchmark
 
 
 class _Node:

@@ -216,7 +216,7 @@ def bundle_facts(manifest: dict) -> dict[str, str]:
 
 def stored_results(manifest: dict) -> xr.Dataset | None:
     """The bundle's recorded test results (model, lead), or None when it has none."""
-    from oceanlab.evaluate import load_results
+    from oceanlab.protocol.results import load_results
 
     if not manifest.get("test_results"):
         return None
@@ -292,7 +292,7 @@ def recompute_results(forecasters: dict[str, Forecaster], videos: VideoSet, n_vi
                       manifest: dict, progress=None) -> xr.Dataset:
     """``evaluate`` on the first ``n_videos`` test videos (per-video statistics cached in the
     cache folder); progress: ``callable(done, total, message)``."""
-    from oceanlab.evaluate import evaluate
+    from oceanlab.protocol.evaluation import evaluate
 
     if not 1 <= n_videos <= len(videos):
         raise ValueError(f"choose 1..{len(videos)} test videos, got {n_videos}")

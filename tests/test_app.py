@@ -26,10 +26,11 @@ def make_tiny_bundle(path: Path, ocean) -> Path:
 
     from oceanlab import appcore
     from oceanlab.data.videos import Normaliser, Video, make_splits
-    from oceanlab.evaluate import evaluate, results_info, results_to_json
     from oceanlab.models import baselines, ensemble, load_forecasters
     from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet
     from oceanlab.models.gp import GPParams
+    from oceanlab.protocol.evaluation import evaluate
+    from oceanlab.protocol.results import results_info, results_to_json
     from oceanlab.registry import load_bundle, save_bundle, update_manifest
 
     torch.manual_seed(0)

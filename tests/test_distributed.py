@@ -11,16 +11,17 @@ import pytest
 import xarray as xr
 from oceans import drifting_blob_ocean
 
-from oceanlab import evaluate as evaluation
 from oceanlab.cli import main
 from oceanlab.constants import FIRST_INIT
 from oceanlab.data.videos import SplitConfig, make_splits
-from oceanlab.evaluate import Inputs, evaluate, evaluate_units, load_results
 from oceanlab.forecast import Forecast
 from oceanlab.models import MODELS as MODEL_LOADERS
 from oceanlab.models.baselines import fit_component
-from oceanlab.planning import mission as missions
-from oceanlab.planning.mission import run_benchmark, run_benchmark_units
+from oceanlab.protocol import evaluation, missions
+from oceanlab.protocol.evaluation import evaluate, evaluate_units
+from oceanlab.protocol.inputs import Inputs
+from oceanlab.protocol.missions import run_benchmark, run_benchmark_units
+from oceanlab.protocol.results import load_results
 from oceanlab.registry import load_bundle, save_bundle
 
 SPLIT = SplitConfig(length=190, overlap=0, blocks=4, pattern=("A", "B", "val", "test"))

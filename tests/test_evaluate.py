@@ -9,15 +9,15 @@ from oceans import drifting_blob_ocean
 
 from oceanlab import metrics
 from oceanlab.data.videos import SplitConfig, make_splits
-from oceanlab.evaluate import (
+from oceanlab.forecast import Forecast, truth_cube, valid_inits
+from oceanlab.protocol.evaluation import evaluate
+from oceanlab.protocol.results import (
     RESULT_METRICS,
-    evaluate,
     load_results,
     results_info,
     results_to_json,
     save_results,
 )
-from oceanlab.forecast import Forecast, truth_cube, valid_inits
 
 SPLIT = SplitConfig(length=30, overlap=10, blocks=4, pattern=("A", "B", "val", "test"))
 

@@ -10,15 +10,9 @@ import xarray as xr
 
 from oceanlab.data.videos import Video
 from oceanlab.forecast import Forecast
-from oceanlab.planning import (
-    Mission,
-    make_planner,
-    perfect_forecast,
-    run_benchmark,
-    run_mission,
-    save_benchmark,
-)
+from oceanlab.planning import Mission, make_planner, perfect_forecast, run_mission
 from oceanlab.planning.reward import in_band
+from oceanlab.protocol.missions import run_benchmark, save_benchmark
 
 SIZE = 16
 INITS = np.arange(10, 180)

@@ -9,7 +9,8 @@ import xarray as xr
 
 from oceanlab import viz
 from oceanlab.cli import main
-from oceanlab.evaluate import default_levels, save_results
+from oceanlab.protocol.evaluation import default_levels
+from oceanlab.protocol.results import save_results
 from oceanlab.report import build_report, load_missions
 from oceanlab.viz import skill
 
@@ -18,7 +19,7 @@ VOID = {"meta", "br", "hr", "img", "input", "link", "col", "area", "base", "sour
 
 
 def make_results(models=MODELS, leads=10) -> xr.Dataset:
-    """A results Dataset shaped like ``oceanlab.evaluate``'s, with plausible numbers."""
+    """A results Dataset shaped like ``oceanlab.protocol.evaluation``'s, with plausible numbers."""
     lead = np.arange(1, leads + 1)
     levels = np.array(default_levels())
     n = len(models)

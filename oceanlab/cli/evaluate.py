@@ -41,15 +41,10 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from oceanlab.evaluate import (
-        Inputs,
-        evaluate_units,
-        results_info,
-        results_to_json,
-        save_results,
-        spread_indices,
-    )
     from oceanlab.executor import ProgressBar, executor_from_args
+    from oceanlab.protocol.evaluation import evaluate_units
+    from oceanlab.protocol.inputs import Inputs, spread_indices
+    from oceanlab.protocol.results import results_info, results_to_json, save_results
     from oceanlab.registry import update_manifest
     from oceanlab.viz.skill import summary_table
 

@@ -49,10 +49,11 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from oceanlab.evaluate import Inputs, spread_indices
     from oceanlab.executor import ProgressBar, executor_from_args
-    from oceanlab.planning.mission import make_planner, run_benchmark_units, save_benchmark
+    from oceanlab.planning.mission import make_planner
     from oceanlab.planning.reward import check_band
+    from oceanlab.protocol.inputs import Inputs, spread_indices
+    from oceanlab.protocol.missions import run_benchmark_units, save_benchmark
 
     check_band(args.tmin, args.tmax)
     if args.videos < 1 or args.runs < 1:

@@ -24,7 +24,7 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from oceanlab.evaluate import load_results
+    from oceanlab.protocol.results import load_results
     from oceanlab.report import MISSION_FILES, load_missions, write_report
 
     results = load_results(args.results)

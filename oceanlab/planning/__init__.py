@@ -1,8 +1,9 @@
-"""Glider mission planning on forecasts (arrays only, never models).
+"""Glider mission planning on arrays and Forecasts; it never loads bundles or builds models.
 
 ``world`` (grid, moves, ``Plan``, ``Planner``), ``reward`` (band probability, scenarios,
 path returns), planners ``mcts``, ``exhaustive`` and ``baselines``, and ``mission``
-(receding-horizon missions, stepwise ``Mission`` and ``run_benchmark``).
+(receding-horizon missions: stepwise ``Mission``, ``run_mission``, ``perfect_forecast``).
+The mission benchmark over a bundle's models is ``oceanlab.protocol.missions``.
 """
 
 from oceanlab.planning.baselines import GreedyPlanner, LawnmowerPlanner, RandomPlanner
@@ -15,9 +16,7 @@ from oceanlab.planning.mission import (
     StepResult,
     make_planner,
     perfect_forecast,
-    run_benchmark,
     run_mission,
-    save_benchmark,
 )
 from oceanlab.planning.reward import band_probability, path_return, scenario_rewards
 from oceanlab.planning.world import ACTIONS, Plan, Planner
@@ -25,6 +24,6 @@ from oceanlab.planning.world import ACTIONS, Plan, Planner
 __all__ = [
     "ACTIONS", "PLANNERS", "ExhaustivePlanner", "GreedyPlanner", "LawnmowerPlanner",
     "MCTSPlanner", "Mission", "MissionRecord", "Plan", "Planner", "RandomPlanner", "StepResult",
-    "band_probability", "make_planner", "path_return", "perfect_forecast", "run_benchmark",
-    "run_mission", "save_benchmark", "scenario_rewards",
+    "band_probability", "make_planner", "path_return", "perfect_forecast", "run_mission",
+    "scenario_rewards",
 ]

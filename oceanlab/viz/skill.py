@@ -1,4 +1,5 @@
-"""Skill figures from a results Dataset (``oceanlab.evaluate``): the paper's figs. 3-5 and more.
+"""Skill figures from a results Dataset (``oceanlab.protocol.evaluation``): the paper's
+figs. 3-5 and more.
 
 Every figure has one trace per model, coloured the same way everywhere (``model_color``);
 reference lines (the 68% target, the reliability diagonal) are layout shapes, not traces.
