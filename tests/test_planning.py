@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import itertools
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -234,3 +236,12 @@ def test_bad_input_is_refused():
         band_probability(reward, reward, 17.5, 17.0)
     with pytest.raises(ValueError, match="simulations"):
         MCTSPlanner(simulations=0)
+
+
+def test_planning_never_imports_models_the_protocol_or_the_registry():
+    """Planning works on arrays and Forecasts; building forecasters is the protocol's job."""
+    code = ("import sys, oceanlab.planning; print(' '.join(m for m in sys.modules if "
+            "m.startswith(('oceanlab.models', 'oceanlab.protocol', 'oceanlab.registry'))))")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            timeout=120, check=True)
+    assert result.stdout.split() == []
