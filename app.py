@@ -8,7 +8,7 @@ from pathlib import Path
 
 import streamlit as st
 
-from oceanlab import appcore
+from oceanlab.appcore import data_source, model_bundle
 from oceanlab.viz.skill import rmse_per_lead, summary_table
 from pages import common
 
@@ -43,7 +43,7 @@ def data_source_section() -> None:
     tile = 50
     candidate = None
     if mode == MODES[0]:
-        candidate = appcore.DataSource()
+        candidate = data_source.DataSource()
     else:
         tile = int(st.number_input("Tile size (cells)", min_value=16, max_value=500, value=50,
                                    help="the file is cut into square regions of this size"))
@@ -51,16 +51,16 @@ def data_source_section() -> None:
             upload = st.file_uploader("NetCDF file (SST or ROMS output)",
                                       type=["nc", "nc4", "cdf", "netcdf"])
             if upload is not None:
-                path = appcore.save_upload(upload.name, upload.getvalue())
-                candidate = appcore.DataSource(str(path), tile, label=upload.name)
+                path = data_source.save_upload(upload.name, upload.getvalue())
+                candidate = data_source.DataSource(str(path), tile, label=upload.name)
         else:
             text = st.text_input("Path of a NetCDF file on the server", key="source_path")
             if text.strip():
                 path = Path(text.strip()).expanduser()
-                candidate = appcore.DataSource(str(path), tile, label=path.name)
+                candidate = data_source.DataSource(str(path), tile, label=path.name)
     if candidate is not None:
         try:
-            videos = appcore.test_videos(common.ocean(candidate))
+            videos = data_source.test_videos(common.ocean(candidate))
         except ValueError as err:
             st.error(f"{candidate.label or candidate.describe()} cannot be used: {err}")
         else:
@@ -77,7 +77,8 @@ def data_source_section() -> None:
 
 def bundle_section() -> None:
     st.header("Models")
-    st.write(f"Bundle: `{appcore.bundle_path()}` (set `{appcore.ENV_BUNDLE}` to use another).")
+    st.write(f"Bundle: `{model_bundle.bundle_path()}` "
+             f"(set `{model_bundle.ENV_BUNDLE}` to use another).")
     loaded = common.models()
     if loaded is None:
         return
@@ -86,10 +87,10 @@ def bundle_section() -> None:
     if loaded.missing:
         st.warning("Not available from this bundle: " + "; ".join(
             f"`{name}` ({why})" for name, why in loaded.missing.items()))
-    facts = appcore.bundle_facts(manifest)
+    facts = model_bundle.bundle_facts(manifest)
     st.caption("  \n".join(f"{k}: {v}" for k, v in facts.items()))
     try:
-        results = appcore.stored_results(manifest)
+        results = model_bundle.stored_results(manifest)
     except ValueError as err:
         st.error(f"The bundle's test results cannot be read: {err}")
         return

@@ -81,23 +81,23 @@ def offline_costs(n_steps: int = 20) -> dict:
     """Outside the app: mean seconds of one GliderSession step (the default planner on the
     truth as forecast, planning costs the same, plus perfect knowledge) and of the default
     model's forecast per init (one chunk of a mission forecast)."""
-    from oceanlab import appcore
+    from oceanlab.appcore import data_source, forecast_cache, glider, model_bundle
     from oceanlab.constants import FIRST_INIT
     from oceanlab.planning import perfect_forecast
 
-    video = appcore.test_videos(appcore.load_ocean(appcore.DataSource()))[0]
-    first, end = appcore.mission_span(video, 10)
-    session = appcore.GliderSession(appcore.GliderConfig(video=0, model="truth"), video,
+    video = data_source.test_videos(data_source.load_ocean(data_source.DataSource()))[0]
+    first, end = glider.mission_span(video, 10)
+    session = glider.GliderSession(glider.GliderConfig(video=0, model="truth"), video,
                                     perfect_forecast(video, np.arange(first, end), 10))
     session.step()  # compiles numba code
     started = time.perf_counter()
     for _ in range(n_steps - 1):
         session.step()
     step_s = (time.perf_counter() - started) / (n_steps - 1)
-    forecasters = appcore.load_models(appcore.bundle_path()).forecasters
+    forecasters = model_bundle.load_models(model_bundle.bundle_path()).forecasters
     model = "ensemble" if "ensemble" in forecasters else next(iter(forecasters))
     started = time.perf_counter()
-    lazy = appcore.VideoForecast(forecasters[model], video)
+    lazy = forecast_cache.VideoForecast(forecasters[model], video)
     lazy.ensure(FIRST_INIT)  # one chunk
     per_init = (time.perf_counter() - started) / lazy.n_computed
     return {"glider_step_compute_s": round(step_s, 4), "forecast_model": model,
@@ -110,18 +110,18 @@ def main() -> int:
     torch.set_num_threads(2)
     from playwright.sync_api import sync_playwright
 
-    from oceanlab import appcore
+    from oceanlab.appcore import data_source, forecast_cache, model_bundle
     from oceanlab.data import synthetic
 
-    bundle = appcore.bundle_path()
+    bundle = model_bundle.bundle_path()
     if not (bundle / "manifest.json").is_file():
         print(json.dumps({"error": f"no bundle at {bundle}"}))
         return 2
     generated = not synthetic.cache_path().exists()
-    shutil.rmtree(appcore.cache_dir() / "app-forecasts", ignore_errors=True)
+    shutil.rmtree(forecast_cache.cache_folder(), ignore_errors=True)
     synthetic.load_synthetic()
     env = {k: v for k, v in os.environ.items()
-           if k not in (appcore.ENV_SYNTH_REGIONS, appcore.ENV_SYNTH_FRAMES)}
+           if k not in (data_source.ENV_SYNTH_REGIONS, data_source.ENV_SYNTH_FRAMES)}
     env.update(OMP_NUM_THREADS="2")
     port = free_port()
     url = f"http://127.0.0.1:{port}"
@@ -168,7 +168,7 @@ def main() -> int:
             # Once the background thread has forecast every init of the video (its disk
             # cache files appear), an init change needs no forecast at all.
             filled = time.monotonic()
-            folder = appcore.cache_dir() / "app-forecasts"
+            folder = forecast_cache.cache_folder()
             while len(list(folder.glob("*.npz"))) < 3 and time.monotonic() - filled < 900:
                 time.sleep(1.0)
             result["background_fill_s"] = round(time.monotonic() - filled, 1)

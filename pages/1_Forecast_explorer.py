@@ -2,7 +2,7 @@
 
 import streamlit as st
 
-from oceanlab import appcore
+from oceanlab.appcore import data_source, scores
 from oceanlab.viz.fields import cell_band_figure, forecast_animation
 from pages import common
 
@@ -19,7 +19,7 @@ common.keep_in_range("explorer_video", 0, len(videos) - 1)
 video_index = left.selectbox("Test video", range(len(videos)), format_func=labels.__getitem__,
                              key="explorer_video")
 video = videos[video_index]
-inits = appcore.explorer_inits(video)
+inits = data_source.explorer_inits(video)
 common.keep_in_range("explorer_init", int(inits[0]), int(inits[-1]))
 init = middle.slider("Init (last observed frame)", int(inits[0]), int(inits[-1]),
                      value=int(inits[0]), key="explorer_init")
@@ -30,9 +30,9 @@ if not chosen:
     st.stop()
 
 forecasts = common.forecasts_at(video_index, chosen, init)
-truth = appcore.truth_after(video, init)
+truth = scores.truth_after(video, init)
 st.plotly_chart(forecast_animation(
-    truth, forecasts, title=f"{labels[video_index]}: init {appcore.init_label(video, init)}"),
+    truth, forecasts, title=f"{labels[video_index]}: init {data_source.init_label(video, init)}"),
     key="explorer_animation")
 ready = {name: common.video_forecast(video_index, name) for name in chosen}
 waiting = [f"{name} {f.n_computed}/{f.inits.size}" for name, f in ready.items() if not f.complete]
@@ -41,7 +41,7 @@ st.caption("Every init of this video is forecast: a new init shows at once." if 
            + ", ".join(waiting) + "); until then a new init takes one forecast per model.")
 
 st.subheader("The band at one cell")
-centre_y, centre_x = appcore.default_cell(video)
+centre_y, centre_x = data_source.default_cell(video)
 ny, nx = video.mask.shape
 cell_left, cell_right, _ = st.columns([1, 1, 4])
 common.keep_in_range("explorer_y", 0, ny - 1)
@@ -57,8 +57,8 @@ else:
         history=history, title=f"cell y={y}, x={x}"), key="explorer_cell")
 
 st.subheader("This init's error and coverage per lead")
-scores = appcore.init_scores(truth, forecasts)
-table = scores.pivot(index="lead", columns="model", values=["rmse", "coverage"])
+table = scores.init_scores(truth, forecasts).pivot(index="lead", columns="model",
+                                                   values=["rmse", "coverage"])
 table.columns = [f"{model} {metric}" for metric, model in table.columns]
 st.dataframe(table.round(3), key="explorer_scores")
 st.caption("rmse in °C over the water cells; coverage: share of water cells whose truth lies "

@@ -3,7 +3,7 @@ model, from the bundle's stored test results or recomputed on a few test videos.
 
 import streamlit as st
 
-from oceanlab import appcore
+from oceanlab.appcore import model_bundle, scores
 from oceanlab.viz.skill import cwc_per_lead, mpiw_vs_picp, reliability, rmse_per_lead
 from pages import common
 
@@ -34,7 +34,7 @@ with st.expander("Recompute on test videos", expanded=False):
                     bar.progress(done / max(total, 1), text=f"{message} ({done}/{total})")
 
                 try:
-                    results = appcore.recompute_results(
+                    results = scores.recompute_results(
                         {n: forecasters[n] for n in names}, videos, int(n_videos), manifest,
                         progress=report)
                 except ValueError as err:
@@ -51,7 +51,7 @@ if RECOMPUTED_KEY in st.session_state:
         st.rerun()
 else:
     try:
-        results = appcore.stored_results(manifest)
+        results = model_bundle.stored_results(manifest)
     except ValueError as err:
         st.error(f"The bundle's test results cannot be read: {err}")
         st.stop()

@@ -3,7 +3,7 @@ band; it runs live, one step per tick, beside a glider with perfect knowledge.""
 
 import streamlit as st
 
-from oceanlab import appcore
+from oceanlab.appcore import data_source, glider
 from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN, FIRST_INIT
 from oceanlab.planning import PLANNERS
 from oceanlab.viz.mission import comparison_bars, mission_figure, score_trace_figure
@@ -33,7 +33,7 @@ tmin = row1[3].number_input("Tmin (°C)", value=DEFAULT_TMIN, step=0.1, format="
 tmax = row1[4].number_input("Tmax (°C)", value=DEFAULT_TMAX, step=0.1, format="%.2f",
                             key="glider_tmax")
 simulations = row1[5].number_input("MCTS budget (simulations)", 10, 50000, 2000, step=100,
-                                   key="glider_sims", disabled=planner not in appcore.MCTS_PLANNERS)
+                                   key="glider_sims", disabled=planner not in glider.MCTS_PLANNERS)
 video = videos[video_index]
 row2 = st.columns([2, 1, 1, 1, 3])
 start_mode = row2[0].radio("Start cell", ("random", "chosen"), horizontal=True,
@@ -41,7 +41,7 @@ start_mode = row2[0].radio("Start cell", ("random", "chosen"), horizontal=True,
 ny, nx = video.mask.shape
 common.keep_in_range("glider_y", 0, ny - 1)
 common.keep_in_range("glider_x", 0, nx - 1)
-centre_y, centre_x = appcore.default_cell(video)
+centre_y, centre_x = data_source.default_cell(video)
 start_y = row2[1].number_input("start y", 0, ny - 1, centre_y, key="glider_y",
                                disabled=start_mode == "random")
 start_x = row2[2].number_input("start x", 0, nx - 1, centre_x, key="glider_x",
@@ -52,7 +52,7 @@ if tmin > tmax:
     st.error(f"Tmin ({tmin:g} °C) is above Tmax ({tmax:g} °C): the band is empty. "
              "Lower Tmin or raise Tmax.")
     st.stop()
-config = appcore.GliderConfig(
+config = glider.GliderConfig(
     video=video_index, model=model, planner=planner, tmin=float(tmin), tmax=float(tmax),
     simulations=int(simulations),
     start=None if start_mode == "random" else (int(start_y), int(start_x)), seed=int(seed))
@@ -76,11 +76,11 @@ try:
     if reset_clicked or (session is None and (start_clicked or step_clicked or ready)):
         forecast = common.video_forecast(video_index, model, needs_samples)
         with st.spinner(f"Forecasting the first inits with {model}..."):
-            session = appcore.GliderSession(config, video, forecast)
+            session = glider.GliderSession(config, video, forecast)
         common.filler().request(forecast)  # the later inits, ahead of the mission
         st.session_state[SESSION_KEY] = session
         st.session_state.pop(COMPARE_KEY, None)
-    preview = appcore.preview_view(config, video) if session is None else None
+    preview = glider.preview_view(config, video) if session is None else None
 except ValueError as err:
     st.error(f"The mission cannot start: {err}")
     st.stop()
@@ -161,7 +161,7 @@ if session is not None and session.done:
                                                   "mcts-scenarios" in planners).ensure_all(
                 progress=lambda done, total, msg: bar.progress(done / total, text=msg))
                 for m in models}
-            st.session_state[COMPARE_KEY] = appcore.compare_missions(
+            st.session_state[COMPARE_KEY] = glider.compare_missions(
                 video, forecasts, planners, config, tuple(int(v) for v in session.mission.start),
                 progress=lambda done, total, msg: bar.progress(done / total, text=msg))
             bar.empty()

@@ -24,7 +24,7 @@ def make_tiny_bundle(path: Path, ocean) -> Path:
     from ``evaluate`` on one short video."""
     import torch
 
-    from oceanlab import appcore
+    from oceanlab.appcore import data_source
     from oceanlab.data.videos import Normaliser, Video, make_splits
     from oceanlab.evaluate import evaluate, results_info, results_to_json
     from oceanlab.models import baselines, ensemble, load_forecasters
@@ -33,7 +33,7 @@ def make_tiny_bundle(path: Path, ocean) -> Path:
     from oceanlab.registry import load_bundle, save_bundle, update_manifest
 
     torch.manual_seed(0)
-    splits = make_splits(ocean, appcore.split_config(ocean.sizes["time"]))
+    splits = make_splits(ocean, data_source.split_config(ocean.sizes["time"]))
     normaliser = Normaliser.fit(splits["A"].frames())
     members = ConvLSTMNet(ConvLSTMConfig(filters=(4,), members=2))
     residual = ConvLSTMNet(ConvLSTMConfig(filters=(4,), members=1, delta=False))
@@ -209,7 +209,7 @@ def test_explorer_animates_ten_leads_and_follows_the_init(app_env):
 
 
 def test_explorer_models_and_cell(app_env, small_app_ocean):
-    from oceanlab import appcore
+    from oceanlab.appcore import data_source
 
     at = run_page("pages/1_Forecast_explorer.py")
     at.multiselect(key="explorer_models").set_value(["persistence"]).run()
@@ -222,7 +222,7 @@ def test_explorer_models_and_cell(app_env, small_app_ocean):
     assert list(table.index) == list(range(1, 11))
     assert {"persistence rmse", "persistence coverage"} <= set(table.columns)
     # A land cell is an error, not a traceback.
-    land_y, land_x = np.argwhere(~appcore.test_videos(small_app_ocean)[0].mask)[0]
+    land_y, land_x = np.argwhere(~data_source.test_videos(small_app_ocean)[0].mask)[0]
     at.number_input(key="explorer_y").set_value(int(land_y))
     at.number_input(key="explorer_x").set_value(int(land_x)).run()
     assert not at.exception
@@ -284,10 +284,10 @@ def metric(at: AppTest, label: str) -> str:
 
 
 def test_glider_steps_advance_the_path_and_the_score(app_env, small_app_ocean):
-    from oceanlab import appcore
+    from oceanlab.appcore import data_source
 
-    video = appcore.test_videos(small_app_ocean)[0]
-    y, x = appcore.default_cell(video)  # the page's default chosen start
+    video = data_source.test_videos(small_app_ocean)[0]
+    y, x = data_source.default_cell(video)  # the page's default chosen start
     here = float(video.frames[10][y, x])  # a band around the start's temperature
     at = run_page("pages/3_Glider_mission.py", {
         **FAST_GLIDER, "glider_start_mode": "chosen", "glider_tmin": round(here - 1.0, 2),
@@ -315,19 +315,20 @@ def test_glider_steps_advance_the_path_and_the_score(app_env, small_app_ocean):
 
 def test_video_forecast_fills_by_chunk_in_the_background_and_caches(
         tiny_bundle, small_app_ocean, tmp_path):
-    from oceanlab import appcore
+    from oceanlab.appcore import data_source, forecast_cache, model_bundle
 
-    video = appcore.test_videos(small_app_ocean)[0]
+    video = data_source.test_videos(small_app_ocean)[0]
     short = type(video)(video.frames[:30], video.times[:30], video.mask, video.lat, video.lon,
                         video.region, video.start)  # inits 10..19
-    ensemble = appcore.load_models(tiny_bundle).forecasters["ensemble"]
+    ensemble = model_bundle.load_models(tiny_bundle).forecasters["ensemble"]
     cache = tmp_path / "video.npz"
-    lazy = appcore.VideoForecast(ensemble, short, keep_samples=True, chunk=4, cache_file=cache)
+    lazy = forecast_cache.VideoForecast(ensemble, short, keep_samples=True, chunk=4,
+                                        cache_file=cache)
     assert lazy.n_computed == 4 and not lazy.complete  # samples: the first chunk at once
     assert lazy.at(13) is not None and lazy.at(14) is None
     assert np.isnan(lazy.forecast.mean[4:]).all()
     assert lazy.ensure(13) is False and lazy.ensure(14) is True  # 14 opens the 2nd chunk
-    filler = appcore.BackgroundFiller()
+    filler = forecast_cache.BackgroundFiller()
     filler.request(lazy)
     deadline = time.monotonic() + 60
     while not lazy.complete and time.monotonic() < deadline:
@@ -341,10 +342,10 @@ def test_video_forecast_fills_by_chunk_in_the_background_and_caches(
     np.testing.assert_allclose(lazy.forecast.std[same], whole.std[same], atol=1e-5)
     np.testing.assert_allclose(lazy.forecast.samples[same], whole.samples[same], atol=1e-5)
     np.testing.assert_allclose(lazy.forecast.mean, whole.mean, atol=0.05)
-    again = appcore.VideoForecast(ensemble, short, chunk=4, cache_file=cache)
+    again = forecast_cache.VideoForecast(ensemble, short, chunk=4, cache_file=cache)
     assert again.complete and again.forecast.samples is None
     np.testing.assert_array_equal(again.forecast.mean, lazy.forecast.mean)
-    fresh = appcore.VideoForecast(ensemble, short, chunk=4)
+    fresh = forecast_cache.VideoForecast(ensemble, short, chunk=4)
     assert fresh.n_computed == 0  # without samples nothing is computed up front
     seen = []
     fresh.ensure_all(progress=lambda done, total, msg: seen.append((done, total)))
@@ -372,46 +373,46 @@ def test_glider_end_compares_planners(app_env):
 # appcore helpers on their own.
 
 def test_split_config_shortens_videos_for_short_series():
-    from oceanlab import appcore
+    from oceanlab.appcore import data_source
     from oceanlab.data.videos import SplitConfig
 
-    assert appcore.split_config(3104) == SplitConfig()
-    short = appcore.split_config(800)
+    assert data_source.split_config(3104) == SplitConfig()
+    short = data_source.split_config(800)
     assert (short.length, short.overlap) == (100, 0)
     with pytest.raises(ValueError, match="too few"):
-        appcore.split_config(100)
+        data_source.split_config(100)
 
 
 def test_bundle_facts_name_the_training_and_the_recalibration():
-    from oceanlab import appcore
+    from oceanlab.appcore import model_bundle
 
     manifest = {"components": {"ensemble": {}, "gp": {}}, "created": "2026-12-14T03:38:45",
                 "command": "oceanlab train --preset cpu", "training_seconds": {"a": 60, "b": 30},
                 "config": {"members": 4, "filters": [8, 8, 8], "epochs": 360},
                 "recalibrated": {"created": "2026-12-14T05:18:40",
                                  "command": "oceanlab train --recalibrate --calib-stride 9"}}
-    facts = appcore.bundle_facts(manifest)
+    facts = model_bundle.bundle_facts(manifest)
     assert facts["components"] == "ensemble, gp"
     assert facts["training time"] == "1.5 min"
     assert facts["ensemble"].startswith("4 members, filters (8, 8, 8), 360 epochs")
     assert facts["recalibrated"] == ("2026-12-14T05:18:40 "
                                      "oceanlab train --recalibrate --calib-stride 9")
-    assert "recalibrated" not in appcore.bundle_facts({"components": {}})
+    assert "recalibrated" not in model_bundle.bundle_facts({"components": {}})
 
 
 def test_init_scores_and_mission_span(small_app_ocean):
-    from oceanlab import appcore
+    from oceanlab.appcore import data_source, glider, scores
 
-    video = appcore.test_videos(small_app_ocean)[0]
-    truth = appcore.truth_after(video, 20)
-    scores = appcore.init_scores(truth, {"exact": (truth, np.full_like(truth, 0.1)),
-                                         "off": (truth + 1.0, np.full_like(truth, 0.5))})
-    exact, off = scores[scores.model == "exact"], scores[scores.model == "off"]
+    video = data_source.test_videos(small_app_ocean)[0]
+    truth = scores.truth_after(video, 20)
+    table = scores.init_scores(truth, {"exact": (truth, np.full_like(truth, 0.1)),
+                                        "off": (truth + 1.0, np.full_like(truth, 0.5))})
+    exact, off = table[table.model == "exact"], table[table.model == "off"]
     assert list(exact.lead) == list(range(1, 11))
     np.testing.assert_allclose(exact.rmse, 0.0, atol=1e-6)
     np.testing.assert_allclose(exact.coverage, 1.0)
     np.testing.assert_allclose(off.rmse, 1.0, atol=1e-5)
     np.testing.assert_allclose(off.coverage, 0.0)
-    assert appcore.mission_span(video, 10) == (10, video.n_frames - 10)
+    assert glider.mission_span(video, 10) == (10, video.n_frames - 10)
     with pytest.raises(ValueError, match="fewer than"):
-        appcore.truth_after(video, video.n_frames - 5)
+        scores.truth_after(video, video.n_frames - 5)

@@ -1,0 +1,209 @@
+"""Whole-video forecasts that fill in chunk by chunk (on demand or from one background
+thread), and the files a complete one is kept in, so a page never waits for a whole video."""
+
+from __future__ import annotations
+
+import atexit
+import hashlib
+import json
+import threading
+from pathlib import Path
+
+import numpy as np
+
+from oceanlab import atomic
+from oceanlab.constants import DEFAULT_LEADS, FIRST_INIT
+from oceanlab.data.videos import Video
+from oceanlab.forecast import Forecast, Forecaster, valid_inits
+from oceanlab.paths import cache_dir
+from oceanlab.registry import bundle_identity
+
+
+class VideoForecast:
+    """Forecasts of every init of a video (``FIRST_INIT..n_frames - 1 - leads``, ``leads``
+    leads) that fill in chunk by chunk: on demand (``ensure``, as a mission reaches them) or
+    in the background (``BackgroundFiller``), so one forecaster call of a few inits is all a
+    page waits for. ``forecast`` is the Forecast (its arrays are filled in place; inits not
+    computed yet are NaN). Member samples are kept only with ``keep_samples`` (large; the
+    first chunk is then computed at once, to size them). With ``cache_file``, a complete
+    forecast is saved there (mean and std, .npz) and loaded from there next time.
+    Thread-safe: one chunk is computed at a time.
+    """
+
+    def __init__(self, forecaster: Forecaster, video: Video, leads: int = DEFAULT_LEADS,
+                 keep_samples: bool = False, chunk: int = 24, cache_file: Path | None = None):
+        self.forecaster, self.video, self.leads, self.chunk = forecaster, video, leads, chunk
+        self.inits = valid_inits(video.n_frames, leads, FIRST_INIT)
+        self.keep_samples, self.cache_file = keep_samples, cache_file
+        self.computed = np.zeros(-(-self.inits.size // chunk), dtype=bool)
+        self._lock = threading.Lock()
+        shape = (self.inits.size, leads, *video.mask.shape)
+        mean, std = np.full(shape, np.nan, np.float32), np.full(shape, np.nan, np.float32)
+        samples, first_chunk = None, None
+        if cache_file is not None and cache_file.is_file() and not keep_samples:
+            with np.load(cache_file) as stored:
+                mean[:], std[:] = stored["mean"], stored["std"]
+            self.computed[:] = True
+        elif keep_samples:
+            first_chunk = self._predict(0)
+            if first_chunk.samples is not None:
+                members = first_chunk.samples.shape[1]
+                samples = np.full((shape[0], members, *shape[1:]), np.nan, np.float32)
+        self.forecast = Forecast(mean, std, self.inits, forecaster.name, samples=samples,
+                                 times=video.times, lat=video.lat, lon=video.lon)
+        if first_chunk is not None:
+            self._store(0, first_chunk)
+
+    @property
+    def n_computed(self) -> int:
+        """Inits computed so far."""
+        return int(sum(min(self.chunk, self.inits.size - k * self.chunk)
+                       for k in np.flatnonzero(self.computed)))
+
+    @property
+    def complete(self) -> bool:
+        return bool(self.computed.all())
+
+    def _chunk_of(self, init: int) -> int:
+        k = (int(init) - int(self.inits[0])) // self.chunk
+        if not 0 <= k < self.computed.size:
+            raise ValueError(f"init {init} is outside {self.inits[0]}..{self.inits[-1]}")
+        return k
+
+    def at(self, init: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """(mean, std), each (lead, y, x), of ``init`` if computed already, else None."""
+        if not self.computed[self._chunk_of(init)]:
+            return None
+        i = int(init) - int(self.inits[0])
+        return self.forecast.mean[i], self.forecast.std[i]
+
+    def ensure(self, init: int) -> bool:
+        """Compute the chunk holding ``init`` if it is not yet; True when it computed."""
+        return self.ensure_chunk(self._chunk_of(init))
+
+    def ensure_chunk(self, k: int) -> bool:
+        with self._lock:
+            if self.computed[k]:
+                return False
+            self._store(k, self._predict(k))
+            return True
+
+    def next_chunk(self) -> int | None:
+        """The first chunk not computed yet (None when complete)."""
+        left = np.flatnonzero(~self.computed)
+        return int(left[0]) if left.size else None
+
+    def ensure_all(self, progress=None) -> Forecast:
+        """Compute every chunk left (progress: ``callable(done, total, message)``)."""
+        while (k := self.next_chunk()) is not None:
+            self.ensure_chunk(k)
+            if progress:
+                progress(self.n_computed, self.inits.size,
+                         f"{self.forecaster.name}: {self.n_computed}/{self.inits.size} inits")
+        return self.forecast
+
+    def _predict(self, k: int) -> Forecast:
+        part = self.inits[k * self.chunk:(k + 1) * self.chunk]
+        return self.forecaster.forecast(self.video, part, self.leads)
+
+    def _store(self, k: int, fc: Forecast) -> None:
+        part = slice(k * self.chunk, (k + 1) * self.chunk)
+        self.forecast.mean[part], self.forecast.std[part] = fc.mean, fc.std
+        if self.forecast.samples is not None:
+            self.forecast.samples[part] = fc.samples
+        last = int((~self.computed).sum()) == 1 and not self.computed[k]
+        if last and self.cache_file is not None and not self.cache_file.is_file():
+            with atomic.atomic_path(self.cache_file) as tmp:
+                np.savez(tmp, mean=self.forecast.mean, std=self.forecast.std)
+        self.computed[k] = True  # after the cache file: complete means cached
+
+
+class BackgroundFiller:
+    """One daemon thread that completes VideoForecasts a chunk at a time, the most recently
+    requested first (so the video a user looks at now comes next). ``hold`` makes it wait
+    after its current chunk (a live mission needs the CPU, and the interpreter lock, more);
+    ``request`` or ``release`` let it go on. At interpreter exit it stops after its current
+    chunk (a thread killed inside torch would abort the process)."""
+
+    def __init__(self):
+        self._queue: list[VideoForecast] = []
+        self._wake = threading.Condition()
+        self._thread: threading.Thread | None = None
+        self._stopping = False
+        self._held = False
+        self.errors: list[str] = []
+        atexit.register(self.stop)
+
+    def request(self, forecast: VideoForecast) -> None:
+        """Put ``forecast`` first in line (nothing when it is complete)."""
+        if forecast.complete:
+            return
+        with self._wake:
+            if self._stopping:
+                return
+            self._held = False
+            if forecast in self._queue:
+                self._queue.remove(forecast)
+            self._queue.insert(0, forecast)
+            if self._thread is None or not self._thread.is_alive():
+                self._thread = threading.Thread(target=self._run, name="oceanlab-filler",
+                                                daemon=True)
+                self._thread.start()
+            self._wake.notify()
+
+    def pending(self) -> int:
+        with self._wake:
+            return len(self._queue)
+
+    def hold(self) -> None:
+        """Wait after the current chunk until ``release`` or ``request``."""
+        with self._wake:
+            self._held = True
+
+    def release(self) -> None:
+        with self._wake:
+            self._held = False
+            self._wake.notify()
+
+    def stop(self) -> None:
+        """Finish the current chunk, then end the thread."""
+        with self._wake:
+            self._stopping = True
+            self._wake.notify()
+        if self._thread is not None:
+            self._thread.join()
+
+    def _run(self) -> None:
+        while True:
+            with self._wake:
+                while (not self._queue or self._held) and not self._stopping:
+                    self._wake.wait()
+                if self._stopping:
+                    return
+                forecast = self._queue[0]
+            k = forecast.next_chunk()
+            if k is not None:
+                try:
+                    forecast.ensure_chunk(k)
+                except Exception as err:  # a failing model must not kill the thread
+                    self.errors.append(f"{forecast.forecaster.name}: {err}")
+                    k = None
+            if k is None or forecast.complete:
+                with self._wake:
+                    if forecast in self._queue:
+                        self._queue.remove(forecast)
+
+
+def cache_folder() -> Path:
+    """The folder of the complete whole-video forecasts, in the cache folder."""
+    return cache_dir() / "app-forecasts"
+
+
+def forecast_cache_file(manifest: dict, model: str, video: Video, leads: int) -> Path:
+    """Where the complete VideoForecast of (bundle, model, video, leads) is kept."""
+    key = {"bundle": bundle_identity(manifest), "model": model, "region": video.region,
+           "start": int(video.start), "n_frames": video.n_frames, "first": FIRST_INIT,
+           "leads": leads,
+           "frames": hashlib.sha1(np.ascontiguousarray(video.frames).tobytes()).hexdigest()}
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
+    return cache_folder() / f"{model}-{digest}.npz"
