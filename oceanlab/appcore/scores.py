@@ -10,6 +10,7 @@ import xarray as xr
 from oceanlab.constants import DEFAULT_LEADS, FIRST_INIT
 from oceanlab.data.videos import Video, VideoSet
 from oceanlab.forecast import Forecaster
+from oceanlab.metrics import lead_scores
 from oceanlab.paths import cache_dir
 from oceanlab.registry import bundle_identity
 
@@ -32,19 +33,16 @@ def init_scores(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.nda
                 ) -> pd.DataFrame:
     """Per model and lead on the water cells: RMSE (degC), coverage of mean +/- std, mean std.
 
-    truth: (lead, y, x); forecasts: model -> (mean, std), each (lead, y, x).
+    truth: (lead, y, x); forecasts: model -> (mean, std), each (lead, y, x). Rows of model,
+    lead (1-based), rmse, coverage, mean std; NaN where a lead has no water cell.
     """
+    n_leads = truth.shape[0]
     rows = []
-    water = np.isfinite(truth)
     for name, (mean, std) in forecasts.items():
-        for k in range(truth.shape[0]):
-            ok = water[k] & np.isfinite(mean[k]) & np.isfinite(std[k])
-            err = mean[k][ok] - truth[k][ok]
-            rows.append({"model": name, "lead": k + 1,
-                         "rmse": float(np.sqrt(np.mean(err ** 2))) if err.size else np.nan,
-                         "coverage": float(np.mean(np.abs(err) <= std[k][ok]))
-                         if err.size else np.nan,
-                         "mean std": float(np.mean(std[k][ok])) if err.size else np.nan})
+        per_lead = lead_scores((mean - truth).reshape(n_leads, -1), std.reshape(n_leads, -1))
+        rows += [{"model": name, "lead": k + 1, "rmse": float(per_lead["rmse"][k]),
+                  "coverage": float(per_lead["picp"][k]),
+                  "mean std": float(per_lead["mean_std"][k])} for k in range(n_leads)]
     return pd.DataFrame(rows)
 
 
