@@ -73,7 +73,9 @@ def models() -> model_bundle.LoadedModels | None:
         return None
 
 
-MAX_VIDEO_FORECASTS = 4  # whole-video forecasts kept in memory (about 36 MB each)
+# Whole-video forecasts kept in memory; few, as each holds mean and std of every init, lead
+# and cell.
+MAX_VIDEO_FORECASTS = 4
 
 
 @st.cache_resource
