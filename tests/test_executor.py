@@ -1,17 +1,20 @@
-"""oceanlab.executor: same results in-process, on local processes and on Dask; resume; retries."""
+"""oceanlab.executor: same results in-process, on local processes and on Dask; resume; a lost
+worker is retried, a unit's own exception is not."""
 
 import argparse
 import os
 import re
 import time
+import traceback
 import uuid
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from oceanlab import executor
-from oceanlab.executor import Unit, UnitError, UnitValueError, run_units
+from oceanlab.cli.executor_options import add_executor_args, executor_from_args
+from oceanlab.executor import ProgressBar, Unit, UnitError, UnitValueError, dask_cluster, run_units
 
 
 def seeded_work(seed: int, size: int = 64, calls_dir: str | None = None):
@@ -53,9 +56,10 @@ def return_a_set():
     return {1, 2}
 
 
-def raise_bad_input(calls_dir: str):
+def raise_error(calls_dir: str, error: Exception):
+    """Toy unit that leaves a file in ``calls_dir`` per call, then raises ``error``."""
     Path(calls_dir, uuid.uuid4().hex).touch()
-    raise ValueError("bad input")
+    raise error
 
 
 def toy_units(seeds, calls_dir=None):
@@ -185,26 +189,58 @@ def test_dask_worker_death_is_resubmitted(client, tmp_path):
     assert_same_results(expected, results)
 
 
+def run_options(where: str, request) -> dict:
+    """run_units options for in-process, a 2-worker local pool or the session's LocalCluster."""
+    if where == "dask":
+        return {"executor": "dask", "scheduler": request.getfixturevalue("local_cluster")}
+    return {"in-process": {}, "local": {"workers": 2}}[where]
+
+
 @pytest.mark.parametrize("where", ["in-process", "local", "dask"])
-def test_unit_exception_surfaces_with_its_key_after_retries(where, tmp_path, request):
-    options = {"in-process": {}, "local": {"workers": 2}}.get(where)
-    if options is None:
-        options = {"executor": "dask", "scheduler": request.getfixturevalue("client")}
-    units = toy_units([1]) + [Unit("bad-unit", raise_bad_input, {"calls_dir": str(tmp_path)})]
-    with pytest.raises(UnitValueError, match=r"unit 'bad-unit' failed after 2 tries.*bad input"):
-        run_units(units, retries=1, **options)
-    assert len(list(tmp_path.iterdir())) == 2  # one try + one retry, then it gave up
+def test_unit_exception_fails_the_run_at_once_with_its_key(where, tmp_path, request):
+    bad = {"calls_dir": str(tmp_path), "error": ValueError("bad input")}
+    units = toy_units([1]) + [Unit("bad-unit", raise_error, bad)]
+    with pytest.raises(UnitValueError, match=r"^unit 'bad-unit' failed: ValueError: bad input$") \
+            as failure:
+        run_units(units, retries=2, **run_options(where, request))
+    assert len(list(tmp_path.iterdir())) == 1  # called once: no retry despite retries=2
+    assert failure.value.key == "bad-unit"
+    assert isinstance(failure.value.__cause__, ValueError)
+    shown = "".join(traceback.format_exception(failure.value))
+    assert ", in raise_error\n" in shown  # the traceback shows where the unit raised
+
+
+@pytest.mark.parametrize("where", ["local", "dask"])
+def test_unit_raising_a_lost_worker_error_itself_is_not_retried(where, tmp_path, request):
+    from distributed.comm import CommClosedError
+
+    error = {"local": BrokenProcessPool, "dask": CommClosedError}[where]("raised by the unit")
+    units = [Unit("bad-unit", raise_error, {"calls_dir": str(tmp_path), "error": error})]
+    with pytest.raises(UnitError, match=rf"'bad-unit' failed: {type(error).__name__}: raised by"):
+        run_units(units, **run_options(where, request))
+    assert len(list(tmp_path.iterdir())) == 1
+
+
+def test_dask_worker_death_on_local_cluster_is_retried_and_the_run_completes(local_cluster,
+                                                                             tmp_path):
+    marker = tmp_path / "killed-once"
+    units = [Unit("killer", kill_worker_once, {"marker": str(marker), "seed": 5})]
+    units += toy_units([6])
+    results = run_units(units, executor="dask", scheduler=local_cluster)
+    assert marker.exists()
+    expected = run_units([Unit("killer", seeded_work, {"seed": 5})] + toy_units([6]))
+    assert_same_results(expected, results)
 
 
 def test_progress_bar_draws_on_stderr(capsys):
-    bar = executor.ProgressBar("toy units")
+    bar = ProgressBar("toy units")
     run_units(toy_units(range(3)), progress=bar)
     err = capsys.readouterr().err
     assert "toy units" in err and "3/3" in err and bar.bar is None
 
 
 def test_progress_bar_rate_counts_the_wait_for_the_first_result(capsys):
-    bar = executor.ProgressBar("toy units")
+    bar = ProgressBar("toy units")
     time.sleep(0.3)  # the first unit's work
     bar(1, 2, "first")
     rate = float(re.search(r"([\d.]+)unit/s", capsys.readouterr().err).group(1))
@@ -221,8 +257,8 @@ def test_unit_rejects_lambdas_and_duplicate_keys():
 
 def parse(argv):
     parser = argparse.ArgumentParser()
-    executor.add_executor_args(parser)
-    return executor.executor_from_args(parser.parse_args(argv))
+    add_executor_args(parser)
+    return executor_from_args(parser.parse_args(argv))
 
 
 def test_executor_args(cluster, monkeypatch):
@@ -238,7 +274,7 @@ def test_executor_args(cluster, monkeypatch):
     assert options["scheduler"] == cluster.scheduler_address
     with pytest.raises(ValueError, match="not a dask scheduler"):
         parse(["--executor", "dask", "--scheduler", "no-port"])
-    monkeypatch.setattr(executor, "SCHEDULER_TIMEOUT_S", 1.0)
+    monkeypatch.setattr(dask_cluster, "SCHEDULER_TIMEOUT_S", 1.0)
     start = time.monotonic()
     with pytest.raises(ValueError, match="cannot reach"):
         parse(["--executor", "dask", "--scheduler", "tcp://127.0.0.1:9"])

@@ -217,8 +217,8 @@ def test_cli_trains_member_groups_on_a_dask_scheduler(ocean, grouped, local_clus
         assert "no CUDA device" in capsys.readouterr().err
 
 
-def test_a_failed_try_of_a_group_is_retried_from_its_checkpoint(ocean, grouped, tmp_path,
-                                                                monkeypatch):
+def test_a_failed_group_stops_the_run_and_a_resumed_run_continues_it(ocean, grouped, tmp_path,
+                                                                     monkeypatch):
     save = training.save_checkpoint
     failed = []
 
@@ -226,12 +226,15 @@ def test_a_failed_try_of_a_group_is_retried_from_its_checkpoint(ocean, grouped, 
         save(path, payload)
         if payload.get("group") == [2, 3] and not failed:  # after group 2-2's first epoch
             failed.append(path)
-            raise OSError("the worker went away")
+            raise OSError("the disk went away")
 
     monkeypatch.setattr(training, "save_checkpoint", save_then_fail_once)
+    config = dataclasses.replace(TINY, member_groups=2)
+    # A unit's own exception is not retried (only a lost worker is): UnitError, a RuntimeError.
+    with pytest.raises(RuntimeError, match="'members-002-003' failed: OSError: the disk went"):
+        train(ocean, tmp_path, config)
     seen = []
-    path = train(ocean, tmp_path, dataclasses.replace(TINY, member_groups=2),
-                 on_epoch=lambda *e: seen.append(e[:2]))
+    path = train(ocean, tmp_path, config, resume=True, on_epoch=lambda *e: seen.append(e[:2]))
     assert failed and ("members 2-2", 1) in seen and ("members 2-2", 0) not in seen
     assert_same_weights(path, grouped)
 

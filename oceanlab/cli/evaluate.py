@@ -10,8 +10,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from oceanlab.cli.executor_options import add_executor_args, executor_from_args
 from oceanlab.data.videos import SPLITS
-from oceanlab.executor import add_executor_args
 from oceanlab.paths import DEFAULT_BUNDLE
 
 
@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
         save_results,
         spread_indices,
     )
-    from oceanlab.executor import ProgressBar, executor_from_args
+    from oceanlab.executor import ProgressBar
     from oceanlab.registry import update_manifest
     from oceanlab.viz.skill import summary_table
 

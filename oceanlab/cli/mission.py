@@ -15,8 +15,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from oceanlab.cli.executor_options import add_executor_args, executor_from_args
 from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN
-from oceanlab.executor import add_executor_args
 from oceanlab.paths import DEFAULT_BUNDLE
 
 
@@ -50,7 +50,7 @@ def register(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from oceanlab.evaluate import Inputs, spread_indices
-    from oceanlab.executor import ProgressBar, executor_from_args
+    from oceanlab.executor import ProgressBar
     from oceanlab.planning.mission import make_planner, run_benchmark_units, save_benchmark
     from oceanlab.planning.reward import check_band
 

@@ -7,8 +7,8 @@ import shlex
 import sys
 from pathlib import Path
 
+from oceanlab.cli.executor_options import add_executor_args, executor_from_args
 from oceanlab.data.videos import SplitConfig
-from oceanlab.executor import add_executor_args, executor_from_args
 from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.train import (
     OBJECTIVES,
