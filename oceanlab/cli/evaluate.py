@@ -10,8 +10,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from oceanlab.cli.executor_options import add_executor_args, executor_from_args
 from oceanlab.data.videos import SPLITS
-from oceanlab.executor import add_executor_args
 from oceanlab.paths import DEFAULT_BUNDLE
 
 
@@ -41,7 +41,7 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from oceanlab.executor import ProgressBar, executor_from_args
+    from oceanlab.executor import ProgressBar
     from oceanlab.protocol.evaluation import evaluate_units
     from oceanlab.protocol.inputs import Inputs, spread_indices
     from oceanlab.protocol.results import results_info, results_to_json, save_results
