@@ -1,6 +1,6 @@
 """App speed in a real browser (Playwright + Debian's chromium), printed as JSON.
 
-    OCEANLAB_CACHE=/tmp/oceanlab-cache .venv/bin/python benchmarks/bench_app.py
+    OCEANLAB_CACHE=/tmp/oceanlab-cache .venv/bin/python benchmarks/bench_app.py [--out [FILE]]
 
 Measures, on the shipped bundle (or ``$OCEANLAB_BUNDLE``) and the full synthetic ocean:
 
@@ -24,6 +24,7 @@ of a first visit.
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import re
@@ -36,6 +37,8 @@ import urllib.request
 from pathlib import Path
 
 import numpy as np
+
+from oceanlab.stored_results import add_out_argument, write_benchmark
 
 ROOT = Path(__file__).resolve().parent.parent
 CHROMIUM = "/usr/bin/chromium"
@@ -105,6 +108,9 @@ def offline_costs(n_steps: int = 20) -> dict:
 
 
 def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_out_argument(parser, "app")
+    args = parser.parse_args()
     import torch
 
     torch.set_num_threads(2)
@@ -207,6 +213,8 @@ def main() -> int:
     result["targets"] = {"home_idle_s": "< 10", "explorer_init_change_s": "< 3",
                          "glider_steps_per_s": ">= 2"}
     print(json.dumps(result, indent=2))
+    if args.out:
+        write_benchmark("app", result, args.out)
     return 0
 
 

@@ -6,9 +6,10 @@
 - advect: one semi-Lagrangian step of all regions on the padded grid, vectorised
   (``synthetic.advect``) versus a loop of ``scipy.ndimage.map_coordinates`` per region.
 
-Run: ``OCEANLAB_CACHE=/tmp/oceanlab-cache .venv/bin/python benchmarks/bench_data.py``
+Run: ``OCEANLAB_CACHE=/tmp/oceanlab-cache .venv/bin/python benchmarks/bench_data.py [--out [FILE]]``
 """
 
+import argparse
 import json
 import time
 
@@ -16,6 +17,7 @@ import numpy as np
 from scipy import ndimage
 
 from oceanlab.data import synthetic
+from oceanlab.stored_results import add_out_argument, write_benchmark
 
 
 def seconds(fn, repeat=1):
@@ -37,6 +39,9 @@ def naive_advect(field, u, v):
 
 
 def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_out_argument(parser, "data")
+    args = parser.parse_args()
     generate_s, ocean = seconds(synthetic.generate)
     synthetic.load_synthetic()  # writes the cache if it is missing
     open_s, cached = seconds(synthetic.load_synthetic)
@@ -48,7 +53,7 @@ def main():
     u, v = (rng.uniform(-2, 2, (10, n, n)).astype(np.float32) for _ in range(2))
     fast_s, fast = seconds(lambda: synthetic.advect(field, u, v), repeat=200)
     naive_s, slow = seconds(lambda: naive_advect(field, u, v), repeat=50)
-    print(json.dumps({
+    result = {
         "generate_s": round(generate_s, 2), "generate_target_s": 30.0,
         "open_cached_s": round(open_s, 3), "open_target_s": 2.0,
         "cache_equals_generate": same,
@@ -57,7 +62,10 @@ def main():
         "advect_naive_map_coordinates_ms": round(naive_s * 1e3, 3),
         "advect_speedup": round(naive_s / fast_s, 2),
         "advect_max_abs_diff": float(np.abs(fast - slow).max()),
-    }, indent=2))
+    }
+    print(json.dumps(result, indent=2))
+    if args.out:
+        write_benchmark("data", result, args.out)
 
 
 if __name__ == "__main__":

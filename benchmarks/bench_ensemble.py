@@ -10,7 +10,8 @@
 - skill on the test split vs persistence: RMSE per lead, PICP of the calibrated and raw bands.
 
     .venv/bin/python benchmarks/bench_ensemble.py [--bundle assets/bundle-cpu] [--videos 40]
-        [--store]   # --store: record the test skill in the bundle manifest as "test"
+        [--store] [--out [FILE]]   # --store: record the test skill in the bundle manifest as
+                                   # "test"; --out: store the printed JSON
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from oceanlab.models import load_forecasters
 from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, split_members, stack_inputs
 from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.registry import load_bundle, update_manifest
+from oceanlab.stored_results import add_out_argument, write_benchmark
 from oceanlab.train import evaluation_inits, forecast_errors, skill
 
 
@@ -166,6 +168,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--store", action="store_true",
                         help="record the test skill in the bundle manifest (key 'test')")
+    add_out_argument(parser, "ensemble")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     bundle = load_bundle(args.bundle)
@@ -213,7 +216,11 @@ def main() -> None:
                             "seconds": round(time.perf_counter() - started, 1), **scores}
     if args.store:
         update_manifest(args.bundle, test={"ensemble": result["test_skill"]})
+    result["targets"] = {"train_step.speedup": ">= 3", "forecast_fp32.one_init_s": "< 0.15",
+                         "forecast_fp32.all_inits_s": "< 15"}
     print(json.dumps(result, indent=2))
+    if args.out:
+        write_benchmark("ensemble", result, args.out)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ on 2 idle cores; a shared machine (see load_average_1min) gets less. units_runni
 (the units' summed run time over the span they ran in) shows the parallelism the executor
 achieved whatever the load: 1.0 in-process, up to 2.0 with 2 workers.
 
-    .venv/bin/python benchmarks/bench_executor.py [--units 8] [--repeats 3] [--dask]
+    .venv/bin/python benchmarks/bench_executor.py [--units 8] [--repeats 3] [--dask] [--out [FILE]]
 """
 
 import argparse
@@ -20,6 +20,7 @@ import time
 import numpy as np
 
 from oceanlab.executor import Unit, run_units
+from oceanlab.stored_results import add_out_argument, write_benchmark
 
 
 def sort_work(seed: int, size: int, rounds: int) -> dict:
@@ -51,6 +52,7 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=10)
     parser.add_argument("--repeats", type=int, default=3, help="alternating timings; best kept")
     parser.add_argument("--dask", action="store_true", help="also time a 2-worker LocalCluster")
+    add_out_argument(parser, "executor")
     args = parser.parse_args()
 
     units = [
@@ -106,6 +108,8 @@ def main() -> None:
         report["dask_speedup"] = round(best["workers1"] / best["dask_workers2"], 2)
         report["dask_cluster_start_s"] = round(cluster_start_s, 3)
     print(json.dumps(report, indent=2))
+    if args.out:
+        write_benchmark("executor", report, args.out)
 
 
 if __name__ == "__main__":

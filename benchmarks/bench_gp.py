@@ -1,6 +1,7 @@
 """GP baselines: speed against scikit-learn, and skill against persistence. Prints JSON.
 
-    OCEANLAB_CACHE=/tmp/oceanlab-cache .venv/bin/python benchmarks/bench_gp.py --videos 10
+    OCEANLAB_CACHE=/tmp/oceanlab-cache .venv/bin/python benchmarks/bench_gp.py --videos 10 \
+        [--out [FILE]]
 
 Measured in one run on the full synthetic set (``load_synthetic``):
 - the hyperparameter fit on Training Set B, and the baselines' fit (A and validation);
@@ -27,6 +28,7 @@ from oceanlab.data.synthetic import load_synthetic
 from oceanlab.data.videos import Video, make_splits
 from oceanlab.forecast import valid_inits
 from oceanlab.models import baselines, gp
+from oceanlab.stored_results import add_out_argument, write_benchmark
 
 LEADS = 10
 
@@ -93,9 +95,13 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5, help="repeats of the timed calls")
     parser.add_argument("--threads", type=int, default=1,
                         help="BLAS threads for everything timed (ours and scikit-learn alike)")
+    add_out_argument(parser, "gp")
     args = parser.parse_args()
     with threadpool_limits(args.threads):
-        print(json.dumps(run(args), indent=1))
+        report = run(args)
+    print(json.dumps(report, indent=1))
+    if args.out:
+        write_benchmark("gp", report, args.out)
 
 
 def run(args: argparse.Namespace) -> dict:
@@ -174,6 +180,10 @@ def run(args: argparse.Namespace) -> dict:
         "skill": {"n_videos": len(chosen), "regions": sorted({test[int(i)].region
                                                              for i in chosen}),
                   **per_lead_scores(forecasts, truths)},
+        "targets": {"one_init.ours_ms_mean_gp_and_iv": "< 50",
+                    "one_init.speedup_vs_sklearn_fit_plus_predict": ">= 20",
+                    "one_init.max_abs_diff_mean": "<= 1e-6",
+                    "one_init.max_abs_diff_std": "<= 1e-6"},
     }
     return report
 

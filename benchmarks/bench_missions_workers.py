@@ -12,7 +12,7 @@ ideal speed-up is 2.0 on 2 idle cores for work much longer than the fixed cost; 
 machine (see load_average_1min) gets less.
 
     .venv/bin/python benchmarks/bench_missions_workers.py [--videos 4] [--runs 2]
-        [--simulations 200] [--repeats 2] [--regions 4] [--frames 1600]
+        [--simulations 200] [--repeats 2] [--regions 4] [--frames 1600] [--out [FILE]]
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ from oceanlab.evaluate import Inputs, spread_indices
 from oceanlab.models.baselines import fit_component
 from oceanlab.planning.mission import run_benchmark_units
 from oceanlab.registry import save_bundle
+from oceanlab.stored_results import add_out_argument, write_benchmark
 
 PLANNERS = ("greedy", "mcts")
 
@@ -60,6 +61,7 @@ def main() -> None:
                         help="synthetic frames (default 1600, the least the default splits take)")
     parser.add_argument("--repeats", type=int, default=2,
                         help="alternating timings of each; the best is kept (default 2)")
+    add_out_argument(parser, "missions_workers")
     args = parser.parse_args()
 
     with tempfile.TemporaryDirectory() as folder:
@@ -99,6 +101,8 @@ def main() -> None:
         "load_average_1min": round(os.getloadavg()[0], 2),
     }
     print(json.dumps(report, indent=2))
+    if args.out:
+        write_benchmark("missions_workers", report, args.out)
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@
 
 Usage: python benchmarks/bench_planning.py [--videos 2] [--runs 2] [--problems 200]
        [--bundle DIR] [--models ...]   (default forecasts: persistence, no bundle needed)
+       [--out [FILE]]                  (also store the printed JSON)
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from oceanlab.forecast import Forecast
 from oceanlab.planning import ExhaustivePlanner, MCTSPlanner, band_probability, run_benchmark
 from oceanlab.planning.mission import benchmark_summary
 from oceanlab.planning.world import MOVES, random_water_start
+from oceanlab.stored_results import add_out_argument, write_benchmark
 
 
 class _Node:
@@ -218,6 +220,7 @@ def main(argv=None) -> dict:
     parser.add_argument("--scenario-runs", type=int, default=3,
                         help="runs per video of the scenarios-vs-marginal comparison")
     parser.add_argument("--seed", type=int, default=0)
+    add_out_argument(parser, "planning")
     args = parser.parse_args(argv)
     os.environ.setdefault("OCEANLAB_CACHE", "/tmp/oceanlab-cache")
     rng = np.random.default_rng(args.seed)
@@ -310,7 +313,13 @@ def main(argv=None) -> dict:
         "scenarios_better_missions": int((diff > 0).sum()),
         "marginal_better_missions": int((diff < 0).sum()),
     }
+    out["targets"] = {"mcts_speedup_vs_naive": ">= 10", "mcts_latency_ms_median": "< 10",
+                      "exhaustive_latency_ms_median": "< 100",
+                      "mcts_share_of_optimum_mean": ">= 0.97"}
     print(json.dumps(out, indent=2))
+    if args.out:
+        write_benchmark("planning", out, args.out,
+                        None if argv is None else [__file__, *argv])
     return out
 
 
