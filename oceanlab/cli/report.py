@@ -1,29 +1,65 @@
-"""``oceanlab report``: one self-contained HTML page of skill figures (paper figs. 3-5)."""
+"""``oceanlab report``: an HTML skill report of ``oceanlab evaluate`` results (paper figs. 3-5),
+and the generated Markdown docs built from the stored results (``oceanlab.docs``).
+
+- ``oceanlab report --results DIR [--out FILE] [--missions DIR]``: one self-contained HTML page.
+- ``oceanlab report --markdown docs/results.md --benchmarks docs/benchmarks.md --readme
+  README.md``: the results page, the benchmarks page and the README's results block, from
+  ``--stored`` (default ``assets/results``) and ``--bundle`` (default the shipped bundle).
+"""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
+from oceanlab.paths import DEFAULT_BUNDLE
+from oceanlab.stored_results import RESULTS_DIR
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
-        "report", help="write an HTML skill report from `oceanlab evaluate` results",
-        description="Build one self-contained HTML page (plotly inlined once) of per-lead RMSE, "
-                    "CWC, MPIW against PICP, reliability and a summary table; with mission "
-                    "results, also the glider scores.")
-    parser.add_argument("--results", type=Path, required=True,
-                        help="folder holding results.nc / results.json")
-    parser.add_argument("--out", type=Path, default=None,
-                        help="HTML file to write (default: RESULTS/report.html)")
-    parser.add_argument("--missions", type=Path, default=None,
-                        help="folder (or file) of mission results (default: missions.nc / "
-                             "missions.json in RESULTS, when there)")
-    parser.add_argument("--title", default="oceanlab skill report")
+        "report", help="write an HTML skill report, or the generated Markdown docs",
+        description="With --results: one self-contained HTML page (plotly inlined once) of "
+                    "per-lead RMSE, CWC, MPIW against PICP, reliability and a summary table; "
+                    "with mission results, also the glider scores. With --markdown, "
+                    "--benchmarks or --readme: the Markdown docs generated from the stored "
+                    "results (assets/results/ and the bundle manifest).")
+    html = parser.add_argument_group("HTML report")
+    html.add_argument("--results", type=Path, default=None,
+                      help="folder holding results.nc / results.json")
+    html.add_argument("--out", type=Path, default=None,
+                      help="HTML file to write (default: RESULTS/report.html)")
+    html.add_argument("--missions", type=Path, default=None,
+                      help="folder (or file) of mission results (default: missions.nc / "
+                           "missions.json in RESULTS, when there)")
+    html.add_argument("--title", default="oceanlab skill report")
+    docs = parser.add_argument_group("generated Markdown docs")
+    docs.add_argument("--markdown", type=Path, metavar="FILE",
+                      help="write the results page (docs/results.md)")
+    docs.add_argument("--benchmarks", type=Path, metavar="FILE",
+                      help="write the benchmarks page (docs/benchmarks.md)")
+    docs.add_argument("--readme", type=Path, metavar="FILE",
+                      help="rewrite the results block of this README in place")
+    docs.add_argument("--stored", type=Path, default=RESULTS_DIR,
+                      help="folder of the stored results (default: assets/results; its "
+                           "benchmarks/ subfolder holds the benchmark records)")
+    docs.add_argument("--bundle", type=Path, default=DEFAULT_BUNDLE,
+                      help="bundle whose manifest the results page describes "
+                           "(default: assets/bundle-cpu)")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.results is None and not (args.markdown or args.benchmarks or args.readme):
+        raise ValueError("give --results (HTML report) or --markdown / --benchmarks / --readme")
+    if args.results is not None:
+        write_html(args)
+    if args.markdown or args.benchmarks or args.readme:
+        write_markdown(args)
+    return 0
+
+
+def write_html(args: argparse.Namespace) -> None:
     from oceanlab.evaluate import load_results
     from oceanlab.report import MISSION_FILES, load_missions, write_report
 
@@ -36,4 +72,17 @@ def run(args: argparse.Namespace) -> int:
     out = args.out or args.results / "report.html"
     write_report(out, results, missions, args.title)
     print(f"wrote {out}")
-    return 0
+
+
+def write_markdown(args: argparse.Namespace) -> None:
+    from oceanlab import atomic, docs
+
+    if args.markdown:
+        atomic.write_text(args.markdown, docs.results_page(args.stored, args.bundle))
+        print(f"wrote {args.markdown}")
+    if args.benchmarks:
+        atomic.write_text(args.benchmarks, docs.benchmarks_page(args.stored / "benchmarks"))
+        print(f"wrote {args.benchmarks}")
+    if args.readme:
+        docs.write_readme_block(args.readme, args.stored, args.bundle)
+        print(f"rewrote the results block of {args.readme}")
