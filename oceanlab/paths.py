@@ -1,9 +1,24 @@
-"""Where oceanlab keeps its cache and where the shipped assets live."""
+"""Where oceanlab keeps its cache and where the shipped assets live.
+
+The shipped assets are the pretrained bundle ``bundle-cpu/`` and the stored results
+``results/*.json``, kept in the repository's top-level ``assets/`` folder. A wheel
+(``pip install .``) carries them as package data in ``oceanlab/assets/``; a source checkout or
+an editable install (``pip install -e .``) reads them from ``assets/`` beside the package.
+"""
 
 import os
 from pathlib import Path
 
-ASSETS = Path(__file__).resolve().parent.parent / "assets"
+_PACKAGE = Path(__file__).resolve().parent
+
+
+def _assets_dir() -> Path:
+    """``oceanlab/assets`` when installed from a wheel, else the checkout's ``assets/``."""
+    installed = _PACKAGE / "assets"
+    return installed if installed.is_dir() else _PACKAGE.parent / "assets"
+
+
+ASSETS = _assets_dir()
 DEFAULT_BUNDLE = ASSETS / "bundle-cpu"
 
 

@@ -1,0 +1,112 @@
+"""oceanlab installs like a package: the declared dependencies agree with requirements.txt, the
+wheel carries every module plus the shipped bundle and stored results, and ``oceanlab.paths``
+finds the bundle from any working folder, installed from the wheel or run from the checkout.
+
+The wheel is built with setuptools' build backend from a copy of the build inputs (about a
+second); ``.ci/run`` does the full ``pip install .`` into a fresh venv.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tomllib
+import zipfile
+from pathlib import Path
+
+import pytest
+from packaging.requirements import Requirement
+from packaging.utils import canonicalize_name
+
+ROOT = Path(__file__).resolve().parent.parent
+BUILD_INPUTS = ("pyproject.toml", "setup.py", "README.md", "oceanlab", "assets")
+SHIPPED = [ROOT / "assets" / "bundle-cpu" / "manifest.json",
+           *sorted((ROOT / "assets" / "bundle-cpu").glob("*.safetensors")),
+           *sorted((ROOT / "assets" / "results").glob("*.json"))]
+
+# Run in a fresh interpreter: where the package and its bundle are, as JSON.
+REPORT_PATHS = """
+import json, oceanlab
+from oceanlab.paths import ASSETS, DEFAULT_BUNDLE
+from oceanlab.registry import load_bundle
+print(json.dumps({"package": oceanlab.__file__, "bundle": str(DEFAULT_BUNDLE),
+                  "results": sorted(p.name for p in (ASSETS / "results").glob("*.json")),
+                  "components": sorted(load_bundle(DEFAULT_BUNDLE).manifest["components"])}))
+"""
+
+
+def requirements(lines) -> dict[str, Requirement]:
+    reqs = [Requirement(line) for line in (raw.split("#")[0].strip() for raw in lines) if line]
+    return {canonicalize_name(r.name): r for r in reqs}
+
+
+def test_requirements_txt_agrees_with_pyproject():
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    declared = requirements(project["dependencies"] + project["optional-dependencies"]["test"])
+    pinned = requirements((ROOT / "requirements.txt").read_text().splitlines())
+    assert sorted(pinned) == sorted(declared)
+    for name, pin in pinned.items():
+        want = declared[name]
+        assert pin.extras == want.extras, name
+        if pin.specifier != want.specifier:  # an exact pin inside the declared range
+            (only,) = pin.specifier
+            assert only.operator == "==" and want.specifier.contains(only.version), (pin, want)
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    """A wheel built from a clean copy of the build inputs (no stale build/ folder)."""
+    src = tmp_path_factory.mktemp("src")
+    skip = shutil.ignore_patterns("__pycache__", "*.pyc", "*.partial")
+    for name in BUILD_INPUTS:
+        if (ROOT / name).is_dir():
+            shutil.copytree(ROOT / name, src / name, ignore=skip)
+        else:
+            shutil.copy2(ROOT / name, src / name)
+    out = tmp_path_factory.mktemp("dist")
+    build = subprocess.run(
+        [sys.executable, "-c",
+         f"from setuptools import build_meta; print(build_meta.build_wheel({str(out)!r}))"],
+        cwd=src, capture_output=True, text=True, timeout=120)
+    assert build.returncode == 0, build.stderr[-4000:]
+    return out / build.stdout.strip().splitlines()[-1]
+
+
+def test_wheel_holds_every_module_and_the_shipped_assets(wheel):
+    names = set(zipfile.ZipFile(wheel).namelist())
+    modules = {p.relative_to(ROOT).as_posix() for p in (ROOT / "oceanlab").rglob("*.py")
+               if "__pycache__" not in p.parts}
+    assert modules - names == set()
+    shipped = {"oceanlab/" + p.relative_to(ROOT).as_posix() for p in SHIPPED}
+    assert "oceanlab/assets/bundle-cpu/manifest.json" in shipped
+    assert shipped - names == set()
+    assert not [n for n in names if n.startswith("oceanlab/assets/screenshots/")]
+
+
+def report_paths(pythonpath: Path, cwd: Path) -> dict:
+    env = {**os.environ, "PYTHONPATH": str(pythonpath)}
+    run = subprocess.run([sys.executable, "-c", REPORT_PATHS], cwd=cwd, env=env,
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr[-4000:]
+    return json.loads(run.stdout)
+
+
+def test_installed_wheel_finds_its_own_bundle_from_another_folder(wheel, tmp_path):
+    site = tmp_path / "site"
+    zipfile.ZipFile(wheel).extractall(site)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    found = report_paths(site, elsewhere)
+    assert Path(found["package"]).is_relative_to(site)
+    assert Path(found["bundle"]) == site / "oceanlab" / "assets" / "bundle-cpu"
+    assert found["results"] == sorted(p.name for p in SHIPPED if p.parent.name == "results")
+    assert found["components"]
+
+
+def test_checkout_finds_the_top_level_assets_from_another_folder(tmp_path):
+    found = report_paths(ROOT, tmp_path)
+    assert Path(found["package"]).is_relative_to(ROOT / "oceanlab")
+    assert Path(found["bundle"]) == ROOT / "assets" / "bundle-cpu"
