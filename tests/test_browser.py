@@ -5,10 +5,12 @@ a few steps and fails on any exception shown on a page or error in the browser c
 Screenshots go to ``test-output/screenshots/``. With ``OCEANLAB_SAVE_SCREENSHOTS=1`` the app
 runs on the shipped bundle and the full synthetic ocean (slower) and the screenshots are
 also copied to ``assets/screenshots/`` for the README. Never runs ``playwright install``.
+Without chromium or playwright the tests skip, except under CI (``$CI`` set): there they fail.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
 import shutil
@@ -35,10 +37,27 @@ FOR_README = os.environ.get("OCEANLAB_SAVE_SCREENSHOTS") == "1"
 IDLE_TIMEOUT_S = 300 if FOR_README else 90
 VIEWPORT = {"width": 1400, "height": 1000}
 
-if not CHROMIUM.exists():
-    pytest.skip(f"browser tests need Debian's chromium at {CHROMIUM} (apt-get install "
-                "chromium); it is missing", allow_module_level=True)
-sync_api = pytest.importorskip("playwright.sync_api")
+
+def missing_browser() -> str | None:
+    """Why these tests cannot run here (chromium or playwright is missing), or None."""
+    if not CHROMIUM.exists():
+        return (f"browser tests need Debian's chromium at {CHROMIUM} (apt-get install "
+                "chromium); it is missing")
+    if importlib.util.find_spec("playwright") is None:
+        return "browser tests need playwright (pip install -r requirements.txt); it is missing"
+    return None
+
+
+MISSING = missing_browser()
+if MISSING and not os.environ.get("CI"):
+    pytest.skip(MISSING, allow_module_level=True)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _browser_present():
+    """Under CI (``$CI`` set) a missing browser fails these tests instead of skipping them."""
+    if MISSING:
+        pytest.fail(f"$CI is set, so the browser tests may not skip: {MISSING}", pytrace=False)
 
 
 def free_port() -> int:
@@ -110,6 +129,8 @@ def server(app_data, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def page(server):
+    from playwright import sync_api
+
     console: list[str] = []
     with sync_api.sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
