@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from oceanlab.stored_results import add_out_argument, write_benchmark
+from oceanlab.reporting.stored import add_out_argument, write_benchmark
 
 ROOT = Path(__file__).resolve().parent.parent
 CHROMIUM = "/usr/bin/chromium"

@@ -17,7 +17,7 @@ import numpy as np
 from scipy import ndimage
 
 from oceanlab.data import synthetic
-from oceanlab.stored_results import add_out_argument, write_benchmark
+from oceanlab.reporting.stored import add_out_argument, write_benchmark
 
 
 def seconds(fn, repeat=1):

@@ -30,7 +30,7 @@ from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, split_members,
 from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.protocol.inputs import spread_indices
 from oceanlab.registry import load_bundle, update_manifest
-from oceanlab.stored_results import add_out_argument, write_benchmark
+from oceanlab.reporting.stored import add_out_argument, write_benchmark
 from oceanlab.train import evaluation_inits, forecast_errors, skill
 
 

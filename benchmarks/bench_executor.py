@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 from oceanlab.executor import Unit, run_units
-from oceanlab.stored_results import add_out_argument, write_benchmark
+from oceanlab.reporting.stored import add_out_argument, write_benchmark
 
 
 def sort_work(seed: int, size: int, rounds: int) -> dict:

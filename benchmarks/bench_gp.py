@@ -28,7 +28,7 @@ from oceanlab.data.synthetic import load_synthetic
 from oceanlab.data.videos import Video, make_splits
 from oceanlab.forecast import valid_inits
 from oceanlab.models import baselines, gp
-from oceanlab.stored_results import add_out_argument, write_benchmark
+from oceanlab.reporting.stored import add_out_argument, write_benchmark
 
 LEADS = 10
 

@@ -34,7 +34,7 @@ from oceanlab.models.baselines import fit_component
 from oceanlab.protocol.inputs import Inputs, spread_indices
 from oceanlab.protocol.missions import run_benchmark_units
 from oceanlab.registry import save_bundle
-from oceanlab.stored_results import add_out_argument, write_benchmark
+from oceanlab.reporting.stored import add_out_argument, write_benchmark
 
 PLANNERS = ("greedy", "mcts")
 

@@ -36,7 +36,7 @@ from oceanlab.forecast import Forecast
 from oceanlab.planning import ExhaustivePlanner, MCTSPlanner, band_probability
 from oceanlab.planning.world import MOVES, random_water_start
 from oceanlab.protocol.missions import benchmark_summary, run_benchmark
-from oceanlab.stored_results import add_out_argument, write_benchmark
+from oceanlab.reporting.stored import add_out_argument, write_benchmark
 
 
 class _Node:

@@ -7,14 +7,14 @@ from pathlib import Path
 
 import pytest
 
-from oceanlab import docs
-from oceanlab import markdown as md
 from oceanlab.cli import main
-from oceanlab.stored_results import add_out_argument, benchmark_path, write_benchmark
+from oceanlab.reporting import markdown as md
+from oceanlab.reporting import pages
+from oceanlab.reporting.stored import add_out_argument, benchmark_path, write_benchmark
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-STALE = f"is out of date: run `{docs.GENERATE_COMMAND}` and commit the result"
+STALE = f"is out of date: run `{pages.GENERATE_COMMAND}` and commit the result"
 
 
 def test_committed_docs_are_what_the_stored_results_generate(tmp_path):
@@ -29,20 +29,20 @@ def test_committed_docs_are_what_the_stored_results_generate(tmp_path):
 
 
 def test_generated_pages_show_sources_and_provenance():
-    results = docs.results_page()
+    results = pages.results_page()
     assert "Synthetic data" in results and "`assets/results/test_results.json`" in results
     assert "0.865 ± 0.026" in results  # the shipped MCTS ensemble score, missions_mcts.json
-    benchmarks = docs.benchmarks_page()
+    benchmarks = pages.benchmarks_page()
     assert benchmarks.count("*Provenance:* transcribed from README.md at commit 80b210d") >= 7
     assert "| `mcts_speedup_vs_naive` | 77 | >= 10 |" in benchmarks
 
 
 def test_readme_block_needs_its_markers(tmp_path):
     with pytest.raises(ValueError, match="results:begin"):
-        md.replace_block("no markers here", "x", docs.README_BEGIN, docs.README_END)
-    text = f"a\n{docs.README_BEGIN}\nold\n{docs.README_END}\nb\n"
-    assert md.replace_block(text, "new", docs.README_BEGIN, docs.README_END) == (
-        f"a\n{docs.README_BEGIN}\nnew\n{docs.README_END}\nb\n")
+        md.replace_block("no markers here", "x", pages.README_BEGIN, pages.README_END)
+    text = f"a\n{pages.README_BEGIN}\nold\n{pages.README_END}\nb\n"
+    assert md.replace_block(text, "new", pages.README_BEGIN, pages.README_END) == (
+        f"a\n{pages.README_BEGIN}\nnew\n{pages.README_END}\nb\n")
     (tmp_path / "README.md").write_text("nothing to replace")
     assert main(["report", "--readme", str(tmp_path / "README.md")]) == 2
 
@@ -71,7 +71,7 @@ def test_benchmark_records(tmp_path):
     record = json.loads(path.read_text())
     assert record["command"] == "python benchmarks/bench_planning.py --videos 2"
     assert record["result"]["speedup"] == 2.5 and record["recorded"].endswith("Z")
-    page = docs.benchmarks_page(tmp_path / "benchmarks")
+    page = pages.benchmarks_page(tmp_path / "benchmarks")
     assert "| `speedup` | 2.5 | >= 2 |" in page and "recorded" in page
 
 

@@ -11,7 +11,7 @@ from oceanlab import viz
 from oceanlab.cli import main
 from oceanlab.protocol.evaluation import default_levels
 from oceanlab.protocol.results import save_results
-from oceanlab.report import build_report, load_missions
+from oceanlab.reporting.html import build_report, load_missions
 from oceanlab.viz import skill
 
 MODELS = ["ensemble", "gp", "persistence", "my-new-model"]

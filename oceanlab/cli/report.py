@@ -1,5 +1,5 @@
 """``oceanlab report``: an HTML skill report of ``oceanlab evaluate`` results (paper figs. 3-5),
-and the generated Markdown docs built from the stored results (``oceanlab.docs``).
+and the generated Markdown docs built from the stored results (``oceanlab.reporting.pages``).
 
 - ``oceanlab report --results DIR [--out FILE] [--missions DIR]``: one self-contained HTML page.
 - ``oceanlab report --markdown docs/results.md --benchmarks docs/benchmarks.md --readme
@@ -13,7 +13,7 @@ import argparse
 from pathlib import Path
 
 from oceanlab.paths import DEFAULT_BUNDLE
-from oceanlab.stored_results import RESULTS_DIR
+from oceanlab.reporting.stored import RESULTS_DIR
 
 
 def register(subparsers) -> None:
@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
 
 def write_html(args: argparse.Namespace) -> None:
     from oceanlab.protocol.results import load_results
-    from oceanlab.report import MISSION_FILES, load_missions, write_report
+    from oceanlab.reporting.html import MISSION_FILES, load_missions, write_report
 
     results = load_results(args.results)
     missions_source = args.missions
@@ -75,14 +75,15 @@ def write_html(args: argparse.Namespace) -> None:
 
 
 def write_markdown(args: argparse.Namespace) -> None:
-    from oceanlab import atomic, docs
+    from oceanlab import atomic
+    from oceanlab.reporting import pages
 
     if args.markdown:
-        atomic.write_text(args.markdown, docs.results_page(args.stored, args.bundle))
+        atomic.write_text(args.markdown, pages.results_page(args.stored, args.bundle))
         print(f"wrote {args.markdown}")
     if args.benchmarks:
-        atomic.write_text(args.benchmarks, docs.benchmarks_page(args.stored / "benchmarks"))
+        atomic.write_text(args.benchmarks, pages.benchmarks_page(args.stored / "benchmarks"))
         print(f"wrote {args.benchmarks}")
     if args.readme:
-        docs.write_readme_block(args.readme, args.stored, args.bundle)
+        pages.write_readme_block(args.readme, args.stored, args.bundle)
         print(f"rewrote the results block of {args.readme}")

@@ -1,5 +1,5 @@
 """The generated pages: ``docs/results.md``, ``docs/benchmarks.md`` and the README's results
-block, all built from the stored JSON (``oceanlab.stored_results``) and the bundle manifest.
+block, all built from the stored JSON (``oceanlab.reporting.stored``) and the bundle manifest.
 
 A page changes only when the stored figures do: it names its sources by their paths relative
 to the repository and never the time it was built. ``oceanlab report --markdown FILE
@@ -12,11 +12,11 @@ from __future__ import annotations
 from pathlib import Path
 
 from oceanlab import atomic
-from oceanlab import markdown as md
 from oceanlab.metrics import COVERAGE_LEVELS
 from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.registry import read_manifest
-from oceanlab.stored_results import (
+from oceanlab.reporting import markdown as md
+from oceanlab.reporting.stored import (
     BENCHMARKS_DIR,
     RESULTS_DIR,
     ROOT,

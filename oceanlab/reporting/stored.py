@@ -1,5 +1,5 @@
-"""The figures the repository ships, as JSON under ``assets/results/``: where they live, how a
-benchmark stores its own, and reading them back for the generated docs (``oceanlab.docs``).
+"""The figures the repository ships, as JSON under ``assets/results/``: where they live, how
+a benchmark stores its own, and reading them back for the generated docs (``pages``).
 
 - ``test_results.json``: ``oceanlab evaluate`` results of the shipped bundle,
   ``{model: {metric: [one value per lead], "coverage": {level: [per lead]}}}``;
