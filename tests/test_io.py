@@ -2,11 +2,20 @@
 
 from __future__ import annotations
 
+import flavours
 import numpy as np
 import pytest
 import xarray as xr
 
-from oceanlab.data.io import open_ocean, open_temperature, select_temperature, to_ocean
+from oceanlab.data.io import (
+    is_anomaly,
+    is_ocean,
+    open_ocean,
+    open_temperature,
+    select_temperature,
+    to_ocean,
+    write_ocean,
+)
 
 N_TIME, NY, NX = 30, 20, 24
 TIMES = np.datetime64("2014-03-01T03:00", "ns") + np.arange(N_TIME) * np.timedelta64(6, "h")
@@ -187,7 +196,8 @@ def test_regridded_roms_takes_the_surface_depth(tmp_path):
 def test_user_names_variable_and_coordinates(tmp_path):
     celsius = celsius_field()
     ds = xr.Dataset(
-        {"water": (("record", "row", "col"), celsius, {"units": "K"})},
+        {"water": (("record", "row", "col"), celsius, {"units": "K"}),
+         "salt": (("record", "row", "col"), np.full_like(celsius, 33.5), {"units": "1e-3"})},
         coords={"when": ("record", TIMES), "phi": (("row", "col"), np.meshgrid(LON_EAST, LAT)[1]),
                 "lam": (("row", "col"), np.meshgrid(LON_EAST, LAT)[0])},
     )
@@ -374,3 +384,272 @@ def test_open_ocean_feeds_make_splits(tmp_path):
     splits = make_splits(ocean, SplitConfig(length=3, overlap=1, blocks=8))
     video = splits["A"][0]
     assert video.frames.shape == (3, 16, 16) and np.isfinite(video.frames).all()
+
+
+# ---- the flavours of real files (tests/flavours.py) -----------------------------------------
+
+
+@pytest.fixture
+def analysis(tmp_path):
+    return flavours.write_monthly_analysis(tmp_path)
+
+
+@pytest.fixture
+def nemo(tmp_path):
+    return flavours.write_nemo(tmp_path)
+
+
+@pytest.fixture
+def anomaly_file(tmp_path):
+    return flavours.write_anomaly(tmp_path)
+
+
+@pytest.fixture
+def roms(tmp_path):
+    return flavours.write_roms(tmp_path)
+
+
+def assert_read_as_written(da: xr.DataArray, flavour: flavours.Flavour):
+    """The right variable, (time, y, x) degC, land NaN, water as written, times increasing."""
+    assert da.attrs["source_variable"] == flavour.var and da.attrs["units"] == "degC"
+    assert da.dims == ("time", "y", "x") and da.shape == flavour.celsius.shape
+    assert da.dtype == np.float32
+    assert np.isnan(da.values[:, flavour.land]).all()
+    assert np.isfinite(da.values[:, flavour.water]).all()
+    np.testing.assert_allclose(da.values[:, flavour.water], flavour.celsius[:, flavour.water],
+                               atol=flavour.tolerance)
+    times = da["time"].values
+    assert times.dtype == np.dtype("datetime64[ns]") and (np.diff(times) > np.timedelta64(0)).all()
+    assert (np.diff(da["lat"].values, axis=0) > 0).all()  # y grows northwards
+    assert -180 <= da["lon"].values.min() and da["lon"].values.max() <= 180
+
+
+def test_monthly_packed_kelvin_analysis(analysis):
+    with xr.open_dataset(analysis.path, mask_and_scale=False) as raw:
+        assert raw["ts"].dtype == np.int16 and (raw["ts"].values == -32767).any()
+        assert raw["lon"].values.max() > 180 and (np.diff(raw["lat"].values) < 0).all()
+    da = open_temperature(analysis.path)
+    assert_read_as_written(da, analysis)
+    assert np.array_equal(da["time"].values, analysis.dates)
+    assert da.attrs["source_units"] == "K"
+    assert da.attrs["source_standard_name"] == "surface_temperature"
+    assert da.attrs["standard_name"] == "sea_surface_temperature"
+    assert da.attrs["long_name"] == "Surface Temperature"  # the file's attrs are kept
+    assert da.attrs["comment"] == "skin temperature over the ocean"
+    assert not {"valid_min", "scale_factor", "_FillValue"} & set(da.attrs)
+    lon = da["lon"].values[0]
+    assert lon[0] == 175.25 and lon[-1] == 175.25 + 0.5 * 19 - 360  # across the dateline
+
+
+def test_nemo_time_counter_without_units_names_time_centered(nemo):
+    with pytest.raises(ValueError) as refused:
+        open_temperature(nemo.path)
+    message = str(refused.value)
+    assert "'time_counter'" in message and "not dates" in message
+    assert "time='time_centered' (CLI --time time_centered)" in message
+    assert "bounds" not in message and "\n" not in message
+    da = open_temperature(nemo.path, time="time_centered")
+    assert_read_as_written(da, nemo)  # the surface level of thetao, land from _FillValue
+    assert np.array_equal(da["time"].values, nemo.dates)
+    with xr.open_dataset(nemo.path) as raw:
+        np.testing.assert_allclose(da["lat"].values, raw["nav_lat"].values)
+    assert da.attrs["source_standard_name"] == "sea_water_potential_temperature"
+    assert da.attrs["long_name"] == "Sea Water Potential Temperature"
+
+
+def test_bounds_and_coordinates_are_never_candidates(nemo):
+    with pytest.raises(ValueError, match=r"the fields \(3\+ dims\) are \['so', 'thetao'\]"):
+        open_temperature(nemo.path, var="nothing", time="time_centered")
+    with pytest.raises(ValueError, match="'bounds_nav_lat' is a bounds variable, not a field"):
+        open_temperature(nemo.path, var="bounds_nav_lat", time="time_centered")
+    with pytest.raises(ValueError, match="'nav_lat' is a coordinate, not a field"):
+        open_temperature(nemo.path, var="nav_lat", time="time_centered")
+
+
+def test_a_single_float_field_with_a_time_axis_is_found():
+    ds = sst_product(celsius_field()).rename(analysed_sst="t_surf").drop_vars("analysis_error")
+    ds["t_surf"].attrs.pop("standard_name")
+    ds["lat_bounds"] = (("lat", "lon", "nv"), np.zeros((NY, NX, 4)))  # 3-D, but bounds
+    ds["lat"].attrs["bounds"] = "lat_bounds"
+    ds["climatology"] = (("month", "lat", "lon"), np.zeros((12, NY, NX)))  # no time axis
+    da = select_temperature(ds)
+    assert da.attrs["source_variable"] == "t_surf"
+    ds["t_skin"] = ds["t_surf"]
+    with pytest.raises(ValueError, match=r"no temperature variable.*\['climatology', 't_skin', "
+                                         r"'t_surf'\].*--var"):
+        select_temperature(ds)
+
+
+def test_native_roms_history_file(roms):
+    da = open_temperature(roms.path)  # temp, not salt or zeta; the top s_rho level; mask_rho
+    assert_read_as_written(da, roms)
+    assert np.array_equal(da["time"].values, roms.dates)
+    assert da.attrs["long_name"] == "time-averaged potential temperature"
+    assert da.attrs["source_units"] == "Celsius"
+
+
+CALENDAR_RULES = {"360_day": "day of year", "noleap": "date", "365_day": "date",
+                  "all_leap": "day of year", "366_day": "day of year", "julian": "date"}
+
+
+@pytest.mark.parametrize("calendar", list(CALENDAR_RULES))
+def test_model_calendars_keep_every_frame_season_and_hour(tmp_path, calendar):
+    flavour = flavours.write_model_calendar(tmp_path, calendar)  # 2001-02-15 for 40 days
+    with xr.open_dataset(flavour.path) as raw:
+        assert raw["time"].dtype == object  # xarray decodes model calendars to cftime
+    da = open_temperature(flavour.path)
+    assert_read_as_written(da, flavour)
+    assert da["time"].attrs == {"source_calendar": calendar,
+                                "calendar_conversion": CALENDAR_RULES[calendar]}
+    times = da["time"].values
+    if CALENDAR_RULES[calendar] == "date":
+        by_date = [np.datetime64(d.strftime("%Y-%m-%dT%H:%M:%S"), "ns") for d in flavour.dates]
+        assert np.array_equal(times, by_date)
+    steps = np.diff(times) / np.timedelta64(1, "h")
+    assert np.median(steps) == 24 and set(steps) <= {24.0, 48.0}
+    day_of_year = (times - times.astype("datetime64[Y]")) / np.timedelta64(1, "D")
+    file_day = np.array([d.dayofyr - 0.5 for d in flavour.dates])
+    assert np.abs(day_of_year - file_day).max() <= 2.5  # the season stays
+    assert ((times - times.astype("datetime64[D]")) == np.timedelta64(12, "h")).all()
+
+
+def test_six_hourly_360_day_years_keep_the_hours_and_the_frame_order(tmp_path):
+    flavour = flavours.write_model_calendar(tmp_path, "360_day", start=(2001, 1, 1),
+                                            n_time=2 * 360 * 4, step_hours=6)
+    times = open_temperature(flavour.path)["time"].values
+    hours = (times - times.astype("datetime64[D]")) // np.timedelta64(1, "h")
+    assert set(hours) == {0, 6, 12, 18}
+    steps = np.diff(times) / np.timedelta64(1, "h")
+    assert np.median(steps) == 6 and set(steps) == {6.0, 30.0}  # a skipped day now and then
+    assert str(times[-1]) == "2003-01-01T06:00:00.000000000"  # 2002-12-30T12 + 18 h
+
+
+def test_daily_all_leap_common_year_keeps_exact_steps(tmp_path):
+    flavour = flavours.write_model_calendar(tmp_path, "all_leap", start=(2001, 1, 1), n_time=366)
+    times = open_temperature(flavour.path)["time"].values
+    assert (np.diff(times) == np.timedelta64(1, "D")).all()
+    with xr.open_dataset(flavour.path) as raw:
+        assert raw["time"].dtype == object
+    assert open_temperature(flavour.path)["time"].attrs["calendar_conversion"] == "elapsed"
+
+
+def test_model_calendar_times_cut_into_videos(tmp_path):
+    from oceanlab.data.videos import SplitConfig, make_splits
+
+    flavour = flavours.write_model_calendar(tmp_path, "360_day", n_time=40)
+    ocean = open_ocean(flavour.path, tile=16)
+    assert ocean["time"].attrs["source_calendar"] == "360_day"
+    video = make_splits(ocean, SplitConfig(length=4, overlap=2, blocks=8))["A"][0]
+    assert video.times.dtype == np.dtype("datetime64[ns]") and video.frames.shape == (4, 16, 16)
+
+
+def test_anomaly_is_refused_as_a_temperature(anomaly_file):
+    with pytest.raises(ValueError) as refused:
+        open_temperature(anomaly_file.path)
+    message = str(refused.value)
+    assert "'anom' is a temperature anomaly" in message and "Daily sea surface" in message
+    assert "anomaly=True (CLI --anomaly)" in message and "\n" not in message
+    with pytest.raises(ValueError, match="'anom' is a temperature anomaly"):
+        open_temperature(anomaly_file.path, var="anom")
+
+
+def test_anomaly_reads_with_its_own_attributes(anomaly_file):
+    da = open_temperature(anomaly_file.path, anomaly=True)
+    assert_read_as_written(da, anomaly_file)
+    assert da.attrs["anomaly"] == 1
+    assert da.attrs["long_name"] == "Daily sea surface temperature anomalies"
+    assert "standard_name" not in da.attrs and "valid_min" not in da.attrs
+    ocean = to_ocean(da, tile=16)
+    assert is_anomaly(ocean) and ocean["sst"].attrs["long_name"] == da.attrs["long_name"]
+    assert "standard_name" not in ocean["sst"].attrs
+
+
+def test_anomaly_beside_the_absolute_field(tmp_path):
+    flavour = flavours.write_anomaly(tmp_path, with_sst=True)
+    absolute = open_temperature(flavour.path)
+    assert absolute.attrs["source_variable"] == "sst" and "anomaly" not in absolute.attrs
+    anomaly = open_temperature(flavour.path, anomaly=True)
+    assert anomaly.attrs["source_variable"] == "anom"
+    np.testing.assert_allclose(anomaly.values[:, flavour.water],
+                               flavour.celsius[:, flavour.water], atol=flavour.tolerance)
+
+
+@pytest.mark.parametrize("units", ["K", "degC"])
+def test_anomaly_in_kelvin_is_a_difference(units):
+    anomaly = celsius_field() - 15.0
+    ds = xr.Dataset({"sst_anomaly": (("time", "lat", "lon"), anomaly, {"units": units})},
+                    coords={"time": TIMES, "lat": LAT, "lon": LON_EAST})
+    np.testing.assert_allclose(select_temperature(ds, anomaly=True).values, anomaly, atol=1e-5)
+    named = ds.rename(sst_anomaly="dT")  # unlabelled: the caller's word is taken
+    np.testing.assert_allclose(select_temperature(named, var="dT", anomaly=True).values,
+                               anomaly, atol=1e-5)
+    ds["sst_anomaly"] = ds["sst_anomaly"] + 40.0
+    with pytest.raises(ValueError, match="not temperature anomalies"):
+        select_temperature(ds, anomaly=True)
+
+
+def test_anomaly_by_standard_name_and_none_found():
+    ds = sst_product(celsius_field() - 15.0).rename(analysed_sst="foundation")
+    ds["foundation"].attrs["standard_name"] = "sea_surface_temperature_anomaly"
+    with pytest.raises(ValueError, match="standard_name 'sea_surface_temperature_anomaly'"):
+        select_temperature(ds)
+    with pytest.raises(ValueError, match="no temperature anomaly variable found"):
+        select_temperature(sst_product(celsius_field()), anomaly=True)
+
+
+# ---- ocean files -----------------------------------------------------------------------------
+
+
+def test_ocean_file_reads_back_unchanged(tmp_path, nemo):
+    ocean = open_ocean(nemo.path, tile=16, time="time_centered")
+    path = write_ocean(ocean, tmp_path / "ocean.nc")
+    again = open_ocean(path)
+    assert is_ocean(again)
+    xr.testing.assert_identical(again, ocean)
+    assert again["mask"].dtype == bool and again["sst"].dtype == np.float32
+    xr.testing.assert_identical(open_ocean(path, tile=32, var="x"), ocean)  # options unused
+    with pytest.raises(ValueError, match="already cut into tiles.*open_ocean"):
+        open_temperature(path)
+    with pytest.raises(ValueError, match="absolute temperatures.*without anomaly=True"):
+        open_ocean(path, anomaly=True)
+
+
+def test_anomaly_ocean_file_stays_an_anomaly(tmp_path, anomaly_file):
+    ocean = open_ocean(anomaly_file.path, tile=16, anomaly=True)
+    again = open_ocean(write_ocean(ocean, tmp_path / "anomaly_ocean.nc"))
+    xr.testing.assert_identical(again, ocean)
+    assert is_anomaly(again)
+
+
+def test_write_ocean_refuses_other_datasets(tmp_path):
+    with pytest.raises(ValueError, match="needs an ocean Dataset"):
+        write_ocean(sst_product(celsius_field()), tmp_path / "x.nc")
+
+
+# ---- misfits: one line that says what would fit ----------------------------------------------
+
+
+@pytest.mark.parametrize("options, words", [
+    ({"var": "nothing"}, "the fields (3+ dims) are ['so', 'thetao']"),
+    ({}, "--time time_centered"),
+    ({"time": "deptht"}, "pass time='time_centered'"),
+    ({"time": "nav_lat"}, "those that are: ['time_centered']"),
+    ({"time": "time_centered", "depth": "x"}, "its other axes are ['deptht']"),
+    ({"time": "time_centered", "units": "degF"}, "expected degC or K"),
+    ({"time": "time_centered", "units": "K"}, "check the units"),
+    ({"time": "time_centered", "min_frames": 40}, "need at least 40"),
+    ({"time": "time_centered", "anomaly": True}, "name the anomaly variable with var="),
+])
+def test_misfits_say_what_would_fit_in_one_line(nemo, options, words):
+    with pytest.raises(ValueError) as refused:
+        open_temperature(nemo.path, **options)
+    assert words in str(refused.value) and "\n" not in str(refused.value)
+
+
+def test_tiles_that_do_not_fit_say_what_would(analysis):
+    with pytest.raises(ValueError, match="use a tile of 16 to 18 cells"):
+        open_ocean(analysis.path)
+    with pytest.raises(ValueError, match=r"the wettest has 96%, so min_water=0.96"):
+        open_ocean(analysis.path, tile=16, min_water=0.99)
+    with pytest.raises(ValueError, match="this grid is too small to tile"):
+        to_ocean(temperature(celsius_field(ny=12, nx=14)), tile=16)
