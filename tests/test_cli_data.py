@@ -1,4 +1,4 @@
-"""``oceanlab data info`` / ``oceanlab data synth`` and the ``oceanlab`` entry points."""
+"""``oceanlab data info`` / ``data tile`` / ``data synth`` and the ``oceanlab`` entry points."""
 
 from __future__ import annotations
 
@@ -6,12 +6,14 @@ import json
 import subprocess
 import sys
 
+import flavours
 import numpy as np
 import pytest
 import xarray as xr
 
 from oceanlab.cli import main
 from oceanlab.data import synthetic
+from oceanlab.data.io import is_anomaly, open_ocean
 
 N_TIME, N = 40, 32
 TIMES = np.datetime64("2015-06-01T03:00", "ns") + np.arange(N_TIME) * np.timedelta64(6, "h")
@@ -151,7 +153,7 @@ def test_help_lists_data_and_its_actions(capsys):
     with pytest.raises(SystemExit):
         main(["data", "--help"])
     out = capsys.readouterr().out
-    assert "synth" in out and "info" in out
+    assert "synth" in out and "info" in out and "tile" in out
 
 
 def test_python_m_oceanlab_help():
@@ -159,3 +161,97 @@ def test_python_m_oceanlab_help():
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     assert "data" in result.stdout and "usage: oceanlab" in result.stdout
+
+
+# ---- real-file flavours (tests/flavours.py) through ``data info`` and ``data tile`` ----------
+
+
+FLAVOURS = {  # writer, the options the file needs
+    "analysis": (flavours.write_monthly_analysis, []),
+    "nemo": (flavours.write_nemo, ["--time", "time_centered"]),
+    "360_day": (flavours.write_model_calendar, []),
+    "anomaly": (flavours.write_anomaly, ["--anomaly"]),
+    "roms": (flavours.write_roms, []),
+}
+
+
+@pytest.fixture(params=list(FLAVOURS))
+def flavour(request, tmp_path):
+    """(Flavour, the options it needs) for each flavour of real file."""
+    write, options = FLAVOURS[request.param]
+    return write(tmp_path), options
+
+
+def info_json(capsys, path, *options) -> dict:
+    assert main(["data", "info", str(path), "--tile", "16", "--json", *options]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_info_reads_every_flavour(flavour, capsys):
+    f, options = flavour
+    summary = info_json(capsys, f.path, *options)
+    water = f.celsius[:, :16, :16][:, f.water[:16, :16]]
+    assert summary["shape"] == {"region": 1, "time": len(f.dates), "y": 16, "x": 16}
+    assert summary["land_fraction"] == pytest.approx(1 - f.water[:16, :16].mean())
+    assert summary["temperature"]["mean"] == pytest.approx(water.mean(), abs=f.tolerance)
+    assert summary["temperature"]["min"] == pytest.approx(water.min(), abs=f.tolerance)
+    assert summary["anomaly"] == ("--anomaly" in options)
+
+
+def test_tile_writes_an_ocean_file_that_reads_back_unchanged(flavour, tmp_path, capsys):
+    f, options = flavour
+    out = tmp_path / "tiles" / "ocean.nc"
+    assert main(["data", "tile", str(f.path), "--out", str(out), "--tile", "16", *options]) == 0
+    printed = capsys.readouterr().out
+    assert f"wrote {out}: 1 region x {len(f.dates)} frames x 16 x 16 cells" in printed
+    tiled = open_ocean(out)
+    read = open_ocean(f.path, tile=16, time="time_centered" if "--time" in options else None,
+                      anomaly="--anomaly" in options)
+    xr.testing.assert_identical(tiled, read)
+    assert is_anomaly(tiled) == ("--anomaly" in options)
+    direct, again = info_json(capsys, f.path, *options), info_json(capsys, out)  # no options
+    assert direct.pop("source") == str(f.path) and again.pop("source") == str(out)
+    assert again == direct
+
+
+def test_info_text_names_the_calendar_and_the_anomaly(tmp_path, capsys):
+    model = flavours.write_model_calendar(tmp_path)
+    assert main(["data", "info", str(model.path), "--tile", "16"]) == 0
+    out = capsys.readouterr().out
+    assert "2001-02-15T12:00:00 .. 2001-03-26T12:00:00, step 24 h, 360_day calendar mapped by " \
+           "day of year" in out
+    assert "temperature  min" in out
+    anomaly = flavours.write_anomaly(tmp_path)
+    assert main(["data", "info", str(anomaly.path), "--tile", "16", "--anomaly"]) == 0
+    out = capsys.readouterr().out
+    assert "anomaly      min" in out and "(temperature anomaly, not absolute)" in out
+
+
+@pytest.mark.parametrize("write, argv_tail, words", [
+    (flavours.write_nemo, [], "pass time='time_centered' (CLI --time time_centered)"),
+    (flavours.write_anomaly, [], "pass anomaly=True (CLI --anomaly)"),
+    (flavours.write_monthly_analysis, ["--anomaly"], "name the anomaly variable with var="),
+    (flavours.write_monthly_analysis, ["--tile", "50"], "use a tile of 16 to 18 cells"),
+    (flavours.write_monthly_analysis, ["--min-water", "0.99"], "min_water=0.96"),
+    (flavours.write_monthly_analysis, ["--var", "time_bnds"], "'time_bnds' is a bounds variable"),
+    (flavours.write_roms, ["--depth", "eta_rho"], "its other axes are ['s_rho']"),
+])
+@pytest.mark.parametrize("action", ["info", "tile"])
+def test_misfits_exit_2_with_one_line_that_says_what_fits(tmp_path, capsys, write, argv_tail,
+                                                          words, action):
+    path = write(tmp_path).path
+    out = ["--out", str(tmp_path / "ocean.nc")] if action == "tile" else []
+    argv = ["data", action, str(path), "--tile", "16", *argv_tail, *out]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert words in err and err.count("\n") == 1 and "Traceback" not in err
+    assert not (tmp_path / "ocean.nc").exists()
+
+
+def test_tile_needs_a_netcdf_out(tmp_path, capsys):
+    path = flavours.write_roms(tmp_path).path
+    assert main(["data", "tile", str(path), "--tile", "16", "--out", str(tmp_path / "o.zarr")]) == 2
+    assert "ending .nc" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["data", "tile", str(path)])
+    assert "--out" in capsys.readouterr().err

@@ -1,9 +1,16 @@
-"""``oceanlab data``: build the synthetic ocean cache, and describe a data set.
+"""``oceanlab data``: build the synthetic ocean cache, describe a data set, tile a file.
 
 - ``oceanlab data synth [--seed N] [--force]`` generates and caches the default synthetic ocean.
-- ``oceanlab data info [FILE] [--var NAME] [--tile N] [--tmin T --tmax T] [--json]`` prints
-  shape, time span, land share, temperature range, the share of water in a temperature band,
-  and how many videos each split gets (FILE: a NetCDF file; none: the synthetic ocean).
+- ``oceanlab data info [FILE] [reading options] [--tmin T --tmax T] [--json]`` prints shape,
+  time span (and a model calendar's mapping), land share, temperature (or anomaly) range, the
+  share of water in a temperature band, and how many videos each split gets (FILE: a NetCDF
+  temperature file or an ocean file; none: the synthetic ocean).
+- ``oceanlab data tile FILE --out OCEAN.nc [reading options]`` writes FILE's tiles as an ocean
+  file, which every command then reads as it is.
+
+Reading options: ``--var``, ``--time``/``--lat``/``--lon``/``--depth`` (names in the file),
+``--mask NAME`` or ``--no-mask``, ``--units``, ``--anomaly`` (the variable is a temperature
+anomaly), ``--tile N``, ``--min-water F``.
 """
 
 from __future__ import annotations
@@ -30,24 +37,48 @@ def register(subparsers) -> None:
 
     info = sub.add_parser("info", help="describe a NetCDF file or the synthetic ocean")
     info.add_argument("file", nargs="?", type=Path,
-                      help="NetCDF file (default: the synthetic ocean)")
+                      help="NetCDF temperature or ocean file (default: the synthetic ocean)")
     info.add_argument("--seed", type=int, default=0, help="synthetic ocean seed (no FILE)")
-    info.add_argument("--var", help="temperature variable (default: found by CF attributes)")
-    for name in ("time", "lat", "lon", "depth"):
-        info.add_argument(f"--{name}", help=f"name of the {name} coordinate (default: found)")
-    masking = info.add_mutually_exclusive_group()
-    masking.add_argument("--mask", help="land/sea mask variable (default: found)")
-    masking.add_argument("--no-mask", action="store_true", help="apply no mask variable")
-    info.add_argument("--units", help="temperature units, overriding the file (degC or K)")
-    info.add_argument("--tile", type=int, default=50, help="tile size in cells (default 50)")
-    info.add_argument("--min-water", type=float, default=0.2,
-                      help="drop tiles with a smaller water share (default 0.2)")
+    add_reading_options(info)
     info.add_argument("--tmin", type=float, default=DEFAULT_TMIN,
                       help="band low edge, degC (%(default)s)")
     info.add_argument("--tmax", type=float, default=DEFAULT_TMAX,
                       help="band high edge, degC (%(default)s)")
     info.add_argument("--json", action="store_true", help="print the summary as JSON")
     info.set_defaults(func=run_info)
+
+    tile = sub.add_parser("tile", help="cut a NetCDF temperature file into tiles; write them as "
+                                       "an ocean file")
+    tile.add_argument("file", type=Path, help="NetCDF temperature file")
+    tile.add_argument("--out", type=Path, required=True, help="the ocean file to write (.nc)")
+    add_reading_options(tile)
+    tile.set_defaults(func=run_tile)
+
+
+def add_reading_options(parser: argparse.ArgumentParser) -> None:
+    """The options of ``open_ocean``: which variable and coordinates, mask, units, tiles."""
+    parser.add_argument("--var", help="temperature variable (default: found by CF attributes)")
+    for name in ("time", "lat", "lon", "depth"):
+        parser.add_argument(f"--{name}", help=f"name of the {name} coordinate (default: found)")
+    masking = parser.add_mutually_exclusive_group()
+    masking.add_argument("--mask", help="land/sea mask variable (default: found)")
+    masking.add_argument("--no-mask", action="store_true", help="apply no mask variable")
+    parser.add_argument("--units", help="temperature units, overriding the file (degC or K)")
+    parser.add_argument("--anomaly", action="store_true",
+                        help="the variable is a temperature anomaly, not a temperature")
+    parser.add_argument("--tile", type=int, default=50, help="tile size in cells (default 50)")
+    parser.add_argument("--min-water", type=float, default=0.2,
+                        help="drop tiles with a smaller water share (default 0.2)")
+
+
+def open_file(args: argparse.Namespace) -> xr.Dataset:
+    """The ocean Dataset of ``args.file`` read with the reading options."""
+    from oceanlab.data.io import open_ocean
+
+    return open_ocean(args.file, tile=args.tile, min_water=args.min_water, var=args.var,
+                      time=args.time, lat=args.lat, lon=args.lon, depth=args.depth,
+                      units=args.units, mask=False if args.no_mask else args.mask,
+                      anomaly=args.anomaly)
 
 
 def run_synth(args: argparse.Namespace) -> int:
@@ -72,19 +103,29 @@ def run_info(args: argparse.Namespace) -> int:
         ocean = load_synthetic(args.seed, progress=True)
         source = f"synthetic ocean (seed {args.seed})"
     else:
-        from oceanlab.data.io import open_ocean
-
-        ocean = open_ocean(args.file, tile=args.tile, min_water=args.min_water, var=args.var,
-                           time=args.time, lat=args.lat, lon=args.lon, depth=args.depth,
-                           units=args.units, mask=False if args.no_mask else args.mask)
+        ocean = open_file(args)
         source = str(args.file)
     summary = {"source": source, **summarise(ocean, args.tmin, args.tmax)}
     print(json.dumps(summary, indent=2) if args.json else format_summary(summary))
     return 0
 
 
+def run_tile(args: argparse.Namespace) -> int:
+    from oceanlab.data.io import is_anomaly, write_ocean
+
+    if args.out.suffix != ".nc":
+        raise ValueError(f"--out {args.out} should name a NetCDF file ending .nc")
+    ocean = open_file(args)
+    write_ocean(ocean, args.out)
+    sizes = {d: int(ocean.sizes[d]) for d in ("region", "time", "y", "x")}
+    kind = "temperature anomalies" if is_anomaly(ocean) else "degC"
+    print(f"wrote {args.out}: {shape_text(sizes)}, {kind}")
+    return 0
+
+
 def summarise(ocean: xr.Dataset, tmin: float = DEFAULT_TMIN, tmax: float = DEFAULT_TMAX) -> dict:
     """Plain-number facts about an ocean Dataset (JSON-ready)."""
+    from oceanlab.data.io import is_anomaly
     from oceanlab.data.videos import SplitConfig, make_splits
 
     sst, mask = ocean["sst"].values, ocean["mask"].values.astype(bool)
@@ -102,7 +143,10 @@ def summarise(ocean: xr.Dataset, tmin: float = DEFAULT_TMIN, tmax: float = DEFAU
         "regions": [str(r) for r in ocean["region"].values],
         "time": {"start": str(times[0])[:19], "end": str(times[-1])[:19],
                  "step_hours": float(np.median(steps_h)) if steps_h.size else None,
-                 "regular": bool(steps_h.size and np.all(steps_h == steps_h[0]))},
+                 "regular": bool(steps_h.size and np.all(steps_h == steps_h[0])),
+                 "calendar": ocean["time"].attrs.get("source_calendar"),
+                 "calendar_conversion": ocean["time"].attrs.get("calendar_conversion")},
+        "anomaly": is_anomaly(ocean),
         "land_fraction": float(1.0 - mask.mean()),
         "temperature": {"min": float(water.min()), "mean": float(water.mean()),
                         "max": float(water.max())},
@@ -125,15 +169,18 @@ def format_summary(s: dict) -> str:
     """The summary as aligned text lines."""
     shape, t, temp, band = s["shape"], s["time"], s["temperature"], s["band"]
     step = "n/a" if t["step_hours"] is None else f"{t['step_hours']:g} h"
+    calendar = (f", {t['calendar']} calendar mapped by {t['calendar_conversion']}"
+                if t.get("calendar") else "")
+    values = "anomaly    " if s["anomaly"] else "temperature"
     cfg = s["split_config"]
     lines = [
         f"source       {s['source']}",
         f"shape        {shape_text(shape)}",
         f"time         {t['start']} .. {t['end']}, step {step}"
-        f"{'' if t['regular'] else ' (irregular)'}",
+        f"{'' if t['regular'] else ' (irregular)'}{calendar}",
         f"land         {s['land_fraction']:.1%} of cells",
-        f"temperature  min {temp['min']:.2f} / mean {temp['mean']:.2f} / max {temp['max']:.2f} "
-        "degC",
+        f"{values}  min {temp['min']:.2f} / mean {temp['mean']:.2f} / max {temp['max']:.2f} "
+        f"degC{' (temperature anomaly, not absolute)' if s['anomaly'] else ''}",
         f"band         {band['water_fraction']:.1%} of water cells (all frames) in "
         f"{band['tmin']:g}..{band['tmax']:g} degC",
     ]
