@@ -20,7 +20,6 @@ import numpy as np
 import xarray as xr
 
 NY, NX = 18, 20
-TILE = 16  # the one tile of the grid
 DAY = np.timedelta64(1, "D")
 
 
