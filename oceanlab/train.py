@@ -47,7 +47,6 @@ from oceanlab.data.videos import Normaliser, SplitConfig, VideoSet, make_splits
 from oceanlab.evaluate import bundle_split_config, spread_indices
 from oceanlab.executor import ProgressBar, Unit, run_units
 from oceanlab.forecast import valid_inits
-from oceanlab.member_groups import group_bounds, join_members
 from oceanlab.models.convlstm import (
     ConvLSTMConfig,
     ConvLSTMNet,
@@ -63,6 +62,7 @@ from oceanlab.models.ensemble import (
     to_component,
     trained_context,
 )
+from oceanlab.models.member_groups import group_bounds, join_members
 from oceanlab.registry import BundleError, load_bundle, save_bundle
 
 OBJECTIVES = ("next-frame", "rollout")

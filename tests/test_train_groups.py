@@ -13,10 +13,10 @@ from oceanlab import train as training
 from oceanlab.cli import main
 from oceanlab.cli import train as train_cli
 from oceanlab.data.videos import Normaliser, make_splits
-from oceanlab.member_groups import group_bounds, join_members
 from oceanlab.models import load_forecasters
 from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, masked_mse, split_members
 from oceanlab.models.ensemble import from_component, to_component
+from oceanlab.models.member_groups import group_bounds, join_members
 from oceanlab.registry import load_bundle, save_bundle
 from oceanlab.train import (
     Run,

@@ -37,7 +37,6 @@ import torch
 from oceanlab.constants import DEFAULT_LEADS
 from oceanlab.data.videos import Normaliser, Video
 from oceanlab.forecast import Forecast
-from oceanlab.member_groups import join_members
 from oceanlab.models import register
 from oceanlab.models.convlstm import (
     ConvLSTMConfig,
@@ -47,6 +46,7 @@ from oceanlab.models.convlstm import (
     float32_arrays,
     stack_inputs,
 )
+from oceanlab.models.member_groups import join_members
 from oceanlab.registry import Bundle, BundleError
 
 COMPONENT = "ensemble"
