@@ -29,7 +29,7 @@ from oceanlab.models import load_forecasters
 from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, split_members, stack_inputs
 from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.registry import load_bundle, update_manifest
-from oceanlab.train import evaluation_inits, forecast_errors, skill
+from oceanlab.training import evaluation_inits, forecast_errors, skill
 
 
 def best_time(fn, repeats: int) -> float:

@@ -8,7 +8,7 @@ from oceanlab.data.videos import Video
 from oceanlab.models import load_forecasters
 from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.registry import load_bundle
-from oceanlab.train import frames_digest, slice_rmse
+from oceanlab.training import frames_digest, slice_rmse
 
 pytestmark = pytest.mark.skipif(not (DEFAULT_BUNDLE / "manifest.json").is_file(),
                                 reason=f"no shipped bundle at {DEFAULT_BUNDLE} yet "

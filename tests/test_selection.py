@@ -13,7 +13,7 @@ from oceanlab.data.videos import Normaliser, make_splits
 from oceanlab.models import load_forecasters
 from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet
 from oceanlab.registry import load_bundle
-from oceanlab.train import (
+from oceanlab.training import (
     Precision,
     Selection,
     SplitArrays,

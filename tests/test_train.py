@@ -13,7 +13,7 @@ from oceanlab.data.videos import SplitConfig, make_splits
 from oceanlab.forecast import Forecaster
 from oceanlab.models import load_forecasters
 from oceanlab.registry import BundleError, load_bundle, update_manifest
-from oceanlab.train import Run, Stopped, TrainConfig, train_ensemble, warmup_of
+from oceanlab.training import Run, Stopped, TrainConfig, train_ensemble, warmup_of
 
 SPLIT = SplitConfig(length=40, overlap=20)
 TINY = ["--members", "2", "--filters", "4", "--epochs", "1", "--steps-per-epoch", "2",

@@ -9,7 +9,6 @@ import torch
 from tiny_training import SPLIT, blob_ocean, tiny_config
 from tiny_training import train as train_tiny
 
-from oceanlab import train as training
 from oceanlab.cli import main
 from oceanlab.cli import train as train_cli
 from oceanlab.data.videos import Normaliser, make_splits
@@ -18,12 +17,13 @@ from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, masked_mse, sp
 from oceanlab.models.ensemble import from_component, to_component
 from oceanlab.models.member_groups import group_bounds, join_members
 from oceanlab.registry import load_bundle, save_bundle
-from oceanlab.train import (
+from oceanlab.training import (
     Run,
     SplitArrays,
     Stopped,
     TrainConfig,
     frames_digest,
+    groups,
     initial_members,
     initial_residual,
     member_mse,
@@ -43,9 +43,9 @@ TINY_ARGS = ["--members", "3", "--filters", "4", "--next-frame-epochs", "0", "--
              "--calib-videos", "1", "--calib-stride", "10", "--select-every", "0",
              "--video-length", "40",
              "--overlap", "20", "--threads", "1", "--components", "ensemble", "--quiet"]
-# Grouped convolutions of 1, 2 or 3 members round differently in the last bits (measured 0.4 to
-# 1.4e-7 after 2 epochs; a pooled loss or windows drawn by position in the group: > 3e-3), so
-# results of different groupings agree to a tight tolerance only.
+# Grouped convolutions of 1, 2 or 3 members round differently in the last bits, so results of
+# different groupings agree to a tight tolerance only; a pooled loss or windows drawn by position
+# in the group would break it by orders of magnitude.
 GROUPING_ATOL = 1e-6
 
 
@@ -97,9 +97,9 @@ def test_groups_are_contiguous_and_cover_the_members():
     assert group_bounds(5, 2) == [(0, 3), (3, 5)]
     assert group_bounds(4, 4) == [(0, 1), (1, 2), (2, 3), (3, 4)]
     assert TrainConfig(members=20, member_groups=3).groups() == [(0, 7), (7, 14), (14, 20)]
-    for groups in (0, 6):
+    for n_groups in (0, 6):
         with pytest.raises(ValueError, match="member groups"):
-            group_bounds(5, groups)
+            group_bounds(5, n_groups)
     with pytest.raises(ValueError, match="member groups"):
         TrainConfig(members=2, member_groups=3)
 
@@ -219,7 +219,7 @@ def test_cli_trains_member_groups_on_a_dask_scheduler(ocean, grouped, local_clus
 
 def test_a_failed_try_of_a_group_is_retried_from_its_checkpoint(ocean, grouped, tmp_path,
                                                                 monkeypatch):
-    save = training.save_checkpoint
+    save = groups.save_checkpoint
     failed = []
 
     def save_then_fail_once(path, payload):
@@ -228,7 +228,7 @@ def test_a_failed_try_of_a_group_is_retried_from_its_checkpoint(ocean, grouped, 
             failed.append(path)
             raise OSError("the worker went away")
 
-    monkeypatch.setattr(training, "save_checkpoint", save_then_fail_once)
+    monkeypatch.setattr(groups, "save_checkpoint", save_then_fail_once)
     seen = []
     path = train(ocean, tmp_path, dataclasses.replace(TINY, member_groups=2),
                  on_epoch=lambda *e: seen.append(e[:2]))

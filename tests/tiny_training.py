@@ -3,7 +3,7 @@
 from oceans import drifting_blob_ocean
 
 from oceanlab.data.videos import SplitConfig
-from oceanlab.train import Run, TrainConfig, preset, train_ensemble
+from oceanlab.training import Run, TrainConfig, preset, train_ensemble
 
 SPLIT = SplitConfig(length=40, overlap=20)
 

@@ -1,4 +1,4 @@
-"""``oceanlab train``: train the bootstrap ensemble and write a bundle (see ``oceanlab.train``)."""
+"""``oceanlab train``: train the bootstrap ensemble and write a bundle (``oceanlab.training``)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from pathlib import Path
 from oceanlab.data.videos import SplitConfig
 from oceanlab.executor import add_executor_args, executor_from_args
 from oceanlab.paths import DEFAULT_BUNDLE
-from oceanlab.train import (
+from oceanlab.training import (
     OBJECTIVES,
     PRECISIONS,
     PRESETS,

@@ -1,0 +1,132 @@
+"""The bundle of a training run: the manifest of a trained ensemble, and the components and
+calibration refitted into an existing bundle on the data its manifest names."""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as dt
+import importlib
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import torch
+
+from oceanlab.data.videos import Normaliser, SplitConfig, make_splits
+from oceanlab.evaluate import bundle_split_config
+from oceanlab.models.ensemble import from_component
+from oceanlab.registry import BundleError, load_bundle, save_bundle
+from oceanlab.training.calibration import calibrated_component
+from oceanlab.training.config import TrainConfig
+from oceanlab.training.runtime import Precision
+
+
+def utc_now() -> str:
+    return dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
+
+
+def training_manifest(*, command: str | None, config: TrainConfig, data_info: dict,
+                      split_config: SplitConfig, splits: dict, normaliser: Normaliser,
+                      seconds: dict, validation: dict, selection: dict | None, check: dict,
+                      device: torch.device, precision: Precision) -> dict:
+    """The manifest of a trained ensemble's bundle: how it was made (command, config, data,
+    splits, seconds per stage, device), its validation metrics, member selection and check."""
+    return {
+        "created": utc_now(),
+        "command": command or "oceanlab.training.train_ensemble (python)",
+        "config": config.to_dict(),
+        "data": data_info,
+        "split": {"config": asdict(split_config), "videos": {k: len(v) for k, v in
+                                                              splits.items()}},
+        "normaliser": normaliser.to_dict(),
+        "training_seconds": {k: round(v, 1) for k, v in seconds.items()},
+        "validation": {"ensemble": validation},
+        "selection": selection,
+        "check": check,
+        "torch": torch.__version__,
+        "device": str(device),
+        "precision": precision.name,
+    }
+
+
+def fit_components(splits: dict, names, seed: int, seconds: dict) -> dict:
+    """The teammates' components ("gp", "baselines") that are importable, by name; records the
+    seconds each took in ``seconds``."""
+    built = {}
+    for name in names:
+        if name == "ensemble":
+            continue
+        if name not in ("gp", "baselines"):
+            raise ValueError(f"unknown component {name!r}; use ensemble, gp, baselines")
+        module = importlib.import_module(f"oceanlab.models.{name}")
+        started = time.perf_counter()
+        built[name] = (module.fit_component(splits, seed) if name == "gp"
+                       else module.fit_component(splits))
+        seconds[name] = round(time.perf_counter() - started, 1)
+    return built
+
+
+def add_components(out: Path, ocean, names, command: str | None = None) -> Path:
+    """Fit components into an existing bundle, on the data and splits its manifest names."""
+    bundle = load_bundle(out)
+    manifest = {k: v for k, v in bundle.manifest.items()
+                if k not in ("format", "version", "components")}
+    try:
+        split_config = SplitConfig(**{**manifest["split"]["config"],
+                                      "pattern": tuple(manifest["split"]["config"]["pattern"])})
+        seed = int(manifest["config"]["seed"])
+    except (KeyError, TypeError) as err:
+        raise BundleError(f"{out}: the manifest lacks its split or config ({err})") from None
+    splits = make_splits(ocean, split_config)
+    seconds = dict(manifest.get("training_seconds", {}))
+    existing = {name: bundle.component(name) for name in bundle.arrays}
+    existing.update(fit_components(splits, names, seed, seconds))
+    manifest["training_seconds"] = seconds
+    if command:
+        manifest.setdefault("component_commands", []).append(command)
+    return save_bundle(out, manifest, existing)
+
+
+def add_each_component(out: Path, ocean, names) -> None:
+    """``add_components`` one name at a time: one that fails is reported on stderr with the
+    command that adds it later, and the bundle keeps the others."""
+    for name in names:
+        try:
+            add_components(out, ocean, [name])
+        except Exception as err:  # noqa: BLE001 - report and keep the ensemble bundle
+            print(f"oceanlab train: component {name!r} failed ({type(err).__name__}: {err}); "
+                  f"add it later with `oceanlab train --only-components {name} --out {out}`",
+                  file=sys.stderr)
+
+
+def recalibrate(out: Path, ocean, command: str | None = None, calib_videos: int | None = None,
+                calib_stride: int | None = None) -> Path:
+    """Refit an existing bundle's calibration, validation metrics and check slice with this
+    version's forecaster (the weights stay as trained); the manifest records it under
+    ``recalibrated``. ``calib_videos`` and ``calib_stride`` (None: the bundle's) replace those
+    fields of the bundle's config and are written to it."""
+    changed = {k: v for k, v in (("calib_videos", calib_videos), ("calib_stride", calib_stride))
+               if v is not None}
+    bundle = load_bundle(out)
+    manifest = {k: v for k, v in bundle.manifest.items()
+                if k not in ("format", "version", "components")}
+    config = dataclasses.replace(TrainConfig.from_dict(manifest["config"]), **changed)
+    manifest["config"] = config.to_dict()
+    splits = make_splits(ocean, bundle_split_config(manifest))
+    forecaster = from_component(*bundle.component("ensemble"))
+    started = time.perf_counter()
+    component, validation, check = calibrated_component(
+        forecaster.members, forecaster.residual, forecaster.normaliser, splits["val"], config)
+    manifest["validation"] = {"ensemble": validation}
+    manifest["check"] = check
+    manifest.pop("test", None)  # test figures of the old calibration no longer hold
+    manifest.pop("test_results", None)
+    manifest["recalibrated"] = {
+        "created": utc_now(),
+        "command": command or "oceanlab.training.recalibrate (python)",
+        "overrides": changed,
+        "seconds": round(time.perf_counter() - started, 1)}
+    existing = {name: bundle.component(name) for name in bundle.arrays}
+    existing["ensemble"] = component
+    return save_bundle(out, manifest, existing)

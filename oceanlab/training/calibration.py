@@ -1,0 +1,119 @@
+"""Per-lead calibration of a trained ensemble on validation videos: forecast errors, factors,
+validation skill, the recomputable check slice, and the calibrated bundle component."""
+
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+
+from oceanlab.data.videos import Normaliser, VideoSet
+from oceanlab.evaluate import spread_indices
+from oceanlab.forecast import truth_cube, valid_inits
+from oceanlab.metrics import lead_scores
+from oceanlab.models.convlstm import ConvLSTMNet
+from oceanlab.models.ensemble import EnsembleForecaster, to_component
+from oceanlab.training.config import TrainConfig
+from oceanlab.training.windows import warmup_of
+
+COVERAGE_68 = 0.6826894921370859  # P(|Z| <= 1)
+
+
+def evaluation_inits(n_frames: int, leads: int, stride: int) -> np.ndarray:
+    """Every ``stride``-th valid init of a video of ``n_frames`` frames."""
+    return valid_inits(n_frames, leads)[::stride]
+
+
+def water_cells(cube: np.ndarray, water: np.ndarray) -> np.ndarray:
+    """(lead, cell) from an (init, lead, y, x) cube: its water cells, init-major per lead."""
+    return cube[:, :, water].transpose(1, 0, 2).reshape(cube.shape[1], -1)
+
+
+def forecast_errors(forecaster: EnsembleForecaster, videos: VideoSet, video_ids, inits,
+                    leads: int) -> dict[str, list[np.ndarray]]:
+    """Per video: errors, raw std and persistence errors over water cells, each (lead, cell)
+    float32 degC."""
+    out = {"err": [], "std": [], "persistence": []}
+    for v in video_ids:
+        video = videos[int(v)]
+        fc = forecaster.forecast(video, inits, leads)
+        truth = truth_cube(video, inits, leads)
+        last = video.frames[inits][:, None]
+        out["err"].append(water_cells(fc.mean - truth, video.mask))
+        out["std"].append(water_cells(fc.std, video.mask))
+        out["persistence"].append(water_cells(last - truth, video.mask))
+    return out
+
+
+def calibrate(err: np.ndarray, std: np.ndarray) -> np.ndarray:
+    """Per-lead factor c_k: the 68.27% quantile of |err| / std (both (lead, cell))."""
+    return np.quantile(np.abs(err) / std, COVERAGE_68, axis=1).astype(np.float32)
+
+
+def skill(err: np.ndarray, std: np.ndarray, persistence: np.ndarray,
+          factors: np.ndarray) -> dict[str, list[float]]:
+    """RMSE, PICP (raw and with ``factors``) and persistence RMSE per lead (arrays (lead, cell)),
+    rounded to 6 decimals for the manifest.
+
+    The RMSEs are means in the arrays' float32, as the validation and test figures of existing
+    bundles are: ``metrics.lead_scores`` accumulates in float64, which changes some of them in
+    the 6th decimal."""
+    def rounded(a):
+        return [round(float(x), 6) for x in a]
+    return {"rmse": rounded(np.sqrt(np.mean(err ** 2, 1))),
+            "picp_raw": rounded(np.mean(np.abs(err) <= std, 1)),
+            "picp_calibrated": rounded(np.mean(np.abs(err) <= std * factors[:, None], 1)),
+            "persistence_rmse": rounded(np.sqrt(np.mean(persistence ** 2, 1)))}
+
+
+def slice_rmse(forecaster, videos: list, inits: np.ndarray, leads: int) -> np.ndarray:
+    """RMSE per lead (float64, degC) of ``forecaster`` over ``videos`` x ``inits``, water only."""
+    err = np.concatenate([water_cells(forecaster.forecast(video, inits, leads).mean
+                                      - truth_cube(video, inits, leads), video.mask)
+                          for video in videos], 1)
+    return lead_scores(err, np.zeros_like(err))["rmse"]  # no band: only the RMSE is used
+
+
+def frames_digest(videos: list) -> str:
+    """SHA-256 of the videos' frames: proves a check runs on the same data."""
+    digest = hashlib.sha256()
+    for video in videos:
+        digest.update(np.ascontiguousarray(video.frames, dtype=np.float32).tobytes())
+    return digest.hexdigest()
+
+
+def check_slice(forecaster: EnsembleForecaster, videos: VideoSet, leads: int) -> dict:
+    """A small, recomputable slice of the validation split: two videos of its first region
+    (first and last of that region), two inits each, and the ensemble's RMSE on exactly that."""
+    same_region = np.flatnonzero(videos.region_index == videos.region_index[0])
+    chosen = [videos[int(i)] for i in np.unique(same_region[[0, -1]])]
+    inits = valid_inits(videos.length, leads)[[0, -1]]
+    rmse = slice_rmse(forecaster, chosen, inits, leads)
+    return {"split": "val", "region": chosen[0].region,
+            "region_index": int(videos.region_index[0]),
+            "starts": [int(v.start) for v in chosen], "length": int(videos.length),
+            "inits": inits.tolist(), "leads": leads, "model": forecaster.name,
+            "frames_sha256": frames_digest(chosen),
+            "rmse_lead_1": float(rmse[0]), "rmse_lead_last": float(rmse[-1])}
+
+
+def calibrated_component(members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normaliser,
+                         val: VideoSet, config: TrainConfig) -> tuple[tuple[dict, dict], dict,
+                                                                      dict]:
+    """Fit the per-lead calibration on the validation split's calibration videos: the bundle
+    component, the validation metrics and the check slice."""
+    calib_videos = spread_indices(len(val), config.calib_videos)
+    context = warmup_of(config)  # what the bundle's forecaster will use
+    raw = EnsembleForecaster(members, residual, normaliser, None, name="ensemble-raw",
+                             context=context)
+    inits = evaluation_inits(val.length, config.leads, config.calib_stride)
+    errs = forecast_errors(raw, val, calib_videos, inits, config.leads)
+    err, std, pers = (np.concatenate(errs[k], 1) for k in ("err", "std", "persistence"))
+    factors = calibrate(err, std)
+    validation = {"videos": calib_videos, "inits": inits.tolist(),
+                  "calibration_factors": factors.tolist(), **skill(err, std, pers, factors)}
+    calibrated = EnsembleForecaster(members, residual, normaliser, factors, context=context)
+    check = check_slice(calibrated, val, config.leads)
+    component = to_component(members, residual, normaliser, factors,
+                             {"train_config": config.to_dict()})
+    return component, validation, check

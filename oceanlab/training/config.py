@@ -1,0 +1,118 @@
+"""What defines a training run: ``TrainConfig``, the named ``PRESETS`` and ``preset``."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import asdict, dataclass
+
+from oceanlab.models.convlstm import ConvLSTMConfig
+from oceanlab.models.member_groups import group_bounds
+
+OBJECTIVES = ("next-frame", "rollout")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything that defines a training run (architecture, data sampling, schedule)."""
+
+    members: int = 8
+    filters: tuple[int, ...] = (8, 8, 8)
+    kernel: int = 3
+    head_time: int = 2
+    delta: bool = True  # predict the change from the last frame
+    clock: bool = True  # hour-of-day and day-of-year input channels
+    objective: str = "rollout"
+    next_frame_epochs: int = 0  # rollout: first member epochs on next-frame MSE (a warm start)
+    epochs: int = 10
+    steps_per_epoch: int = 60
+    batch: int = 4  # windows per member per step
+    window: int = 20  # frames per window (next-frame: T-1 one-step targets)
+    warmup: int = 10  # rollout: true frames before the member's own predictions take over
+    crop: int = 32  # spatial crop (0: whole frames)
+    lr: float = 2e-3
+    residual_epochs: int = 4
+    residual_steps_per_epoch: int = 40
+    resample_fraction: float = 5 / 8  # the paper's "50 of 80" videos per member
+    leads: int = 10
+    calib_videos: int = 16  # validation videos used for calibration and metrics
+    calib_stride: int = 9  # every n-th valid init of those videos (coprime with 4 frames a day)
+    seed: int = 0
+    member_groups: int = 1  # contiguous groups of members, each trained as one unit of work
+    select_every: int = 0  # keep each member's best check on validation rollouts (0: the last)
+    select_videos: int = 8  # validation videos of those checks (none of the calibration ones)
+    select_starts: int = 2  # evenly spaced rollout windows per selection video
+    sst_gain: float = 1.0  # the nets see (sst - sst_offset) * sst_gain (normalised units)
+    sst_offset: float = 0.0
+
+    def __post_init__(self):
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
+        if self.objective == "rollout" and not 1 <= self.warmup < self.window - 1:
+            raise ValueError(f"rollout needs 1 <= warmup < window - 1, got {self.warmup}, "
+                             f"{self.window}")
+        if self.members < 2:
+            raise ValueError("the bootstrap ensemble needs at least 2 members")
+        group_bounds(self.members, self.member_groups)  # raises for a bad number of groups
+        if self.calib_videos < 1 or self.calib_stride < 1:
+            raise ValueError(f"calib_videos and calib_stride must be >= 1, got "
+                             f"{self.calib_videos}, {self.calib_stride}")
+        if self.select_every < 0 or self.select_videos < 1 or self.select_starts < 1:
+            raise ValueError(f"select_every must be >= 0, select_videos and select_starts >= 1, "
+                             f"got {self.select_every}, {self.select_videos}, "
+                             f"{self.select_starts}")
+
+    def member_net(self) -> ConvLSTMConfig:
+        return ConvLSTMConfig(clock=self.clock, filters=tuple(self.filters), kernel=self.kernel,
+                              head_time=self.head_time, delta=self.delta, members=self.members,
+                              sst_gain=self.sst_gain, sst_offset=self.sst_offset)
+
+    def residual_net(self) -> ConvLSTMConfig:
+        return ConvLSTMConfig(clock=self.clock, filters=tuple(self.filters), kernel=self.kernel,
+                              head_time=self.head_time, delta=False, members=1,
+                              sst_gain=self.sst_gain, sst_offset=self.sst_offset)
+
+    def groups(self) -> list[tuple[int, int]]:
+        """Member ranges ``[b0, b1)`` of the member groups."""
+        return group_bounds(self.members, self.member_groups)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> TrainConfig:
+        d = dict(d)
+        d["filters"] = tuple(d["filters"])
+        return cls(**d)
+
+
+PRESETS = {
+    # The shipped bundle, trained on 2 CPU cores (README: what goes beyond the paper, and why):
+    # 4 members of 3x8 filters with clock inputs on 24x24 crops, in 2 groups (one per core).
+    # The SST channel enters as (sst - 0.5) * 10: normalised SST changes little between frames
+    # against the scale the cells' initial weights and gates work at. Next-frame MSE first (a
+    # warm start that learns the diurnal cycle and the short leads), then rollouts (8 true
+    # frames, then 10 leads of the members' own predictions), which train the long leads. Every
+    # 10 epochs each member's validation rollouts (8 videos x 4 windows) are scored and it keeps
+    # its best weights, so a member that diverges late keeps its best. Calibration takes every
+    # 9th init: a stride coprime with the 4 frames a day sees every diurnal phase.
+    "cpu": TrainConfig(members=4, filters=(8, 8, 8), objective="rollout", next_frame_epochs=20,
+                       epochs=360, steps_per_epoch=25, batch=4, window=18, warmup=8, crop=24,
+                       lr=3e-3, residual_epochs=4, residual_steps_per_epoch=20, calib_videos=12,
+                       calib_stride=9, member_groups=2, select_every=10, select_starts=4,
+                       sst_gain=10.0, sst_offset=0.5),
+    # The paper's schedule (GPU or cluster): 20 members, 300 epochs, residual 150, next-frame MSE;
+    # an epoch of 62 steps x 8 windows x 30 frames is about one pass over a member's 75 videos.
+    "paper": TrainConfig(members=20, filters=(16, 16, 16), objective="next-frame", clock=False,
+                         epochs=300,
+                         steps_per_epoch=62, batch=8, window=30, crop=0, lr=1e-3,
+                         residual_epochs=150, residual_steps_per_epoch=100, calib_videos=80,
+                         calib_stride=1),
+}
+
+
+def preset(name: str, **overrides) -> TrainConfig:
+    """A named preset with some fields replaced (None values are ignored)."""
+    if name not in PRESETS:
+        raise ValueError(f"unknown preset {name!r}; choose from {sorted(PRESETS)}")
+    return dataclasses.replace(PRESETS[name], **{k: v for k, v in overrides.items()
+                                                 if v is not None})

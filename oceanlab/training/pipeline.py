@@ -1,0 +1,154 @@
+"""``train_ensemble``: the members, the residual net and the calibration of one run, resumable
+after every epoch, written as a bundle."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from oceanlab.data.videos import Normaliser, SplitConfig, make_splits
+from oceanlab.evaluate import spread_indices
+from oceanlab.registry import save_bundle
+from oceanlab.training.bundle import add_each_component, training_manifest
+from oceanlab.training.calibration import calibrated_component
+from oceanlab.training.checkpoints import (
+    load_checkpoint,
+    load_scaler,
+    remove_checkpoints,
+    save_checkpoint,
+)
+from oceanlab.training.config import TrainConfig
+from oceanlab.training.groups import train_member_groups
+from oceanlab.training.initial import initial_members, initial_residual, resamples
+from oceanlab.training.loop import Stage, train_epochs
+from oceanlab.training.losses import member_loss, residual_loss
+from oceanlab.training.runtime import Run, Stopped, pick_device, pick_precision
+from oceanlab.training.selection import member_selection, selection_videos
+from oceanlab.training.windows import SplitArrays
+
+
+def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
+                   split_config: SplitConfig | None = None, components=("gp", "baselines"),
+                   command: str | None = None) -> Path:
+    """Train (or resume) and write the bundle to ``run.out``; then add the teammates'
+    ``components`` (one that fails is reported and skipped). Returns the bundle path."""
+    split_config = split_config or SplitConfig()
+    torch.set_num_threads(run.threads)
+    device = pick_device(run.device)
+    precision = pick_precision(run.precision, device)
+    splits = make_splits(ocean, split_config)
+    normaliser = Normaliser.fit(splits["A"].frames())
+    members = initial_members(config, 0, config.members).to(device)
+    residual = initial_residual(config).to(device)
+    opt_m = torch.optim.Adam(members.parameters(), lr=config.lr)
+    opt_r = torch.optim.Adam(residual.parameters(), lr=config.lr)
+    scalers = {"members": precision.scaler(), "residual": precision.scaler()}
+    val = splits["val"]
+    calib_videos = spread_indices(len(val), config.calib_videos)
+    select_videos = selection_videos(len(val), config.select_videos, calib_videos)
+    select_data = (SplitArrays.of(val.take(select_videos), normaliser) if config.select_every
+                   else None)
+    selection = (None if run.groups_as_units(config) else
+                 member_selection(config, members, select_data, device))
+    selected = None  # the members' selection summary, once they are trained
+    done = {"members": 0, "residual": 0}
+    seconds = {"members": 0.0, "residual": 0.0}
+    if run.resume and run.checkpoint.is_file():
+        payload = load_checkpoint(run.checkpoint, config)
+        members.load_state_dict(payload["members"])
+        residual.load_state_dict(payload["residual"])
+        opt_m.load_state_dict(payload["opt_members"])
+        opt_r.load_state_dict(payload["opt_residual"])
+        for stage, state in payload["scalers"].items():
+            load_scaler(scalers[stage], state)
+        if selection is not None and payload["selection"] is not None:
+            selection.load_state_dict(payload["selection"])
+        selected = json.loads(payload["selected"])
+        done = {k: int(v) for k, v in payload["done"].items()}
+        seconds = {k: float(v) for k, v in payload["seconds"].items()}
+
+    epochs_this_run = 0
+
+    def checkpoint() -> None:
+        save_checkpoint(run.checkpoint, {
+            "config": json.dumps(config.to_dict()), "done": done, "seconds": seconds,
+            "members": members.state_dict(), "residual": residual.state_dict(),
+            "opt_members": opt_m.state_dict(), "opt_residual": opt_r.state_dict(),
+            "scalers": {k: s.state_dict() for k, s in scalers.items()},
+            "selection": None if selection is None else selection.state_dict(),
+            "selected": json.dumps(selected)})
+
+    def count_epochs(n: int) -> None:
+        nonlocal epochs_this_run
+        epochs_this_run += n
+        if run.max_epochs_this_run is not None and epochs_this_run >= run.max_epochs_this_run:
+            raise Stopped(f"stopped after {epochs_this_run} epochs; resume with --resume")
+
+    def after_epoch(stage: str):
+        def record(epoch: int, loss: float, spent: float) -> None:
+            done[stage] = epoch + 1
+            seconds[stage] += spent
+            checkpoint()
+            if run.on_epoch:
+                run.on_epoch(stage, epoch, loss)
+            count_epochs(1)
+        return record
+
+    if done["members"] < config.epochs:
+        data = SplitArrays.of(splits["A"], normaliser)
+        choices = resamples(config, len(splits["A"]))
+        if not run.groups_as_units(config):
+            stage = Stage("members", 0, members, opt_m, scalers["members"], config.epochs,
+                          config.steps_per_epoch, data, choices, range(config.members),
+                          lambda win, epoch: member_loss(members, win, config, epoch).sum(),
+                          selection)
+            train_epochs(stage, config, done["members"], config.epochs, device, precision,
+                         run.progress, after_epoch("members"))
+        elif done["members"] > 0:
+            raise ValueError(f"checkpoint {run.checkpoint} was made by training the members in "
+                             "this process; resume it without --member-groups/--workers/"
+                             "--executor")
+        else:
+            started = time.perf_counter()
+            joined, trained, selected = train_member_groups(config, data, choices, run,
+                                                            select_data)
+            members.load_state_dict(joined.state_dict())
+            done["members"] = config.epochs
+            seconds["members"] += time.perf_counter() - started
+            checkpoint()
+            count_epochs(trained)
+        del data
+    if selection is not None:  # trained in this process: each member's best check
+        members.load_state_dict(selection.best)
+        selected = selection.summary()
+
+    if done["residual"] < config.residual_epochs:
+        data = SplitArrays.of(splits["B"], normaliser)
+        members.train(False)
+        stage = Stage("residual", 1, residual, opt_r, scalers["residual"],
+                      config.residual_epochs, config.residual_steps_per_epoch, data,
+                      np.arange(len(splits["B"]))[None], range(1),
+                      lambda win, epoch: residual_loss(residual, members, win, config))
+        train_epochs(stage, config, done["residual"], config.residual_epochs, device, precision,
+                     run.progress, after_epoch("residual"))
+        del data
+
+    members = members.eval().to("cpu", torch.float32)
+    residual = residual.eval().to("cpu", torch.float32)
+    started = time.perf_counter()
+    component, validation, check = calibrated_component(members, residual, normaliser, val,
+                                                        config)
+    seconds["calibration"] = time.perf_counter() - started
+    manifest = training_manifest(
+        command=command, config=config, data_info=data_info, split_config=split_config,
+        splits=splits, normaliser=normaliser, seconds=seconds, validation=validation,
+        selection=None if selected is None else {"videos": select_videos, **selected},
+        check=check, device=device, precision=precision)
+    path = save_bundle(run.out, manifest, {"ensemble": component})
+    remove_checkpoints(run, config)
+    add_each_component(path, ocean, components)  # the ensemble is safe on disk already
+    return path

@@ -1,0 +1,105 @@
+"""Training windows: a split as arrays, random windows drawn from it, and nets unrolled over
+windows (normalised units throughout)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from oceanlab.data.videos import Normaliser, VideoSet
+from oceanlab.models.convlstm import ConvLSTMNet, clock_features, stack_inputs
+from oceanlab.models.ensemble import trained_context
+from oceanlab.training.config import TrainConfig
+
+
+@dataclass
+class SplitArrays:
+    """One split as arrays: frames (video, time, y, x) normalised, land 0; water (video, y, x);
+    clock (video, time, 4) from ``clock_features``."""
+
+    frames: np.ndarray
+    water: np.ndarray
+    clock: np.ndarray
+
+    @classmethod
+    def of(cls, videos: VideoSet, normaliser: Normaliser) -> SplitArrays:
+        clock = np.stack([clock_features(videos[i].times) for i in range(len(videos))])
+        return cls(normaliser.transform(videos.frames()), videos.masks().astype(np.float32),
+                   clock)
+
+
+@dataclass
+class Windows:
+    """A batch of training windows: frames (N, T, B, Y, X), water (N, B, Y, X), clock
+    (N, T, B, 4) or None, as float32 tensors."""
+
+    frames: torch.Tensor
+    water: torch.Tensor
+    clock: torch.Tensor | None
+
+    def to(self, device) -> Windows:
+        return Windows(self.frames.to(device), self.water.to(device),
+                       None if self.clock is None else self.clock.to(device))
+
+    def members(self, b: int) -> Windows:
+        """The same windows for ``b`` members (from windows of one member)."""
+        return Windows(self.frames.expand(-1, -1, b, -1, -1), self.water.expand(-1, b, -1, -1),
+                       None if self.clock is None else self.clock.expand(-1, -1, b, -1))
+
+
+def window_streams(seed: int, stage_index: int, epoch: int,
+                   members: range) -> list[np.random.Generator]:
+    """One random stream of training windows per member (of one stage and epoch)."""
+    return [np.random.default_rng([seed, 2, stage_index, epoch, b]) for b in members]
+
+
+def sample_windows(rngs: list[np.random.Generator], data: SplitArrays, choices: np.ndarray,
+                   batch: int, length: int, crop: int, clock: bool) -> Windows:
+    """Random windows of ``length`` frames: member ``b`` draws, from its own ``rngs[b]``,
+    ``batch`` videos from ``choices[b]``, a random start and a random ``crop`` x ``crop`` square
+    (0: whole frames)."""
+    n_members = choices.shape[0]
+    _, n_time, ny, nx = data.frames.shape
+    size_y, size_x = (min(crop, ny), min(crop, nx)) if crop else (ny, nx)
+    frames = np.empty((batch, length, n_members, size_y, size_x), np.float32)
+    water = np.empty((batch, n_members, size_y, size_x), np.float32)
+    clocks = np.empty((batch, length, n_members, data.clock.shape[-1]), np.float32)
+    for b, rng in zip(range(n_members), rngs, strict=True):
+        for n in range(batch):
+            v = rng.choice(choices[b])
+            t0 = rng.integers(0, n_time - length + 1)
+            y0, x0 = rng.integers(0, ny - size_y + 1), rng.integers(0, nx - size_x + 1)
+            frames[n, :, b] = data.frames[v, t0:t0 + length, y0:y0 + size_y, x0:x0 + size_x]
+            water[n, b] = data.water[v, y0:y0 + size_y, x0:x0 + size_x]
+            clocks[n, :, b] = data.clock[v, t0:t0 + length]
+    return Windows(torch.from_numpy(frames), torch.from_numpy(water),
+                   torch.from_numpy(clocks) if clock else None)
+
+
+def unroll(net: ConvLSTMNet, win: Windows, warmup: int,
+           feed: torch.Tensor | None = None) -> torch.Tensor:
+    """Predictions of frames 1..T-1 of the windows (N, T-1, B, Y, X), float32.
+
+    Inputs ``0..warmup-1`` are true frames; from then on the input for step s is the net's own
+    prediction of frame s, or ``feed[:, s - 1]`` when ``feed`` (N, T-1, B, Y, X) is given.
+    Under autocast the net's outputs are cast back to float32 at every step.
+    """
+    def clock(a, b):
+        return None if win.clock is None else win.clock[:, a:b]
+    preds, state = net(stack_inputs(win.frames[:, :warmup], win.water, clock(0, warmup)))
+    outs = [preds.float()]
+    for s in range(warmup, win.frames.shape[1] - 1):
+        last = outs[-1][:, -1:] if feed is None else feed[:, s - 1:s]
+        out, state = net(stack_inputs(last, win.water, clock(s, s + 1)), state)
+        outs.append(out.float())
+    return torch.cat(outs, 1)
+
+
+def warmup_of(config: TrainConfig, epoch: int | None = None) -> int:
+    """True input frames per window: all but the last in the first ``next_frame_epochs`` epochs
+    of a rollout run, else the frames the forecaster will use (``trained_context``)."""
+    if epoch is not None and epoch < config.next_frame_epochs:
+        return config.window - 1
+    return trained_context(config.to_dict())
