@@ -60,7 +60,7 @@ class ConvLSTMCell(nn.Module):
 
     Works channels-last: ``x`` (N, Y, X, B, Cin), ``h`` and ``c`` (N, Y, X, B, F), so the
     grouped convolution runs on oneDNN's fast NHWC path and the gate arithmetic on contiguous
-    memory (about 2x faster on CPU than the NCHW layout).
+    memory.
     """
 
     def __init__(self, in_channels: int, filters: int, kernel: int, members: int):
@@ -79,7 +79,7 @@ class ConvLSTMCell(nn.Module):
         n, ny, nx, b, _ = x.shape
         z = channels_last_conv(self.gates, torch.cat([x, h], dim=-1).view(n, ny, nx, -1))
         # gate-major copy: each gate's (N, Y, X, B, F) is contiguous for the elementwise math
-        # (stacking the 4 gate views copies about 1.5x faster than a 6-d permute; same values)
+        # (stacking the 4 gate views is a cheaper copy than a 6-d permute, with the same values)
         gates = torch.stack(z.reshape(n, ny, nx, b, 4, self.filters).unbind(4))
         zi, zf, zc, zo = gates.unbind(0)
         w_ci, w_cf, w_co = (w.view(b, self.filters) for w in (self.w_ci, self.w_cf, self.w_co))

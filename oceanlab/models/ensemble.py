@@ -6,8 +6,8 @@ The B members are one vectorised ``ConvLSTMNet`` (grouped convolutions). A forec
    over the ``context`` true frames up to and including each init (teacher forcing), all
    inits of a chunk in one batch: the regime the members were trained in (``warmup`` true
    frames from a zero state; a bundle's forecaster uses its training warmup). Carrying one
-   state through a whole video instead is an untrained regime: one member of the cpu bundle
-   drifted there, from 0.82x persistence at lead 10 with 8 frames of context to 1.44x with 64;
+   state through a whole video instead is a regime the members never saw in training, where
+   their rollouts can drift;
 2. rolls every member out autoregressively from each init (its own prediction becomes its next
    input);
 3. rolls the residual net out on the members' mean rollout: at lead ``k`` it has seen the true
@@ -18,9 +18,8 @@ The B members are one vectorised ``ConvLSTMNet`` (grouped convolutions). A forec
    validation split so the 68% band covers 68% of validation cells.
 
 ``precision="bf16"`` runs the convolutions in bfloat16 (``torch.autocast``; oneDNN's AMX kernels
-on CPUs that have them), keeping the cell states and outputs in float32: 1.2x faster here
-(``benchmarks/bench_ensemble.py``), RMSE within 0.001 C of float32, single cells within 0.05 C.
-The default is float32.
+on CPUs that have them), keeping the cell states and outputs in float32; its speed and its
+departure from float32 are measured by ``benchmarks/bench_ensemble.py``. The default is float32.
 
 Inputs to the nets are ``[normalised SST (land 0), water mask]`` plus, when the config says
 ``clock``, sin/cos of each input frame's hour of day and day of year (future frames' times
