@@ -31,7 +31,7 @@ from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.protocol.inputs import spread_indices
 from oceanlab.registry import load_bundle, update_manifest
 from oceanlab.reporting.stored import add_out_argument, write_benchmark
-from oceanlab.train import evaluation_inits, forecast_errors, skill
+from oceanlab.training import evaluation_inits, forecast_errors, skill
 
 
 def best_time(fn, repeats: int) -> float:
