@@ -59,7 +59,8 @@ def test_info_prints_the_numbers(sst_file, capsys):
     band = ((water >= 16) & (water <= 17)).mean()
     assert f"{band:.1%} of water cells" in out
     assert "2015-06-01T03:00:00 .. 2015-06-10T21:00:00, step 6 h" in out
-    assert "note" in out and "too short" in out  # 40 frames cannot make 200-frame videos
+    # 40 frames of 3 tiles cannot give every split 2 videos of 21 frames: what would fit
+    assert "note" in out and "too few" in out and "84 frames would fit" in out
 
 
 def test_info_json(sst_file, capsys):
@@ -75,7 +76,18 @@ def test_info_json(sst_file, capsys):
     assert summary["band"] == {"tmin": 17.0, "tmax": 17.5, "water_fraction": pytest.approx(
         ((water >= 17) & (water <= 17.5)).mean(), abs=1e-6)}
     assert summary["time"]["step_hours"] == 6.0 and summary["time"]["regular"]
-    assert summary["splits"] is None and "200 frames" in summary["note"]
+    assert summary["splits"] is None and "frames would fit" in summary["note"]
+    assert summary["split"] == "auto" and summary["leads"] == 10
+
+
+def test_info_chooses_a_split_for_the_leads_asked(sst_file, capsys):
+    path, _ = sst_file
+    assert main(["data", "info", str(path), "--tile", "16", "--leads", "2", "--first", "3",
+                 "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert min(summary["splits"].values()) >= 2 and summary["split_config"]["length"] >= 6
+    assert main(["data", "info", str(path), "--tile", "16", "--split", "paper", "--json"]) == 0
+    assert "200 frames" in json.loads(capsys.readouterr().out)["note"]
 
 
 @pytest.mark.parametrize("argv_tail, words", [
@@ -122,9 +134,12 @@ def test_info_without_file_uses_the_synthetic_ocean(monkeypatch, capsys):
     assert main(["data", "info", "--seed", "3"]) == 0
     out = capsys.readouterr().out
     assert calls == [3] and "synthetic ocean (seed 3)" in out
-    assert "videos       A 3, B 2, val 2, test 1" in out
+    # one region: the paper's 8 blocks would give the test split 1 video, auto takes 4 blocks
+    assert "videos       A 5, B 5, val 5, test 5 (--split auto: length 200" in out
     assert "land         25.0% of cells" in out
     assert "min 15.00 / mean 15.00 / max 15.00" in out
+    assert main(["data", "info", "--seed", "3", "--split", "paper"]) == 0
+    assert "videos       A 3, B 2, val 2, test 1 (--split paper" in capsys.readouterr().out
 
 
 def test_synth_force_regenerates(monkeypatch, tmp_path, capsys):

@@ -16,13 +16,17 @@ anomaly), ``--tile N``, ``--min-water F``.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
+from oceanlab.cli.data_options import add_data_options, add_reading_options, spec_from_args
 from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN
+from oceanlab.data.spec import DataSpec, split_text
+from oceanlab.data.videos import split_sizes
 
 
 def register(subparsers) -> None:
@@ -39,7 +43,7 @@ def register(subparsers) -> None:
     info.add_argument("file", nargs="?", type=Path,
                       help="NetCDF temperature or ocean file (default: the synthetic ocean)")
     info.add_argument("--seed", type=int, default=0, help="synthetic ocean seed (no FILE)")
-    add_reading_options(info)
+    add_data_options(info, "FILE, else the synthetic ocean", file=False)
     info.add_argument("--tmin", type=float, default=DEFAULT_TMIN,
                       help="band low edge, degC (%(default)s)")
     info.add_argument("--tmax", type=float, default=DEFAULT_TMAX,
@@ -55,30 +59,10 @@ def register(subparsers) -> None:
     tile.set_defaults(func=run_tile)
 
 
-def add_reading_options(parser: argparse.ArgumentParser) -> None:
-    """The options of ``open_ocean``: which variable and coordinates, mask, units, tiles."""
-    parser.add_argument("--var", help="temperature variable (default: found by CF attributes)")
-    for name in ("time", "lat", "lon", "depth"):
-        parser.add_argument(f"--{name}", help=f"name of the {name} coordinate (default: found)")
-    masking = parser.add_mutually_exclusive_group()
-    masking.add_argument("--mask", help="land/sea mask variable (default: found)")
-    masking.add_argument("--no-mask", action="store_true", help="apply no mask variable")
-    parser.add_argument("--units", help="temperature units, overriding the file (degC or K)")
-    parser.add_argument("--anomaly", action="store_true",
-                        help="the variable is a temperature anomaly, not a temperature")
-    parser.add_argument("--tile", type=int, default=50, help="tile size in cells (default 50)")
-    parser.add_argument("--min-water", type=float, default=0.2,
-                        help="drop tiles with a smaller water share (default 0.2)")
-
-
-def open_file(args: argparse.Namespace) -> xr.Dataset:
-    """The ocean Dataset of ``args.file`` read with the reading options."""
-    from oceanlab.data.io import open_ocean
-
-    return open_ocean(args.file, tile=args.tile, min_water=args.min_water, var=args.var,
-                      time=args.time, lat=args.lat, lon=args.lon, depth=args.depth,
-                      units=args.units, mask=False if args.no_mask else args.mask,
-                      anomaly=args.anomaly)
+def file_spec(args: argparse.Namespace) -> DataSpec:
+    """The spec of ``args.file`` (None: the synthetic ocean of ``args.seed``) and the options."""
+    spec = spec_from_args(args)
+    return spec if args.file is not None else dataclasses.replace(spec, seed=args.seed)
 
 
 def run_synth(args: argparse.Namespace) -> int:
@@ -97,15 +81,10 @@ def run_synth(args: argparse.Namespace) -> int:
 def run_info(args: argparse.Namespace) -> int:
     if args.tmax < args.tmin:
         raise ValueError(f"--tmax {args.tmax} is below --tmin {args.tmin}")
-    if args.file is None:
-        from oceanlab.data.synthetic import load_synthetic
-
-        ocean = load_synthetic(args.seed, progress=True)
-        source = f"synthetic ocean (seed {args.seed})"
-    else:
-        ocean = open_file(args)
-        source = str(args.file)
-    summary = {"source": source, **summarise(ocean, args.tmin, args.tmax)}
+    spec = file_spec(args)
+    ocean = spec.open(progress=True)
+    source = f"synthetic ocean (seed {args.seed})" if args.file is None else str(args.file)
+    summary = {"source": source, **summarise(ocean, spec, args.tmin, args.tmax)}
     print(json.dumps(summary, indent=2) if args.json else format_summary(summary))
     return 0
 
@@ -115,7 +94,7 @@ def run_tile(args: argparse.Namespace) -> int:
 
     if args.out.suffix != ".nc":
         raise ValueError(f"--out {args.out} should name a NetCDF file ending .nc")
-    ocean = open_file(args)
+    ocean = file_spec(args).open()
     write_ocean(ocean, args.out)
     sizes = {d: int(ocean.sizes[d]) for d in ("region", "time", "y", "x")}
     kind = "temperature anomalies" if is_anomaly(ocean) else "degC"
@@ -123,21 +102,23 @@ def run_tile(args: argparse.Namespace) -> int:
     return 0
 
 
-def summarise(ocean: xr.Dataset, tmin: float = DEFAULT_TMIN, tmax: float = DEFAULT_TMAX) -> dict:
-    """Plain-number facts about an ocean Dataset (JSON-ready)."""
+def summarise(ocean: xr.Dataset, spec: DataSpec | None = None, tmin: float = DEFAULT_TMIN,
+              tmax: float = DEFAULT_TMAX) -> dict:
+    """Plain-number facts about an ocean Dataset (JSON-ready), with the split ``spec`` gives
+    it (default: ``--split auto`` for 10 leads from init 10)."""
     from oceanlab.data.io import is_anomaly
-    from oceanlab.data.videos import SplitConfig, make_splits
 
     sst, mask = ocean["sst"].values, ocean["mask"].values.astype(bool)
     times = ocean["time"].values
     water = sst[np.broadcast_to(mask[:, None], sst.shape)]
     water = water[np.isfinite(water)]
     steps_h = np.diff(times) / np.timedelta64(1, "h")
-    config = SplitConfig()
+    spec = spec or DataSpec()
     try:
-        splits, note = {k: len(v) for k, v in make_splits(ocean, config).items()}, None
+        config = spec.resolved(ocean).split
+        splits, note = split_sizes(ocean.sizes["time"], ocean.sizes["region"], config), None
     except ValueError as err:
-        splits, note = None, str(err)
+        config, splits, note = spec.split, None, str(err)
     return {
         "shape": {d: int(ocean.sizes[d]) for d in ("region", "time", "y", "x")},
         "regions": [str(r) for r in ocean["region"].values],
@@ -153,8 +134,11 @@ def summarise(ocean: xr.Dataset, tmin: float = DEFAULT_TMIN, tmax: float = DEFAU
         "band": {"tmin": tmin, "tmax": tmax,
                  "water_fraction": float(((water >= tmin) & (water <= tmax)).mean())},
         "splits": splits,
-        "split_config": {"length": config.length, "overlap": config.overlap,
-                         "blocks": config.blocks},
+        "split": split_text(spec.split),
+        "split_config": None if config is None else {
+            "length": config.length, "overlap": config.overlap, "blocks": config.blocks,
+            "pattern": list(config.pattern)},
+        "leads": spec.leads, "first": spec.first,
         "note": note,
     }
 
@@ -186,8 +170,9 @@ def format_summary(s: dict) -> str:
     ]
     if s["splits"] is not None:
         counts = ", ".join(f"{k} {n}" for k, n in s["splits"].items())
-        lines.append(f"videos       {counts} (length {cfg['length']}, overlap {cfg['overlap']}, "
-                     f"{cfg['blocks']} blocks)")
+        lines.append(f"videos       {counts} (--split {s['split']}: length {cfg['length']}, "
+                     f"overlap {cfg['overlap']}, {cfg['blocks']} blocks "
+                     f"{','.join(cfg['pattern'])}; leads {s['leads']} from init {s['first']})")
     else:
-        lines.append(f"note         no videos with the default split: {s['note']}")
+        lines.append(f"note         no videos with --split {s['split']}: {s['note']}")
     return "\n".join(lines)
