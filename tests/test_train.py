@@ -8,7 +8,8 @@ import torch
 import xarray as xr
 
 from oceanlab.cli import main
-from oceanlab.cli import train as train_cli
+from oceanlab.data.io import write_ocean
+from oceanlab.data.spec import DataSpec
 from oceanlab.data.videos import SplitConfig, make_splits
 from oceanlab.forecast import Forecaster
 from oceanlab.models import load_forecasters
@@ -20,7 +21,7 @@ TINY = ["--members", "2", "--filters", "4", "--epochs", "1", "--steps-per-epoch"
         "--residual-epochs", "1", "--residual-steps-per-epoch", "1", "--batch", "2",
         "--window", "14", "--warmup", "6", "--next-frame-epochs", "0", "--crop", "12",
         "--calib-videos", "2",
-        "--calib-stride", "5", "--video-length", "40", "--overlap", "20", "--threads", "1",
+        "--calib-stride", "5", "--split", "40:20", "--threads", "1",
         "--components", "ensemble", "--quiet"]
 
 
@@ -44,17 +45,17 @@ def tiny_ocean(n_frames=320, size=16, regions=1) -> xr.Dataset:
 
 
 @pytest.fixture
-def tiny_data(monkeypatch):
+def tiny_data(tmp_path):
+    """The tiny ocean as an ocean file, and ``--data`` naming it."""
     ocean = tiny_ocean()
-    monkeypatch.setattr(train_cli, "load_data",
-                        lambda args: (ocean, {"source": "tiny", "shape": dict(ocean.sst.sizes)}))
-    return ocean
+    path = write_ocean(ocean, tmp_path / "tiny-ocean.nc")
+    return ocean, ["--data", str(path)]
 
 
 def test_cli_trains_a_bundle_that_loads_and_forecasts(tiny_data, tmp_path):
     out = tmp_path / "bundle"
-    assert main(["train", "--out", str(out), *TINY, "--sst-gain", "5", "--select-starts",
-                 "3"]) == 0
+    assert main(["train", "--out", str(out), *TINY, *tiny_data[1], "--sst-gain", "5",
+                 "--select-starts", "3"]) == 0
     bundle = load_bundle(out)
     manifest = bundle.manifest
     assert manifest["config"]["members"] == 2 and manifest["config"]["filters"] == [4, 4, 4]
@@ -66,7 +67,7 @@ def test_cli_trains_a_bundle_that_loads_and_forecasts(tiny_data, tmp_path):
     assert "train" in manifest["command"] and manifest["torch"] == torch.__version__
     assert not (tmp_path / "bundle.partial").exists()  # the checkpoint is cleaned up
     models = load_forecasters(bundle, ["ensemble", "ensemble-raw"])
-    video = make_splits(tiny_data, SPLIT)["test"][0]
+    video = make_splits(tiny_data[0], SPLIT)["test"][0]
     cal = models["ensemble"].forecast(video, np.array([12, 20]), 10)
     raw = models["ensemble-raw"].forecast(video, np.array([12, 20]), 10)
     assert isinstance(models["ensemble"], Forecaster)
@@ -83,17 +84,17 @@ def test_checkpoint_resume_gives_the_uninterrupted_result(tmp_path):
     config = TrainConfig(members=2, filters=(4, 4, 4), epochs=2, steps_per_epoch=2,
                          residual_epochs=1, residual_steps_per_epoch=1, batch=2, window=14,
                          warmup=6, crop=12, calib_videos=1, calib_stride=10)
-    info = {"source": "tiny"}
+    spec = DataSpec(split=SPLIT)
     straight = train_ensemble(ocean, config, Run(tmp_path / "straight", progress=False,
-                                                 threads=1), info, SPLIT, components=())
+                                                 threads=1), spec, components=())
     seen = []
     run = Run(tmp_path / "resumed", progress=False, threads=1, max_epochs_this_run=1,
               on_epoch=lambda stage, epoch, loss: seen.append((stage, epoch)))
     with pytest.raises(Stopped):
-        train_ensemble(ocean, config, run, info, SPLIT, components=())
+        train_ensemble(ocean, config, run, spec, components=())
     assert run.checkpoint.is_file() and not (tmp_path / "resumed").exists()
     run.resume, run.max_epochs_this_run = True, None
-    train_ensemble(ocean, config, run, info, SPLIT, components=())
+    train_ensemble(ocean, config, run, spec, components=())
     assert seen == [("members", 0), ("members", 1), ("residual", 0)]  # epoch 0 not redone
     a = load_bundle(straight).component("ensemble")[1]
     b = load_bundle(tmp_path / "resumed").component("ensemble")[1]
@@ -109,16 +110,16 @@ def test_resume_refuses_another_config(tmp_path):
                          warmup=6, crop=12, calib_videos=1, calib_stride=10)
     run = Run(tmp_path / "b", progress=False, threads=1, max_epochs_this_run=1)
     with pytest.raises(Stopped):
-        train_ensemble(ocean, config, run, {}, SPLIT, components=())
+        train_ensemble(ocean, config, run, DataSpec(split=SPLIT), components=())
     run.resume = True
     other = TrainConfig(**{**config.to_dict(), "filters": (4, 4, 4), "lr": 1e-4})
     with pytest.raises(ValueError, match="another config"):
-        train_ensemble(ocean, other, run, {}, SPLIT, components=())
+        train_ensemble(ocean, other, run, DataSpec(split=SPLIT), components=())
 
 
 def test_corrupt_or_mismatched_bundles_give_bundle_errors(tiny_data, tmp_path):
     out = tmp_path / "bundle"
-    assert main(["train", "--out", str(out), *TINY]) == 0
+    assert main(["train", "--out", str(out), *TINY, *tiny_data[1]]) == 0
     weights = out / "ensemble.safetensors"
     data = bytearray(weights.read_bytes())
     data[-10] ^= 0xFF
@@ -135,21 +136,24 @@ def test_corrupt_or_mismatched_bundles_give_bundle_errors(tiny_data, tmp_path):
 
 
 def test_bad_options_are_clear_errors(tiny_data, tmp_path, capsys):
-    assert main(["train", "--out", str(tmp_path / "x"), *TINY, "--window", "5",
+    assert main(["train", "--out", str(tmp_path / "x"), *TINY, *tiny_data[1], "--window", "5",
                  "--warmup", "6"]) == 2
     assert "warmup" in capsys.readouterr().err
-    assert main(["train", "--out", str(tmp_path / "x"), *TINY[:-3], "--components",
+    assert main(["train", "--out", str(tmp_path / "x"), *TINY[:-3], *tiny_data[1], "--components",
                  "ensemble,weather"]) == 2
     assert "unknown components" in capsys.readouterr().err
 
 
 def test_only_components_adds_to_an_existing_bundle(tiny_data, tmp_path):
     out = tmp_path / "bundle"
-    assert main(["train", "--out", str(out), *TINY]) == 0
+    assert main(["train", "--out", str(out), *TINY, *tiny_data[1]]) == 0
     before = load_bundle(out)
     assert sorted(before.arrays) == ["ensemble"]
+    # no --data: the bundle's own data, and its leads
+    assert before.manifest["data_spec"]["path"] == tiny_data[1][1]
     assert main(["train", "--out", str(out), "--only-components", "baselines", "--quiet"]) == 0
     after = load_bundle(out)
+    assert after.component("baselines")[0]["leads"] == 10
     assert sorted(after.arrays) == ["baselines", "ensemble"]
     assert after.manifest["check"] == before.manifest["check"]
     for key, value in before.component("ensemble")[1].items():
@@ -159,7 +163,7 @@ def test_only_components_adds_to_an_existing_bundle(tiny_data, tmp_path):
 
 def test_recalibrate_refits_the_calibration_and_keeps_the_weights(tiny_data, tmp_path):
     out = tmp_path / "bundle"
-    assert main(["train", "--out", str(out), *TINY]) == 0
+    assert main(["train", "--out", str(out), *TINY, *tiny_data[1]]) == 0
     before = load_bundle(out)
     update_manifest(out, test={"ensemble": {"rmse": [1.0]}})  # figures of the old calibration
     manifest_path = out / "manifest.json"
@@ -180,7 +184,7 @@ def test_recalibrate_refits_the_calibration_and_keeps_the_weights(tiny_data, tmp
 
 def test_recalibrate_can_change_the_calibration_inits(tiny_data, tmp_path, capsys):
     out = tmp_path / "bundle"
-    assert main(["train", "--out", str(out), *TINY]) == 0
+    assert main(["train", "--out", str(out), *TINY, *tiny_data[1]]) == 0
     before = load_bundle(out)
     assert main(["train", "--recalibrate", "--out", str(out), "--calib-stride", "3",
                  "--quiet"]) == 0

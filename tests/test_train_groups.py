@@ -10,7 +10,8 @@ from tiny_training import SPLIT, blob_ocean, tiny_config
 from tiny_training import train as train_tiny
 
 from oceanlab.cli import main
-from oceanlab.cli import train as train_cli
+from oceanlab.data.io import write_ocean
+from oceanlab.data.spec import DataSpec
 from oceanlab.data.videos import Normaliser, make_splits
 from oceanlab.models import load_forecasters
 from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, masked_mse, split_members
@@ -41,8 +42,8 @@ TINY_ARGS = ["--members", "3", "--filters", "4", "--next-frame-epochs", "0", "--
              "--steps-per-epoch", "2", "--residual-epochs", "1", "--residual-steps-per-epoch",
              "1", "--batch", "2", "--window", "14", "--warmup", "6", "--crop", "12",
              "--calib-videos", "1", "--calib-stride", "10", "--select-every", "0",
-             "--video-length", "40",
-             "--overlap", "20", "--threads", "1", "--components", "ensemble", "--quiet"]
+             "--split", "40:20",
+             "--threads", "1", "--components", "ensemble", "--quiet"]
 # Grouped convolutions of 1, 2 or 3 members round differently in the last bits, so results of
 # different groupings agree to a tight tolerance only; a pooled loss or windows drawn by position
 # in the group would break it by orders of magnitude.
@@ -201,14 +202,16 @@ def test_training_is_the_same_on_2_local_workers(ocean, grouped, tmp_path):
 def test_cli_trains_member_groups_on_a_dask_scheduler(ocean, grouped, local_cluster, tmp_path,
                                                       monkeypatch, capsys):
     """``--member-groups 2 --executor dask``: the weights of the in-process groups."""
-    monkeypatch.setattr(train_cli, "load_data", lambda args: (ocean, {"source": "blobs"}))
+    data = write_ocean(ocean, tmp_path / "blobs.nc")
     out = tmp_path / "bundle"
-    assert main(["train", "--out", str(out), *TINY_ARGS, "--member-groups", "2",
+    assert main(["train", "--out", str(out), *TINY_ARGS, "--data", str(data),
+                 "--member-groups", "2",
                  "--executor", "dask", "--scheduler", local_cluster.scheduler_address]) == 0
     assert load_bundle(out).manifest["config"] == load_bundle(grouped).manifest["config"]
     assert_same_weights(out, grouped)
     capsys.readouterr()
-    assert main(["train", "--out", str(out), *TINY_ARGS, "--member-groups", "4"]) == 2
+    assert main(["train", "--out", str(out), *TINY_ARGS, "--data", str(data),
+                 "--member-groups", "4"]) == 2
     assert "member groups" in capsys.readouterr().err
     assert main(["train", "--out", str(out), *TINY_ARGS, "--scheduler", "tcp://x:1"]) == 2
     assert "--executor dask" in capsys.readouterr().err
@@ -246,7 +249,7 @@ def test_a_rerun_continues_unfinished_groups_and_keeps_finished_ones(ocean, set_
     run = Run(tmp_path / "resumed" / "bundle", progress=False, threads=1, max_epochs_this_run=1,
               on_epoch=lambda *e: seen.append(e[:2]))
     with pytest.raises(Stopped, match="unfinished"):
-        train_ensemble(ocean, config, run, {"source": "blobs"}, SPLIT, components=())
+        train_ensemble(ocean, config, run, DataSpec(split=SPLIT), components=())
     assert sorted(seen) == [("members 0-1", 0), ("members 2-2", 0)]
     first = run.group_checkpoint(0, 2)
     assert torch.load(first, weights_only=True)["done"] == 1 and not run.checkpoint.exists()
@@ -255,7 +258,7 @@ def test_a_rerun_continues_unfinished_groups_and_keeps_finished_ones(ocean, set_
     assert train_group(config, set_a, choices[:2], 0, 2, str(first))["epochs"].tolist() == [1]
     seen.clear()
     run.resume, run.max_epochs_this_run = True, None
-    train_ensemble(ocean, config, run, {"source": "blobs"}, SPLIT, components=())
+    train_ensemble(ocean, config, run, DataSpec(split=SPLIT), components=())
     assert seen == [("members 2-2", 1), ("residual", 0)]  # nothing redone
     assert_same_weights(run.out, grouped)  # = the uninterrupted run
 

@@ -2,6 +2,7 @@
 
 from oceans import drifting_blob_ocean
 
+from oceanlab.data.spec import DataSpec
 from oceanlab.data.videos import SplitConfig
 from oceanlab.training import Run, TrainConfig, preset, train_ensemble
 
@@ -26,4 +27,4 @@ def blob_ocean():
 def train(ocean, folder, config: TrainConfig, **run_options):
     """Train ``config`` on ``ocean`` into ``folder / "bundle"`` (no GP or baselines)."""
     run = Run(folder / "bundle", progress=False, threads=1, **run_options)
-    return train_ensemble(ocean, config, run, {"source": "blobs"}, SPLIT, components=())
+    return train_ensemble(ocean, config, run, DataSpec(split=SPLIT), components=())

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+from pathlib import Path
 
 from oceanlab.data.spec import DataSpec, parse_split, split_text
 
@@ -69,7 +70,7 @@ def spec_from_args(args: argparse.Namespace, base: DataSpec | None = None) -> Da
     if path is not None or seed is not None:
         base = DataSpec(split=base.split, leads=base.leads, first=base.first)
         if path is not None:
-            given["path"] = str(path)
+            given["path"] = str(Path(path).resolve())  # a bundle's manifest outlives the cwd
         else:
             given["seed"] = seed
     return dataclasses.replace(base, **given)

@@ -7,8 +7,8 @@ import shlex
 import sys
 from pathlib import Path
 
+from oceanlab.cli.data_options import add_data_options, spec_from_args
 from oceanlab.cli.executor_options import add_executor_args, executor_from_args
-from oceanlab.data.videos import SplitConfig
 from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.training import (
     OBJECTIVES,
@@ -30,9 +30,6 @@ def register(subparsers) -> None:
                               description=__doc__)
     p.add_argument("--preset", choices=sorted(PRESETS), default="cpu",
                    help="cpu: the shipped bundle on 2 cores; paper: the paper's schedule (GPU)")
-    p.add_argument("--data", metavar="FILE.nc",
-                   help="train on this NetCDF file (default: the embedded synthetic ocean)")
-    p.add_argument("--synthetic-seed", type=int, default=0, help="seed of the synthetic ocean")
     p.add_argument("--out", type=Path, default=DEFAULT_BUNDLE, help="bundle folder to write")
     p.add_argument("--checkpoint", type=Path, help="checkpoint folder (default OUT.partial)")
     p.add_argument("--resume", action="store_true", help="continue from the checkpoint")
@@ -68,10 +65,6 @@ def register(subparsers) -> None:
                         "and the preset's sst_offset")
     p.add_argument("--calib-videos", type=int, help="validation videos for calibration")
     p.add_argument("--calib-stride", type=int, help="every n-th valid init for calibration")
-    p.add_argument("--video-length", type=int, default=SplitConfig.length,
-                   help="frames per video (paper 200)")
-    p.add_argument("--overlap", type=int, default=SplitConfig.overlap,
-                   help="frames shared by consecutive videos (paper 150)")
     p.add_argument("--components", default=",".join(COMPONENTS),
                    help="bundle components to build (comma list of ensemble, gp, baselines)")
     p.add_argument("--only-components", metavar="LIST",
@@ -82,6 +75,8 @@ def register(subparsers) -> None:
                         "--calib-videos and --calib-stride replace the bundle's")
     p.add_argument("--max-epochs-this-run", type=int, help=argparse.SUPPRESS)
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    add_data_options(p, "the embedded synthetic ocean, --split auto, 10 leads from init 10; "
+                        "with --recalibrate or --only-components, the bundle's own data")
     add_executor_args(p)
     p.set_defaults(func=run)
 
@@ -94,23 +89,6 @@ def parse_components(text: str) -> tuple[str, ...]:
     return names
 
 
-def load_data(args):
-    """The ocean Dataset and its description for the manifest."""
-    if args.data:
-        from oceanlab.data.io import open_ocean
-        path = Path(args.data)
-        if not path.is_file():
-            raise FileNotFoundError(f"no data file {path}")
-        ocean = open_ocean(path)
-        info = {"source": "file", "path": str(path.resolve())}
-    else:
-        from oceanlab.data.synthetic import load_synthetic
-        ocean = load_synthetic(args.synthetic_seed, progress=not args.quiet)
-        info = {"source": "synthetic", "seed": args.synthetic_seed}
-    info["shape"] = {k: int(v) for k, v in ocean["sst"].sizes.items()}
-    return ocean, info
-
-
 def command_line(args) -> str:
     """The command as given (``oceanlab train ...``), whether typed or passed to ``main``."""
     return shlex.join(["oceanlab", *args.argv])
@@ -118,7 +96,14 @@ def command_line(args) -> str:
 
 def run(args) -> int:
     executor = executor_from_args(args)  # a bad option or an unreachable scheduler fails fast
-    ocean, info = load_data(args)
+    spec = spec_from_args(args)
+    if args.recalibrate or args.only_components:
+        # the bundle's own data unless a source is named
+        named = args.data is not None or args.synthetic_seed is not None
+        ocean = spec.open(progress=not args.quiet) if named else None
+    else:
+        ocean = spec.open(progress=not args.quiet)
+        print(f"data: {spec.describe()}; {spec.split_summary(ocean)}", file=sys.stderr)
     if args.recalibrate:
         path = recalibrate(args.out, ocean, command=command_line(args),
                            calib_videos=args.calib_videos, calib_stride=args.calib_stride)
@@ -139,15 +124,14 @@ def run(args) -> int:
                     window=args.window, warmup=args.warmup, crop=args.crop,
                     calib_videos=args.calib_videos, calib_stride=args.calib_stride,
                     select_every=args.select_every, select_starts=args.select_starts,
-                    sst_gain=args.sst_gain)
-    split = SplitConfig(length=args.video_length, overlap=args.overlap)
+                    sst_gain=args.sst_gain, leads=spec.leads)
     run_ = Run(out=args.out, checkpoint_dir=args.checkpoint, resume=args.resume,
                device=args.device, threads=args.threads,
                max_epochs_this_run=args.max_epochs_this_run, progress=not args.quiet,
                executor=executor, precision=args.precision)
     components = tuple(c for c in parse_components(args.components) if c != "ensemble")
     try:
-        path = train_ensemble(ocean, config, run_, info, split, components,
+        path = train_ensemble(ocean, config, run_, spec, components,
                               command=command_line(args))
     except Stopped as stop:
         print(f"oceanlab train: {stop} (checkpoint {run_.checkpoint})", file=sys.stderr)

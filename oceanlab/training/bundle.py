@@ -13,9 +13,9 @@ from pathlib import Path
 
 import torch
 
-from oceanlab.data.videos import Normaliser, SplitConfig, make_splits
+from oceanlab.data.spec import DataSpec
+from oceanlab.data.videos import Normaliser
 from oceanlab.models.ensemble import from_component
-from oceanlab.protocol.inputs import bundle_split_config
 from oceanlab.registry import BundleError, load_bundle, save_bundle
 from oceanlab.training.calibration import calibrated_component
 from oceanlab.training.config import TrainConfig
@@ -26,19 +26,24 @@ def utc_now() -> str:
     return dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
 
 
-def training_manifest(*, command: str | None, config: TrainConfig, data_info: dict,
-                      split_config: SplitConfig, splits: dict, normaliser: Normaliser,
-                      seconds: dict, validation: dict, selection: dict | None, check: dict,
-                      device: torch.device, precision: Precision) -> dict:
-    """The manifest of a trained ensemble's bundle: how it was made (command, config, data,
-    splits, seconds per stage, device), its validation metrics, member selection and check."""
+def training_manifest(*, command: str | None, config: TrainConfig, spec: DataSpec, ocean,
+                      splits: dict, normaliser: Normaliser, seconds: dict, validation: dict,
+                      selection: dict | None, check: dict, device: torch.device,
+                      precision: Precision) -> dict:
+    """The manifest of a trained ensemble's bundle: how it was made (command, config, the
+    resolved data spec, splits, seconds per stage, device), its validation metrics, member
+    selection and check."""
+    source = ({"source": "synthetic", "seed": spec.seed} if spec.is_synthetic else
+              {"source": "file", "path": str(Path(spec.path).resolve())})
     return {
         "created": utc_now(),
         "command": command or "oceanlab.training.train_ensemble (python)",
         "config": config.to_dict(),
-        "data": data_info,
-        "split": {"config": asdict(split_config), "videos": {k: len(v) for k, v in
-                                                              splits.items()}},
+        "data_spec": spec.to_dict(),
+        "data": {**source, "description": spec.describe(),
+                 "shape": {k: int(v) for k, v in ocean["sst"].sizes.items()}},
+        "split": {"config": asdict(spec.split), "videos": {k: len(v) for k, v in
+                                                           splits.items()}},
         "normaliser": normaliser.to_dict(),
         "training_seconds": {k: round(v, 1) for k, v in seconds.items()},
         "validation": {"ensemble": validation},
@@ -50,9 +55,9 @@ def training_manifest(*, command: str | None, config: TrainConfig, data_info: di
     }
 
 
-def fit_components(splits: dict, names, seed: int, seconds: dict) -> dict:
-    """The teammates' components ("gp", "baselines") that are importable, by name; records the
-    seconds each took in ``seconds``."""
+def fit_components(splits: dict, names, seed: int, leads: int, seconds: dict) -> dict:
+    """The teammates' components ("gp", "baselines") that are importable, by name, for
+    ``leads`` leads; records the seconds each took in ``seconds``."""
     built = {}
     for name in names:
         if name == "ensemble":
@@ -62,26 +67,27 @@ def fit_components(splits: dict, names, seed: int, seconds: dict) -> dict:
         module = importlib.import_module(f"oceanlab.models.{name}")
         started = time.perf_counter()
         built[name] = (module.fit_component(splits, seed) if name == "gp"
-                       else module.fit_component(splits))
+                       else module.fit_component(splits, leads))
         seconds[name] = round(time.perf_counter() - started, 1)
     return built
 
 
 def add_components(out: Path, ocean, names, command: str | None = None) -> Path:
-    """Fit components into an existing bundle, on the data and splits its manifest names."""
+    """Fit components into an existing bundle, on ``ocean`` (None: the data its manifest
+    names) cut by the bundle's split, for the bundle's leads."""
     bundle = load_bundle(out)
     manifest = {k: v for k, v in bundle.manifest.items()
                 if k not in ("format", "version", "components")}
     try:
-        split_config = SplitConfig(**{**manifest["split"]["config"],
-                                      "pattern": tuple(manifest["split"]["config"]["pattern"])})
+        spec = DataSpec.from_manifest(manifest)
         seed = int(manifest["config"]["seed"])
-    except (KeyError, TypeError) as err:
-        raise BundleError(f"{out}: the manifest lacks its split or config ({err})") from None
-    splits = make_splits(ocean, split_config)
+    except (KeyError, TypeError, ValueError) as err:
+        raise BundleError(f"{out}: the manifest lacks its data spec or config ({err})") from None
+    ocean = spec.open(progress=True) if ocean is None else ocean
+    splits = spec.splits(ocean)
     seconds = dict(manifest.get("training_seconds", {}))
     existing = {name: bundle.component(name) for name in bundle.arrays}
-    existing.update(fit_components(splits, names, seed, seconds))
+    existing.update(fit_components(splits, names, seed, spec.leads, seconds))
     manifest["training_seconds"] = seconds
     if command:
         manifest.setdefault("component_commands", []).append(command)
@@ -103,9 +109,10 @@ def add_each_component(out: Path, ocean, names) -> None:
 def recalibrate(out: Path, ocean, command: str | None = None, calib_videos: int | None = None,
                 calib_stride: int | None = None) -> Path:
     """Refit an existing bundle's calibration, validation metrics and check slice with this
-    version's forecaster (the weights stay as trained); the manifest records it under
-    ``recalibrated``. ``calib_videos`` and ``calib_stride`` (None: the bundle's) replace those
-    fields of the bundle's config and are written to it."""
+    version's forecaster (the weights stay as trained), on ``ocean`` (None: the data its
+    manifest names); the manifest records it under ``recalibrated``. ``calib_videos`` and
+    ``calib_stride`` (None: the bundle's) replace those fields of the bundle's config and are
+    written to it."""
     changed = {k: v for k, v in (("calib_videos", calib_videos), ("calib_stride", calib_stride))
                if v is not None}
     bundle = load_bundle(out)
@@ -113,11 +120,14 @@ def recalibrate(out: Path, ocean, command: str | None = None, calib_videos: int 
                 if k not in ("format", "version", "components")}
     config = dataclasses.replace(TrainConfig.from_dict(manifest["config"]), **changed)
     manifest["config"] = config.to_dict()
-    splits = make_splits(ocean, bundle_split_config(manifest))
+    spec = DataSpec.from_manifest(manifest)
+    ocean = spec.open(progress=True) if ocean is None else ocean
+    splits = spec.splits(ocean)
     forecaster = from_component(*bundle.component("ensemble"))
     started = time.perf_counter()
     component, validation, check = calibrated_component(
-        forecaster.members, forecaster.residual, forecaster.normaliser, splits["val"], config)
+        forecaster.members, forecaster.residual, forecaster.normaliser, splits["val"], config,
+        spec.first)
     manifest["validation"] = {"ensemble": validation}
     manifest["check"] = check
     manifest.pop("test", None)  # test figures of the old calibration no longer hold

@@ -7,6 +7,7 @@ import hashlib
 
 import numpy as np
 
+from oceanlab.constants import FIRST_INIT
 from oceanlab.data.videos import Normaliser, VideoSet
 from oceanlab.forecast import truth_cube, valid_inits
 from oceanlab.metrics import lead_scores
@@ -19,9 +20,10 @@ from oceanlab.training.windows import warmup_of
 COVERAGE_68 = 0.6826894921370859  # P(|Z| <= 1)
 
 
-def evaluation_inits(n_frames: int, leads: int, stride: int) -> np.ndarray:
-    """Every ``stride``-th valid init of a video of ``n_frames`` frames."""
-    return valid_inits(n_frames, leads)[::stride]
+def evaluation_inits(n_frames: int, leads: int, stride: int, first: int = FIRST_INIT
+                     ) -> np.ndarray:
+    """Every ``stride``-th valid init from ``first`` of a video of ``n_frames`` frames."""
+    return valid_inits(n_frames, leads, first)[::stride]
 
 
 def water_cells(cube: np.ndarray, water: np.ndarray) -> np.ndarray:
@@ -82,12 +84,13 @@ def frames_digest(videos: list) -> str:
     return digest.hexdigest()
 
 
-def check_slice(forecaster: EnsembleForecaster, videos: VideoSet, leads: int) -> dict:
+def check_slice(forecaster: EnsembleForecaster, videos: VideoSet, leads: int,
+                first: int = FIRST_INIT) -> dict:
     """A small, recomputable slice of the validation split: two videos of its first region
     (first and last of that region), two inits each, and the ensemble's RMSE on exactly that."""
     same_region = np.flatnonzero(videos.region_index == videos.region_index[0])
     chosen = [videos[int(i)] for i in np.unique(same_region[[0, -1]])]
-    inits = valid_inits(videos.length, leads)[[0, -1]]
+    inits = valid_inits(videos.length, leads, first)[[0, -1]]
     rmse = slice_rmse(forecaster, chosen, inits, leads)
     return {"split": "val", "region": chosen[0].region,
             "region_index": int(videos.region_index[0]),
@@ -98,22 +101,22 @@ def check_slice(forecaster: EnsembleForecaster, videos: VideoSet, leads: int) ->
 
 
 def calibrated_component(members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normaliser,
-                         val: VideoSet, config: TrainConfig) -> tuple[tuple[dict, dict], dict,
-                                                                      dict]:
-    """Fit the per-lead calibration on the validation split's calibration videos: the bundle
-    component, the validation metrics and the check slice."""
+                         val: VideoSet, config: TrainConfig, first: int = FIRST_INIT
+                         ) -> tuple[tuple[dict, dict], dict, dict]:
+    """Fit the per-lead calibration on the validation split's calibration videos, inits from
+    ``first``: the bundle component, the validation metrics and the check slice."""
     calib_videos = spread_indices(len(val), config.calib_videos)
     context = warmup_of(config)  # what the bundle's forecaster will use
     raw = EnsembleForecaster(members, residual, normaliser, None, name="ensemble-raw",
                              context=context)
-    inits = evaluation_inits(val.length, config.leads, config.calib_stride)
+    inits = evaluation_inits(val.length, config.leads, config.calib_stride, first)
     errs = forecast_errors(raw, val, calib_videos, inits, config.leads)
     err, std, pers = (np.concatenate(errs[k], 1) for k in ("err", "std", "persistence"))
     factors = calibrate(err, std)
     validation = {"videos": calib_videos, "inits": inits.tolist(),
                   "calibration_factors": factors.tolist(), **skill(err, std, pers, factors)}
     calibrated = EnsembleForecaster(members, residual, normaliser, factors, context=context)
-    check = check_slice(calibrated, val, config.leads)
+    check = check_slice(calibrated, val, config.leads, first)
     component = to_component(members, residual, normaliser, factors,
                              {"train_config": config.to_dict()})
     return component, validation, check

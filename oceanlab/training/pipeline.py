@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from oceanlab.data.videos import Normaliser, SplitConfig, make_splits
+from oceanlab.data.spec import DataSpec
+from oceanlab.data.videos import Normaliser, make_splits
 from oceanlab.protocol.inputs import spread_indices
 from oceanlab.registry import save_bundle
 from oceanlab.training.bundle import add_each_component, training_manifest
@@ -28,19 +29,20 @@ from oceanlab.training.loop import Stage, train_epochs
 from oceanlab.training.losses import member_loss, residual_loss
 from oceanlab.training.runtime import Run, Stopped, pick_device, pick_precision
 from oceanlab.training.selection import member_selection, selection_videos
-from oceanlab.training.windows import SplitArrays
+from oceanlab.training.windows import SplitArrays, warmup_of
 
 
-def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
-                   split_config: SplitConfig | None = None, components=("gp", "baselines"),
-                   command: str | None = None) -> Path:
-    """Train (or resume) and write the bundle to ``run.out``; then add the teammates'
-    ``components`` (one that fails is reported and skipped). Returns the bundle path."""
-    split_config = split_config or SplitConfig()
+def train_ensemble(ocean, config: TrainConfig, run: Run, spec: DataSpec,
+                   components=("gp", "baselines"), command: str | None = None) -> Path:
+    """Train (or resume) on ``ocean`` (the frames ``spec`` names, cut by its split) and write
+    the bundle to ``run.out``; then add the teammates' ``components`` (one that fails is
+    reported and skipped). Returns the bundle path. Every check that the data, split and
+    config fit runs before any training (``check_training``)."""
+    spec = check_training(ocean, config, spec)
     torch.set_num_threads(run.threads)
     device = pick_device(run.device)
     precision = pick_precision(run.precision, device)
-    splits = make_splits(ocean, split_config)
+    splits = make_splits(ocean, spec.split)
     normaliser = Normaliser.fit(splits["A"].frames())
     members = initial_members(config, 0, config.members).to(device)
     residual = initial_residual(config).to(device)
@@ -141,14 +143,32 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
     residual = residual.eval().to("cpu", torch.float32)
     started = time.perf_counter()
     component, validation, check = calibrated_component(members, residual, normaliser, val,
-                                                        config)
+                                                        config, spec.first)
     seconds["calibration"] = time.perf_counter() - started
     manifest = training_manifest(
-        command=command, config=config, data_info=data_info, split_config=split_config,
-        splits=splits, normaliser=normaliser, seconds=seconds, validation=validation,
+        command=command, config=config, spec=spec, ocean=ocean, splits=splits,
+        normaliser=normaliser, seconds=seconds, validation=validation,
         selection=None if selected is None else {"videos": select_videos, **selected},
         check=check, device=device, precision=precision)
     path = save_bundle(run.out, manifest, {"ensemble": component})
     remove_checkpoints(run, config)
     add_each_component(path, ocean, components)  # the ensemble is safe on disk already
     return path
+
+
+def check_training(ocean, config: TrainConfig, spec: DataSpec) -> DataSpec:
+    """``spec`` resolved for ``ocean``, after checking that its videos hold the training
+    windows, the rollout context and the forecast window; each misfit is one line."""
+    if config.leads != spec.leads:
+        raise ValueError(f"the config forecasts {config.leads} leads but the data spec "
+                         f"{spec.leads}; give both the same --leads")
+    spec = spec.resolved(ocean)
+    length = spec.split.length
+    if config.window > length:
+        raise ValueError(f"training windows of {config.window} frames do not fit videos of "
+                         f"{length} frames; use --window {length} or longer videos (--split)")
+    context = warmup_of(config)
+    if spec.first < context:
+        raise ValueError(f"the members forecast from {context} true frames, so the first init "
+                         f"must be at least {context}, got --first {spec.first}")
+    return spec
