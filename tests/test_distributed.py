@@ -3,6 +3,7 @@ local worker processes and on a dask LocalCluster; a store makes a rerun resume.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import asdict
 
@@ -56,13 +57,13 @@ def executors(local_cluster):
 
 def test_inputs_are_plain_and_load_the_bundle_and_data(inputs, tmp_path):
     assert isinstance(inputs.bundle, str) and isinstance(inputs.data, str)
-    assert inputs.split_config == SPLIT and len(inputs.videos()) == 2
+    assert inputs.spec.split == SPLIT and len(inputs.videos()) == 2
     assert inputs.model_names() == MODELS
     assert inputs.videos()[1].n_frames == 190
     assert hash(inputs) == hash(Inputs.resolve(inputs.bundle, "test", inputs.data))
     with pytest.raises(FileNotFoundError):
         Inputs.resolve(inputs.bundle, "test", tmp_path / "nowhere.nc")
-    changed = Inputs(**{**asdict(inputs), "split_config": SPLIT, "identity": "other"})
+    changed = dataclasses.replace(inputs, identity="other")
     with pytest.raises(ValueError, match="not the one"):
         changed.forecasters(["persistence"])
 

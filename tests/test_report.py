@@ -125,7 +125,7 @@ def test_summary_table():
     assert table.loc["gp", ("PICP", 10)] == pytest.approx(
         float(make_results()["picp"].sel(model="gp", lead=10)))
     short = skill.summary_table(make_results(leads=3))
-    assert {lead for _, lead in short.columns} == {1}
+    assert {lead for _, lead in short.columns} == {1, 3}  # the results' own first and last lead
 
 
 def test_report_page():

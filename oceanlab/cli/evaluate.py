@@ -10,7 +10,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from oceanlab.cli.data_options import add_data_options, notice_if_other, spec_from_args
 from oceanlab.cli.executor_options import add_executor_args, executor_from_args
+from oceanlab.data.spec import DataSpec
 from oceanlab.data.videos import SPLITS
 from oceanlab.paths import DEFAULT_BUNDLE
 
@@ -22,20 +24,20 @@ def register(subparsers) -> None:
                     "model of a bundle, and write results.nc and results.json.")
     parser.add_argument("--bundle", type=Path, default=DEFAULT_BUNDLE,
                         help="model bundle folder (default: %(default)s)")
-    parser.add_argument("--data", type=Path, default=None,
-                        help="NetCDF ocean or temperature file (default: the synthetic ocean)")
-    parser.add_argument("--split", default="test", choices=SPLITS, help="default: %(default)s")
+    parser.add_argument("--set", default="test", choices=SPLITS,
+                        help="which videos: Training Set A or B, validation or test "
+                             "(default: %(default)s)")
     parser.add_argument("--videos", type=int, default=None,
                         help="use N videos spread evenly over the split (default: all)")
     parser.add_argument("--models", default=None,
                         help="comma-separated model names (default: all the bundle provides)")
-    parser.add_argument("--leads", type=int, default=10, help="default: %(default)s")
     parser.add_argument("--out", type=Path, required=True,
                         help="folder for the results (finished units are kept in OUT/units)")
     parser.add_argument("--store", action="store_true",
                         help="also record the results in the bundle manifest (test_results)")
     parser.add_argument("--no-cache", action="store_true",
                         help="recompute every forecast instead of reusing cached statistics")
+    add_data_options(parser, "the bundle's own data, split and leads")
     add_executor_args(parser)
     parser.set_defaults(func=run)
 
@@ -45,11 +47,14 @@ def run(args: argparse.Namespace) -> int:
     from oceanlab.protocol.evaluation import evaluate_units
     from oceanlab.protocol.inputs import Inputs, spread_indices
     from oceanlab.protocol.results import results_info, results_to_json, save_results
-    from oceanlab.registry import update_manifest
+    from oceanlab.registry import load_bundle, update_manifest
     from oceanlab.viz.skill import summary_table
 
     run_options = executor_from_args(args)
-    inputs = Inputs.resolve(args.bundle, args.split, args.data)
+    trained_on = DataSpec.from_manifest(load_bundle(args.bundle).manifest)
+    spec = spec_from_args(args, trained_on)
+    notice_if_other(spec, trained_on)
+    inputs = Inputs.resolve(args.bundle, args.set, spec)
     names = [n.strip() for n in args.models.split(",") if n.strip()] if args.models else None
     models = inputs.model_names(names)
     if not models:
@@ -57,7 +62,8 @@ def run(args: argparse.Namespace) -> int:
     indices = spread_indices(len(inputs.videos()), args.videos)
     normaliser = inputs.manifest().get("normaliser")
     scale = float(normaliser["hi"]) - float(normaliser["lo"]) if normaliser else None
-    ds = evaluate_units(inputs, models, indices, leads=args.leads, scale=scale,
+    ds = evaluate_units(inputs, models, indices, leads=inputs.spec.leads,
+                        first_init=inputs.spec.first, scale=scale,
                         use_cache=not args.no_cache, store=args.out / "units",
                         progress=ProgressBar("evaluate"), **run_options)
     ds.attrs["bundle"] = str(args.bundle)

@@ -13,11 +13,16 @@ with the same results; finished units are kept in ``--out``/units, so a rerun re
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
+import numpy as np
+
+from oceanlab.cli.data_options import add_data_options, notice_if_other, spec_from_args
 from oceanlab.cli.executor_options import add_executor_args, executor_from_args
-from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN
+from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN, END_FRAME
 from oceanlab.paths import DEFAULT_BUNDLE
+from oceanlab.planning.world import DEFAULT_DEPTH
 
 
 def register(subparsers) -> None:
@@ -25,8 +30,6 @@ def register(subparsers) -> None:
                                    description=__doc__.split("\n\n")[0])
     parser.add_argument("--bundle", type=Path, default=DEFAULT_BUNDLE,
                         help=f"model bundle folder (default {DEFAULT_BUNDLE})")
-    parser.add_argument("--data", type=Path, default=None,
-                        help="NetCDF ocean or temperature file (default: the synthetic ocean)")
     parser.add_argument("--videos", type=int, default=40,
                         help="test videos to use (default 40, the whole split)")
     parser.add_argument("--runs", type=int, default=5, help="missions per video (default 5)")
@@ -37,45 +40,91 @@ def register(subparsers) -> None:
                         help="models to compare (default: every model in the bundle)")
     parser.add_argument("--simulations", type=int, default=None,
                         help="MCTS simulations per step (default 2000)")
-    parser.add_argument("--tmin", type=float, default=DEFAULT_TMIN,
-                        help="band low edge, degC (%(default)s)")
-    parser.add_argument("--tmax", type=float, default=DEFAULT_TMAX,
-                        help="band high edge, degC (%(default)s)")
+    parser.add_argument("--tmin", type=float,
+                        help=f"band low edge, degC (default {DEFAULT_TMIN}, or from the data "
+                             "when the videos never reach the default band)")
+    parser.add_argument("--tmax", type=float,
+                        help=f"band high edge, degC (default {DEFAULT_TMAX}, or from the data)")
+    parser.add_argument("--end", type=int,
+                        help=f"the glider's last frame (default {END_FRAME}, or the last the "
+                             "videos allow with the planning horizon)")
+    parser.add_argument("--horizon", type=int, default=DEFAULT_DEPTH,
+                        help="planning depth in steps (default %(default)s; at most the "
+                             "bundle's leads)")
     parser.add_argument("--seed", type=int, default=0, help="seed of starts and planners (0)")
     parser.add_argument("--out", type=Path, required=True,
                         help="output folder (finished units are kept in OUT/units)")
+    add_data_options(parser, "the bundle's own data, split and leads; --first is the "
+                             "glider's first frame")
     add_executor_args(parser)
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from oceanlab.data.spec import DataSpec
     from oceanlab.executor import ProgressBar
     from oceanlab.planning.mission import make_planner
-    from oceanlab.planning.reward import check_band
     from oceanlab.protocol.inputs import Inputs, spread_indices
     from oceanlab.protocol.missions import run_benchmark_units, save_benchmark
+    from oceanlab.registry import load_bundle
 
-    check_band(args.tmin, args.tmax)
     if args.videos < 1 or args.runs < 1:
         raise ValueError("--videos and --runs must be at least 1")
+    if (args.tmin is None) != (args.tmax is None):
+        raise ValueError("give both --tmin and --tmax, or neither")
     for name in args.planner:
-        make_planner(name, args.simulations)
+        make_planner(name, args.simulations, depth=args.horizon)
     run_options = executor_from_args(args)
-    inputs = Inputs.resolve(args.bundle, "test", args.data)
+    trained_on = DataSpec.from_manifest(load_bundle(args.bundle).manifest)
+    spec = spec_from_args(args, trained_on)
+    notice_if_other(spec, trained_on)
+    inputs = Inputs.resolve(args.bundle, "test", spec)
     models = inputs.model_names(args.models)
     if not models:
         raise ValueError(f"bundle {args.bundle} provides none of the requested models")
-    n_test = len(inputs.videos())
-    if args.videos > n_test:
-        raise ValueError(f"--videos {args.videos}: the test split has {n_test} videos")
-    ds = run_benchmark_units(inputs, models, spread_indices(n_test, args.videos), args.planner,
-                             runs=args.runs, seed=args.seed, tmin=args.tmin, tmax=args.tmax,
-                             simulations=args.simulations, store=args.out / "units",
-                             progress=ProgressBar("missions"), **run_options)
+    videos = inputs.videos()
+    if args.videos > len(videos):
+        raise ValueError(f"--videos {args.videos}: the test split has {len(videos)} videos")
+    indices = spread_indices(len(videos), args.videos)
+    first = inputs.spec.first
+    end = min(END_FRAME, videos.length - args.horizon) if args.end is None else args.end
+    if not first < end <= videos.length - args.horizon:
+        raise ValueError(f"a mission from frame {first} to {end} with a {args.horizon}-step "
+                         f"horizon does not fit videos of {videos.length} frames: choose --end "
+                         f"in {first + 1}..{videos.length - args.horizon}")
+    frames = np.stack([videos[i].frames[first:end + 1] for i in indices])
+    tmin, tmax = mission_band(frames, args.tmin, args.tmax)
+    ds = run_benchmark_units(inputs, models, indices, args.planner, runs=args.runs,
+                             seed=args.seed, tmin=tmin, tmax=tmax, first=first, end=end,
+                             simulations=args.simulations, depth=args.horizon,
+                             store=args.out / "units", progress=ProgressBar("missions"),
+                             **run_options)
     nc_path, json_path = save_benchmark(ds, args.out)
     print(format_table(ds))
     print(f"wrote {nc_path} and {json_path}")
     return 0
+
+
+def mission_band(frames, tmin: float | None, tmax: float | None) -> tuple[float, float]:
+    """The band of a mission over ``frames`` (video, time, y, x) degC: the one given, which
+    some frame must reach; else the default band, or one chosen from the data (its 40th-60th
+    percentile) when the frames never reach the default, said on stderr."""
+    from oceanlab.planning.reward import band_share, check_band, data_band
+
+    low, high = float(np.nanmin(frames)), float(np.nanmax(frames))
+    if tmin is not None:
+        check_band(tmin, tmax)
+        if band_share(frames, tmin, tmax) == 0:
+            raise ValueError(f"no frame of the chosen videos reaches {tmin:g}..{tmax:g} degC: "
+                             f"their water lies in {low:.2f}..{high:.2f} degC")
+        return tmin, tmax
+    if band_share(frames, DEFAULT_TMIN, DEFAULT_TMAX) > 0:
+        return DEFAULT_TMIN, DEFAULT_TMAX
+    tmin, tmax = data_band(frames)
+    print(f"note: the videos ({low:.2f}..{high:.2f} degC) never reach the default band "
+          f"{DEFAULT_TMIN:g}..{DEFAULT_TMAX:g} degC; using {tmin:.2f}..{tmax:.2f} degC, the 40th "
+          "to 60th percentile of their water temperatures", file=sys.stderr)
+    return tmin, tmax
 
 
 def format_table(ds) -> str:

@@ -26,6 +26,19 @@ def check_band(tmin: float, tmax: float) -> tuple[float, float]:
     return tmin, tmax
 
 
+def band_share(frames: np.ndarray, tmin: float, tmax: float) -> float:
+    """Fraction of the finite values of ``frames`` (any shape, degC) inside [tmin, tmax]."""
+    values = frames[np.isfinite(frames)]
+    return float(np.mean((values >= tmin) & (values <= tmax))) if values.size else 0.0
+
+
+def data_band(frames: np.ndarray) -> tuple[float, float]:
+    """A band the data reaches: the 40th to 60th percentile of the finite values of
+    ``frames`` (degC), rounded outwards to 0.01 C, so about a fifth of the water lies in it."""
+    low, high = np.nanpercentile(frames, [40, 60])
+    return float(np.floor(low * 100) / 100), float(np.ceil(high * 100) / 100)
+
+
 def band_probability(mean: np.ndarray, std: np.ndarray, tmin: float = DEFAULT_TMIN,
                      tmax: float = DEFAULT_TMAX) -> np.ndarray:
     """P(tmin <= T <= tmax) for T ~ N(mean, std), elementwise, float32 in [0, 1].

@@ -4,7 +4,6 @@ of work in another process or on another machine rebuilds them itself, once per 
 from __future__ import annotations
 
 import functools
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,9 +11,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from oceanlab.data.io import open_ocean
-from oceanlab.data.synthetic import load_synthetic
-from oceanlab.data.videos import SPLITS, SplitConfig, VideoSet, make_splits
+from oceanlab.data.spec import DataSpec
+from oceanlab.data.videos import SPLITS, VideoSet, make_splits
 from oceanlab.forecast import Forecaster
 from oceanlab.models import load_forecasters
 from oceanlab.registry import Bundle, bundle_identity, load_bundle
@@ -25,50 +23,58 @@ class Inputs:
     """The videos of a split and a bundle's forecasters, named by plain values.
 
     bundle: the bundle folder; identity: ``bundle_identity`` of its manifest (a worker whose
-    bundle differs refuses to run). split: "A", "B", "val" or "test"; split_config: how the
-    videos are cut (the bundle's). data: a NetCDF file (an ocean file such as the synthetic
-    cache, or a temperature file for ``open_ocean``), None for the synthetic ocean of
-    ``data_seed``; data_stamp: (size in bytes, mtime in ns) of ``data``, so a changed file is
-    read again and results stored for the old one are refused. Build it with ``resolve``.
+    bundle differs refuses to run). split: "A", "B", "val" or "test"; spec: the data and how
+    its videos are cut (split resolved); data_stamp: (size in bytes, mtime in ns) of the data
+    file, so a changed file is read again and results stored for the old one are refused.
+    Build it with ``resolve``.
     """
 
     bundle: str
     identity: str
     split: str
-    split_config: SplitConfig
-    data: str | None = None
-    data_seed: int = 0
+    spec: DataSpec
     data_stamp: tuple[int, int] | None = None
 
     @classmethod
-    def resolve(cls, bundle: str | Path, split: str = "test", data: str | Path | None = None,
-                data_seed: int = 0) -> Inputs:
-        """Inputs of ``split`` for a bundle folder and a data file (None: synthetic)."""
+    def resolve(cls, bundle: str | Path, split: str = "test",
+                data: DataSpec | str | Path | None = None) -> Inputs:
+        """Inputs of ``split`` for a bundle folder and its data: None, the data the bundle
+        was trained on; a file, that file cut as the bundle's data was (split, leads, first
+        init); a ``DataSpec``, as it says. Data the bundle's models cannot forecast is
+        refused (``DataSpec.check_fits``)."""
         if split not in SPLITS:
             raise ValueError(f"unknown split {split!r}; use one of {SPLITS}")
         bundle = str(Path(bundle).resolve())
         manifest = load_bundle(bundle).manifest
-        stamp = None
-        if data is not None:
-            data = str(Path(data).resolve())
-            if not Path(data).is_file():
-                raise FileNotFoundError(f"no data file {data}")
-            stat = os.stat(data)
-            stamp = (stat.st_size, stat.st_mtime_ns)
-        return cls(bundle, bundle_identity(manifest), split, bundle_split_config(manifest),
-                   data, data_seed, stamp)
+        trained_on = DataSpec.from_manifest(manifest)
+        if data is None:
+            spec = trained_on
+        elif isinstance(data, DataSpec):
+            spec = data
+        else:
+            spec = DataSpec(path=str(Path(data).resolve()), split=trained_on.split,
+                            leads=trained_on.leads, first=trained_on.first)
+        ocean = _ocean(spec, spec.stamp())
+        spec = spec.resolved(ocean)
+        spec.check_fits(ocean, trained_on, manifest.get("normaliser"))
+        return cls(bundle, bundle_identity(manifest), split, spec, spec.stamp())
+
+    @property
+    def data(self) -> str | None:
+        """The data file (None: the synthetic ocean)."""
+        return self.spec.path
 
     @property
     def data_name(self) -> str:
-        return f"synthetic (seed {self.data_seed})" if self.data is None else self.data
+        return self.spec.describe() if self.spec.path is None else self.spec.path
 
     def manifest(self) -> dict:
         return self._checked_bundle().manifest
 
     def videos(self) -> VideoSet:
         """The split's videos (frames are read from the ocean on demand)."""
-        ocean = _ocean(self.data, self.data_seed, self.data_stamp)
-        return make_splits(ocean, self.split_config)[self.split]
+        ocean = _ocean(self.spec, self.data_stamp)
+        return make_splits(ocean, self.spec.split)[self.split]
 
     def model_names(self, requested: Sequence[str] | None = None) -> list[str]:
         """``requested`` (checked), or every model the bundle provides."""
@@ -94,20 +100,10 @@ class Inputs:
 
 
 @functools.lru_cache(maxsize=2)
-def _ocean(data: str | None, data_seed: int, data_stamp: tuple[int, int] | None) -> xr.Dataset:
-    """The ocean Dataset of a NetCDF file (an ocean file, else a temperature file), or the
-    synthetic ocean of ``data_seed`` (a progress bar while it is first generated).
-    ``data_stamp`` only keys the cache."""
-    if data is None:
-        return load_synthetic(data_seed, progress=True)
-    try:
-        ds = xr.open_dataset(data)
-    except (OSError, ValueError):  # not for xarray's engines: open_ocean says why
-        return open_ocean(data)
-    with ds:
-        if "mask" in ds and "sst" in ds and ds["sst"].dims == ("region", "time", "y", "x"):
-            return ds.load()
-    return open_ocean(data)
+def _ocean(spec: DataSpec, data_stamp: tuple[int, int] | None) -> xr.Dataset:
+    """The ocean Dataset ``spec`` names, read once per process (a progress bar while the
+    synthetic ocean is first generated). ``data_stamp`` only keys the cache."""
+    return spec.open(progress=True)
 
 
 @functools.lru_cache(maxsize=2)
@@ -119,14 +115,6 @@ def _bundle(path: str) -> Bundle:
 def _forecaster(bundle: str, identity: str, name: str) -> Forecaster:
     """``identity`` only keys the cache, so other weights at the same path build anew."""
     return load_forecasters(_bundle(bundle), [name])[name]
-
-
-def bundle_split_config(manifest: dict) -> SplitConfig:
-    """The split the bundle was trained with (``manifest["split"]["config"]``), else the default."""
-    config = manifest.get("split", {}).get("config")
-    if not config:
-        return SplitConfig()
-    return SplitConfig(**{**config, "pattern": tuple(config["pattern"])})
 
 
 def spread_indices(n_videos: int, n: int | None) -> list[int]:

@@ -30,7 +30,7 @@ from oceanlab.planning.exhaustive import ExhaustivePlanner
 from oceanlab.planning.mcts import MCTSPlanner
 from oceanlab.planning.mission import make_planner, perfect_forecast, run_mission
 from oceanlab.planning.reward import check_band
-from oceanlab.planning.world import Planner, random_water_start
+from oceanlab.planning.world import DEFAULT_DEPTH, Planner, random_water_start
 from oceanlab.protocol.inputs import Inputs
 
 
@@ -116,20 +116,23 @@ def run_benchmark(videos: Sequence[Video], forecasts: dict[str, Sequence[Forecas
 
 def mission_model_unit(inputs: Inputs, model: str, index: int, position: int,
                        planners: tuple[str, ...], runs: int, seed: int, tmin: float, tmax: float,
-                       first: int, end: int, simulations: int | None) -> dict:
+                       first: int, end: int, simulations: int | None,
+                       depth: int = DEFAULT_DEPTH) -> dict:
     """Every run of every forecast-using planner on video ``index`` of the split, planned on
-    ``model``'s forecast (computed once, inits ``first..end - 1``). ``position``: the video's
-    place in the benchmark, which seeds its runs as in ``run_benchmark``.
+    ``model``'s forecast (computed once, inits ``first..end - 1``, the data spec's leads).
+    ``position``: the video's place in the benchmark, which seeds its runs as in
+    ``run_benchmark``.
 
     Returns ``{"score": (forecast-using planner, run) int64}``.
     """
     video = inputs.videos()[index]
-    chosen = [make_planner(name, simulations) for name in planners]
+    chosen = [make_planner(name, simulations, depth=depth) for name in planners]
     steering = [planner for planner in chosen if planner.uses_forecast]
     score = np.zeros((len(steering), runs), dtype=np.int64)
     if not steering:
         return {"score": score}
-    forecast = inputs.forecasters([model])[model].forecast(video, np.arange(first, end))
+    forecast = inputs.forecasters([model])[model].forecast(video, np.arange(first, end),
+                                                           inputs.spec.leads)
     if not any(planner.reward_kind == "scenarios" for planner in steering):
         forecast.samples = None  # an ensemble's members are large and not needed
     for r in range(runs):
@@ -141,7 +144,7 @@ def mission_model_unit(inputs: Inputs, model: str, index: int, position: int,
 
 def mission_perfect_unit(inputs: Inputs, index: int, position: int, planners: tuple[str, ...],
                          runs: int, seed: int, tmin: float, tmax: float, first: int, end: int,
-                         simulations: int | None) -> dict:
+                         simulations: int | None, depth: int = DEFAULT_DEPTH) -> dict:
     """Perfect knowledge on video ``index``, and the forecast-blind planners (whose score does
     not depend on the forecast), for every run, as in ``run_benchmark``.
 
@@ -149,7 +152,7 @@ def mission_perfect_unit(inputs: Inputs, index: int, position: int, planners: tu
     planner, run), "start": (run, 2)}``, all int64.
     """
     video = inputs.videos()[index]
-    chosen = [make_planner(name, simulations) for name in planners]
+    chosen = [make_planner(name, simulations, depth=depth) for name in planners]
     exhaustive = ExhaustivePlanner(depth=max(p.depth for p in chosen))
     truth = perfect_forecast(video, np.arange(first, end), exhaustive.depth)
     blind = [planner for planner in chosen if not planner.uses_forecast]
@@ -187,7 +190,8 @@ def run_benchmark_units(inputs: Inputs, models: Sequence[str], indices: Sequence
                         planners: Sequence[str] = ("mcts",), runs: int = 5, seed: int = 0,
                         tmin: float = DEFAULT_TMIN, tmax: float = DEFAULT_TMAX,
                         first: int = FIRST_INIT, end: int = END_FRAME,
-                        simulations: int | None = None, store: str | Path | None = None,
+                        simulations: int | None = None, depth: int = DEFAULT_DEPTH,
+                        store: str | Path | None = None,
                         progress: Callable[[int, int, str], None] | None = None,
                         **run_options) -> xr.Dataset:
     """``run_benchmark`` on the videos ``indices`` of ``inputs``' split (in that order) with
@@ -207,9 +211,13 @@ def run_benchmark_units(inputs: Inputs, models: Sequence[str], indices: Sequence
         raise ValueError(f"runs must be >= 1, got {runs}")
     if len(indices) == 0:
         raise ValueError("no videos given")
-    chosen = [make_planner(name, simulations) for name in planners]
+    chosen = [make_planner(name, simulations, depth=depth) for name in planners]
+    if depth > inputs.spec.leads:
+        raise ValueError(f"a {depth}-step planning horizon needs forecasts of {depth} leads; "
+                         f"the data spec has {inputs.spec.leads} (--horizon {inputs.spec.leads})")
     options = {"inputs": inputs, "planners": planners, "runs": runs, "seed": seed, "tmin": tmin,
-               "tmax": tmax, "first": first, "end": end, "simulations": simulations}
+               "tmax": tmax, "first": first, "end": end, "simulations": simulations,
+               "depth": depth}
     units, keys = [], {}
     for v, index in enumerate(indices):
         where = {"index": int(index), "position": v}

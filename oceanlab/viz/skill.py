@@ -128,10 +128,14 @@ def reliability(ds: xr.Dataset, lead: int | None = None) -> go.Figure:
     return _layout(fig, f"Reliability ({which})", "nominal coverage", "observed coverage")
 
 
-def summary_table(ds: xr.Dataset, leads: tuple[int, ...] = (1, 5, 10),
+def summary_table(ds: xr.Dataset, leads: tuple[int, ...] | None = None,
                   metrics: tuple[str, ...] = TABLE_METRICS) -> pd.DataFrame:
-    """Model x (metric, lead) table of the chosen metrics at the chosen leads (those present)."""
-    leads = tuple(int(k) for k in leads if k in ds["lead"].values)
+    """Model x (metric, lead) table of the chosen metrics at the chosen leads (those present;
+    default: the first, middle and last lead of ``ds``)."""
+    present = [int(k) for k in ds["lead"].values]
+    if leads is None:
+        leads = sorted({present[0], present[max(len(present) // 2 - 1, 0)], present[-1]})
+    leads = tuple(int(k) for k in leads if k in present)
     columns, values = [], []
     for metric in (m for m in metrics if m in ds):
         for k in leads:
