@@ -20,7 +20,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from oceanlab.constants import DEFAULT_LEADS
+from oceanlab.constants import DEFAULT_LEADS, FIRST_INIT
 from oceanlab.data.videos import Video, VideoSet
 from oceanlab.forecast import Forecast, valid_inits
 from oceanlab.models import register
@@ -47,14 +47,15 @@ def _lead_times(video: Video, inits: np.ndarray, leads: int) -> np.ndarray:
     return video.times[inits][:, None] + step * np.arange(1, leads + 1)[None, :]
 
 
-def _validation_rms(forecaster, videos: VideoSet | list[Video], leads: int) -> np.ndarray:
-    """RMS error (degC) per lead of ``forecaster``'s mean over water and every valid init of
-    ``videos``: (lead,)."""
+def _validation_rms(forecaster, videos: VideoSet | list[Video], leads: int,
+                    first: int = FIRST_INIT) -> np.ndarray:
+    """RMS error (degC) per lead of ``forecaster``'s mean over water and every valid init
+    from ``first`` of ``videos``: (lead,)."""
     if len(videos) == 0:
         raise ValueError("cannot fit a baseline's spread on an empty set of videos")
     squares, counts = np.zeros(leads), np.zeros(leads)
     for video in videos:
-        inits = valid_inits(video.n_frames, leads)
+        inits = valid_inits(video.n_frames, leads, first)
         forecast = forecaster.forecast(video, inits, leads)
         truth = video.frames[inits[:, None] + np.arange(1, leads + 1)[None, :]]
         error = forecast.mean - truth
@@ -84,11 +85,12 @@ class PersistenceForecaster:
                         lon=video.lon)
 
 
-def fit_persistence(videos: VideoSet | list[Video], leads: int = DEFAULT_LEADS
-                    ) -> PersistenceForecaster:
-    """Persistence with its std per lead = RMS of persistence errors on ``videos``."""
+def fit_persistence(videos: VideoSet | list[Video], leads: int = DEFAULT_LEADS,
+                    first: int = FIRST_INIT) -> PersistenceForecaster:
+    """Persistence with its std per lead = RMS of persistence errors on ``videos`` (inits
+    from ``first``)."""
     return PersistenceForecaster(_validation_rms(PersistenceForecaster(np.zeros(leads)),
-                                                 videos, leads))
+                                                 videos, leads, first))
 
 
 def harmonic_design(times: np.ndarray) -> np.ndarray:
@@ -157,10 +159,11 @@ class ClimatologyForecaster:
 
 
 def fit_climatology(videos: Iterable[Video], leads: int = DEFAULT_LEADS,
-                    validation: VideoSet | list[Video] | None = None) -> ClimatologyForecaster:
+                    validation: VideoSet | list[Video] | None = None,
+                    first: int = FIRST_INIT) -> ClimatologyForecaster:
     """Least-squares climatology per region and cell on ``videos`` (the training videos, any
     iterable); frames shared by overlapping videos count once. Its std per lead comes from
-    ``validation`` (zero when none is given)."""
+    ``validation``, inits from ``first`` (zero when no validation is given)."""
     by_region: dict[str, dict[int, tuple[np.ndarray, np.datetime64]]] = {}
     shape = None
     for video in videos:
@@ -186,7 +189,7 @@ def fit_climatology(videos: Iterable[Video], leads: int = DEFAULT_LEADS,
         coef[r], diurnal[r] = _fit_cells(values, times, hours, shape)
     clim = ClimatologyForecaster(regions, coef, diurnal, hours)
     if validation is not None:
-        clim.rms_per_lead = _validation_rms(clim, validation, leads)
+        clim.rms_per_lead = _validation_rms(clim, validation, leads, first)
     return clim
 
 
@@ -220,20 +223,19 @@ def _fit_cells(values: np.ndarray, times: np.ndarray, hours: list[int],
 
 
 def fit_component(splits: dict[str, VideoSet], leads: int = DEFAULT_LEADS,
-                  climatology_splits: tuple[str, ...] = ("A", "B")
+                  climatology_splits: tuple[str, ...] = ("A", "B"), first: int = FIRST_INIT
                   ) -> tuple[dict, dict[str, np.ndarray]]:
-    """The bundle component ``"baselines"``: both spreads on the validation split; the
-    climatology fitted on ``climatology_splits``. Returns (config, arrays).
+    """The bundle component ``"baselines"``: both spreads on the validation split (inits from
+    ``first``); the climatology fitted on ``climatology_splits``. Returns (config, arrays).
 
     The default fits the climatology on both training sets, not A alone: with the default
-    interleaved blocks, Training Set A sees only December to June, and harmonics fitted on
-    half a year extrapolate badly into the other half (validation RMS about 6 C on the
-    synthetic set, against 1.5 C when fitted on A and B).
+    interleaved blocks, Training Set A sees only part of the year, and harmonics fitted on
+    part of a year extrapolate badly into the rest.
     """
-    persistence = fit_persistence(splits["val"], leads)
+    persistence = fit_persistence(splits["val"], leads, first)
     clim = fit_climatology(itertools.chain.from_iterable(splits[s] for s in climatology_splits),
-                           leads, validation=splits["val"])
-    config = {"leads": leads, "persistence_rms": persistence.rms_per_lead.tolist(),
+                           leads, validation=splits["val"], first=first)
+    config = {"leads": leads, "first": first, "persistence_rms": persistence.rms_per_lead.tolist(),
               "climatology_rms": clim.rms_per_lead.tolist(), "regions": clim.regions,
               "hours": clim.hours, "climatology_splits": list(climatology_splits)}
     arrays = {"climatology_coef": clim.coef.astype(np.float32),

@@ -148,7 +148,8 @@ class EnsembleForecaster:
             chunk, chunk_starts = inits[first:first + self.chunk], starts[first:first + self.chunk]
             future = video.times[chunk][:, None] + step * np.arange(1, leads)
             clock_f = self.clock(future.reshape(-1))
-            clock_f = None if clock_f is None else clock_f.reshape(chunk.size, leads - 1, 1, -1)
+            clock_f = (None if clock_f is None else  # (init, lead - 1, 1, 4); empty for 1 lead
+                       clock_f.reshape(chunk.size, leads - 1, 1, clock_f.shape[-1]))
             lengths = chunk + 1 - chunk_starts  # true frames per init
             for length in np.unique(lengths):  # inits with as many true frames, in one batch
                 rows = np.flatnonzero(lengths == length)

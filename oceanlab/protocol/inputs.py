@@ -55,8 +55,8 @@ class Inputs:
             spec = DataSpec(path=str(Path(data).resolve()), split=trained_on.split,
                             leads=trained_on.leads, first=trained_on.first)
         ocean = _ocean(spec, spec.stamp())
-        spec = spec.resolved(ocean)
         spec.check_fits(ocean, trained_on, manifest.get("normaliser"))
+        spec = spec.resolved(ocean)
         return cls(bundle, bundle_identity(manifest), split, spec, spec.stamp())
 
     @property

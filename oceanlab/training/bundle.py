@@ -55,9 +55,9 @@ def training_manifest(*, command: str | None, config: TrainConfig, spec: DataSpe
     }
 
 
-def fit_components(splits: dict, names, seed: int, leads: int, seconds: dict) -> dict:
-    """The teammates' components ("gp", "baselines") that are importable, by name, for
-    ``leads`` leads; records the seconds each took in ``seconds``."""
+def fit_components(splits: dict, names, seed: int, spec: DataSpec, seconds: dict) -> dict:
+    """The teammates' components ("gp", "baselines") that are importable, by name, for the
+    leads and first init of ``spec``; records the seconds each took in ``seconds``."""
     built = {}
     for name in names:
         if name == "ensemble":
@@ -67,7 +67,7 @@ def fit_components(splits: dict, names, seed: int, leads: int, seconds: dict) ->
         module = importlib.import_module(f"oceanlab.models.{name}")
         started = time.perf_counter()
         built[name] = (module.fit_component(splits, seed) if name == "gp"
-                       else module.fit_component(splits, leads))
+                       else module.fit_component(splits, spec.leads, first=spec.first))
         seconds[name] = round(time.perf_counter() - started, 1)
     return built
 
@@ -87,7 +87,7 @@ def add_components(out: Path, ocean, names, command: str | None = None) -> Path:
     splits = spec.splits(ocean)
     seconds = dict(manifest.get("training_seconds", {}))
     existing = {name: bundle.component(name) for name in bundle.arrays}
-    existing.update(fit_components(splits, names, seed, spec.leads, seconds))
+    existing.update(fit_components(splits, names, seed, spec, seconds))
     manifest["training_seconds"] = seconds
     if command:
         manifest.setdefault("component_commands", []).append(command)

@@ -1,0 +1,93 @@
+"""A scientist's own file end to end through the CLI alone: ``data info`` -> ``train`` (tiny)
+-> ``evaluate`` -> ``mission`` -> ``report``, on a monthly CF analysis in packed Kelvin with
+0-360 longitudes (tests/flavours.py), and the misfits that must fail fast with one line."""
+
+import json
+import time
+
+import flavours
+import pytest
+
+from oceanlab.cli import main
+from oceanlab.protocol.results import load_results
+from oceanlab.registry import load_bundle
+
+# 54 monthly frames of one 16x16 tile: videos of 11 frames hold an init from frame 9 with 1
+# lead; the members see 4 true frames before they roll out.
+DATA = ["--tile", "16", "--leads", "1", "--first", "9"]
+TINY = ["--members", "2", "--filters", "4", "--epochs", "1", "--steps-per-epoch", "2",
+        "--next-frame-epochs", "0", "--residual-epochs", "1", "--residual-steps-per-epoch", "1",
+        "--batch", "2", "--window", "8", "--warmup", "4", "--crop", "0", "--calib-videos", "2",
+        "--calib-stride", "1", "--threads", "1", "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def monthly(tmp_path_factory):
+    return flavours.write_monthly_analysis(tmp_path_factory.mktemp("monthly"))
+
+
+def test_a_monthly_file_goes_through_every_command(monthly, tmp_path, capsys):
+    path = str(monthly.path)
+    assert main(["data", "info", path, *DATA]) == 0
+    info = capsys.readouterr().out
+    assert "54 frames" in info and "--split auto" in info and "leads 1 from init 9" in info
+
+    bundle = tmp_path / "bundle"
+    assert main(["train", "--data", path, *DATA, *TINY, "--out", str(bundle),
+                 "--components", "ensemble,baselines"]) == 0
+    assert "data: file ts_Amon_analysis.nc; videos of" in capsys.readouterr().err
+    manifest = load_bundle(bundle).manifest
+    spec = manifest["data_spec"]
+    assert spec["path"] == str(monthly.path.resolve()) and spec["tile"] == 16
+    assert spec["leads"] == 1 and spec["first"] == 9 and spec["split"]["length"] >= 11
+    assert manifest["config"]["leads"] == 1
+    assert load_bundle(bundle).component("baselines")[0]["leads"] == 1
+
+    results = tmp_path / "eval"  # no --data: the bundle's own file, split and leads
+    assert main(["evaluate", "--bundle", str(bundle), "--out", str(results)]) == 0
+    out, err = capsys.readouterr()
+    assert "note:" not in err and "persistence" in out
+    ds = load_results(results)
+    assert list(ds["lead"].values) == [1] and ds.attrs["data"] == spec["path"]
+    assert set(ds["model"].values) >= {"ensemble", "ensemble-raw", "persistence"}
+
+    missions = tmp_path / "missions"
+    assert main(["mission", "--bundle", str(bundle), "--videos", "1", "--runs", "1",
+                 "--planner", "greedy", "--horizon", "1", "--models", "persistence",
+                 "--out", str(missions)]) == 0
+    summary = json.loads((missions / "missions.json").read_text())
+    assert summary["settings"]["first"] == 9 and summary["settings"]["end"] == 10
+    capsys.readouterr()
+
+    report = tmp_path / "report.html"
+    assert main(["report", "--results", str(results), "--missions", str(missions),
+                 "--out", str(report)]) == 0
+    assert "persistence" in report.read_text()
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--leads", "10"], "would fit"),  # 54 frames cannot give every split such videos
+    (["--leads", "1", "--first", "9", "--split", "paper"], "give no video of 200 frames"),
+    (["--leads", "1", "--first", "3"], "first init must be at least 4"),
+])
+def test_misfits_fail_in_seconds_before_training(monthly, tmp_path, capsys, argv, words):
+    started = time.perf_counter()
+    code = main(["train", "--data", str(monthly.path), "--tile", "16", *argv, *TINY,
+                 "--out", str(tmp_path / "never")])
+    errors = [line for line in capsys.readouterr().err.splitlines() if "error:" in line]
+    assert code == 2 and len(errors) == 1 and words in errors[0], errors
+    assert time.perf_counter() - started < 10 and not (tmp_path / "never").exists()
+
+
+def test_evaluate_on_other_data_names_both_and_refuses_what_does_not_fit(monthly, tmp_path,
+                                                                          capsys):
+    anomaly = flavours.write_anomaly(tmp_path)
+    bundle = tmp_path / "bundle"
+    assert main(["train", "--data", str(monthly.path), *DATA, *TINY, "--out", str(bundle),
+                 "--components", "ensemble"]) == 0
+    capsys.readouterr()
+    code = main(["evaluate", "--bundle", str(bundle), "--data", str(anomaly.path), "--anomaly",
+                 "--tile", "16", "--out", str(tmp_path / "eval")])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "not the bundle's own data" in err and "anomalies" in err and "temperatures" in err
