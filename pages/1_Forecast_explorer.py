@@ -1,17 +1,29 @@
 """Forecast explorer: one init of one test video, lead by lead, for the chosen models."""
 
+import numpy as np
 import streamlit as st
 
-from oceanlab.appcore import data_source, scores
-from oceanlab.viz.fields import cell_band_figure, forecast_animation
+from oceanlab.appcore import data_source, downloads, scores
+from oceanlab.appcore.timing import format_seconds
+from oceanlab.constants import DEFAULT_LEADS
+from oceanlab.viz.fields import cell_band_figure, forecast_maps, map_grid
+from oceanlab.viz.skill import shared_groups, shared_label
 from pages import common
+from pages.downloads import data_button, figure_button
 
 DEFAULT_MODELS = ("ensemble", "gp", "gp-iv")
+PLAY_KEY = "explorer_playing"
+LEAD_KEY = "explorer_lead"
+PICK_KEY = "explorer_last_pick"
+PLAY_SECONDS = 0.8
+STATUS_SECONDS = 2.0
+STD_SCALES = ("one per model", "one for all models")
 
 st.title("Forecast explorer")
-st.caption("Pick a test video and the last observed frame (the init); press play to step "
-           "through leads 1-10 (6 hours each). Coverage: green where the truth lies inside "
-           "mean ± std, red outside; land is grey.")
+st.caption("Pick a test video and the last observed frame (the init); step through leads "
+           "1-10 (6 hours each) with the lead slider or Play. Click a cell on any map to see "
+           "its band below. Coverage: green where the truth lies inside mean ± std, red "
+           "outside; land is grey.")
 videos, forecasters, labels = common.videos_and_models()
 
 left, middle, right = st.columns([2, 3, 3])
@@ -25,41 +37,158 @@ init = middle.slider("Init (last observed frame)", int(inits[0]), int(inits[-1])
                      value=int(inits[0]), key="explorer_init")
 default = [m for m in DEFAULT_MODELS if m in forecasters] or list(forecasters)[:1]
 chosen = right.multiselect("Models", list(forecasters), default=default, key="explorer_models")
-if not chosen:
-    st.error("Pick at least one model.")
-    st.stop()
-
-forecasts = common.forecasts_at(video_index, chosen, init)
-truth = scores.truth_after(video, init)
-st.plotly_chart(forecast_animation(
-    truth, forecasts, title=f"{labels[video_index]}: init {data_source.init_label(video, init)}"),
-    key="explorer_animation")
-ready = {name: common.video_forecast(video_index, name) for name in chosen}
-waiting = [f"{name} {f.n_computed}/{f.inits.size}" for name, f in ready.items() if not f.complete]
-st.caption("Every init of this video is forecast: a new init shows at once." if not waiting else
-           "Forecasting the other inits of this video in the background (inits done: "
-           + ", ".join(waiting) + "); until then a new init takes one forecast per model.")
-
-st.subheader("The band at one cell")
-centre_y, centre_x = data_source.default_cell(video)
 ny, nx = video.mask.shape
-cell_left, cell_right, _ = st.columns([1, 1, 4])
 common.keep_in_range("explorer_y", 0, ny - 1)
 common.keep_in_range("explorer_x", 0, nx - 1)
-y = int(cell_left.number_input("y (row)", 0, ny - 1, centre_y, key="explorer_y"))
-x = int(cell_right.number_input("x (column)", 0, nx - 1, centre_x, key="explorer_x"))
-if not video.mask[y, x]:
-    st.error(f"Cell (y={y}, x={x}) is land; pick a water cell.")
-else:
-    history = video.frames[max(0, init - 9):init + 1, y, x]
-    st.plotly_chart(cell_band_figure(
-        truth[:, y, x], {name: (m[:, y, x], s[:, y, x]) for name, (m, s) in forecasts.items()},
-        history=history, title=f"cell y={y}, x={x}"), key="explorer_cell")
+common.keep_in_range(LEAD_KEY, 1, DEFAULT_LEADS)
+st.session_state.setdefault(LEAD_KEY, 1)
+grid = map_grid(video.mask.shape, video.lat, video.lon)
+centre = data_source.default_cell(video)
+st.session_state.setdefault("explorer_y", centre[0])
+st.session_state.setdefault("explorer_x", centre[1])
 
-st.subheader("This init's error and coverage per lead")
-table = scores.init_scores(truth, forecasts).pivot(index="lead", columns="model",
-                                                   values=["rmse", "coverage"])
-table.columns = [f"{model} {metric}" for metric, model in table.columns]
-st.dataframe(table.round(3), key="explorer_scores")
-st.caption("rmse in °C over the water cells; coverage: share of water cells whose truth lies "
-           "inside mean ± std (68% is nominal).")
+
+def cell_of(event) -> tuple[int, int] | None:
+    """The (y, x) of the cell clicked on a map (its marker's customdata), or None."""
+    points = (event or {}).get("selection", {}).get("points", []) if event else []
+    for point in points:
+        custom = point.get("customdata")
+        if custom is not None and len(custom) >= 2:
+            return int(custom[0]), int(custom[1])
+    return None
+
+
+def background_status(names: list[str], polling: bool) -> None:
+    """Progress of the background forecasting of this video's other inits, per model in the
+    order they are computed (the models as listed, the first first); when ``polling`` and
+    all are done, one rerun of the page stops the polling."""
+    ready = {name: common.video_forecast(video_index, name) for name in names}
+    waiting = {name: f for name, f in ready.items() if not f.complete}
+    if not waiting:
+        if polling:
+            st.rerun(scope="app")
+        st.caption("Every init of this video is forecast: a new init shows at once.")
+        return
+    st.caption("Forecasting the other inits of this video in the background, "
+               f"{' then '.join(waiting)}; until a model is done, a new init takes one "
+               "forecast of it.")
+    columns = st.columns(len(waiting))
+    for column, (name, forecast) in zip(columns, waiting.items(), strict=True):
+        left = forecast.seconds_left()
+        when = "" if left is None else f", about {format_seconds(left)} left"
+        column.progress(forecast.n_computed / forecast.inits.size,
+                        text=f"{name}: {forecast.n_computed}/{forecast.inits.size} inits{when}")
+
+
+def explorer() -> None:
+    forecasts = common.forecasts_at(video_index, chosen, init)
+    truth = scores.truth_after(video, init)
+    shared = shared_groups({name: mean for name, (mean, _) in forecasts.items()})
+
+    scale_column, note_column = st.columns([2, 5])
+    per_model = scale_column.radio(
+        "Std colour scale (fixed for this video)", STD_SCALES, horizontal=True,
+        key="explorer_std_scale",
+        help="from 0 to the 99th percentile of the std at the video's first and last init, "
+             "over all leads") == STD_SCALES[0]
+    std_ranges = std_scales(forecasts, per_model)
+    # The filler runs the latest request first; ask again in the listed order, so the first
+    # model (the ensemble by default) is completed first.
+    common.filler().request_all([common.video_forecast(video_index, n) for n in chosen])
+    if shared:
+        note_column.caption("Same mean, one map and one line: " + "; ".join(
+            shared_label([first] + [m for m, f in shared.items() if f == first])
+            for first in dict.fromkeys(shared.values())) + ". Only their std differ.")
+    temperature_range = (float(np.nanmin(video.frames)), float(np.nanmax(video.frames)))
+
+    playing = st.session_state.get(PLAY_KEY, False)
+
+    @st.fragment(run_every=PLAY_SECONDS if playing else None)
+    def maps() -> None:
+        if st.session_state.get(PLAY_KEY):
+            if st.session_state[LEAD_KEY] >= DEFAULT_LEADS:
+                st.session_state[PLAY_KEY] = False
+                st.rerun(scope="app")
+            st.session_state[LEAD_KEY] += 1
+        controls = st.columns([1, 1, 6])
+        if controls[0].button("Play", key="explorer_play", icon=":material/play_arrow:",
+                              disabled=st.session_state.get(PLAY_KEY, False)):
+            if st.session_state[LEAD_KEY] >= DEFAULT_LEADS:
+                st.session_state[LEAD_KEY] = 1
+            st.session_state[PLAY_KEY] = True
+            st.rerun(scope="app")
+        if controls[1].button("Pause", key="explorer_pause", icon=":material/pause:",
+                              disabled=not st.session_state.get(PLAY_KEY, False)):
+            st.session_state[PLAY_KEY] = False
+            st.rerun(scope="app")
+        lead = controls[2].slider("Lead (6-hourly steps after the init)", 1, DEFAULT_LEADS,
+                                  key=LEAD_KEY)
+        k = lead - 1
+        cell = int(st.session_state["explorer_y"]), int(st.session_state["explorer_x"])
+        figure = forecast_maps(
+            truth[k], {name: (m[k], s[k]) for name, (m, s) in forecasts.items()}, grid,
+            temperature_range, std_ranges, shared, chosen=cell if video.mask[cell] else None,
+            title=f"{labels[video_index]}: init {data_source.init_label(video, init)}, "
+                  f"lead {lead} (frame {init + lead})")
+        event = st.plotly_chart(figure, key="explorer_maps", on_select="rerun",
+                                selection_mode="points")
+        picked = cell_of(event)
+        if picked is not None and picked != st.session_state.get(PICK_KEY):
+            st.session_state[PICK_KEY] = picked
+            st.session_state["explorer_y"], st.session_state["explorer_x"] = picked
+            st.rerun(scope="app")
+        figure_button(figure, f"maps-video{video_index}-init{init}-lead{lead}",
+                      "explorer_maps_html")
+
+    maps()
+    status_running = any(not common.video_forecast(video_index, n).complete for n in chosen)
+    st.fragment(run_every=STATUS_SECONDS if status_running else None)(background_status)(
+        chosen, status_running)
+
+    st.subheader("The band at one cell")
+    cell_left, cell_right, cell_note = st.columns([1, 1, 4])
+    y = int(cell_left.number_input("y (row)", 0, ny - 1, key="explorer_y"))
+    x = int(cell_right.number_input("x (column)", 0, nx - 1, key="explorer_x"))
+    cell_note.caption("Click a cell on a map above, or type its row and column.")
+    if not video.mask[y, x]:
+        st.error(f"Cell (y={y}, x={x}) is land; pick a water cell.")
+    else:
+        history = video.frames[max(0, init - 9):init + 1, y, x]
+        band = cell_band_figure(
+            truth[:, y, x], {name: (m[:, y, x], s[:, y, x]) for name, (m, s) in forecasts.items()},
+            history=history, title=f"cell {grid.cell_name(y, x)}", shared_means=shared)
+        st.plotly_chart(band, key="explorer_cell")
+        figure_button(band, f"band-video{video_index}-init{init}-y{y}-x{x}", "explorer_cell_html")
+
+    st.subheader("This init's error and coverage per lead")
+    table = scores.init_scores(truth, forecasts).pivot(index="lead", columns="model",
+                                                       values=["rmse", "coverage"])
+    table.columns = [f"{model} {metric}" for metric, model in table.columns]
+    st.dataframe(table.round(3), key="explorer_scores")
+    st.caption("rmse in °C over the water cells; coverage: share of water cells whose truth "
+               "lies inside mean ± std (68% is nominal).")
+    buttons = st.columns(3)
+    data_button("forecast (NetCDF)", lambda: downloads.netcdf_bytes(
+        scores.init_dataset(video, init, truth, forecasts)),
+        f"forecast-video{video_index}-init{init}.nc", "application/x-netcdf",
+        "explorer_forecast_nc", buttons[0])
+    data_button("scores (CSV)", lambda: downloads.csv_bytes(table),
+                f"scores-video{video_index}-init{init}.csv", "text/csv", "explorer_scores_csv",
+                buttons[1])
+
+
+def std_scales(forecasts: dict, per_model: bool) -> dict[str, tuple[float, float]]:
+    """Std colour scale per model, fixed for the video: from the video's first and last
+    init (all leads), per model or one over all the chosen models."""
+    ends = [common.forecasts_at(video_index, chosen, int(t)) for t in (inits[0], inits[-1])]
+    own = {name: scores.std_scale([end[name][1] for end in ends]) for name in forecasts}
+    if per_model:
+        return own
+    shared_range = scores.std_scale([end[name][1] for end in ends for name in forecasts])
+    return {name: shared_range for name in forecasts}
+
+
+if not chosen:
+    st.error("Pick at least one model.")
+else:
+    explorer()

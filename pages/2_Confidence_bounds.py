@@ -3,11 +3,27 @@ model, from the bundle's stored test results or recomputed on a few test videos.
 
 import streamlit as st
 
-from oceanlab.appcore import model_bundle, scores
-from oceanlab.viz.skill import cwc_per_lead, mpiw_vs_picp, reliability, rmse_per_lead
+from oceanlab import metrics
+from oceanlab.appcore import downloads, model_bundle, scores
+from oceanlab.viz.skill import (
+    cwc_ceiling,
+    cwc_per_lead,
+    mpiw_vs_picp,
+    reliability,
+    rmse_per_lead,
+    summary_table,
+)
 from pages import common
+from pages.downloads import data_button, figure_button
 
 RECOMPUTED_KEY = "recomputed_results"
+CWC_TEXT = (
+    "**CWC** (coverage width-based criterion, paper eqs. 19-20) scores a band by its width "
+    "and its coverage at once: CWC = NMPIW × (1 + e^(−η (PICP − μ))) when the band covers "
+    "less than μ = {mu:.0%} of the truths (PICP < μ), else just NMPIW. NMPIW is the mean "
+    "band width (2 × std) divided by the temperature range, η = {eta:g}. A band a few "
+    "points short of {mu:.0%} costs a factor e^({eta:g} × gap), so under-covering models "
+    "rise by orders of magnitude. Smaller is better.")
 
 st.title("Confidence bounds")
 loaded = common.models()
@@ -30,13 +46,13 @@ with st.expander("Recompute on test videos", expanded=False):
             else:
                 bar = st.progress(0.0, text="starting")
 
-                def report(done: int, total: int, message: str) -> None:
-                    bar.progress(done / max(total, 1), text=f"{message} ({done}/{total})")
+                def report(fraction: float, message: str) -> None:
+                    bar.progress(fraction, text=message)
 
                 try:
                     results = scores.recompute_results(
                         {n: forecasters[n] for n in names}, videos, int(n_videos), manifest,
-                        progress=report)
+                        report=report)
                 except ValueError as err:
                     st.error(f"Recomputing failed: {err}")
                 else:
@@ -62,12 +78,33 @@ else:
     st.info(f"Stored test results of the bundle ({info.get('n_videos', '?')} videos, "
             f"{info.get('n_inits', '?')} inits).")
 
-top_left, top_right = st.columns(2)
-top_left.plotly_chart(rmse_per_lead(results), key="bounds_rmse")
-top_right.plotly_chart(cwc_per_lead(results), key="bounds_cwc")
-bottom_left, bottom_right = st.columns(2)
-bottom_left.plotly_chart(mpiw_vs_picp(results), key="bounds_mpiw")
+figures = {"rmse": rmse_per_lead(results), "cwc": cwc_per_lead(results),
+           "mpiw": mpiw_vs_picp(results)}
 if "coverage" in results:
-    bottom_right.plotly_chart(reliability(results), key="bounds_reliability")
+    figures["reliability"] = reliability(results)
+top_left, top_right = st.columns(2)
+top_left.plotly_chart(figures["rmse"], key="bounds_rmse")
+top_right.plotly_chart(figures["cwc"], key="bounds_cwc")
+top_right.markdown(CWC_TEXT.format(mu=metrics.CWC_MU, eta=metrics.CWC_ETA))
+ceiling = cwc_ceiling(results)
+if ceiling is not None:
+    top_right.caption(f"The axis stops at {ceiling:.3g}, so the other models stay readable; "
+                      "values above it are drawn on that line as ▲ (their real value in the "
+                      "hover and the legend).")
+bottom_left, bottom_right = st.columns(2)
+bottom_left.plotly_chart(figures["mpiw"], key="bounds_mpiw")
+if "reliability" in figures:
+    bottom_right.plotly_chart(figures["reliability"], key="bounds_reliability")
 else:
     bottom_right.info("These results hold no coverage levels, so no reliability diagram.")
+
+st.subheader("Downloads")
+table = summary_table(results, leads=tuple(int(k) for k in results["lead"].values))
+table.columns = [f"{metric} lead {lead}" for metric, lead in table.columns]
+buttons = st.columns(len(figures) + 1)
+data_button("evaluation table (CSV)", lambda: downloads.csv_bytes(table),
+            "evaluation.csv", "text/csv", "bounds_table_csv", buttons[0])
+for column, (name, figure) in zip(buttons[1:], figures.items(), strict=True):
+    figure_button(figure, f"bounds-{name}", f"bounds_{name}_html", column)
+st.caption("Figures download as interactive HTML pages (PNG export would need the kaleido "
+           "package, which is not installed).")

@@ -7,6 +7,7 @@ import atexit
 import hashlib
 import json
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +38,7 @@ class VideoForecast:
         self.keep_samples, self.cache_file = keep_samples, cache_file
         self.computed = np.zeros(-(-self.inits.size // chunk), dtype=bool)
         self._lock = threading.Lock()
+        self._timed = [0.0, 0]  # seconds spent forecasting, inits forecast in them
         shape = (self.inits.size, leads, *video.mask.shape)
         mean, std = np.full(shape, np.nan, np.float32), np.full(shape, np.nan, np.float32)
         samples, first_chunk = None, None
@@ -63,6 +65,12 @@ class VideoForecast:
     @property
     def complete(self) -> bool:
         return bool(self.computed.all())
+
+    def seconds_left(self) -> float | None:
+        """Time the inits not computed yet will take at this forecaster's pace so far (None
+        before the first chunk was timed here, e.g. when loaded from the cache file)."""
+        seconds, inits = self._timed
+        return None if inits == 0 else seconds / inits * (self.inits.size - self.n_computed)
 
     def _chunk_of(self, init: int) -> int:
         k = (int(init) - int(self.inits[0])) // self.chunk
@@ -104,7 +112,11 @@ class VideoForecast:
 
     def _predict(self, k: int) -> Forecast:
         part = self.inits[k * self.chunk:(k + 1) * self.chunk]
-        return self.forecaster.forecast(self.video, part, self.leads)
+        began = time.perf_counter()
+        fc = self.forecaster.forecast(self.video, part, self.leads)
+        self._timed[0] += time.perf_counter() - began
+        self._timed[1] += part.size
+        return fc
 
     def _store(self, k: int, fc: Forecast) -> None:
         part = slice(k * self.chunk, (k + 1) * self.chunk)
@@ -150,6 +162,11 @@ class BackgroundFiller:
                                                 daemon=True)
                 self._thread.start()
             self._wake.notify()
+
+    def request_all(self, forecasts: list[VideoForecast]) -> None:
+        """Put ``forecasts`` first in line, in this order (the first is computed first)."""
+        for forecast in reversed(forecasts):
+            self.request(forecast)
 
     def pending(self) -> int:
         with self._wake:

@@ -1,21 +1,31 @@
-"""The glider mission the page runs live: its settings, start cell and span, a preview before
-its forecast exists, the session that steps it beside perfect knowledge, and whole missions
-of other planners and models for comparison."""
+"""The glider mission the page runs live: its settings (checked against the video), start cell
+and span, a preview before its forecast exists, the session that steps it beside perfect
+knowledge, its record as a Dataset, and whole missions of other planners and models for
+comparison.
+
+Perfect knowledge is one yardstick for every planner: the exact (exhaustive) planner on the
+true future frames, from the same start, band and seed.
+"""
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+import xarray as xr
 
 from oceanlab.appcore.data_source import check_cell
 from oceanlab.appcore.forecast_cache import VideoForecast
+from oceanlab.appcore.timing import left_text
 from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN, END_FRAME, FIRST_INIT
 from oceanlab.data.videos import Video
 from oceanlab.forecast import Forecast
 
 MCTS_PLANNERS = ("mcts", "mcts-scenarios")
+SIMULATIONS_RANGE = (10, 50_000)
+SEED_RANGE = (0, 10_000)
 
 
 def mission_span(video: Video, depth: int) -> tuple[int, int]:
@@ -49,14 +59,56 @@ def make_mission_planner(config: GliderConfig):
     return make_planner(config.planner, sims)
 
 
-def _perfect_planner(planner, config: GliderConfig):
-    """Perfect knowledge plans with the same planner, or the exhaustive one for planners that
-    ignore the forecast (as in ``run_benchmark``)."""
+def perfect_planner(depth: int):
+    """The yardstick: the exact planner, planning ``depth`` steps on the true future."""
     from oceanlab.planning import ExhaustivePlanner
 
-    if planner.uses_forecast:
-        return make_mission_planner(config)
-    return ExhaustivePlanner(depth=planner.depth)
+    return ExhaustivePlanner(depth=depth)
+
+
+def mission_frames(video: Video, depth: int) -> np.ndarray:
+    """The true frames a mission on ``video`` can land in: (frames, y, x) degC."""
+    first, end = mission_span(video, depth)
+    return video.frames[first + 1:end + 1]
+
+
+def input_errors(video: Video, *, tmin: float, tmax: float, start: tuple[int, int] | None,
+                 simulations: int | float, seed: int | float, depth: int) -> list[str]:
+    """Why these mission inputs cannot be used on ``video`` (empty when they can): a start
+    off the grid or on land, a budget or seed out of range, an empty band (Tmin >= Tmax) or
+    one the video's true temperatures never reach during the mission. Each message names
+    the valid range."""
+    errors = []
+    ny, nx = video.mask.shape
+    if start is not None:
+        y, x = start
+        if not (float(y).is_integer() and 0 <= y < ny):
+            errors.append(f"start y = {y:g} is off the grid: choose a row in 0..{ny - 1}.")
+        if not (float(x).is_integer() and 0 <= x < nx):
+            errors.append(f"start x = {x:g} is off the grid: choose a column in 0..{nx - 1}.")
+        if not errors and not video.mask[int(y), int(x)]:
+            errors.append(f"the start cell (y={int(y)}, x={int(x)}) is land: pick a water cell "
+                          "(grey on the map is land).")
+    lo, hi = SIMULATIONS_RANGE
+    if not (float(simulations).is_integer() and lo <= simulations <= hi):
+        errors.append(f"MCTS budget = {simulations:g} simulations is out of range: choose "
+                      f"{lo}..{hi}.")
+    lo, hi = SEED_RANGE
+    if not (float(seed).is_integer() and lo <= seed <= hi):
+        errors.append(f"seed = {seed:g} is out of range: choose a whole number in {lo}..{hi}.")
+    if not (np.isfinite(tmin) and np.isfinite(tmax)):
+        errors.append("Tmin and Tmax must be numbers.")
+        return errors
+    frames = mission_frames(video, depth)
+    t_lo, t_hi = float(np.nanmin(frames)), float(np.nanmax(frames))
+    reach = (f"this video's true temperatures during the mission run from {t_lo:.2f} to "
+             f"{t_hi:.2f} °C")
+    if tmin >= tmax:
+        errors.append(f"Tmin ({tmin:g} °C) must be below Tmax ({tmax:g} °C); {reach}.")
+    elif tmax < t_lo or tmin > t_hi:
+        errors.append(f"the band {tmin:g}–{tmax:g} °C is never reached: {reach}. Choose a band "
+                      "that overlaps it.")
+    return errors
 
 
 def mission_start(config: GliderConfig, video: Video) -> tuple[int, int]:
@@ -81,6 +133,7 @@ def preview_view(config: GliderConfig, video: Video) -> dict:
     start = mission_start(config, video)
     return {"field": video.frames[first], "band_probability": None,
             "path": np.array([start], dtype=np.int64), "planned": np.empty((0, 2), np.int64),
+            "perfect_path": np.array([start], dtype=np.int64),
             "running": np.zeros(0, np.int64), "perfect": np.zeros(0, np.int64),
             "frame": first, "step": 0, "total_steps": end - first, "score": 0,
             "perfect_score": 0}
@@ -112,10 +165,11 @@ class GliderSession:
         self.mission = Mission(video, forecast, planner, mission_start(config, video),
                                **options)
         truth = perfect_forecast(video, np.arange(first, end), planner.depth)
-        self.perfect = Mission(video, truth, _perfect_planner(planner, config),
+        self.perfect = Mission(video, truth, perfect_planner(planner.depth),
                                self.mission.start, **options)
         self.running = False
         self.last = None  # the latest StepResult
+        self.step_seconds = 0.0  # how long the latest step took
 
     @property
     def done(self) -> bool:
@@ -143,18 +197,20 @@ class GliderSession:
         if self.done:
             self.running = False
             return
+        began = time.perf_counter()
         if self.source is not None:
             self.source.ensure(self.mission.now)
         self.last = self.mission.step()
         self.perfect.step()
+        self.step_seconds = time.perf_counter() - began
         if self.done:
             self.running = False
 
     def view(self) -> dict:
         """field (y, x) true degC at the current frame; band_probability (y, x) of the latest
         forecast's lead 1; path (n, 2) cells so far; planned (m, 2) the rest of the latest
-        plan; running / perfect (steps,) running scores; frame, step, total_steps, score,
-        perfect_score."""
+        plan; perfect_path (n, 2) perfect knowledge's cells so far; running / perfect (steps,)
+        running scores; frame, step, total_steps, score, perfect_score."""
         if self.last is not None:
             prob = self.last.band_probability[0]
             planned = self.last.plan.path[2:]
@@ -164,38 +220,94 @@ class GliderSession:
         record, perfect = self.mission.record, self.perfect.record
         return {"field": self.video.frames[self.mission.now], "band_probability": prob,
                 "path": record.positions, "planned": planned,
-                "running": record.running_score, "perfect": perfect.running_score,
+                "perfect_path": perfect.positions, "running": record.running_score,
+                "perfect": perfect.running_score,
                 "frame": self.mission.now, "step": self.steps,
                 "total_steps": self.total_steps, "score": self.score,
                 "perfect_score": self.perfect_score}
+
+    def record_dataset(self) -> xr.Dataset:
+        """The mission so far as a Dataset over step: frame, the glider's and perfect
+        knowledge's cells (y, x, lat, lon), each step's plan (step, plan_step, y/x), scores
+        and running scores; the settings in the attrs."""
+        record, perfect = self.mission.record, self.perfect.record
+        steps = np.arange(1, len(record.frames) + 1)
+        lat, lon = self.video.lat, self.video.lon
+
+        def cells(positions: np.ndarray, who: str) -> dict:
+            y, x = positions[1:, 0], positions[1:, 1]
+            return {f"{who}_y": ("step", y), f"{who}_x": ("step", x),
+                    f"{who}_lat": ("step", lat[y, x], {"units": "degrees_north"}),
+                    f"{who}_lon": ("step", lon[y, x], {"units": "degrees_east"})}
+
+        data = {
+            "frame": ("step", record.frames),
+            "frame_time": ("step", self.video.times[record.frames]),
+            **cells(record.positions, "glider"),
+            "plan_y": (("step", "plan_step"), record.plans[:, :, 0]),
+            "plan_x": (("step", "plan_step"), record.plans[:, :, 1]),
+            "score": ("step", record.scores, {"long_name": "1 when the landing cell is new "
+                                                          "and its true temperature in band"}),
+            "running_score": ("step", record.running_score),
+            **cells(perfect.positions, "perfect"),
+            "perfect_running_score": ("step", perfect.running_score),
+        }
+        config = self.config
+        attrs = {"planner": config.planner, "model": config.model, "region": self.video.region,
+                 "tmin_degC": config.tmin, "tmax_degC": config.tmax, "seed": config.seed,
+                 "simulations": config.simulations, "start_y": int(self.mission.start[0]),
+                 "start_x": int(self.mission.start[1]),
+                 "perfect_knowledge": "exact planner on the true future frames"}
+        return xr.Dataset(data, coords={"step": steps,
+                                        "plan_step": np.arange(record.plans.shape[1])},
+                          attrs=attrs)
 
 
 def compare_missions(video: Video, forecasts: dict[str, Forecast], planners: list[str],
                      config: GliderConfig, start: tuple[int, int], progress=None
                      ) -> pd.DataFrame:
     """Whole missions on ``video`` from ``start`` for each (model, planner), with the live
-    mission's band, span and seed. Returns rows of model, planner, score, perfect."""
-    from oceanlab.planning import perfect_forecast, run_mission
+    mission's band, span and seed, each scored against one yardstick: the exact planner on
+    the truth (first of the rows, planner 'exhaustive', model 'perfect knowledge').
 
-    rows = []
-    total = len(forecasts) * len(planners)
+    progress: ``callable(done, total, message)`` after every step of every mission (total:
+    all steps), the message naming the mission and the time left. Returns rows of model,
+    planner, score, share (of the yardstick's score)."""
+    from oceanlab.planning import Mission, perfect_forecast
+
+    runs = [(None, None)]  # the yardstick first
     for name in planners:
-        planner_config = GliderConfig(config.video, config.model, name, config.tmin,
-                                      config.tmax, config.simulations, start, config.seed)
-        planner = make_mission_planner(planner_config)
-        first, end = mission_span(video, planner.depth)
-        options = {"tmin": config.tmin, "tmax": config.tmax, "first": first, "end": end,
-                   "seed": config.seed}
-        truth = perfect_forecast(video, np.arange(first, end), planner.depth)
-        perfect = run_mission(video, truth, _perfect_planner(planner, planner_config), start,
-                              **options).total_score
-        models = list(forecasts) if planner.uses_forecast else list(forecasts)[:1]
-        for model in models:
-            record = run_mission(video, forecasts[model], make_mission_planner(planner_config),
-                                 start, **options)
-            label = model if planner.uses_forecast else "(no forecast)"
-            rows.append({"model": label, "planner": name, "score": record.total_score,
-                         "perfect": perfect})
+        uses_forecast = make_mission_planner(_with_planner(config, name)).uses_forecast
+        runs += [(name, model) for model in (forecasts if uses_forecast else [None])]
+    depth = make_mission_planner(config).depth
+    first, end = mission_span(video, depth)
+    options = {"tmin": config.tmin, "tmax": config.tmax, "first": first, "end": end,
+               "seed": config.seed}
+    total, done, began = len(runs) * (end - first), 0, time.perf_counter()
+    rows = []
+    for name, model in runs:
+        if name is None:
+            mission = Mission(video, perfect_forecast(video, np.arange(first, end), depth),
+                              perfect_planner(depth), start, **options)
+            label = ("exhaustive", "perfect knowledge")
+        else:
+            mission = Mission(video, forecasts[model] if model else next(iter(forecasts.values())),
+                              make_mission_planner(_with_planner(config, name)), start, **options)
+            label = (name, model or "(no forecast)")
+        while not mission.done:
+            mission.step()
+            done += 1
             if progress:
-                progress(len(rows), total, f"{name} on {label}")
-    return pd.DataFrame(rows)
+                progress(done, total, f"{label[0]} on {label[1]}: step "
+                         f"{mission.now - first}/{end - first}, "
+                         + left_text(time.perf_counter() - began, done, total))
+        rows.append({"model": label[1], "planner": label[0], "score": mission.running_score})
+    table = pd.DataFrame(rows)
+    yardstick = table["score"].iloc[0]
+    table["share"] = table["score"] / yardstick if yardstick > 0 else np.nan
+    return table
+
+
+def _with_planner(config: GliderConfig, planner: str) -> GliderConfig:
+    return GliderConfig(config.video, config.model, planner, config.tmin, config.tmax,
+                        config.simulations, config.start, config.seed)

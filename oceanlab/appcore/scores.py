@@ -1,15 +1,19 @@
 """Scores the pages show: one init's forecasts, its true frames and their per-lead RMSE and
-coverage, and the test results recomputed on a few test videos."""
+coverage, the std colour scale of a video, one init's forecasts as a Dataset, and the test
+results recomputed on a few test videos (with progress inside each model's step)."""
 
 from __future__ import annotations
+
+import time
 
 import numpy as np
 import pandas as pd
 import xarray as xr
 
+from oceanlab.appcore.timing import format_seconds
 from oceanlab.constants import DEFAULT_LEADS, FIRST_INIT
 from oceanlab.data.videos import Video, VideoSet
-from oceanlab.forecast import Forecaster
+from oceanlab.forecast import Forecast, Forecaster, valid_inits
 from oceanlab.metrics import lead_scores
 from oceanlab.paths import cache_dir
 from oceanlab.registry import bundle_identity
@@ -46,6 +50,29 @@ def init_scores(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.nda
     return pd.DataFrame(rows)
 
 
+def std_scale(stds: list[np.ndarray], quantile: float = 0.99) -> tuple[float, float]:
+    """(0, top) degC of a std colour scale: the ``quantile`` of the finite values of ``stds``
+    (any shapes), so one extreme cell does not wash out the rest; (0, 1) when none."""
+    values = np.concatenate([np.asarray(s)[np.isfinite(s)].ravel() for s in stds])
+    top = float(np.quantile(values, quantile)) if values.size else 1.0
+    return 0.0, top if top > 0 else 1.0
+
+
+def init_dataset(video: Video, init: int, truth: np.ndarray,
+                 forecasts: dict[str, tuple[np.ndarray, np.ndarray]]) -> xr.Dataset:
+    """One init's forecasts (``Forecast.to_xarray`` of each model, stacked over ``model``)
+    with the true frames (``truth``, (lead, y, x) degC) beside them."""
+    parts = [Forecast(mean[None], std[None], np.array([init]), name, times=video.times,
+                      lat=video.lat, lon=video.lon).to_xarray().drop_attrs()
+             for name, (mean, std) in forecasts.items()]
+    ds = xr.concat(parts, dim="model").assign_coords(model=list(forecasts))
+    ds["truth"] = (("lead", "y", "x"), truth,
+                   {"units": "degC", "long_name": "true frames init+1..init+L"})
+    ds.attrs.update(region=video.region, init=int(init),
+                    init_time=str(np.datetime_as_string(video.times[init], unit="h")))
+    return ds
+
+
 def normalised_scale(forecasters: dict[str, Forecaster]) -> float | None:
     """degC per normalised unit (for NMPIW/CWC) from the first model with a normaliser."""
     for forecaster in forecasters.values():
@@ -55,14 +82,104 @@ def normalised_scale(forecasters: dict[str, Forecaster]) -> float | None:
     return None
 
 
+class _ReportingForecaster:
+    """A forecaster that calls ``on_inits(name, n)`` after each forecast of ``n`` inits; every
+    other attribute (identity, normaliser) is the wrapped forecaster's."""
+
+    def __init__(self, inner: Forecaster, on_inits):
+        self.inner, self.on_inits, self.name = inner, on_inits, inner.name
+
+    def __getattr__(self, attr: str):
+        return getattr(self.inner, attr)
+
+    def forecast(self, video: Video, inits: np.ndarray, leads: int = DEFAULT_LEADS) -> Forecast:
+        fc = self.inner.forecast(video, inits, leads)
+        self.on_inits(self.name, len(inits))
+        return fc
+
+
+class RecomputeProgress:
+    """Progress of ``recompute_results``: per (video, model) step and inside it per chunk of
+    inits, with the time left estimated from each model's own seconds per init (a model not
+    timed yet is assumed as fast as the average of those timed).
+
+    report: ``callable(fraction, message)``."""
+
+    def __init__(self, names: list[str], inits_per_video: list[int], report):
+        self.names, self.inits, self.report = names, inits_per_video, report
+        self.step = 0  # (video, model) steps finished
+        self.done_in_step = 0
+        self.seconds: dict[str, float] = {}
+        self.counted: dict[str, int] = {}
+        self.began = time.perf_counter()
+
+    @property
+    def total(self) -> int:
+        return sum(self.inits) * len(self.names)
+
+    def _position(self) -> tuple[int, str]:
+        v = min(self.step // len(self.names), len(self.inits) - 1)
+        return v, self.names[self.step % len(self.names)]
+
+    def steps_done(self, done: int) -> None:
+        """``evaluate``'s progress: ``done`` (video, model) steps finished."""
+        self.step, self.done_in_step, self.began = done, 0, time.perf_counter()
+        self._say()
+
+    def inits_done(self, name: str, n: int) -> None:
+        """A chunk of ``n`` inits of model ``name`` forecast."""
+        now = time.perf_counter()
+        self.seconds[name] = self.seconds.get(name, 0.0) + now - self.began
+        self.counted[name] = self.counted.get(name, 0) + n
+        self.done_in_step += n
+        self.began = now
+        self._say()
+
+    def seconds_left(self) -> float | None:
+        rates = {m: self.seconds[m] / self.counted[m] for m in self.seconds if self.counted[m]}
+        if not rates:
+            return None
+        average = float(np.mean(list(rates.values())))
+        left = 0.0
+        for k in range(self.step, len(self.inits) * len(self.names)):
+            v, m = divmod(k, len(self.names))
+            todo = self.inits[v] - (self.done_in_step if k == self.step else 0)
+            left += max(todo, 0) * rates.get(self.names[m], average)
+        return left
+
+    def _say(self) -> None:
+        finished = sum(self.inits[k // len(self.names)] for k in range(self.step))
+        fraction = min((finished + self.done_in_step) / max(self.total, 1), 1.0)
+        if self.step >= len(self.inits) * len(self.names):
+            self.report(1.0, "done")
+            return
+        v, name = self._position()
+        left = self.seconds_left()
+        when = "estimating the time left" if left is None else \
+            f"about {format_seconds(left)} left in all"
+        self.report(fraction, f"{name} on video {v + 1}/{len(self.inits)}: "
+                    f"{self.done_in_step}/{self.inits[v]} inits ({when})")
+
+
+RECOMPUTE_CHUNK = 32  # inits per forecaster call: progress about every 32 inits
+
+
 def recompute_results(forecasters: dict[str, Forecaster], videos: VideoSet, n_videos: int,
-                      manifest: dict, progress=None) -> xr.Dataset:
+                      manifest: dict, report=None) -> xr.Dataset:
     """``evaluate`` on the first ``n_videos`` test videos (per-video statistics cached in the
-    cache folder); progress: ``callable(done, total, message)``."""
+    cache folder). report: ``callable(fraction, message)``, called after every chunk of
+    inits of every model (``RecomputeProgress``)."""
     from oceanlab.protocol.evaluation import evaluate
 
     if not 1 <= n_videos <= len(videos):
         raise ValueError(f"choose 1..{len(videos)} test videos, got {n_videos}")
-    return evaluate(forecasters, [videos[i] for i in range(n_videos)], first_init=FIRST_INIT,
+    chosen = [videos[i] for i in range(n_videos)]
+    names = list(forecasters)
+    tracker = RecomputeProgress(names, [valid_inits(v.n_frames, DEFAULT_LEADS, FIRST_INIT).size
+                                        for v in chosen], report or (lambda *_: None))
+    wrapped = {n: _ReportingForecaster(f, tracker.inits_done) for n, f in forecasters.items()}
+    return evaluate(wrapped, chosen, first_init=FIRST_INIT,
                     scale=normalised_scale(forecasters), cache_dir=cache_dir() / "app-results",
-                    identity=bundle_identity(manifest), progress=progress, split="test")
+                    identity=bundle_identity(manifest),
+                    progress=lambda done, total, message: tracker.steps_done(done),
+                    split="test", init_chunk=RECOMPUTE_CHUNK)

@@ -1,25 +1,83 @@
 """Plotly figures of forecast fields for the forecast explorer.
 
-``forecast_animation`` draws one init's forecasts as an animated grid (lead 1..L as frames):
-the truth, then per model its mean, std and coverage map (truth inside mean +/- std or not).
-Land (NaN) is left transparent over a grey plot background, so it shows as grey. Colour
-scales are fixed across frames: one for temperatures, one for standard deviations.
+``forecast_maps`` draws one lead of one init's forecasts as a grid of maps: the truth, then per
+model its mean, std and coverage map (truth inside mean +/- std or not). Maps are drawn on
+lat/lon axes (``MapGrid``; cell indices where the grid is not regular) and land (NaN) is left
+transparent over a grey plot background. Every water cell carries an invisible marker, so a
+click on a map selects the cell (``st.plotly_chart(on_select=...)`` reports its
+``customdata`` ``[y, x, value]``); the markers also give the hover text.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import plotly.colors
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
-from oceanlab.viz.skill import model_color
+from oceanlab.viz.skill import model_color, shared_label
 
 LAND_GREY = "#b0b0b0"
 TEMPERATURE_SCALE = "RdYlBu_r"
 STD_SCALE = "Viridis"
 COVERAGE_SCALE = [[0.0, "#d62728"], [0.5, "#d62728"], [0.5, "#2ca02c"], [1.0, "#2ca02c"]]
-PANEL_PX = 230
+COVERAGE_TITLE = "truth inside<br>mean ± std"
+PANEL_PX = 250
+COLORBAR_PX = 200
+CELL_TRACE = "cells"
+
+
+@dataclass(frozen=True)
+class MapGrid:
+    """Where the cells of a (y, x) grid are drawn: ``xs`` (nx,) and ``ys`` (ny,) the plot
+    coordinates of the columns and rows (longitude / latitude in degrees on a regular grid,
+    else the indices), the axis titles and tick suffixes, and ``scaleratio`` (pixels of one
+    y unit per pixel of one x unit, so a degree of latitude looks longer than one of
+    longitude)."""
+
+    xs: np.ndarray
+    ys: np.ndarray
+    x_title: str
+    y_title: str
+    x_suffix: str = ""
+    y_suffix: str = ""
+    scaleratio: float = 1.0
+
+    @property
+    def geographic(self) -> bool:
+        return self.x_suffix != ""
+
+    def cell_xy(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Plot coordinates (x, y) of cells given as (n, 2) int (y, x)."""
+        cells = np.asarray(cells, dtype=int).reshape(-1, 2)
+        return self.xs[cells[:, 1]], self.ys[cells[:, 0]]
+
+    def cell_name(self, y: int, x: int) -> str:
+        """'32.51°N -117.20°E (y=24, x=24)' or 'y=24, x=24'."""
+        if not self.geographic:
+            return f"y={y}, x={x}"
+        return f"{self.ys[y]:.2f}°N {self.xs[x]:.2f}°E (y={y}, x={x})"
+
+
+def map_grid(shape: tuple[int, int], lat: np.ndarray | None = None,
+             lon: np.ndarray | None = None) -> MapGrid:
+    """The MapGrid of a (y, x) grid with 2-D ``lat``/``lon`` (degrees): geographic when
+    latitude varies only along y and longitude only along x (both monotonic), else indices."""
+    ny, nx = shape
+    index = MapGrid(np.arange(nx, dtype=float), np.arange(ny, dtype=float), "x (column)",
+                    "y (row)")
+    if lat is None or lon is None or np.shape(lat) != (ny, nx) or min(ny, nx) < 2:
+        return index
+    lat, lon = np.asarray(lat, dtype=float), np.asarray(lon, dtype=float)
+    ys, xs = lat[:, nx // 2], lon[ny // 2, :]
+    regular = (np.allclose(lat, ys[:, None], atol=1e-6) and np.allclose(lon, xs[None, :], atol=1e-6)
+               and np.all(np.diff(ys) > 0) and np.all(np.diff(xs) > 0))
+    if not regular:
+        return index
+    ratio = 1.0 / max(np.cos(np.deg2rad(float(ys.mean()))), 0.1)
+    return MapGrid(xs, ys, "longitude", "latitude", "°E", "°N", ratio)
 
 
 def coverage_map(truth: np.ndarray, mean: np.ndarray, std: np.ndarray) -> np.ndarray:
@@ -28,143 +86,196 @@ def coverage_map(truth: np.ndarray, mean: np.ndarray, std: np.ndarray) -> np.nda
     return np.where(np.isfinite(truth) & np.isfinite(mean), inside.astype(np.float32), np.nan)
 
 
-def _finite_range(arrays: list[np.ndarray]) -> tuple[float, float]:
-    values = np.concatenate([a[np.isfinite(a)].ravel() for a in arrays])
+def finite_range(arrays: list[np.ndarray]) -> tuple[float, float]:
+    """(min, max) of the finite values of ``arrays`` ((0, 1) when none; widened when flat)."""
+    values = np.concatenate([np.asarray(a)[np.isfinite(a)].ravel() for a in arrays])
     if values.size == 0:
         return 0.0, 1.0
     lo, hi = float(values.min()), float(values.max())
     return (lo, hi) if hi > lo else (lo, lo + 1.0)
 
 
-def forecast_animation(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.ndarray]],
-                       title: str = "", frame_duration_ms: int = 700) -> go.Figure:
-    """Animated grid of one init's forecasts.
+def forecast_maps(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.ndarray]],
+                  grid: MapGrid, temperature_range: tuple[float, float],
+                  std_ranges: dict[str, tuple[float, float]],
+                  shared_means: dict[str, str] | None = None,
+                  chosen: tuple[int, int] | None = None, title: str = "") -> go.Figure:
+    """The maps of one lead: one row per model (columns truth | mean | std | coverage; the
+    truth only in the first row).
 
-    truth: (lead, y, x) degC, NaN land: the true frames init+1..init+L.
-    forecasts: model name -> (mean, std), each (lead, y, x) degC.
-    Returns a figure with one row per model (columns truth | mean | std | coverage; the truth
-    only in the first row), play/pause buttons and a lead slider; frame k is lead k.
+    truth: (y, x) degC, NaN land. forecasts: model -> (mean, std), each (y, x) degC.
+    temperature_range: (lo, hi) degC of the truth and mean colour scale. std_ranges: model ->
+    (lo, hi) degC of its std colour scale; models with the same range share one colour bar.
+    shared_means: model -> the earlier model whose mean it shares (its mean map is not drawn
+    again). chosen: (y, x) marked on every map.
     """
     names = list(forecasts)
     if not names:
-        raise ValueError("forecast_animation needs at least one model")
-    n_lead = truth.shape[0]
+        raise ValueError("forecast_maps needs at least one model")
     for name, (mean, std) in forecasts.items():
         if mean.shape != truth.shape or std.shape != truth.shape:
             raise ValueError(f"{name}: mean/std {mean.shape}/{std.shape} do not match the truth "
-                             f"{truth.shape} (lead, y, x)")
-    t_lo, t_hi = _finite_range([truth] + [m for m, _ in forecasts.values()])
-    s_lo, s_hi = _finite_range([s for _, s in forecasts.values()])
-    coverages = {n: coverage_map(truth, m, s) for n, (m, s) in forecasts.items()}
-
+                             f"{truth.shape} (y, x)")
+    shared_means = shared_means or {}
     rows = len(names)
     specs = [[{} for _ in range(4)] for _ in range(rows)]
     for r in range(1, rows):
         specs[r][0] = None
-    fig = make_subplots(rows=rows, cols=4, specs=specs, subplot_titles=_grid_titles(names),
-                        horizontal_spacing=0.03, vertical_spacing=0.22 / max(rows, 1))
+    titles = ["truth"]
+    for name in names:
+        mean_title = (f"{name} mean = {shared_means[name]} mean" if name in shared_means
+                      else f"{name} mean")
+        titles += [mean_title, f"{name} std", f"{name} coverage"]
+    fig = make_subplots(rows=rows, cols=4, specs=specs, subplot_titles=titles,
+                        horizontal_spacing=0.05, vertical_spacing=0.16 / max(rows, 1) + 0.04)
+    std_axes = _std_axes(names, std_ranges)
+    water = np.argwhere(np.isfinite(truth))
+    panel = 0
 
-    def traces(k: int) -> list[go.Heatmap]:
-        out = [_heatmap(truth[k], "coloraxis", "truth", "°C")]
-        for name in names:
-            mean, std = forecasts[name]
-            out += [_heatmap(mean[k], "coloraxis", f"{name} mean", "°C"),
-                    _heatmap(std[k], "coloraxis2", f"{name} std", "°C"),
-                    _heatmap(coverages[name][k], "coloraxis3", f"{name} coverage", "")]
-        return out
+    def add_map(z, coloraxis, label, unit, row, col) -> None:
+        nonlocal panel
+        panel += 1
+        fig.add_trace(go.Heatmap(z=np.asarray(z, dtype=np.float32), x=grid.xs, y=grid.ys,
+                                 coloraxis=coloraxis, name=label, hoverinfo="skip"),
+                      row=row, col=col)
+        fig.add_trace(_cell_markers(z, water, grid, label, unit), row=row, col=col)
+        if chosen is not None:
+            cx, cy = grid.cell_xy(np.array([chosen]))
+            fig.add_trace(go.Scatter(x=cx, y=cy, mode="markers", name="chosen cell",
+                                     marker={"symbol": "square-open", "size": 9,
+                                             "color": "black", "line": {"width": 2}},
+                                     hoverinfo="skip", showlegend=False), row=row, col=col)
 
-    places = [(1, 1)] + [(r + 1, c) for r in range(rows) for c in (2, 3, 4)]
-    for trace, (r, c) in zip(traces(0), places, strict=True):
-        fig.add_trace(trace, row=r, col=c)
-    fig.frames = [go.Frame(data=traces(k), name=str(k + 1), traces=list(range(len(places))))
-                  for k in range(n_lead)]
+    add_map(truth, "coloraxis", "truth", "°C", 1, 1)
+    for r, name in enumerate(names, start=1):
+        mean, std = forecasts[name]
+        if name in shared_means:
+            fig.add_annotation(text=f"same mean as<br>{shared_means[name]}", showarrow=False,
+                               xref=f"x{_axis_number(fig, r, 2)} domain",
+                               yref=f"y{_axis_number(fig, r, 2)} domain", x=0.5, y=0.5,
+                               font={"size": 13})
+        else:
+            add_map(mean, "coloraxis", f"{name} mean", "°C", r, 2)
+        add_map(std, std_axes[name], f"{name} std", "°C", r, 3)
+        add_map(coverage_map(truth, mean, std), "coloraxis2", f"{name} coverage", "", r, 4)
 
-    fig.update_layout(
-        title=title or None,
-        height=PANEL_PX * rows + 170,
-        plot_bgcolor=LAND_GREY,
-        margin={"l": 10, "r": 10, "t": 60, "b": 10},
-        coloraxis={"colorscale": TEMPERATURE_SCALE, "cmin": t_lo, "cmax": t_hi,
-                   "colorbar": {"title": {"text": "°C"}, "x": 1.0, "len": 0.45, "y": 0.78}},
-        coloraxis2={"colorscale": STD_SCALE, "cmin": s_lo, "cmax": s_hi,
-                    "colorbar": {"title": {"text": "std °C"}, "x": 1.07, "len": 0.45, "y": 0.78}},
-        coloraxis3={"colorscale": COVERAGE_SCALE, "cmin": 0, "cmax": 1,
-                    "colorbar": {"title": {"text": "in band"}, "x": 1.0, "len": 0.3, "y": 0.2,
-                                 "tickvals": [0.25, 0.75], "ticktext": ["outside", "inside"]}},
-        updatemenus=[_play_pause(frame_duration_ms)],
-        sliders=[_lead_slider(n_lead)],
-    )
-    ny, nx = truth.shape[1:]
-    fig.update_xaxes(showticklabels=False, showgrid=False, zeroline=False, constrain="domain",
-                     range=[-0.5, nx - 0.5])
-    fig.update_yaxes(showticklabels=False, showgrid=False, zeroline=False, constrain="domain",
-                     range=[-0.5, ny - 0.5])
-    for i in range(1, len(places) + 1):
-        suffix = "" if i == 1 else str(i)
-        fig.layout[f"yaxis{suffix}"].scaleanchor = f"x{suffix}"
+    t_lo, t_hi = temperature_range
+    layout = {
+        "coloraxis": {"colorscale": TEMPERATURE_SCALE, "cmin": t_lo, "cmax": t_hi,
+                      "colorbar": _colorbar("°C", 1.01, _row_centre(fig, 1))},
+        "coloraxis2": {"colorscale": COVERAGE_SCALE, "cmin": 0, "cmax": 1,
+                       "colorbar": {**_colorbar(COVERAGE_TITLE, 1.01, _row_centre(fig, rows)),
+                                    "tickvals": [0.25, 0.75], "ticktext": ["no", "yes"]}},
+    }
+    placed = set()
+    for r, name in enumerate(names, start=1):
+        axis = std_axes[name]
+        if axis in placed:
+            continue
+        placed.add(axis)
+        lo, hi = std_ranges[name]
+        layout[axis] = {"colorscale": STD_SCALE, "cmin": lo, "cmax": hi,
+                        "colorbar": _colorbar("std °C", 1.09, _row_centre(fig, r))}
+    fig.update_layout(title=title or None, height=PANEL_PX * rows + 120,
+                      plot_bgcolor=LAND_GREY, margin={"l": 10, "r": 10, "t": 70, "b": 10},
+                      showlegend=False, hovermode="closest", **layout)
+    _map_axes(fig, grid, truth.shape)
     return fig
 
 
-def _grid_titles(names: list[str]) -> list[str]:
-    """Subplot titles in the order make_subplots walks the non-empty cells."""
-    titles = ["truth"]
+def _std_axes(names: list[str], std_ranges: dict[str, tuple[float, float]]) -> dict[str, str]:
+    """Colour axis name per model: one per distinct std range, from 'coloraxis3' on."""
+    axes, by_range = {}, {}
     for name in names:
-        titles += [f"{name} mean", f"{name} std", f"{name} coverage"]
-    return titles
+        key = tuple(float(v) for v in std_ranges[name])
+        by_range.setdefault(key, f"coloraxis{3 + len(by_range)}")
+        axes[name] = by_range[key]
+    return axes
 
 
-def _heatmap(z: np.ndarray, coloraxis: str, name: str, unit: str) -> go.Heatmap:
-    return go.Heatmap(
-        z=np.asarray(z, dtype=np.float32), coloraxis=coloraxis, name=name,
-        hovertemplate=f"{name}<br>y=%{{y}} x=%{{x}}<br>%{{z:.2f}} {unit}<extra></extra>",
-    )
+def _colorbar(title: str, x: float, y: float) -> dict:
+    return {"title": {"text": title}, "x": x, "y": y, "yanchor": "middle",
+            "lenmode": "pixels", "len": COLORBAR_PX, "thickness": 14, "nticks": 6}
 
 
-def _play_pause(frame_duration_ms: int) -> dict:
-    play = {"frame": {"duration": frame_duration_ms, "redraw": True}, "fromcurrent": True,
-            "transition": {"duration": 0}}
-    pause = {"frame": {"duration": 0, "redraw": False}, "mode": "immediate",
-             "transition": {"duration": 0}}
-    return {"type": "buttons", "direction": "left", "x": 0.0, "y": -0.02, "xanchor": "left",
-            "yanchor": "top", "pad": {"r": 10, "t": 10}, "showactive": False,
-            "buttons": [{"label": "▶ play", "method": "animate", "args": [None, play]},
-                        {"label": "❚❚ pause", "method": "animate", "args": [[None], pause]}]}
+def _axis_number(fig: go.Figure, row: int, col: int) -> str:
+    """The suffix ('' or '2', '3', ...) of the axes of subplot (row, col)."""
+    ref = fig.get_subplot(row, col).xaxis.plotly_name  # 'xaxis' or 'xaxis7'
+    return ref.removeprefix("xaxis")
 
 
-def _lead_slider(n_lead: int) -> dict:
-    step = {"frame": {"duration": 0, "redraw": True}, "mode": "immediate",
-            "transition": {"duration": 0}}
-    return {"active": 0, "x": 0.2, "len": 0.8, "y": -0.02, "yanchor": "top",
-            "currentvalue": {"prefix": "lead ", "suffix": " (6-hourly steps)"},
-            "steps": [{"label": str(k), "method": "animate", "args": [[str(k)], step]}
-                      for k in range(1, n_lead + 1)]}
+def _row_centre(fig: go.Figure, row: int) -> float:
+    """The paper y of the middle of a row of subplots."""
+    lo, hi = fig.get_subplot(row, 2).yaxis.domain
+    return (lo + hi) / 2
+
+
+def _cell_markers(z: np.ndarray, water: np.ndarray, grid: MapGrid, label: str,
+                  unit: str) -> go.Scatter:
+    """Invisible markers on the water cells: they carry the hover text and make a click
+    select a cell (customdata [y, x, value])."""
+    x, y = grid.cell_xy(water)
+    values = np.asarray(z, dtype=np.float32)[water[:, 0], water[:, 1]]
+    custom = np.column_stack([water.astype(np.float32), values])
+    where = ("%{y:.2f}°N %{x:.2f}°E<br>" if grid.geographic else "")
+    value = "%{customdata[2]:.2f} " + unit if unit else "%{customdata[2]:.0f} (1 = yes)"
+    return go.Scatter(
+        x=x.astype(np.float32), y=y.astype(np.float32), mode="markers", name=CELL_TRACE,
+        marker={"size": 6, "opacity": 0}, customdata=custom, showlegend=False,
+        hovertemplate=(f"{label}<br>{where}y=%{{customdata[0]:.0f}} x=%{{customdata[1]:.0f}}"
+                       f"<br>{value}<extra></extra>"))
+
+
+def _map_axes(fig: go.Figure, grid: MapGrid, shape: tuple[int, int]) -> None:
+    """Ticks in degrees (or cells) on every map, equal aspect, the grid's extent."""
+    ny, nx = shape
+    dx = float(grid.xs[1] - grid.xs[0]) if nx > 1 else 1.0
+    dy = float(grid.ys[1] - grid.ys[0]) if ny > 1 else 1.0
+    fig.update_xaxes(range=[grid.xs[0] - dx / 2, grid.xs[-1] + dx / 2], showgrid=False,
+                     zeroline=False, constrain="domain", nticks=4, ticksuffix=grid.x_suffix,
+                     tickfont={"size": 10})
+    fig.update_yaxes(range=[grid.ys[0] - dy / 2, grid.ys[-1] + dy / 2], showgrid=False,
+                     zeroline=False, constrain="domain", nticks=5, ticksuffix=grid.y_suffix,
+                     tickfont={"size": 10})
+    for key in fig.layout:
+        if key.startswith("yaxis"):
+            fig.layout[key].scaleanchor = "x" + key.removeprefix("yaxis")
+            fig.layout[key].scaleratio = grid.scaleratio
 
 
 def cell_band_figure(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.ndarray]],
-                     history: np.ndarray | None = None, title: str = "") -> go.Figure:
+                     history: np.ndarray | None = None, title: str = "",
+                     shared_means: dict[str, str] | None = None) -> go.Figure:
     """The band mean +/- std of each model against the truth at one cell, over the leads.
 
     truth: (lead,) degC at the cell for leads 1..L. forecasts: model -> (mean, std), each (lead,).
     history: optional (h,) degC of the observed frames up to the init (drawn at leads 1-h..0).
+    shared_means: model -> the earlier model whose mean it shares; that mean is drawn once,
+    named after every model sharing it.
     """
+    shared_means = shared_means or {}
     leads = np.arange(1, truth.shape[0] + 1)
     fig = go.Figure()
+    names = list(forecasts)
     for name, (mean, std) in forecasts.items():
-        colour = model_color(name, list(forecasts))
+        colour = model_color(name, names)
         fig.add_trace(go.Scatter(
             x=np.concatenate([leads, leads[::-1]]),
             y=np.concatenate([mean + std, (mean - std)[::-1]]),
-            fill="toself", fillcolor=_transparent(colour), line={"width": 0},
+            fill="toself", fillcolor=_transparent(colour), line={"width": 1, "color": colour},
             name=f"{name} ± std", hoverinfo="skip", legendgroup=name))
+        if name in shared_means:
+            continue
+        sharing = [name] + [m for m, first in shared_means.items() if first == name]
         fig.add_trace(go.Scatter(x=leads, y=mean, mode="lines", line={"color": colour},
-                                 name=f"{name} mean", legendgroup=name))
+                                 name=f"{shared_label(sharing)} mean", legendgroup=name))
     if history is not None and len(history):
         past = np.arange(1 - len(history), 1)
         fig.add_trace(go.Scatter(x=past, y=history, mode="lines+markers", name="observed",
                                  line={"color": "grey", "dash": "dot"}))
     fig.add_trace(go.Scatter(x=leads, y=truth, mode="lines+markers", name="truth",
                              line={"color": "black"}))
-    fig.update_layout(title=title or None, height=360, xaxis_title="lead (6-hourly steps)",
+    fig.update_layout(title=title or None, height=380, xaxis_title="lead (6-hourly steps)",
                       yaxis_title="temperature (°C)", margin={"l": 10, "r": 10, "t": 40, "b": 10})
     return fig
 

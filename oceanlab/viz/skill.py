@@ -52,28 +52,95 @@ def _layout(fig: go.Figure, title: str, xaxis: str, yaxis: str) -> go.Figure:
     return fig
 
 
-def _per_lead(ds: xr.Dataset, metric: str) -> go.Figure:
+def shared_groups(values: dict[str, np.ndarray]) -> dict[str, str]:
+    """Models whose arrays equal an earlier model's (NaN equal to NaN, 1e-6 relative):
+    model -> that earlier model. E.g. ``ensemble-raw`` -> ``ensemble``, whose means are one."""
+    shared: dict[str, str] = {}
+    names = list(values)
+    for i, name in enumerate(names):
+        for first in names[:i]:
+            if first in shared:
+                continue
+            a, b = np.asarray(values[first]), np.asarray(values[name])
+            if a.shape == b.shape and np.allclose(a, b, rtol=1e-6, atol=0, equal_nan=True):
+                shared[name] = first
+                break
+    return shared
+
+
+def shared_label(names: list[str]) -> str:
+    """One legend name for models drawn as one line: 'gp', or 'gp = gp-iv (shared mean)'."""
+    return names[0] if len(names) == 1 else " = ".join(names) + " (shared mean)"
+
+
+MEAN_ONLY_METRICS = ("rmse", "mae")
+
+
+def _per_lead(ds: xr.Dataset, metric: str, values: xr.DataArray | None = None) -> go.Figure:
+    """One line per model of ``metric`` against lead (``values``: what to draw, default the
+    metric itself). For a metric of the mean alone (RMSE, MAE), models with the same mean
+    draw one line, named after all of them."""
     fig = go.Figure()
     models = _models(ds)
+    values = ds[metric] if values is None else values
+    shared = {}
+    if metric in MEAN_ONLY_METRICS:
+        shared = shared_groups({m: np.stack([ds[k].sel(model=m).values for k in
+                                             MEAN_ONLY_METRICS if k in ds]) for m in models})
     for model in models:
+        if model in shared:
+            continue
+        name = shared_label([model] + [m for m, first in shared.items() if first == model])
         fig.add_trace(go.Scatter(
-            x=ds["lead"].values, y=ds[metric].sel(model=model).values, name=model,
+            x=ds["lead"].values, y=values.sel(model=model).values, name=name,
             mode="lines+markers", line={"color": model_color(model, models)},
-            hovertemplate=f"{model}<br>lead %{{x}}<br>{metric} %{{y:.4g}}<extra></extra>",
+            customdata=ds[metric].sel(model=model).values,
+            hovertemplate=f"{name}<br>lead %{{x}}<br>{metric} %{{customdata:.4g}}<extra></extra>",
         ))
     fig.update_xaxes(dtick=1)
     return fig
 
 
 def rmse_per_lead(ds: xr.Dataset) -> go.Figure:
-    """Paper fig. 3: RMSE (degC) against lead, one line per model."""
+    """Paper fig. 3: RMSE (degC) against lead, one line per model (one per shared mean)."""
     return _layout(_per_lead(ds, "rmse"), "Prediction error per lead", "lead (frames ahead)",
                    METRIC_LABELS["rmse"])
 
 
+CWC_SPREAD = 100.0  # the CWC axis spans at most this factor above the typical model's top
+
+
+def cwc_ceiling(ds: xr.Dataset) -> float | None:
+    """Top of the CWC axis: ``CWC_SPREAD`` x the median over models of each model's largest
+    CWC, when some model goes above it (else None: every value fits)."""
+    tops = ds["cwc"].max("lead").values
+    tops = tops[np.isfinite(tops) & (tops > 0)]
+    if tops.size == 0:
+        return None
+    ceiling = float(np.median(tops)) * CWC_SPREAD
+    return ceiling if tops.max() > ceiling else None
+
+
 def cwc_per_lead(ds: xr.Dataset) -> go.Figure:
-    """Paper fig. 4: CWC against lead (log axis: an under-covering band costs e^(50 * gap))."""
-    fig = _layout(_per_lead(ds, "cwc"), "Coverage width criterion per lead (smaller is better)",
+    """Paper fig. 4: CWC against lead on a log axis (an under-covering band costs
+    e^(50 * gap)). Values above ``cwc_ceiling`` are drawn at the ceiling as triangles, their
+    real value in the hover and the model's legend name, so one model far off the scale does
+    not squash the others."""
+    ceiling = cwc_ceiling(ds)
+    values = ds["cwc"] if ceiling is None else ds["cwc"].clip(max=ceiling)
+    fig = _per_lead(ds, "cwc", values)
+    if ceiling is not None:
+        for trace in fig.data:
+            real = np.asarray(trace.customdata, dtype=float)
+            over = real > ceiling
+            if over.any():
+                trace.name = f"{trace.name} (off the scale: up to {np.nanmax(real):.3g})"
+                trace.marker = {"symbol": np.where(over, "triangle-up", "circle").tolist(),
+                                "size": np.where(over, 11, 6).tolist()}
+        fig.add_hline(y=ceiling, line_dash="dot", line_color="grey",
+                      annotation_text="values above drawn here (▲)",
+                      annotation_position="bottom right")
+    fig = _layout(fig, "Coverage width criterion per lead (smaller is better)",
                   "lead (frames ahead)", METRIC_LABELS["cwc"])
     fig.update_yaxes(type="log")
     return fig
