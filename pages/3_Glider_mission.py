@@ -59,8 +59,9 @@ show_perfect = row2[4].checkbox("Draw perfect knowledge's path", value=True,
 
 start = None if start_mode == "random" else (start_y, start_x)
 depth = glider.make_mission_planner(glider.GliderConfig(video_index, model, planner)).depth
-problems = glider.input_errors(video, tmin=tmin, tmax=tmax, start=start,
-                               simulations=simulations, seed=seed, depth=depth)
+problems = glider.input_errors(
+    video, tmin=tmin, tmax=tmax, start=start, seed=seed, depth=depth,
+    simulations=simulations if planner in glider.MCTS_PLANNERS else None)
 
 
 def draw(view: dict, status: str, note: str = "", config=None) -> None:

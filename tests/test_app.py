@@ -119,7 +119,8 @@ def test_home_shows_the_source_and_the_bundle_metrics(app_env):
     assert any("synthetic" in s.value for s in at.success)
     assert at.dataframe, "the recorded metrics table is missing"
     spec = chart(at, "home_rmse")
-    assert {trace["name"] for trace in spec["data"]} >= {"ensemble", "gp", "persistence"}
+    names = " ".join(trace["name"] for trace in spec["data"])  # shared means: one line
+    assert all(model in names for model in ("ensemble", "gp", "persistence"))
     assert not errors(at)
     assert not at.warning, [w.value for w in at.warning]  # every model loaded
 
@@ -168,7 +169,7 @@ def test_an_uploaded_netcdf_becomes_the_source_of_every_page(app_env, small_app_
     at.switch_page("pages/1_Forecast_explorer.py").run()
     assert not at.exception, [e.value for e in at.exception]
     assert at.slider(key="explorer_init").max == 400 // 8 - 11  # 50-frame videos
-    assert len(chart(at, "explorer_animation")["frames"]) == 10
+    assert at.slider(key="explorer_lead").max == 10 and chart(at, "explorer_maps")["data"]
 
 
 def test_a_missing_bundle_is_an_error_on_every_page(app_env, monkeypatch, tmp_path):
@@ -181,32 +182,43 @@ def test_a_missing_bundle_is_an_error_on_every_page(app_env, monkeypatch, tmp_pa
 
 # Forecast explorer.
 
-def test_explorer_animates_ten_leads_and_follows_the_init(app_env):
+def heatmaps(spec: dict) -> dict[str, np.ndarray]:
+    """The maps of an explorer figure by name."""
+    return {t["name"]: array(t["z"]) for t in spec["data"] if t["type"] == "heatmap"}
+
+
+def test_explorer_steps_through_ten_leads_and_follows_the_init(app_env):
     at = run_page("pages/1_Forecast_explorer.py")
-    spec = chart(at, "explorer_animation")
-    assert len(spec["frames"]) == 10
-    assert [s["label"] for s in spec["layout"]["sliders"][0]["steps"]] == [str(k) for k in
-                                                                            range(1, 11)]
-    labels = [b["label"] for b in spec["layout"]["updatemenus"][0]["buttons"]]
-    assert any("play" in b for b in labels) and any("pause" in b for b in labels)
-    names = [t["name"] for t in spec["data"]]
-    assert names == ["truth"] + [f"{m} {p}" for m in ("ensemble", "gp", "gp-iv")
-                                 for p in ("mean", "std", "coverage")]
-    coverage = array(spec["data"][names.index("gp coverage")]["z"])
+    lead = at.slider(key="explorer_lead")
+    assert (lead.min, lead.max, lead.value) == (1, 10, 1)
+    maps = heatmaps(chart(at, "explorer_maps"))
+    # gp-iv shares gp's mean: its mean map is not drawn twice.
+    assert list(maps) == ["truth"] + [f"{m} {p}" for m in ("ensemble", "gp", "gp-iv")
+                                      for p in ("mean", "std", "coverage")
+                                      if (m, p) != ("gp-iv", "mean")]
+    coverage = maps["gp coverage"]
     assert set(np.unique(coverage[np.isfinite(coverage)])) <= {0.0, 1.0}
     assert np.isnan(coverage).any(), "land should be NaN (drawn grey)"
-    truth_lead1 = array(spec["frames"][0]["data"][0]["z"])
-    truth_lead5 = array(spec["frames"][4]["data"][0]["z"])
-    assert not np.allclose(truth_lead1, truth_lead5, equal_nan=True)
-
+    spec = chart(at, "explorer_maps")
+    assert spec["layout"]["xaxis"]["ticksuffix"] == "°E"  # ticks in degrees
+    std_range = [(spec["layout"][k]["cmin"], spec["layout"][k]["cmax"]) for k in spec["layout"]
+                 if k.startswith("coloraxis") and k not in ("coloraxis", "coloraxis2")]
+    at.slider(key="explorer_lead").set_value(5).run()
+    assert not at.exception
+    lead5 = heatmaps(chart(at, "explorer_maps"))
+    assert not np.allclose(lead5["truth"], maps["truth"], equal_nan=True)
     init = at.slider(key="explorer_init").value
     at.slider(key="explorer_init").set_value(init + 7).run()
     assert not at.exception
-    moved = chart(at, "explorer_animation")
-    assert not np.allclose(array(moved["frames"][0]["data"][0]["z"]), truth_lead1,
-                           equal_nan=True)
-    assert not np.allclose(array(moved["data"][1]["z"]), array(spec["data"][1]["z"]),
-                           equal_nan=True)
+    moved = chart(at, "explorer_maps")
+    assert not np.allclose(heatmaps(moved)["truth"], lead5["truth"], equal_nan=True)
+    # The std colour scales are fixed for the video: a new init keeps them.
+    assert std_range == [(moved["layout"][k]["cmin"], moved["layout"][k]["cmax"])
+                         for k in moved["layout"] if k.startswith("coloraxis")
+                         and k not in ("coloraxis", "coloraxis2")]
+    # Play steps the lead (one tick per fragment run) until lead 10, then stops.
+    at.button(key="explorer_play").click().run()
+    assert at.session_state["explorer_playing"]
 
 
 def test_explorer_models_and_cell(app_env, small_app_ocean):
@@ -214,9 +226,9 @@ def test_explorer_models_and_cell(app_env, small_app_ocean):
 
     at = run_page("pages/1_Forecast_explorer.py")
     at.multiselect(key="explorer_models").set_value(["persistence"]).run()
-    spec = chart(at, "explorer_animation")
-    assert [t["name"] for t in spec["data"]] == ["truth", "persistence mean",
-                                                 "persistence std", "persistence coverage"]
+    spec = chart(at, "explorer_maps")
+    assert list(heatmaps(spec)) == ["truth", "persistence mean", "persistence std",
+                                    "persistence coverage"]
     band = chart(at, "explorer_cell")
     assert {"truth", "persistence mean", "observed"} <= {t["name"] for t in band["data"]}
     table = at.dataframe[0].value
@@ -264,7 +276,28 @@ def test_glider_rejects_an_empty_band(app_env):
     at.number_input(key="glider_tmin").set_value(18.0)
     at.number_input(key="glider_tmax").set_value(17.0).run()
     assert not at.exception
-    assert any("above Tmax" in e for e in errors(at)), errors(at)
+    assert any("must be below Tmax" in e for e in errors(at)), errors(at)
+    assert chart(at, "glider_map")["data"]  # the map stays up
+    at.number_input(key="glider_tmin").set_value(30.0)
+    at.number_input(key="glider_tmax").set_value(31.0).run()
+    assert any("never reached" in e and "run from" in e for e in errors(at)), errors(at)
+    at.number_input(key="glider_tmin").set_value(16.0)
+    at.number_input(key="glider_tmax").set_value(17.0).run()
+    assert not errors(at)
+
+
+def test_glider_refuses_out_of_range_inputs_and_recovers(app_env):
+    at = run_page("pages/3_Glider_mission.py", {**FAST_GLIDER, "glider_start_mode": "chosen"})
+    at.number_input(key="glider_x").set_value(99).run()
+    assert any("start x = 99" in e and "0..49" in e for e in errors(at)), errors(at)
+    assert chart(at, "glider_map")["data"]
+    at.number_input(key="glider_x").set_value(20)
+    at.selectbox(key="glider_planner").set_value("mcts").run()
+    at.number_input(key="glider_sims").set_value(0).run()
+    assert any("budget" in e and "10..50000" in e for e in errors(at)), errors(at)
+    at.number_input(key="glider_sims").set_value(2000).run()
+    assert not errors(at)
+    assert metric(at, "Step").startswith("0 /")
 
 
 def test_glider_waits_for_start_before_forecasting(app_env):

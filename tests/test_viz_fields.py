@@ -4,8 +4,9 @@
 import numpy as np
 import pytest
 
-from oceanlab.viz.fields import cell_band_figure, coverage_map, forecast_animation
-from oceanlab.viz.mission import band_region, comparison_bars, mission_figure
+from oceanlab.viz.fields import cell_band_figure, coverage_map, forecast_maps, map_grid
+from oceanlab.viz.mission import MISSION_COLORS, band_region, comparison_bars, mission_figure
+from oceanlab.viz.skill import shared_groups
 
 rng = np.random.default_rng(0)
 
@@ -26,38 +27,69 @@ def test_coverage_map_marks_inside_outside_and_land():
     assert np.isnan(cover[3])
 
 
-def test_animation_has_a_frame_per_lead_and_fixed_colour_scales():
-    truth, mean, std = fields()
-    fig = forecast_animation(truth, {"ensemble": (mean, std), "gp": (mean + 3, std * 4)})
-    assert len(fig.frames) == 10
-    assert [f.name for f in fig.frames] == [str(k) for k in range(1, 11)]
-    assert [t.name for t in fig.data] == ["truth", "ensemble mean", "ensemble std",
-                                          "ensemble coverage", "gp mean", "gp std",
-                                          "gp coverage"]
-    for frame in fig.frames:  # every frame redraws every panel
-        assert len(frame.data) == len(fig.data)
-    # One temperature scale over the truth and every mean at every lead; one std scale.
-    temperatures = np.concatenate([truth.ravel(), mean.ravel(), (mean + 3).ravel()])
-    assert fig.layout.coloraxis.cmin == pytest.approx(np.nanmin(temperatures))
-    assert fig.layout.coloraxis.cmax == pytest.approx(np.nanmax(temperatures))
-    assert fig.layout.coloraxis2.cmax == pytest.approx(2.0)
-    assert {fig.data[i].coloraxis for i in (0, 1, 4)} == {"coloraxis"}
-    # Frame k shows lead k; land stays NaN (drawn grey by the background).
-    np.testing.assert_array_equal(fig.frames[6].data[0].z, truth[6])
-    assert np.isnan(fig.frames[0].data[3].z[:3, :2]).all()
-    assert fig.layout.plot_bgcolor is not None
-    steps = fig.layout.sliders[0].steps
-    assert [list(s.args[0]) for s in steps] == [[str(k)] for k in range(1, 11)]
-    labels = [b.label for b in fig.layout.updatemenus[0].buttons]
-    assert any("play" in b for b in labels) and any("pause" in b for b in labels)
+def grid_lat_lon(ny=12, nx=9):
+    lat = np.repeat(np.linspace(31.0, 31.33, ny)[:, None], nx, axis=1)
+    lon = np.repeat(np.linspace(-118.0, -117.76, nx)[None, :], ny, axis=0)
+    return lat, lon
 
 
-def test_animation_refuses_mismatched_shapes():
-    truth, mean, std = fields()
+def test_map_grid_is_geographic_on_a_regular_grid_else_cells():
+    lat, lon = grid_lat_lon()
+    grid = map_grid(lat.shape, lat, lon)
+    assert grid.geographic and grid.x_suffix == "°E" and grid.y_suffix == "°N"
+    np.testing.assert_allclose(grid.xs, lon[0]) and np.testing.assert_allclose(grid.ys, lat[:, 0])
+    assert grid.scaleratio == pytest.approx(1 / np.cos(np.deg2rad(lat.mean())), rel=1e-3)
+    assert "y=3, x=2" in grid.cell_name(3, 2)
+    curvilinear = map_grid(lat.shape, lat + lon / 100, lon)
+    assert not curvilinear.geographic and curvilinear.x_title == "x (column)"
+    np.testing.assert_array_equal(curvilinear.xs, np.arange(9))
+
+
+def test_maps_of_one_lead_with_fixed_scales_clickable_cells_and_shared_means():
+    truth, mean, std = (a[0] for a in fields())
+    lat, lon = grid_lat_lon()
+    grid = map_grid(truth.shape, lat, lon)
+    fig = forecast_maps(truth, {"ensemble": (mean, std), "gp": (mean + 3, std * 4),
+                                "gp-iv": (mean + 3, std * 2)}, grid, (10.0, 20.0),
+                        {"ensemble": (0.0, 1.0), "gp": (0.0, 3.0), "gp-iv": (0.0, 3.0)},
+                        shared_means={"gp-iv": "gp"}, chosen=(5, 5))
+    heatmaps = [t.name for t in fig.data if t.type == "heatmap"]
+    assert heatmaps == ["truth", "ensemble mean", "ensemble std", "ensemble coverage",
+                        "gp mean", "gp std", "gp coverage", "gp-iv std", "gp-iv coverage"]
+    assert any("same mean as" in a.text and "gp" in a.text for a in fig.layout.annotations)
+    assert any(a.text == "gp-iv mean = gp mean" for a in fig.layout.annotations)
+    # The colour scales are the ones given (fixed by the caller), one std bar per range.
+    assert (fig.layout.coloraxis.cmin, fig.layout.coloraxis.cmax) == (10.0, 20.0)
+    std_axes = {t.coloraxis for t in fig.data if t.type == "heatmap" and "std" in t.name}
+    assert len(std_axes) == 2
+    assert fig.layout.coloraxis2.colorbar.title.text.startswith("truth inside")
+    assert list(fig.layout.coloraxis2.colorbar.ticktext) == ["no", "yes"]
+    # Every map has ticks in degrees; every drawn map has invisible, clickable cell markers.
+    assert fig.layout.xaxis.ticksuffix == "°E" and fig.layout.yaxis.ticksuffix == "°N"
+    markers = [t for t in fig.data if t.name == "cells"]
+    assert len(markers) == len(heatmaps)
+    water = int(np.isfinite(truth).sum())
+    custom = np.asarray(markers[0].customdata)
+    assert custom.shape == (water, 3) and markers[0].marker.opacity == 0
+    y, x = int(custom[0, 0]), int(custom[0, 1])
+    assert custom[0, 2] == pytest.approx(truth[y, x])
+    assert markers[0].x[0] == pytest.approx(lon[0, x]) and markers[0].y[0] == pytest.approx(lat[y, 0])
+    assert sum(t.name == "chosen cell" for t in fig.data) == len(heatmaps)
+
+
+def test_maps_refuse_mismatched_shapes():
+    truth, mean, std = (a[0] for a in fields())
+    grid = map_grid(truth.shape)
     with pytest.raises(ValueError, match="do not match"):
-        forecast_animation(truth, {"gp": (mean[:5], std[:5])})
+        forecast_maps(truth, {"gp": (mean[:5], std[:5])}, grid, (0, 1), {"gp": (0, 1)})
     with pytest.raises(ValueError, match="at least one model"):
-        forecast_animation(truth, {})
+        forecast_maps(truth, {}, grid, (0, 1), {})
+
+
+def test_shared_groups_find_equal_means():
+    a = np.array([1.0, np.nan, 2.0])
+    assert shared_groups({"ensemble": a, "gp": a + 1, "ensemble-raw": a.copy(),
+                          "gp-iv": a + 1}) == {"ensemble-raw": "ensemble", "gp-iv": "gp"}
 
 
 def test_cell_band_draws_mean_plus_minus_std_and_the_truth():
@@ -70,6 +102,12 @@ def test_cell_band_draws_mean_plus_minus_std_and_the_truth():
     observed = next(t for t in fig.data if t.name == "observed")
     np.testing.assert_array_equal(observed.x, [-1, 0])
     np.testing.assert_array_equal(next(t for t in fig.data if t.name == "truth").y, truth)
+    # Models sharing a mean: one mean line named after both, a band for each.
+    both = cell_band_figure(truth, {"gp": (mean, std), "gp-iv": (mean, 2 * std)},
+                            shared_means={"gp-iv": "gp"})
+    names = [t.name for t in both.data]
+    assert names.count("gp = gp-iv (shared mean) mean") == 1
+    assert {"gp ± std", "gp-iv ± std"} <= set(names) and "gp-iv mean" not in names
 
 
 def test_band_region_and_mission_figure():
@@ -78,19 +116,28 @@ def test_band_region_and_mission_figure():
     np.testing.assert_array_equal(region[0], [0.0, 1.0])
     assert region[1, 0] == 0.0 and np.isnan(region[1, 1])
     path = np.array([[0, 0], [0, 1]])
-    fig = mission_figure(field, np.full((2, 2), 0.5), 17.0, 17.5, path, np.array([[1, 1]]))
+    fig = mission_figure(field, np.full((2, 2), 0.5), 17.0, 17.5, path, np.array([[1, 1]]),
+                         perfect_path=np.array([[0, 0], [1, 0]]))
     names = [t.name for t in fig.data]
     assert names.count("path") == 2 and names.count("planned") == 2
+    assert names.count("start") == 2 and names.count("perfect knowledge") == 2
     plan = next(t for t in fig.data if t.name == "planned")
     np.testing.assert_array_equal(plan.x, [1, 1])  # from the glider (0, 1) to (1, 1)
     np.testing.assert_array_equal(plan.y, [0, 1])
     assert "band probability" in names and "band region" in names
+    # Path, plan, band outline, perfect knowledge and start each have their own colour.
+    colours = {next(t for t in fig.data if t.name == n).line.color
+               for n in ("path", "planned", "band region", "perfect knowledge")}
+    assert len(colours) == 4 and len(set(MISSION_COLORS.values())) == len(MISSION_COLORS)
+    probability = next(t for t in fig.data if t.name == "band probability")
+    assert np.isnan(probability.z[1, 1])  # land grey in the probability panel too
     empty = mission_figure(field, None, 17.0, 17.5, path[:1])
     assert "band probability" not in [t.name for t in empty.data]
     assert any("no forecast" in a.text for a in empty.layout.annotations)
 
 
-def test_comparison_bars_are_shares_of_perfect_knowledge():
-    fig = comparison_bars(["mcts", "random"], [6, 2], [8, 0])
-    assert fig.data[0].y[0] == pytest.approx(0.75)
-    assert np.isnan(fig.data[0].y[1])  # no perfect score: no ratio
+def test_comparison_bars_are_shares_of_one_yardstick():
+    fig = comparison_bars(["mcts", "random"], [6, 2], 8)
+    np.testing.assert_allclose(fig.data[0].y, [0.75, 0.25])
+    assert "exact planner" in fig.layout.annotations[0].text
+    assert np.isnan(comparison_bars(["mcts"], [3], 0).data[0].y[0])  # no yardstick: no ratio

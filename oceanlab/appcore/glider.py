@@ -73,9 +73,9 @@ def mission_frames(video: Video, depth: int) -> np.ndarray:
 
 
 def input_errors(video: Video, *, tmin: float, tmax: float, start: tuple[int, int] | None,
-                 simulations: int | float, seed: int | float, depth: int) -> list[str]:
+                 simulations: int | float | None, seed: int | float, depth: int) -> list[str]:
     """Why these mission inputs cannot be used on ``video`` (empty when they can): a start
-    off the grid or on land, a budget or seed out of range, an empty band (Tmin >= Tmax) or
+    off the grid or on land, an MCTS budget (None: no MCTS planner) or seed out of range, an empty band (Tmin >= Tmax) or
     one the video's true temperatures never reach during the mission. Each message names
     the valid range."""
     errors = []
@@ -90,7 +90,8 @@ def input_errors(video: Video, *, tmin: float, tmax: float, start: tuple[int, in
             errors.append(f"the start cell (y={int(y)}, x={int(x)}) is land: pick a water cell "
                           "(grey on the map is land).")
     lo, hi = SIMULATIONS_RANGE
-    if not (float(simulations).is_integer() and lo <= simulations <= hi):
+    if simulations is not None and not (float(simulations).is_integer()
+                                        and lo <= simulations <= hi):
         errors.append(f"MCTS budget = {simulations:g} simulations is out of range: choose "
                       f"{lo}..{hi}.")
     lo, hi = SEED_RANGE

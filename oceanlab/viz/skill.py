@@ -123,22 +123,23 @@ def cwc_ceiling(ds: xr.Dataset) -> float | None:
 
 def cwc_per_lead(ds: xr.Dataset) -> go.Figure:
     """Paper fig. 4: CWC against lead on a log axis (an under-covering band costs
-    e^(50 * gap)). Values above ``cwc_ceiling`` are drawn at the ceiling as triangles, their
-    real value in the hover and the model's legend name, so one model far off the scale does
-    not squash the others."""
+    e^(50 * gap)). Values above ``cwc_ceiling`` are drawn at the ceiling as triangles (the
+    real value in the hover, each such model's largest in a note on the ceiling line), so one
+    model far off the scale does not squash the others."""
     ceiling = cwc_ceiling(ds)
     values = ds["cwc"] if ceiling is None else ds["cwc"].clip(max=ceiling)
     fig = _per_lead(ds, "cwc", values)
     if ceiling is not None:
+        off = []
         for trace in fig.data:
             real = np.asarray(trace.customdata, dtype=float)
             over = real > ceiling
             if over.any():
-                trace.name = f"{trace.name} (off the scale: up to {np.nanmax(real):.3g})"
+                off.append(f"{trace.name} up to {np.nanmax(real):.3g}")
                 trace.marker = {"symbol": np.where(over, "triangle-up", "circle").tolist(),
                                 "size": np.where(over, 11, 6).tolist()}
         fig.add_hline(y=ceiling, line_dash="dot", line_color="grey",
-                      annotation_text="values above drawn here (▲)",
+                      annotation_text="▲ off the scale: " + ", ".join(off),
                       annotation_position="bottom right")
     fig = _layout(fig, "Coverage width criterion per lead (smaller is better)",
                   "lead (frames ahead)", METRIC_LABELS["cwc"])
