@@ -53,6 +53,8 @@ def cell_of(event) -> tuple[int, int] | None:
     points = (event or {}).get("selection", {}).get("points", []) if event else []
     for point in points:
         custom = point.get("customdata")
+        if isinstance(custom, dict):  # the browser sends an array as {"0": y, "1": x, ...}
+            custom = [custom[k] for k in sorted(custom, key=int)]
         if custom is not None and len(custom) >= 2:
             return int(custom[0]), int(custom[1])
     return None
@@ -110,7 +112,7 @@ def explorer() -> None:
                 st.session_state[PLAY_KEY] = False
                 st.rerun(scope="app")
             st.session_state[LEAD_KEY] += 1
-        controls = st.columns([1, 1, 6])
+        controls = st.columns([1, 1, 4], vertical_alignment="bottom")
         if controls[0].button("Play", key="explorer_play", icon=":material/play_arrow:",
                               disabled=st.session_state.get(PLAY_KEY, False)):
             if st.session_state[LEAD_KEY] >= DEFAULT_LEADS:

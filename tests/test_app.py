@@ -184,7 +184,8 @@ def test_a_missing_bundle_is_an_error_on_every_page(app_env, monkeypatch, tmp_pa
 
 def heatmaps(spec: dict) -> dict[str, np.ndarray]:
     """The maps of an explorer figure by name."""
-    return {t["name"]: array(t["z"]) for t in spec["data"] if t["type"] == "heatmap"}
+    return {t["name"]: array(t["z"]) for t in spec["data"]
+            if t["type"] == "heatmap" and t["name"] != "land"}
 
 
 def test_explorer_steps_through_ten_leads_and_follows_the_init(app_env):

@@ -225,13 +225,15 @@ def test_home_page(page, app_data):
 
 def test_forecast_explorer_plays(page):
     open_page(page, "Forecast explorer")
-    chart = page.locator(".js-plotly-plot").first
-    chart.wait_for()
-    active = "gd => gd._fullLayout.sliders[0].active"
-    assert chart.evaluate(active) == 0
-    chart.locator(".updatemenu-button").filter(has_text="play").first.click()
-    page.wait_for_function(f"({active})(document.querySelector('.js-plotly-plot')) >= 2",
-                           timeout=20_000)
+    page.locator(".st-key-explorer_maps .js-plotly-plot").first.wait_for()
+    lead = ".st-key-explorer_lead [role='slider']"
+    assert page.locator(lead).get_attribute("aria-valuenow") == "1"
+    click(page, "explorer_play")
+    page.wait_for_function(
+        f"() => +document.querySelector(\"{lead}\").getAttribute('aria-valuenow') >= 3",
+        timeout=30_000)
+    click(page, "explorer_pause")
+    wait_idle(page)
     check_clean(page, "forecast_explorer")
 
 

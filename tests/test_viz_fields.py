@@ -53,14 +53,15 @@ def test_maps_of_one_lead_with_fixed_scales_clickable_cells_and_shared_means():
                                 "gp-iv": (mean + 3, std * 2)}, grid, (10.0, 20.0),
                         {"ensemble": (0.0, 1.0), "gp": (0.0, 3.0), "gp-iv": (0.0, 3.0)},
                         shared_means={"gp-iv": "gp"}, chosen=(5, 5))
-    heatmaps = [t.name for t in fig.data if t.type == "heatmap"]
+    heatmaps = [t.name for t in fig.data if t.type == "heatmap" and t.name != "land"]
+    assert sum(t.name == "land" for t in fig.data) == len(heatmaps)  # land grey on every map
     assert heatmaps == ["truth", "ensemble mean", "ensemble std", "ensemble coverage",
                         "gp mean", "gp std", "gp coverage", "gp-iv std", "gp-iv coverage"]
     assert any("same mean as" in a.text and "gp" in a.text for a in fig.layout.annotations)
     assert any(a.text == "gp-iv mean = gp mean" for a in fig.layout.annotations)
     # The colour scales are the ones given (fixed by the caller), one std bar per range.
     assert (fig.layout.coloraxis.cmin, fig.layout.coloraxis.cmax) == (10.0, 20.0)
-    std_axes = {t.coloraxis for t in fig.data if t.type == "heatmap" and "std" in t.name}
+    std_axes = {t.coloraxis for t in fig.data if t.type == "heatmap" and "std" in (t.name or "")}
     assert len(std_axes) == 2
     assert fig.layout.coloraxis2.colorbar.title.text.startswith("truth inside")
     assert list(fig.layout.coloraxis2.colorbar.ticktext) == ["no", "yes"]

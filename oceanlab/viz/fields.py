@@ -2,8 +2,8 @@
 
 ``forecast_maps`` draws one lead of one init's forecasts as a grid of maps: the truth, then per
 model its mean, std and coverage map (truth inside mean +/- std or not). Maps are drawn on
-lat/lon axes (``MapGrid``; cell indices where the grid is not regular) and land (NaN) is left
-transparent over a grey plot background. Every water cell carries an invisible marker, so a
+lat/lon axes (``MapGrid``; cell indices where the grid is not regular), land (NaN) grey
+(``land_layer``). Every water cell carries an invisible marker, so a
 click on a map selects the cell (``st.plotly_chart(on_select=...)`` reports its
 ``customdata`` ``[y, x, value]``); the markers also give the hover text.
 """
@@ -49,6 +49,14 @@ class MapGrid:
     def geographic(self) -> bool:
         return self.x_suffix != ""
 
+    def heatmap_coords(self) -> dict:
+        """Heatmap placement as ``x0, dx, y0, dy``: even cells, which plotly draws as one
+        image filling the axes (an ``x`` array draws cells rounded to whole pixels, leaving
+        a margin of the background)."""
+        dx = float(self.xs[1] - self.xs[0]) if self.xs.size > 1 else 1.0
+        dy = float(self.ys[1] - self.ys[0]) if self.ys.size > 1 else 1.0
+        return {"x0": float(self.xs[0]), "dx": dx, "y0": float(self.ys[0]), "dy": dy}
+
     def cell_xy(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Plot coordinates (x, y) of cells given as (n, 2) int (y, x)."""
         cells = np.asarray(cells, dtype=int).reshape(-1, 2)
@@ -78,6 +86,17 @@ def map_grid(shape: tuple[int, int], lat: np.ndarray | None = None,
         return index
     ratio = 1.0 / max(np.cos(np.deg2rad(float(ys.mean()))), 0.1)
     return MapGrid(xs, ys, "longitude", "latitude", "°E", "°N", ratio)
+
+
+LAND_NAME = "land"
+
+
+def land_layer(land: np.ndarray, grid: MapGrid) -> go.Heatmap:
+    """Land cells (``land``: (y, x) bool) drawn grey, water left transparent: put it under a
+    field's heatmap (the plot background stays white, so a rounding margin is not grey)."""
+    return go.Heatmap(z=np.where(land, 1.0, np.nan).astype(np.float32), **grid.heatmap_coords(),
+                      colorscale=[[0, LAND_GREY], [1, LAND_GREY]], showscale=False,
+                      name=LAND_NAME, hoverinfo="skip")
 
 
 def coverage_map(truth: np.ndarray, mean: np.ndarray, std: np.ndarray) -> np.ndarray:
@@ -127,15 +146,17 @@ def forecast_maps(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.n
                       else f"{name} mean")
         titles += [mean_title, f"{name} std", f"{name} coverage"]
     fig = make_subplots(rows=rows, cols=4, specs=specs, subplot_titles=titles,
-                        horizontal_spacing=0.05, vertical_spacing=0.16 / max(rows, 1) + 0.04)
+                        horizontal_spacing=0.065, vertical_spacing=0.16 / max(rows, 1) + 0.04)
     std_axes = _std_axes(names, std_ranges)
     water = np.argwhere(np.isfinite(truth))
+    land = ~np.isfinite(truth)
     panel = 0
 
     def add_map(z, coloraxis, label, unit, row, col) -> None:
         nonlocal panel
         panel += 1
-        fig.add_trace(go.Heatmap(z=np.asarray(z, dtype=np.float32), x=grid.xs, y=grid.ys,
+        fig.add_trace(land_layer(land, grid), row=row, col=col)
+        fig.add_trace(go.Heatmap(z=np.asarray(z, dtype=np.float32), **grid.heatmap_coords(),
                                  coloraxis=coloraxis, name=label, hoverinfo="skip"),
                       row=row, col=col)
         fig.add_trace(_cell_markers(z, water, grid, label, unit), row=row, col=col)
@@ -164,7 +185,7 @@ def forecast_maps(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.n
         "coloraxis": {"colorscale": TEMPERATURE_SCALE, "cmin": t_lo, "cmax": t_hi,
                       "colorbar": _colorbar("°C", 1.01, _row_centre(fig, 1))},
         "coloraxis2": {"colorscale": COVERAGE_SCALE, "cmin": 0, "cmax": 1,
-                       "colorbar": {**_colorbar(COVERAGE_TITLE, 1.01, _row_centre(fig, rows)),
+                       "colorbar": {**_colorbar(COVERAGE_TITLE, 1.17, _row_centre(fig, rows)),
                                     "tickvals": [0.25, 0.75], "ticktext": ["no", "yes"]}},
     }
     placed = set()
@@ -177,7 +198,7 @@ def forecast_maps(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.n
         layout[axis] = {"colorscale": STD_SCALE, "cmin": lo, "cmax": hi,
                         "colorbar": _colorbar("std °C", 1.09, _row_centre(fig, r))}
     fig.update_layout(title=title or None, height=PANEL_PX * rows + 120,
-                      plot_bgcolor=LAND_GREY, margin={"l": 10, "r": 10, "t": 70, "b": 10},
+                      plot_bgcolor="white", margin={"l": 10, "r": 10, "t": 70, "b": 10},
                       showlegend=False, hovermode="closest", **layout)
     _map_axes(fig, grid, truth.shape)
     return fig
@@ -233,10 +254,10 @@ def _map_axes(fig: go.Figure, grid: MapGrid, shape: tuple[int, int]) -> None:
     dy = float(grid.ys[1] - grid.ys[0]) if ny > 1 else 1.0
     fig.update_xaxes(range=[grid.xs[0] - dx / 2, grid.xs[-1] + dx / 2], showgrid=False,
                      zeroline=False, constrain="domain", nticks=4, ticksuffix=grid.x_suffix,
-                     tickfont={"size": 10})
+                     tickfont={"size": 9})
     fig.update_yaxes(range=[grid.ys[0] - dy / 2, grid.ys[-1] + dy / 2], showgrid=False,
-                     zeroline=False, constrain="domain", nticks=5, ticksuffix=grid.y_suffix,
-                     tickfont={"size": 10})
+                     zeroline=False, constrain="domain", nticks=4, ticksuffix=grid.y_suffix,
+                     tickfont={"size": 9})
     for key in fig.layout:
         if key.startswith("yaxis"):
             fig.layout[key].scaleanchor = "x" + key.removeprefix("yaxis")

@@ -1,7 +1,7 @@
 """Plotly figures of a glider mission: the field it flies over, its path and plan, and scores.
 
 Maps are drawn on lat/lon axes (``oceanlab.viz.fields.MapGrid``; cell indices where the grid
-is not regular); land (NaN) is transparent over a grey background in both panels. Each
+is not regular); land (NaN) is grey in both panels (``land_layer``). Each
 thing on the map has its own colour (``MISSION_COLORS``).
 """
 
@@ -11,7 +11,7 @@ import numpy as np
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
-from oceanlab.viz.fields import LAND_GREY, TEMPERATURE_SCALE, MapGrid, map_grid
+from oceanlab.viz.fields import TEMPERATURE_SCALE, MapGrid, land_layer, map_grid
 
 PROBABILITY_SCALE = "Blues"
 MISSION_COLORS = {
@@ -51,8 +51,11 @@ def mission_figure(field: np.ndarray, band_probability: np.ndarray | None, tmin:
         f"true temperature, band {tmin:g}–{tmax:g} °C outlined in green",
         "forecast P(Tmin ≤ T ≤ Tmax), lead 1"))
     field = np.asarray(field, dtype=np.float32)
+    land = ~np.isfinite(field)
+    for col in (1, 2):
+        fig.add_trace(land_layer(land, grid), row=1, col=col)
     fig.add_trace(go.Heatmap(
-        z=field, x=grid.xs, y=grid.ys, colorscale=TEMPERATURE_SCALE, name="truth",
+        z=field, **grid.heatmap_coords(), colorscale=TEMPERATURE_SCALE, name="truth",
         colorbar={"title": {"text": "°C"}, "x": 0.44, "len": 0.9},
         hovertemplate=where + "%{z:.2f} °C<extra></extra>"), row=1, col=1)
     fig.add_trace(go.Contour(
@@ -63,7 +66,7 @@ def mission_figure(field: np.ndarray, band_probability: np.ndarray | None, tmin:
     if band_probability is not None:
         probability = np.where(np.isfinite(field), band_probability, np.nan).astype(np.float32)
         fig.add_trace(go.Heatmap(
-            z=probability, x=grid.xs, y=grid.ys, colorscale=PROBABILITY_SCALE, zmin=0, zmax=1,
+            z=probability, **grid.heatmap_coords(), colorscale=PROBABILITY_SCALE, zmin=0, zmax=1,
             name="band probability", colorbar={"title": {"text": "P"}, "x": 1.0, "len": 0.9},
             hovertemplate=where + "P=%{z:.2f}<extra></extra>"), row=1, col=2)
     else:
@@ -115,7 +118,7 @@ def mission_figure(field: np.ndarray, band_probability: np.ndarray | None, tmin:
     for axis in ("yaxis", "yaxis2"):
         fig.layout[axis].scaleanchor = "x" + axis.removeprefix("yaxis")
         fig.layout[axis].scaleratio = grid.scaleratio
-    fig.update_layout(title=title or None, height=500, plot_bgcolor=LAND_GREY,
+    fig.update_layout(title=title or None, height=500, plot_bgcolor="white",
                       legend={"orientation": "h", "y": -0.15},
                       margin={"l": 10, "r": 10, "t": 60, "b": 10})
     return fig

@@ -1,0 +1,279 @@
+"""What a user sees on the three views, in a real browser: ``streamlit run app.py`` driven by
+Playwright in Debian's chromium (the server, browser and helpers are those of
+``test_browser.py``). Each test fails on an exception shown on the page or an error in the
+browser console (``check_clean``).
+"""
+
+from __future__ import annotations
+
+import re
+import time
+
+import numpy as np
+import pytest
+import xarray as xr
+from test_browser import (  # noqa: F401  (fixtures)
+    VIEWPORT,
+    _browser_present,
+    app_data,
+    check_clean,
+    choose,
+    click,
+    metric_value,
+    open_page,
+    page,
+    server,
+    wait_idle,
+)
+
+pytestmark = pytest.mark.browser
+
+PLOT = ".js-plotly-plot"
+
+
+def chart(page, key: str):
+    """The plotly graph div of the chart with Streamlit ``key``."""
+    return page.locator(f".st-key-{key} {PLOT}").first
+
+
+def figure(page, key: str) -> dict:
+    """{data: [{name, type, line colour, marker symbol}], layout: {...}} of a chart."""
+    return chart(page, key).evaluate(
+        "gd => ({data: gd.data.map(t => ({name: t.name, type: t.type, "
+        "colour: t.line && t.line.color, symbol: t.marker && t.marker.symbol})), "
+        "layout: JSON.parse(JSON.stringify(gd.layout))})")
+
+
+def ticks(page, key: str, axis: str = "x") -> list[str]:
+    """The tick labels drawn on the ``axis`` ('x' or 'y') axes of a chart."""
+    return chart(page, key).evaluate(
+        f"gd => [...gd.querySelectorAll('.{axis}tick text')].map(t => t.textContent)")
+
+
+def text_of(page) -> str:
+    return page.locator('[data-testid="stMain"]').inner_text()
+
+
+def set_field(page, label: str, value: str) -> None:
+    """Type ``value`` into the number input labelled ``label`` and press Enter."""
+    field = page.get_by_label(label, exact=True)
+    field.fill(value)
+    field.press("Enter")
+    wait_idle(page)
+
+
+def errors_shown(page) -> list[str]:
+    return [e.inner_text() for e in page.locator('[data-testid="stAlertContentError"]').all()]
+
+
+def click_cell(page, key: str, lon: float, lat: float, axis: str = "") -> None:
+    """Click the map point (lon, lat) of subplot ``axis`` ('' for the first) of a chart."""
+    where = ("(gd, a) => { const L = gd._fullLayout, x = L['xaxis' + a[0]],"
+             " y = L['yaxis' + a[0]]; const r = gd.getBoundingClientRect();"
+             " return [r.left + x._offset + x.l2p(a[1]), r.top + y._offset + y.l2p(a[2])]; }")
+    page.set_viewport_size({"width": VIEWPORT["width"], "height": 2400})  # the whole chart
+    chart(page, key).scroll_into_view_if_needed()
+    time.sleep(1.0)  # plotly redraws for the new size
+    box = chart(page, key).evaluate(where, [axis, lon, lat])
+    page.mouse.move(box[0], box[1])
+    time.sleep(0.3)
+    page.mouse.click(box[0], box[1])
+    page.set_viewport_size(VIEWPORT)
+    wait_idle(page)
+
+
+def go(page, title: str) -> None:
+    """Open the page ``title`` once the app's own navigation is up (before the first run,
+    the sidebar lists Streamlit's default pages/ entries instead)."""
+    wait_idle(page)
+    open_page(page, title)
+
+
+# Forecast explorer.
+
+def test_explorer_maps_are_readable_and_a_click_picks_the_cell(page, app_data):
+    _, ocean = app_data
+    go(page, "Forecast explorer")
+    chart(page, "explorer_maps").wait_for()
+    assert any("°E" in t for t in ticks(page, "explorer_maps"))  # lon/lat ticks on the maps
+    assert any("°N" in t for t in ticks(page, "explorer_maps", "y"))
+    spec = figure(page, "explorer_maps")
+    names = [t["name"] for t in spec["data"] if t["type"] == "heatmap" and t["name"] != "land"]
+    assert "gp-iv mean" not in names  # shared with gp: drawn once, and said so
+    assert "gp-iv mean = gp mean" in " ".join(a["text"] for a in spec["layout"]["annotations"])
+    assert "truth inside" in spec["layout"]["coloraxis2"]["colorbar"]["title"]["text"]
+    assert "in band" not in chart(page, "explorer_maps").inner_text()
+    assert "Same mean, one map and one line" in text_of(page)
+    std_scales = {k: (v["cmin"], v["cmax"]) for k, v in spec["layout"].items()
+                  if k.startswith("coloraxis") and k not in ("coloraxis", "coloraxis2")}
+    # Click a water cell (not the default) on the gp std map: the band chart follows.
+    page.wait_for_function("() => document.body.innerText.includes('Every init of this video')",
+                           timeout=120_000)  # background forecasting done: no rerun to come
+    wait_idle(page)
+    if ocean is not None:
+        lat, lon = ocean["lat"].values[0], ocean["lon"].values[0]
+        y, x = 10, 12
+        click_cell(page, "explorer_maps", float(lon[y, x]), float(lat[y, x]), "6")
+        page.wait_for_function(
+            "t => { const gd = document.querySelector('.st-key-explorer_cell .js-plotly-plot');"
+            " return gd && gd.layout.title.text.includes(t); }", arg=f"(y={y}, x={x})",
+            timeout=30_000)
+        title = figure(page, "explorer_cell")["layout"]["title"]["text"]
+        assert f"y={y}, x={x}" in title and "°N" in title
+        assert page.get_by_label("y (row)", exact=True).input_value() == str(y)
+    # A later init keeps the std colour scales (fixed for the video).
+    slider = page.locator(".st-key-explorer_init [role='slider']")
+    slider.focus()
+    for _ in range(5):
+        slider.press("ArrowRight")
+    wait_idle(page)
+    later = figure(page, "explorer_maps")["layout"]
+    assert std_scales == {k: (later[k]["cmin"], later[k]["cmax"]) for k in std_scales}
+    check_clean(page, "explorer_maps")
+
+
+def lead_value(page) -> int:
+    return int(page.locator(".st-key-explorer_lead [role='slider']").get_attribute(
+        "aria-valuenow"))
+
+
+def test_explorer_plays_pauses_and_drags_the_lead_without_errors(page):
+    go(page, "Forecast explorer")
+    assert lead_value(page) == 1
+    click(page, "explorer_play")
+    page.wait_for_function(
+        "() => +document.querySelector('.st-key-explorer_lead [role=slider]')"
+        ".getAttribute('aria-valuenow') >= 3", timeout=30_000)
+    slider = page.locator(".st-key-explorer_lead [role='slider']")
+    slider.focus()
+    slider.press("ArrowLeft")  # drag the lead while it plays
+    time.sleep(1.0)
+    click(page, "explorer_pause")
+    wait_idle(page)
+    paused = lead_value(page)
+    time.sleep(2.0)
+    assert lead_value(page) == paused  # paused: the lead stays
+    title = figure(page, "explorer_maps")["layout"]["title"]["text"]
+    assert f"lead {paused} " in title
+    check_clean(page, "explorer_play")
+
+
+def test_explorer_downloads_the_forecast_shown(page, tmp_path):
+    go(page, "Forecast explorer")
+    with page.expect_download() as info:
+        page.locator(".st-key-explorer_forecast_nc button").click()
+    path = tmp_path / info.value.suggested_filename
+    info.value.save_as(path)
+    ds = xr.open_dataset(path, engine="h5netcdf")
+    assert {"mean", "std", "truth"} <= set(ds.data_vars)
+    assert list(ds["model"].values) == ["ensemble", "gp", "gp-iv"]
+    assert ds.sizes["lead"] == 10
+    with page.expect_download() as info:
+        page.locator(".st-key-explorer_maps_html button").first.click()
+    assert info.value.suggested_filename.endswith(".html")
+    check_clean(page, "explorer_downloads")
+
+
+# Confidence bounds.
+
+def test_bounds_explain_cwc_and_recompute_with_progress(page):
+    go(page, "Confidence bounds")
+    text = text_of(page)
+    assert "coverage width-based criterion" in text and "NMPIW" in text
+    cwc = figure(page, "bounds_cwc")
+    assert cwc["layout"]["yaxis"]["type"] == "log"
+    page.get_by_text("Recompute on test videos").click()
+    models = page.locator(".st-key-bounds_models")
+    models.wait_for()
+    page.locator(".st-key-bounds_recompute button").click()
+    page.wait_for_function(
+        "() => /inits \\((about .* left in all|estimating the time left)\\)/"
+        ".test(document.body.innerText) || document.body.innerText.includes('Recomputed on')",
+        timeout=120_000)
+    wait_idle(page)
+    assert "Recomputed on" in text_of(page)
+    assert page.locator(".st-key-bounds_table_csv button").count() == 1
+    check_clean(page, "bounds_recompute")
+
+
+# Glider mission.
+
+def glider_map(page) -> dict:
+    return figure(page, "glider_map")
+
+
+def test_glider_map_colours_land_and_inputs_refused(page, app_data):
+    _, ocean = app_data
+    go(page, "Glider mission")
+    choose(page, "glider_model", "persistence")
+    choose(page, "glider_planner", "greedy")
+    spec = glider_map(page)
+    colours = {t["name"]: t["colour"] for t in spec["data"]}
+    assert len({colours[n] for n in ("band region", "path")}) == 2
+    assert any(t["name"] == "start" for t in spec["data"])
+    assert any("°E" in t for t in ticks(page, "glider_map"))
+    # A start on land: an error naming it, the map and the sidebar's data line stay up.
+    page.locator(".st-key-glider_start_mode").get_by_text("chosen").click()
+    wait_idle(page)
+    if ocean is not None:
+        land = np.argwhere(~ocean["mask"].values[0])
+        y, x = (int(v) for v in land[len(land) // 2])
+        set_field(page, "start y", str(y))
+        set_field(page, "start x", str(x))
+        assert any("is land" in e for e in errors_shown(page)), errors_shown(page)
+        assert chart(page, "glider_map").count() == 1
+        assert "Data:" in page.locator('[data-testid="stSidebar"]').inner_text()
+    set_field(page, "start x", "99")
+    assert any("start x = 99" in e and "0.." in e for e in errors_shown(page))
+    assert page.get_by_label("start x", exact=True).input_value() == "99"
+    set_field(page, "start x", "20")
+    set_field(page, "start y", "20")
+    assert not any("start" in e for e in errors_shown(page)), errors_shown(page)
+    # Bands the video never reaches, or empty, are refused with the video's range.
+    set_field(page, "Tmax (°C)", "31.00")
+    set_field(page, "Tmin (°C)", "30.00")
+    assert any("never reached" in e and "run from" in e for e in errors_shown(page))
+    set_field(page, "Tmin (°C)", "31.00")
+    assert any("must be below Tmax" in e for e in errors_shown(page))
+    assert chart(page, "glider_map").count() == 1
+    check_clean(page, "glider_inputs")
+
+
+def test_glider_runs_against_perfect_knowledge_and_compares(page, app_data):
+    _, ocean = app_data
+    go(page, "Glider mission")
+    choose(page, "glider_model", "persistence")
+    choose(page, "glider_planner", "greedy")
+    if ocean is not None:  # a band holding every temperature: each new cell scores
+        set_field(page, "Tmax (°C)", f"{float(np.nanmax(ocean['sst'].values)) + 1:.2f}")
+        set_field(page, "Tmin (°C)", f"{float(np.nanmin(ocean['sst'].values)) - 1:.2f}")
+    for _ in range(3):
+        click(page, "glider_step")
+        wait_idle(page)
+    assert metric_value(page, "Step").startswith("3 /")
+    share = metric_value(page, "Score / perfect knowledge")
+    assert re.fullmatch(r"\d+% of perfect knowledge", share), share
+    spec = glider_map(page)
+    names = [t["name"] for t in spec["data"]]
+    assert "perfect knowledge" in names and "planned" in names
+    colours = {t["name"]: t["colour"] for t in spec["data"] if t["colour"]}
+    assert len({colours[n] for n in ("path", "planned", "band region",
+                                     "perfect knowledge")}) == 4
+    title = spec["layout"]["title"]["text"]
+    assert "step 3 of" in title and f"frame {10 + 3} " in title  # frames agree with the step
+    with page.expect_download() as info:
+        page.locator(".st-key-glider_record_nc button").click()
+    assert info.value.suggested_filename.endswith(".nc")
+    # Run to the end, then compare against the one yardstick.
+    click(page, "glider_start")
+    page.wait_for_function("() => document.body.innerText.includes('Planners and models')",
+                           timeout=120_000)
+    wait_idle(page)
+    page.locator(".st-key-glider_compare button").click()
+    page.wait_for_function("() => document.querySelector('.st-key-glider_compare_chart')",
+                           timeout=120_000)
+    wait_idle(page)
+    bars = figure(page, "glider_compare_chart")
+    assert "exact planner" in bars["layout"]["annotations"][0]["text"]
+    assert "one yardstick" in text_of(page)
+    check_clean(page, "glider_compare")
