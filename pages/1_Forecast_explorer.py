@@ -107,22 +107,21 @@ def explorer() -> None:
 
     @st.fragment(run_every=PLAY_SECONDS if playing else None)
     def maps() -> None:
-        if st.session_state.get(PLAY_KEY):
+        controls = st.columns([1, 1, 4], vertical_alignment="bottom")
+        play = controls[0].button("Play", key="explorer_play", icon=":material/play_arrow:",
+                                  disabled=playing)
+        pause = controls[1].button("Pause", key="explorer_pause", icon=":material/pause:",
+                                   disabled=not playing)
+        if pause or play:  # a new tick rate: rerun the page
+            if play and st.session_state[LEAD_KEY] >= DEFAULT_LEADS:
+                st.session_state[LEAD_KEY] = 1
+            st.session_state[PLAY_KEY] = bool(play)
+            st.rerun(scope="app")
+        if playing:  # one lead per tick, stopping at the last
             if st.session_state[LEAD_KEY] >= DEFAULT_LEADS:
                 st.session_state[PLAY_KEY] = False
                 st.rerun(scope="app")
             st.session_state[LEAD_KEY] += 1
-        controls = st.columns([1, 1, 4], vertical_alignment="bottom")
-        if controls[0].button("Play", key="explorer_play", icon=":material/play_arrow:",
-                              disabled=st.session_state.get(PLAY_KEY, False)):
-            if st.session_state[LEAD_KEY] >= DEFAULT_LEADS:
-                st.session_state[LEAD_KEY] = 1
-            st.session_state[PLAY_KEY] = True
-            st.rerun(scope="app")
-        if controls[1].button("Pause", key="explorer_pause", icon=":material/pause:",
-                              disabled=not st.session_state.get(PLAY_KEY, False)):
-            st.session_state[PLAY_KEY] = False
-            st.rerun(scope="app")
         lead = controls[2].slider("Lead (6-hourly steps after the init)", 1, DEFAULT_LEADS,
                                   key=LEAD_KEY)
         k = lead - 1

@@ -226,11 +226,11 @@ def test_home_page(page, app_data):
 def test_forecast_explorer_plays(page):
     open_page(page, "Forecast explorer")
     page.locator(".st-key-explorer_maps .js-plotly-plot").first.wait_for()
-    lead = ".st-key-explorer_lead [role='slider']"
-    assert page.locator(lead).get_attribute("aria-valuenow") == "1"
+    lead = ".st-key-explorer_lead input[type=range]"
+    assert page.locator(lead).input_value() == "1"
     click(page, "explorer_play")
     page.wait_for_function(
-        f"() => +document.querySelector(\"{lead}\").getAttribute('aria-valuenow') >= 3",
+        f"() => +document.querySelector(\"{lead}\").value >= 3",
         timeout=30_000)
     click(page, "explorer_pause")
     wait_idle(page)

@@ -74,7 +74,8 @@ def test_maps_of_one_lead_with_fixed_scales_clickable_cells_and_shared_means():
     assert custom.shape == (water, 3) and markers[0].marker.opacity == 0
     y, x = int(custom[0, 0]), int(custom[0, 1])
     assert custom[0, 2] == pytest.approx(truth[y, x])
-    assert markers[0].x[0] == pytest.approx(lon[0, x]) and markers[0].y[0] == pytest.approx(lat[y, 0])
+    assert markers[0].x[0] == pytest.approx(lon[0, x])
+    assert markers[0].y[0] == pytest.approx(lat[y, 0])
     assert sum(t.name == "chosen cell" for t in fig.data) == len(heatmaps)
 
 

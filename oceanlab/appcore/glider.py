@@ -75,9 +75,9 @@ def mission_frames(video: Video, depth: int) -> np.ndarray:
 def input_errors(video: Video, *, tmin: float, tmax: float, start: tuple[int, int] | None,
                  simulations: int | float | None, seed: int | float, depth: int) -> list[str]:
     """Why these mission inputs cannot be used on ``video`` (empty when they can): a start
-    off the grid or on land, an MCTS budget (None: no MCTS planner) or seed out of range, an empty band (Tmin >= Tmax) or
-    one the video's true temperatures never reach during the mission. Each message names
-    the valid range."""
+    off the grid or on land, an MCTS budget (None: no MCTS planner) or seed out of range, an
+    empty band (Tmin >= Tmax) or one the video's true temperatures never reach during the
+    mission. Each message names the valid range."""
     errors = []
     ny, nx = video.mask.shape
     if start is not None:
