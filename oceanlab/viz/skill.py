@@ -138,9 +138,12 @@ def cwc_per_lead(ds: xr.Dataset) -> go.Figure:
                 off.append(f"{trace.name} up to {np.nanmax(real):.3g}")
                 trace.marker = {"symbol": np.where(over, "triangle-up", "circle").tolist(),
                                 "size": np.where(over, 11, 6).tolist()}
-        fig.add_hline(y=ceiling, line_dash="dot", line_color="grey",
-                      annotation_text="▲ off the scale: " + ", ".join(off),
-                      annotation_position="bottom right")
+        fig.add_hline(y=ceiling, line_dash="dot", line_color="grey")
+        fig.add_annotation(text="▲ off the scale: " + ", ".join(off), showarrow=False,
+                           xref="paper", x=1, xanchor="right", yanchor="top",
+                           y=float(np.log10(ceiling)))  # annotations on a log axis: log10
+        floor = float(np.nanmin(values.where(values > 0).values))
+        fig.update_yaxes(range=[np.log10(floor) - 0.3, np.log10(ceiling) + 0.3])
     fig = _layout(fig, "Coverage width criterion per lead (smaller is better)",
                   "lead (frames ahead)", METRIC_LABELS["cwc"])
     fig.update_yaxes(type="log")
