@@ -90,7 +90,7 @@ ceiling = cwc_ceiling(results)
 if ceiling is not None:
     top_right.caption(f"The axis stops at {ceiling:.3g}, so the other models stay readable; "
                       "values above it are drawn on that line as ▲ (their real value in the "
-                      "hover and the legend).")
+                      "hover and in the note on the line).")
 bottom_left, bottom_right = st.columns(2)
 bottom_left.plotly_chart(figures["mpiw"], key="bounds_mpiw")
 if "reliability" in figures:
