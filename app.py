@@ -1,18 +1,33 @@
 """The oceanlab app: the entry point (``st.navigation`` over ``pages/``) and the home page.
 
-Run with ``streamlit run app.py``. The home page picks the data source (kept in
-``st.session_state`` for the other pages) and shows the loaded bundle's recorded metrics.
+Run with ``streamlit run app.py``. The home page picks the bundle and the data (a
+``DataSpec``: by default the bundle's own data), kept in ``st.session_state`` for the other
+pages, and shows the bundle's recorded test metrics. Every run first hands back the values of
+the widgets the page does not draw (``common.keep_widget_state``), so each page's choices
+survive navigation.
 """
 
+from __future__ import annotations
+
+import dataclasses
 from pathlib import Path
 
+import pandas as pd
 import streamlit as st
 
 from oceanlab.appcore import data_source, model_bundle
+from oceanlab.data.spec import DataSpec, parse_split, split_text
 from oceanlab.viz.skill import rmse_per_lead, summary_table
 from pages import common
 
-MODES = ("Embedded synthetic ocean", "Upload a NetCDF file", "NetCDF file on this server")
+OWN, SYNTHETIC, UPLOAD, SERVER = ("The bundle's own data", "Embedded synthetic ocean",
+                                  "Upload a NetCDF file", "NetCDF file on this server")
+NONE = "(none)"
+UPLOADED_KEY = "uploaded"  # {"file_id", "name", "path"} of the session's last good upload
+FIELDS_OWNER_KEY = "data_fields_owner"  # what the data fields were filled for
+# The data fields' widget keys, refilled from what is found when the data change.
+FIELD_KEYS = ("data_var", "data_time", "data_depth", "data_mask", "data_units", "data_kind",
+              "data_tile", "data_split", "data_leads")
 INTRO = """
 **oceanlab** forecasts gridded sea surface temperature with confidence bounds and uses the
 forecasts to plan an ocean glider's path, after *ConvLSTM ensembles versus Gaussian-process
@@ -31,64 +46,198 @@ Carlo Tree Search glider).
 def home() -> None:
     st.title("oceanlab")
     st.markdown(INTRO)
-    data_source_section()
-    bundle_section()
+    loaded = bundle_section()
+    data_section()
+    if loaded is not None:
+        results_section(loaded.manifest)
 
 
-def data_source_section() -> None:
-    st.header("Data source")
-    if "source_mode" in st.session_state:  # keep the widget's value across pages
-        st.session_state.source_mode = st.session_state.source_mode
-    mode = st.radio("Where the ocean comes from", MODES, key="source_mode", horizontal=True)
-    tile = 50
-    candidate = None
-    if mode == MODES[0]:
-        candidate = data_source.DataSource()
-    else:
-        tile = int(st.number_input("Tile size (cells)", min_value=16, max_value=500, value=50,
-                                   help="the file is cut into square regions of this size"))
-        if mode == MODES[1]:
-            upload = st.file_uploader("NetCDF file (SST or ROMS output)",
-                                      type=["nc", "nc4", "cdf", "netcdf"])
-            if upload is not None:
-                path = data_source.save_upload(upload.name, upload.getvalue())
-                candidate = data_source.DataSource(str(path), tile, label=upload.name)
-        else:
-            text = st.text_input("Path of a NetCDF file on the server", key="source_path")
-            if text.strip():
-                path = Path(text.strip()).expanduser()
-                candidate = data_source.DataSource(str(path), tile, label=path.name)
-    if candidate is not None:
-        try:
-            videos = data_source.test_videos(common.ocean(candidate))
-        except ValueError as err:
-            st.error(f"{candidate.label or candidate.describe()} cannot be used: {err}")
-        else:
-            common.set_source(candidate)
-            ocean = videos.ocean
-            times = ocean["time"].values
-            st.success(
-                f"Using the {candidate.describe()}: {ocean.sizes['region']} regions of "
-                f"{ocean.sizes['y']}x{ocean.sizes['x']} cells, {ocean.sizes['time']} frames "
-                f"({str(times[0])[:10]} to {str(times[-1])[:10]}), {len(videos)} test videos.")
-            return
-    st.info(f"The pages use the {common.current_source().describe()}.")
-
-
-def bundle_section() -> None:
+def bundle_section() -> model_bundle.LoadedModels | None:
+    """The bundle picker, the offered bundles' table and the chosen bundle's models."""
     st.header("Models")
-    st.write(f"Bundle: `{model_bundle.bundle_path()}` "
-             f"(set `{model_bundle.ENV_BUNDLE}` to use another).")
+    choices = common.bundle_choices()
+    paths = [c["path"] for c in choices]
+    labels = {c["path"]: model_bundle.bundle_label(c) for c in choices}
+    st.selectbox("Bundle", paths, format_func=labels.__getitem__, key=common.BUNDLE_KEY,
+                 help=f"the default bundle (`{model_bundle.ENV_BUNDLE}`) and every bundle in "
+                      f"the folder `{model_bundle.ENV_BUNDLES}` names")
+    table = pd.DataFrame(choices).drop(columns=["path"]).set_index("bundle")
+    if not table["problem"].astype(bool).any():
+        table = table.drop(columns=["problem"])
+    st.dataframe(table, key="home_bundles")
+    st.caption("Test figures are the bundle's stored ones: RMSE (°C) at the first and last "
+               "lead and PICP (share of truths inside mean ± std, 0.68 nominal) over leads.")
     loaded = common.models()
     if loaded is None:
-        return
-    manifest = loaded.manifest
+        return None
     st.write("Models: " + ", ".join(f"`{name}`" for name in loaded.forecasters))
     if loaded.missing:
         st.warning("Not available from this bundle: " + "; ".join(
             f"`{name}` ({why})" for name, why in loaded.missing.items()))
-    facts = model_bundle.bundle_facts(manifest)
+    facts = model_bundle.bundle_facts(loaded.manifest)
     st.caption("  \n".join(f"{k}: {v}" for k, v in facts.items()))
+    return loaded
+
+
+def data_section() -> None:
+    """Where the ocean comes from and how it is read and cut; the choice is checked (the
+    file, the split, the fit with the bundle) before the pages use it."""
+    st.header("Data")
+    own = common.own_data()
+    folder = data_source.data_folder()
+    modes = [OWN, SYNTHETIC, UPLOAD] + ([SERVER] if folder is not None else [])
+    mode = st.radio("Where the ocean comes from", modes, key="source_mode", horizontal=True)
+    if folder is None:
+        st.caption(f"Reading files on this server is off: set `{data_source.ENV_DATA_DIR}` to "
+                   "the folder the app may read from.")
+    if mode == OWN:
+        base, owner = own, ("own", str(common.current_bundle()))
+    elif mode == SYNTHETIC:
+        seed = int(st.number_input("Seed of the synthetic ocean", 0, 2**31 - 1,
+                                   own.seed if own.is_synthetic else 0, key="data_seed"))
+        base = data_source.synthetic_spec(seed, own)
+        owner = ("synthetic", seed)
+    else:
+        path = uploaded_file() if mode == UPLOAD else server_path(folder)
+        if path is None:
+            current = common.current_source()
+            st.info(f"The pages use {current.describe()}.")
+            return
+        base = DataSpec(path=str(path), leads=own.leads, first=own.first)
+        owner = ("file", str(path))
+    if st.session_state.get(FIELDS_OWNER_KEY) != owner:  # new data: refill the fields
+        for key in FIELD_KEYS:
+            st.session_state.pop(key, None)
+        st.session_state[FIELDS_OWNER_KEY] = owner
+    spec = data_fields(base, own)
+    if spec is None:
+        return
+    problem = common.data_problem(spec)
+    if problem is not None:
+        st.error(f"{spec.describe()} cannot be used: {problem}")
+        st.info(f"The pages use {common.current_source().describe()}.")
+        return
+    common.set_source(spec)
+    ocean = common.ocean(spec)
+    videos = common.test_videos(spec)
+    times = ocean["time"].values
+    st.success(
+        f"Using {spec.describe()}: {ocean.sizes['region']} regions of "
+        f"{ocean.sizes['y']}x{ocean.sizes['x']} cells, {ocean.sizes['time']} frames "
+        f"({str(times[0])[:10]} to {str(times[-1])[:10]}), {len(videos)} test videos, "
+        f"{spec.leads} leads.")
+    st.caption(f"Split: {spec.split_summary(ocean)}.")
+    notice = common.not_own_notice(spec)
+    if notice:
+        st.warning(notice)
+
+
+def uploaded_file() -> Path | None:
+    """The session's uploaded file: a new upload (checked and kept), else the last good one."""
+    upload = st.file_uploader("NetCDF file (SST or ROMS output)",
+                              type=["nc", "nc4", "cdf", "netcdf"], key="data_upload")
+    kept = st.session_state.get(UPLOADED_KEY)
+    if upload is not None and (kept is None or kept["file_id"] != upload.file_id):
+        try:
+            path = data_source.save_upload(upload.name, upload.getvalue(), common.upload_limit())
+        except data_source.DataError as err:
+            st.error(str(err))
+            return None
+        kept = {"file_id": upload.file_id, "name": path.name, "path": str(path)}
+        st.session_state[UPLOADED_KEY] = kept
+    if kept is None:
+        return None
+    if upload is None:
+        st.caption(f"Your file {kept['name']}, uploaded earlier in this session (upload "
+                   "another to replace it).")
+    return Path(kept["path"])
+
+
+def server_path(folder: Path) -> Path | None:
+    """The file named in the data folder, or None (after a message when it is refused)."""
+    text = st.text_input("Path of a NetCDF file in the data folder (relative to it)",
+                         key="data_server_path")
+    files = data_source.folder_files(folder)
+    if files:
+        st.caption("Files there: " + ", ".join(f"`{f}`" for f in files))
+    if not text.strip():
+        return None
+    try:
+        return data_source.server_file(text, folder)
+    except data_source.DataError as err:
+        st.error(str(err))
+        return None
+
+
+def _index(options: list, value) -> int:
+    return options.index(value) if value in options else 0
+
+
+def data_fields(base: DataSpec, own: DataSpec) -> DataSpec | None:
+    """``base`` with the reading options, split and leads of the data fields (prefilled from
+    what the file holds), or None after an error."""
+    changes = {}
+    if not base.is_synthetic:
+        from oceanlab.data.io import KELVIN
+
+        try:
+            found = common.detect(base.path, base.stamp())
+        except data_source.DataError as err:
+            st.error(str(err))
+            return None
+        if found.ocean_file:
+            st.caption(f"{Path(base.path).name} is an ocean file (already cut into tiles by "
+                       "`oceanlab data tile`): it is read as stored.")
+        else:
+            if found.problem:
+                st.warning(f"Reading {Path(base.path).name} as found fails: {found.problem}. "
+                           "Set the fields below.")
+            # What the bundle's spec names, else what the file holds.
+            var, time = base.var or found.var, base.time or found.time
+            depth, mask = base.depth or found.depth, None if base.no_mask else (
+                base.mask or found.mask)
+            units = base.units or found.units or "degC"
+            units = "K" if units.strip().lower() in KELVIN else "degC"
+            row = st.columns(4)
+            var = row[0].selectbox("Variable", found.fields or [NONE], key="data_var",
+                                   index=_index(list(found.fields), var))
+            time = row[1].selectbox("Time", found.times or [NONE], key="data_time",
+                                    index=_index(list(found.times), time))
+            depths, masks = [NONE, *found.depths], [NONE, *found.masks]
+            depth = row[2].selectbox("Depth axis (surface level read)", depths,
+                                     index=_index(depths, depth), key="data_depth")
+            mask = row[3].selectbox("Land mask", masks, index=_index(masks, mask),
+                                    key="data_mask")
+            row = st.columns(4)
+            units = row[0].selectbox("Units", ["degC", "K"], index=_index(["degC", "K"], units),
+                                     key="data_units")
+            kinds = ["temperatures", "temperature anomalies"]
+            kind = row[1].radio("Values", kinds, index=int(base.anomaly or found.anomaly),
+                                key="data_kind")
+            tile = row[2].number_input("Tile (cells)", 16, 2000, base.tile, key="data_tile",
+                                       help="the grid is cut into square regions of this size")
+            changes = {"var": None if var == NONE else var, "time": None if time == NONE else time,
+                       "depth": None if depth == NONE else depth,
+                       "mask": None if mask == NONE else mask, "no_mask": mask == NONE,
+                       "units": units, "anomaly": kind == kinds[1], "tile": int(tile)}
+    row = st.columns(4)
+    text = row[0].text_input("Split", split_text(base.split), key="data_split",
+                             help="how videos are cut: auto (the longest that give every split "
+                                  "videos), paper (200 frames, 150 shared, 8 blocks) or "
+                                  "LENGTH:OVERLAP[:A,val,test,B]")
+    common.keep_in_range("data_leads", 1, own.leads)
+    n_leads = row[1].number_input("Leads (frames ahead)", 1, own.leads, min(base.leads, own.leads),
+                                  key="data_leads", help="at most the bundle's leads")
+    try:
+        split = parse_split(text)
+        return dataclasses.replace(base, split=split, leads=int(n_leads), **changes)
+    except ValueError as err:
+        st.error(str(err))
+        return None
+
+
+def results_section(manifest: dict) -> None:
+    """The bundle's recorded test metrics: a table at a few leads, downloads, RMSE per lead."""
     try:
         results = model_bundle.stored_results(manifest)
     except ValueError as err:
@@ -101,12 +250,21 @@ def bundle_section() -> None:
     st.subheader("Recorded test metrics")
     table = summary_table(results, metrics=("rmse", "picp", "mpiw", "cwc"))
     table.columns = [f"{metric} {lead}" for metric, lead in table.columns]
-    st.dataframe(table.round(3))
+    st.dataframe(table.round(3), key="home_metrics")
+    name = common.current_bundle().name
+    left, right, _ = st.columns([1, 1, 3])
+    left.download_button("Table (CSV)", model_bundle.table_csv(table),
+                         file_name=f"{name}-test-metrics.csv", mime="text/csv",
+                         key="home_metrics_csv", icon=":material/download:")
+    right.download_button("Every lead and metric (CSV)", model_bundle.results_csv(results),
+                          file_name=f"{name}-test-results.csv", mime="text/csv",
+                          key="home_results_csv", icon=":material/download:")
     st.plotly_chart(rmse_per_lead(results), key="home_rmse")
 
 
 # No page or page_icon icons: the browser would fetch them (as the favicon) from the internet.
 st.set_page_config(page_title="oceanlab", layout="wide")
+common.keep_widget_state()
 navigation = st.navigation([
     st.Page(home, title="Home", default=True),
     st.Page("pages/1_Forecast_explorer.py", title="Forecast explorer"),

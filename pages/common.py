@@ -1,77 +1,244 @@
-"""Streamlit glue shared by the pages: cached data, models and forecasts, and the choice of
-data source kept in ``st.session_state``. Everything heavy is in ``oceanlab.appcore``.
+"""Streamlit glue shared by the pages: the state a browser session keeps (its widgets' values,
+its data source, its bundle), cached data, models and forecasts. Everything heavy is in
+``oceanlab.appcore``.
+
+Data are ``DataSpec``s: the session's choice on the home page (``SOURCE_KEY``), else the
+chosen bundle's own data. Large shared objects (the ocean, its videos, the models, whole-video
+forecasts) are ``st.cache_resource``; small derived data (manifests, what a file holds, fit
+checks, one init's forecast) ``st.cache_data``.
 
 Not a page: app.py registers the pages with ``st.navigation``, so this file is never listed.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import json
+from pathlib import Path
+
 import numpy as np
 import streamlit as st
+import xarray as xr
 
 from oceanlab.appcore import data_source, forecast_cache, model_bundle, scores
-from oceanlab.constants import DEFAULT_LEADS
-from oceanlab.registry import BundleError
+from oceanlab.constants import DEFAULT_LEADS, FIRST_INIT
+from oceanlab.data.spec import DataSpec
+from oceanlab.data.videos import VideoSet
+from oceanlab.registry import BundleError, read_manifest
 
-SOURCE_KEY = "source"
-
-
-def current_source() -> data_source.DataSource:
-    """The data source chosen on the home page (default: the embedded synthetic ocean)."""
-    return st.session_state.get(SOURCE_KEY, data_source.DataSource())
+SOURCE_KEY = "source"  # the DataSpec chosen on the home page (absent: the bundle's own data)
+BUNDLE_KEY = "bundle_choice"  # the bundle picker's widget: the chosen bundle folder
 
 
-def set_source(source: data_source.DataSource) -> None:
-    st.session_state[SOURCE_KEY] = source
+# ---- the session's state ---------------------------------------------------------------------
 
 
-@st.cache_resource(show_spinner="Loading the ocean...", max_entries=3)
-def _ocean(path: str | None, tile: int, size: tuple):
-    # ``size`` (the reduced synthetic size) only keys the cache.
-    return data_source.load_ocean(data_source.DataSource(path, tile))
+def keep_widget_state() -> None:
+    """Keep every widget's value across pages and reruns: Streamlit drops the value of a
+    widget its page does not draw, so each run hands them back as the session's own values.
+    Buttons and other bool widgets (whose values cannot be set), empty values, uploads and
+    selection states are left to Streamlit."""
+    for key in list(st.session_state.keys()):
+        value = st.session_state[key]
+        if value is None or isinstance(value, bool | dict) or _is_upload(value):
+            continue
+        st.session_state[key] = value
 
 
-def ocean(source: data_source.DataSource):
-    """The ocean Dataset of ``source`` (cached once per process); ValueError on bad input."""
-    return _ocean(source.path, source.tile, data_source.synthetic_size())
+def _is_upload(value) -> bool:
+    items = value if isinstance(value, list) else [value]
+    return any(hasattr(item, "file_id") for item in items)
 
 
-@st.cache_resource(show_spinner=False, max_entries=3)
-def _test_videos(path: str | None, tile: int, size: tuple):
-    return data_source.test_videos(_ocean(path, tile, size))
+def upload_limit() -> int:
+    """Bytes an uploaded file may have (``server.maxUploadSize``, in MB)."""
+    return int(st.get_option("server.maxUploadSize")) * 1024 * 1024
 
 
-def test_videos(source: data_source.DataSource | None = None):
-    """The test VideoSet of the chosen source, or None after showing an st.error."""
-    source = source or current_source()
-    try:
-        return _test_videos(source.path, source.tile, data_source.synthetic_size())
-    except ValueError as err:
-        st.error(f"The data source cannot be used: {err}")
-        return None
+# ---- bundles ---------------------------------------------------------------------------------
+
+
+def _stamp(path: Path) -> int:
+    manifest = path / "manifest.json"
+    return manifest.stat().st_mtime_ns if manifest.is_file() else 0
+
+
+@st.cache_data(show_spinner=False, max_entries=64)
+def _summary(path: str, stamp: int) -> dict:
+    # ``stamp`` only keys the cache.
+    return model_bundle.bundle_summary(path)
+
+
+def bundle_choices() -> list[dict]:
+    """The bundles a user may pick, each ``bundle_summary`` with its ``path``."""
+    return [{"path": str(p), **_summary(str(p), _stamp(p))}
+            for p in model_bundle.bundle_folders()]
+
+
+def current_bundle() -> Path:
+    """The bundle chosen in this session (default: the first offered)."""
+    folders = model_bundle.bundle_folders()
+    chosen = st.session_state.get(BUNDLE_KEY)
+    return next((f for f in folders if str(f) == chosen), folders[0])
 
 
 def bundle_key() -> tuple[str, int]:
     """(bundle folder, its manifest's mtime): a rewritten bundle gets fresh caches."""
-    path = model_bundle.bundle_path()
-    manifest = path / "manifest.json"
-    return str(path), manifest.stat().st_mtime_ns if manifest.is_file() else 0
+    path = current_bundle()
+    return str(path), _stamp(path)
 
 
-@st.cache_resource(show_spinner="Loading the models...", max_entries=2)
+@st.cache_data(show_spinner=False, max_entries=16)
+def _manifest(path: str, stamp: int) -> dict | None:
+    try:
+        return read_manifest(path)
+    except BundleError:
+        return None
+
+
+def manifest() -> dict | None:
+    """The chosen bundle's manifest, None when it cannot be read (``models`` says why)."""
+    return _manifest(*bundle_key())
+
+
+@st.cache_resource(show_spinner="Loading the models...", max_entries=3)
 def _models(path: str, stamp: int):
     # ``stamp`` only keys the cache.
     return model_bundle.load_models(path)
 
 
 def models() -> model_bundle.LoadedModels | None:
-    """The bundle's models, or None after showing an st.error."""
+    """The chosen bundle's models, or None after showing an st.error."""
     try:
         return _models(*bundle_key())
     except (BundleError, ValueError, OSError) as err:
         st.error(f"No models: {err}")
         return None
 
+
+# ---- data ------------------------------------------------------------------------------------
+
+
+def own_data() -> DataSpec:
+    """The chosen bundle's own data (the synthetic ocean when its manifest is unreadable)."""
+    found = manifest()
+    return data_source.bundle_data(found) if found is not None else data_source.synthetic_spec()
+
+
+def current_source() -> DataSpec:
+    """The data the pages use: the session's choice, else the bundle's own data; never more
+    leads than the bundle forecasts."""
+    own = own_data()
+    chosen = st.session_state.get(SOURCE_KEY)
+    if chosen is None:
+        return own
+    return dataclasses.replace(chosen, leads=min(chosen.leads, own.leads))
+
+
+def set_source(spec: DataSpec) -> None:
+    st.session_state[SOURCE_KEY] = spec
+
+
+def is_own(spec: DataSpec) -> bool:
+    """Whether ``spec`` reads the chosen bundle's own data."""
+    return data_source.same_source(spec, own_data())
+
+
+def leads() -> int:
+    """Frames ahead of each forecast on the pages (the data's, at most the bundle's)."""
+    return current_source().leads
+
+
+def first_init() -> int:
+    """The first init the pages offer (the last observed frame)."""
+    return current_source().first
+
+
+def _key(spec: DataSpec) -> str:
+    return json.dumps(spec.to_dict(), sort_keys=True)
+
+
+def _reading_key(spec: DataSpec) -> str:
+    """The cache key of the frames alone (split and forecast window left out)."""
+    return _key(dataclasses.replace(spec, split=None, leads=DEFAULT_LEADS, first=FIRST_INIT))
+
+
+def _file_stamp(spec: DataSpec) -> tuple | None:
+    try:
+        return spec.stamp()
+    except OSError:
+        return None
+
+
+@st.cache_resource(show_spinner="Loading the ocean...", max_entries=3)
+def _ocean(reading: str, stamp: tuple | None) -> xr.Dataset:
+    # ``stamp`` (a file's size and mtime) only keys the cache.
+    return data_source.load_ocean(DataSpec.from_dict(json.loads(reading)))
+
+
+def ocean(spec: DataSpec | None = None) -> xr.Dataset:
+    """The ocean Dataset of ``spec`` (default: the current source), cached once per process;
+    a first start generates the synthetic ocean under a progress bar. DataError (a
+    ValueError) on bad input."""
+    spec = spec or current_source()
+    if data_source.needs_generating(spec):
+        text = "Generating the synthetic ocean (the first start only; later starts read it)"
+        bar = st.progress(0.0, text=text)
+        data_source.generate_synthetic(
+            spec.seed, progress=lambda done, total: bar.progress(
+                done / total, text=f"{text}: step {done} of {total}"))
+        bar.empty()
+    return _ocean(_reading_key(spec), _file_stamp(spec))
+
+
+@st.cache_resource(show_spinner=False, max_entries=6)
+def _test_videos(key: str, stamp: tuple | None) -> VideoSet:
+    spec = DataSpec.from_dict(json.loads(key))
+    return data_source.test_videos(_ocean(_reading_key(spec), stamp), spec)
+
+
+@st.cache_data(show_spinner="Checking the data against the bundle...", max_entries=32)
+def _fit_problem(key: str, stamp: tuple | None, bundle: tuple[str, int]) -> str | None:
+    spec = DataSpec.from_dict(json.loads(key))
+    found = _manifest(*bundle)
+    if found is None:
+        return None
+    try:
+        spec.check_fits(_ocean(_reading_key(spec), stamp), DataSpec.from_manifest(found),
+                        found.get("normaliser"))
+    except ValueError as err:
+        return str(err)
+    return None
+
+
+def data_problem(spec: DataSpec) -> str | None:
+    """Why the pages cannot use ``spec`` with the chosen bundle (the file, its split, or a
+    misfit with the bundle), or None."""
+    try:
+        ocean(spec)
+        _test_videos(_key(spec), _file_stamp(spec))
+    except ValueError as err:
+        return str(err)
+    return _fit_problem(_key(spec), _file_stamp(spec), bundle_key())
+
+
+def test_videos(source: DataSpec | None = None) -> VideoSet | None:
+    """The test VideoSet of the chosen source, or None after showing an st.error."""
+    source = source or current_source()
+    problem = data_problem(source)
+    if problem is not None:
+        st.error(f"The data cannot be used: {problem}")
+        return None
+    return _test_videos(_key(source), _file_stamp(source))
+
+
+@st.cache_data(show_spinner=False, max_entries=32)
+def detect(path: str, stamp: tuple | None) -> data_source.Detected:
+    """What a file holds (``data_source.detect``), to prefill the data fields."""
+    return data_source.detect(path, Path(path).name)
+
+
+# ---- forecasts -------------------------------------------------------------------------------
 
 # Whole-video forecasts kept in memory; few, as each holds mean and std of every init, lead
 # and cell.
@@ -80,7 +247,7 @@ MAX_VIDEO_FORECASTS = 4
 
 @st.cache_resource
 def _video_forecasts() -> dict:
-    """Process-wide store of ``VideoForecast`` by (source, bundle, video, model, samples)."""
+    """Process-wide store of ``VideoForecast`` by (data, bundle, video, model, samples)."""
     return {}
 
 
@@ -90,42 +257,38 @@ def filler() -> forecast_cache.BackgroundFiller:
     return forecast_cache.BackgroundFiller()
 
 
-def _video_key(video: int, model: str, keep_samples: bool) -> tuple:
-    source = current_source()
-    return (source.path, source.tile, data_source.synthetic_size(), bundle_key(), video, model,
-            keep_samples)
-
-
 def video_forecast(video: int, model: str, keep_samples: bool = False,
                    create: bool = True) -> forecast_cache.VideoForecast | None:
     """The whole-video forecast of (test video, model) shared by the pages, created (empty,
     or from its disk cache) when missing and ``create``; None when missing otherwise."""
-    key = _video_key(video, model, keep_samples)
+    source = current_source()
+    key = (_key(source), _file_stamp(source), bundle_key(), video, model, keep_samples)
     store = _video_forecasts()
     if key not in store:
         if not create:
             return None
-        source = current_source()
-        videos = _test_videos(source.path, source.tile, data_source.synthetic_size())
+        videos = _test_videos(_key(source), _file_stamp(source))
         loaded = _models(*bundle_key())
         cache_file = forecast_cache.forecast_cache_file(loaded.manifest, model, videos[video],
-                                                        DEFAULT_LEADS)
+                                                        source.leads)
         with st.spinner(f"Preparing the forecasts of {model}..."):
-            store[key] = forecast_cache.VideoForecast(loaded.forecasters[model], videos[video],
-                                                      keep_samples=keep_samples,
-                                                      cache_file=cache_file)
+            store[key] = forecast_cache.VideoForecast(
+                loaded.forecasters[model], videos[video], leads=source.leads,
+                keep_samples=keep_samples, cache_file=cache_file)
         while len(store) > MAX_VIDEO_FORECASTS:
             store.pop(next(iter(store)))
     return store[key]
 
 
 @st.cache_data(show_spinner=False, max_entries=512)
-def forecast_init(path: str | None, tile: int, size: tuple, bundle: tuple[str, int],
-                  video: int, model: str, init: int) -> tuple[np.ndarray, np.ndarray]:
-    """(mean, std), each (lead, y, x), of one model at one init of one test video."""
-    videos = _test_videos(path, tile, size)
+def forecast_init(key: str, stamp: tuple | None, bundle: tuple[str, int], video: int,
+                  model: str, init: int) -> tuple[np.ndarray, np.ndarray]:
+    """(mean, std), each (lead, y, x), of one model at one init of one test video of the
+    data ``key`` (a spec's JSON)."""
+    spec = DataSpec.from_dict(json.loads(key))
+    videos = _test_videos(key, stamp)
     forecaster = _models(*bundle).forecasters[model]
-    return scores.forecast_init(forecaster, videos[video], init)
+    return scores.forecast_init(forecaster, videos[video], init, spec.leads)
 
 
 def forecasts_at(video: int, models: list[str], init: int
@@ -134,7 +297,7 @@ def forecasts_at(video: int, models: list[str], init: int
     computed already, else one forecaster call (cached); then the whole video is queued for
     the background thread, so later inits of this video come at once."""
     source = current_source()
-    key = (source.path, source.tile, data_source.synthetic_size(), bundle_key())
+    key = (_key(source), _file_stamp(source), bundle_key())
     out = {}
     with st.spinner(f"Forecasting from frame {init}..."):
         for name in models:
@@ -144,11 +307,14 @@ def forecasts_at(video: int, models: list[str], init: int
     return out
 
 
+# ---- page helpers ----------------------------------------------------------------------------
+
+
 def videos_and_models():
     """(test videos, forecasters by name, video labels); stops the page if either is missing
     (``test_videos`` and ``models`` have already shown why)."""
-    videos = test_videos()
     loaded = models()
+    videos = test_videos() if loaded is not None else None
     if videos is None or loaded is None:
         st.stop()
     return videos, loaded.forecasters, data_source.video_labels(videos)
@@ -162,7 +328,20 @@ def keep_in_range(key: str, lo: int, hi: int) -> None:
         st.session_state[key] = lo
 
 
+def not_own_notice(spec: DataSpec) -> str | None:
+    """The notice that ``spec`` is not the chosen bundle's own data (naming both), or None."""
+    if is_own(spec):
+        return None
+    return (f"Not the bundle's own data: the pages read {spec.describe()}, while bundle "
+            f"{current_bundle().name} was trained on {own_data().describe()}.")
+
+
 def source_caption() -> None:
-    """One line in the sidebar saying which data and bundle the pages use."""
-    st.sidebar.caption(f"Data: {current_source().describe()}  \n"
-                       f"Bundle: `{model_bundle.bundle_path()}`")
+    """The sidebar's lines on which data and bundle the pages use (a warning when the data
+    is not the bundle's own)."""
+    source = current_source()
+    st.sidebar.caption(f"Data: {source.describe()}, {source.leads} leads  \n"
+                       f"Bundle: {current_bundle().name}")
+    notice = not_own_notice(source)
+    if notice:
+        st.sidebar.warning(notice)

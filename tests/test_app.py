@@ -16,6 +16,21 @@ ROOT = Path(__file__).resolve().parent.parent
 APP = str(ROOT / "app.py")
 SMALL_DATA_ENV = {"OCEANLAB_SYNTH_REGIONS": "2", "OCEANLAB_SYNTH_FRAMES": "800"}
 TIMEOUT = 60
+TINY_SPLIT = {"length": 100, "overlap": 0}  # the tiny bundle's videos: 100 frames, none shared
+
+
+def tiny_spec(ocean):
+    """The data spec the tiny bundle records for ``ocean`` (its own data)."""
+    from oceanlab.data.spec import DataSpec
+    from oceanlab.data.videos import SplitConfig
+
+    return DataSpec(regions=ocean.sizes["region"], frames=ocean.sizes["time"],
+                    split=SplitConfig(**TINY_SPLIT)).resolved(ocean)
+
+
+def small_test_videos(ocean):
+    """The test videos the app cuts from ``ocean`` with the tiny bundle."""
+    return tiny_spec(ocean).splits(ocean)["test"]
 
 
 def make_tiny_bundle(path: Path, ocean) -> Path:
@@ -24,8 +39,7 @@ def make_tiny_bundle(path: Path, ocean) -> Path:
     from ``evaluate`` on one short video."""
     import torch
 
-    from oceanlab.appcore import data_source
-    from oceanlab.data.videos import Normaliser, Video, make_splits
+    from oceanlab.data.videos import Normaliser, Video
     from oceanlab.models import baselines, ensemble, load_forecasters
     from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet
     from oceanlab.models.gp import GPParams
@@ -34,7 +48,8 @@ def make_tiny_bundle(path: Path, ocean) -> Path:
     from oceanlab.registry import load_bundle, save_bundle, update_manifest
 
     torch.manual_seed(0)
-    splits = make_splits(ocean, data_source.split_config(ocean.sizes["time"]))
+    spec = tiny_spec(ocean)
+    splits = spec.splits(ocean)
     normaliser = Normaliser.fit(splits["A"].frames())
     members = ConvLSTMNet(ConvLSTMConfig(filters=(4,), members=2))
     residual = ConvLSTMNet(ConvLSTMConfig(filters=(4,), members=1, delta=False))
@@ -46,6 +61,7 @@ def make_tiny_bundle(path: Path, ocean) -> Path:
         "baselines": baselines.fit_component(splits),
     }
     save_bundle(path, {"preset": "tiny-test", "normaliser": normaliser.to_dict(),
+                       "data_spec": spec.to_dict(), "created": "2026-12-16T10:00:00+00:00",
                        "training_seconds": {"ensemble": 0.0}}, components)
     forecasters = load_forecasters(load_bundle(path))
     video = splits["test"][0]
@@ -124,7 +140,8 @@ def test_home_shows_the_source_and_the_bundle_metrics(app_env):
     assert not at.warning, [w.value for w in at.warning]  # every model loaded
 
 
-def test_home_rejects_a_bad_upload_and_a_bad_path(app_env, tmp_path):
+def test_home_rejects_a_bad_upload_and_a_bad_path(app_env, tmp_path, monkeypatch):
+    monkeypatch.setenv("OCEANLAB_DATA_DIR", str(tmp_path))  # server files are off without it
     at = run_page()
     at.radio(key="source_mode").set_value("Upload a NetCDF file").run()
     at.get("file_uploader")[0].set_value(("broken.nc", b"not a netcdf file",
@@ -133,7 +150,7 @@ def test_home_rejects_a_bad_upload_and_a_bad_path(app_env, tmp_path):
     assert not at.exception
     assert any("broken.nc" in e for e in errors(at)), errors(at)
     at.radio(key="source_mode").set_value("NetCDF file on this server").run()
-    at.text_input(key="source_path").set_value(str(tmp_path / "missing.nc")).run()
+    at.text_input(key="data_server_path").set_value("missing.nc").run()
     assert not at.exception
     assert any("missing.nc" in e for e in errors(at)), errors(at)
     # The other pages keep using the last good source.
@@ -167,7 +184,7 @@ def test_an_uploaded_netcdf_becomes_the_source_of_every_page(app_env, small_app_
     assert any("sst.nc" in s.value and "1 regions" in s.value for s in at.success)
     at.switch_page("pages/1_Forecast_explorer.py").run()
     assert not at.exception, [e.value for e in at.exception]
-    assert at.slider(key="explorer_init").max == 400 // 8 - 11  # 50-frame videos
+    assert at.slider(key="explorer_init").max == 80 - 11  # the auto split: 80-frame videos
     assert len(chart(at, "explorer_animation")["frames"]) == 10
 
 
@@ -210,8 +227,6 @@ def test_explorer_animates_ten_leads_and_follows_the_init(app_env):
 
 
 def test_explorer_models_and_cell(app_env, small_app_ocean):
-    from oceanlab.appcore import data_source
-
     at = run_page("pages/1_Forecast_explorer.py")
     at.multiselect(key="explorer_models").set_value(["persistence"]).run()
     spec = chart(at, "explorer_animation")
@@ -223,7 +238,7 @@ def test_explorer_models_and_cell(app_env, small_app_ocean):
     assert list(table.index) == list(range(1, 11))
     assert {"persistence rmse", "persistence coverage"} <= set(table.columns)
     # A land cell is an error, not a traceback.
-    land_y, land_x = np.argwhere(~data_source.test_videos(small_app_ocean)[0].mask)[0]
+    land_y, land_x = np.argwhere(~small_test_videos(small_app_ocean)[0].mask)[0]
     at.number_input(key="explorer_y").set_value(int(land_y))
     at.number_input(key="explorer_x").set_value(int(land_x)).run()
     assert not at.exception
@@ -287,7 +302,7 @@ def metric(at: AppTest, label: str) -> str:
 def test_glider_steps_advance_the_path_and_the_score(app_env, small_app_ocean):
     from oceanlab.appcore import data_source
 
-    video = data_source.test_videos(small_app_ocean)[0]
+    video = small_test_videos(small_app_ocean)[0]
     y, x = data_source.default_cell(video)  # the page's default chosen start
     here = float(video.frames[10][y, x])  # a band around the start's temperature
     at = run_page("pages/3_Glider_mission.py", {
@@ -316,9 +331,9 @@ def test_glider_steps_advance_the_path_and_the_score(app_env, small_app_ocean):
 
 def test_video_forecast_fills_by_chunk_in_the_background_and_caches(
         tiny_bundle, small_app_ocean, tmp_path):
-    from oceanlab.appcore import data_source, forecast_cache, model_bundle
+    from oceanlab.appcore import forecast_cache, model_bundle
 
-    video = data_source.test_videos(small_app_ocean)[0]
+    video = small_test_videos(small_app_ocean)[0]
     short = type(video)(video.frames[:30], video.times[:30], video.mask, video.lat, video.lon,
                         video.region, video.start)  # inits 10..19
     ensemble = model_bundle.load_models(tiny_bundle).forecasters["ensemble"]
@@ -373,17 +388,6 @@ def test_glider_end_compares_planners(app_env):
 
 # appcore helpers on their own.
 
-def test_split_config_shortens_videos_for_short_series():
-    from oceanlab.appcore import data_source
-    from oceanlab.data.videos import SplitConfig
-
-    assert data_source.split_config(3104) == SplitConfig()
-    short = data_source.split_config(800)
-    assert (short.length, short.overlap) == (100, 0)
-    with pytest.raises(ValueError, match="too few"):
-        data_source.split_config(100)
-
-
 def test_bundle_facts_name_the_training_and_the_recalibration():
     from oceanlab.appcore import model_bundle
 
@@ -402,9 +406,9 @@ def test_bundle_facts_name_the_training_and_the_recalibration():
 
 
 def test_init_scores_and_mission_span(small_app_ocean):
-    from oceanlab.appcore import data_source, glider, scores
+    from oceanlab.appcore import glider, scores
 
-    video = data_source.test_videos(small_app_ocean)[0]
+    video = small_test_videos(small_app_ocean)[0]
     truth = scores.truth_after(video, 20)
     table = scores.init_scores(truth, {"exact": (truth, np.full_like(truth, 0.1)),
                                         "off": (truth + 1.0, np.full_like(truth, 0.5))})

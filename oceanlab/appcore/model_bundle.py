@@ -1,8 +1,9 @@
-"""The model bundle the app uses: its folder, its loaded forecasters, a few facts of its
-manifest and its stored test results.
+"""The model bundles the app offers: their folders, a summary of each for the picker, the
+loaded forecasters of one, a few facts of its manifest and its stored test results.
 
-``OCEANLAB_BUNDLE`` (optional) names the bundle folder (default
-``oceanlab.paths.DEFAULT_BUNDLE``).
+Environment variables (both optional): ``OCEANLAB_BUNDLE`` names the default bundle folder
+(default ``oceanlab.paths.DEFAULT_BUNDLE``, the shipped one); ``OCEANLAB_BUNDLES`` a folder
+whose bundle folders (each with a ``manifest.json``) are offered beside it.
 """
 
 from __future__ import annotations
@@ -11,18 +12,79 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+import pandas as pd
 import xarray as xr
 
 from oceanlab.forecast import Forecaster
 from oceanlab.paths import DEFAULT_BUNDLE
 
 ENV_BUNDLE = "OCEANLAB_BUNDLE"
+ENV_BUNDLES = "OCEANLAB_BUNDLES"
 
 
 def bundle_path() -> Path:
-    """The bundle folder: ``$OCEANLAB_BUNDLE``, else the shipped default."""
+    """The default bundle folder: ``$OCEANLAB_BUNDLE``, else the shipped one."""
     raw = os.environ.get(ENV_BUNDLE, "").strip()
     return Path(raw) if raw else DEFAULT_BUNDLE
+
+
+def bundle_folders() -> list[Path]:
+    """The bundles a user may pick: the default first, then every folder holding a
+    ``manifest.json`` in ``$OCEANLAB_BUNDLES`` (by name), each once."""
+    folders = [bundle_path()]
+    raw = os.environ.get(ENV_BUNDLES, "").strip()
+    if raw and Path(raw).is_dir():
+        folders += sorted(p for p in Path(raw).iterdir() if (p / "manifest.json").is_file())
+    seen, unique = set(), []
+    for folder in folders:
+        if folder.resolve() not in seen:
+            seen.add(folder.resolve())
+            unique.append(folder)
+    return unique
+
+
+def bundle_summary(path: str | Path) -> dict:
+    """One row of the bundle picker, from the manifest alone: the bundle's folder name, its
+    data, ensemble members, training date, leads and stored test figures of its ensemble (or
+    first model): RMSE at the first and last lead (degC) and PICP averaged over leads; or
+    ``problem`` when the bundle cannot be read."""
+    from oceanlab.data.spec import DataSpec
+    from oceanlab.registry import BundleError, read_manifest
+
+    path = Path(path)
+    row = {"bundle": path.name, "data": "", "members": None, "trained": "", "leads": None,
+           "test model": "", "rmse first lead": None, "rmse last lead": None, "picp": None,
+           "problem": ""}
+    try:
+        manifest = read_manifest(path)
+        spec = DataSpec.from_manifest(manifest)
+    except (BundleError, ValueError, TypeError, OSError) as err:
+        return row | {"problem": str(err).replace(str(path), path.name)}
+    config = manifest.get("config") if isinstance(manifest.get("config"), dict) else {}
+    row |= {"data": spec.describe(), "leads": spec.leads,
+            "members": config.get("members") if "ensemble" in manifest.get("components", {})
+            else None,
+            "trained": str(manifest.get("created", ""))[:16].replace("T", " ")}
+    try:
+        results = stored_results(manifest)
+    except (ValueError, KeyError, TypeError):
+        return row | {"problem": "its stored test results cannot be read"}
+    if results is not None:
+        models = [str(m) for m in results["model"].values]
+        model = "ensemble" if "ensemble" in models else models[0]
+        rmse = results["rmse"].sel(model=model).values
+        row |= {"test model": model, "rmse first lead": round(float(rmse[0]), 3),
+                "rmse last lead": round(float(rmse[-1]), 3)}
+        if "picp" in results:
+            row["picp"] = round(float(results["picp"].sel(model=model).mean()), 3)
+    return row
+
+
+def bundle_label(summary: dict) -> str:
+    """A bundle picker's option text: the folder name, its data and members."""
+    members = f", {summary['members']} members" if summary.get("members") else ""
+    what = summary["problem"] or f"{summary['data']}{members}"
+    return f"{summary['bundle']} ({what})"
 
 
 @dataclass
@@ -93,3 +155,16 @@ def stored_results(manifest: dict) -> xr.Dataset | None:
     if not manifest.get("test_results"):
         return None
     return load_results(manifest)
+
+
+def results_csv(results: xr.Dataset) -> bytes:
+    """Test results as CSV: one row per (model, lead), one column per metric (coverage
+    levels left out), UTF-8."""
+    metrics = [name for name, v in results.data_vars.items() if v.dims == ("model", "lead")]
+    table = results[metrics].to_dataframe().reset_index()
+    return table.to_csv(index=False).encode()
+
+
+def table_csv(table: pd.DataFrame) -> bytes:
+    """A table shown on a page as CSV (its index kept), UTF-8."""
+    return table.to_csv().encode()

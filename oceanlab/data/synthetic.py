@@ -33,6 +33,7 @@ a region is the same whichever others are generated with it.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -94,6 +95,9 @@ KM_PER_CELL = CELL_DEG * KM_PER_DEG_LAT  # about 3.3 km
 PAD = 8  # cells of simulated ocean around each tile
 SPINUP = 80  # frames simulated before the first output frame
 N_EDDIES = 16  # eddy slots per region; a dead eddy is replaced by a new one
+PROGRESS_EVERY = 32  # simulation steps between calls of a progress callable
+
+Progress = Callable[[int, int], None]  # (steps done, steps in all)
 
 
 def _region_indices(regions) -> list[int]:
@@ -418,11 +422,14 @@ def _simulate(static, forcing, n_frames, size, p, return_flow, progress):
 
     temp = climatology(0) + forcing["initial"]
     steps = range(SPINUP + n_frames)
-    if progress:
+    report = progress if callable(progress) else None
+    if progress is True:
         from tqdm import tqdm
         steps = tqdm(steps, desc="synthetic ocean", unit="frame")
     for step in steps:
         frame = step - SPINUP
+        if report is not None and step % PROGRESS_EVERY == 0:
+            report(step, SPINUP + n_frames)
         if frame >= 0:
             sst[:, frame] = temp[crop]
         # Streamfunction and flow for step -> step + 1. The exponents are floored: float32
@@ -461,8 +468,11 @@ def _add_skin(sst: np.ndarray, times: np.ndarray, forcing, p: OceanParams) -> No
 
 
 def generate(seed: int = 0, regions=None, n_frames: int = N_FRAMES, size: int = SIZE,
-             return_flow: bool = False, progress: bool = False) -> xr.Dataset:
+             return_flow: bool = False, progress: bool | Progress = False) -> xr.Dataset:
     """The synthetic ocean Dataset (see module docstring).
+
+    progress: True for a tqdm bar on stderr, or ``callable(done, total)`` called every
+    ``PROGRESS_EVERY`` simulation steps (spin-up included).
 
     regions: None (all), an int (the first n) or a list of names from ``REGION_NAMES``.
     Returns sst (region, time, y, x) float32 degC NaN on land, mask (region, y, x), lat/lon;
@@ -512,8 +522,9 @@ def cache_path(seed: int = 0) -> Path:
     return cache_dir() / f"synthetic-seed{seed}-v{VERSION}.nc"
 
 
-def load_synthetic(seed: int = 0, progress: bool = False) -> xr.Dataset:
-    """The full default set (10 regions, 3104 frames, 50x50), generated once then cached."""
+def load_synthetic(seed: int = 0, progress: bool | Progress = False) -> xr.Dataset:
+    """The full default set (10 regions, 3104 frames, 50x50), generated once then cached
+    (progress: as for ``generate``, while generating)."""
     path = cache_path(seed)
     if not path.exists():
         ocean = generate(seed=seed, progress=progress)
