@@ -252,7 +252,7 @@ def results_section(manifest: dict) -> None:
     table.columns = [f"{metric} {lead}" for metric, lead in table.columns]
     st.dataframe(table.round(3), key="home_metrics")
     name = common.current_bundle().name
-    left, right, _ = st.columns([1, 1, 3])
+    left, right, _ = st.columns([1, 2, 3])
     left.download_button("Table (CSV)", model_bundle.table_csv(table),
                          file_name=f"{name}-test-metrics.csv", mime="text/csv",
                          key="home_metrics_csv", icon=":material/download:")

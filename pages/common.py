@@ -332,8 +332,8 @@ def not_own_notice(spec: DataSpec) -> str | None:
     """The notice that ``spec`` is not the chosen bundle's own data (naming both), or None."""
     if is_own(spec):
         return None
-    return (f"Not the bundle's own data: the pages read {spec.describe()}, while bundle "
-            f"{current_bundle().name} was trained on {own_data().describe()}.")
+    return (f"Not the bundle's own data: the pages read {spec.describe()}, while the bundle "
+            f"'{current_bundle().name}' was trained on {own_data().describe()}.")
 
 
 def source_caption() -> None:

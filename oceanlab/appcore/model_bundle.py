@@ -60,10 +60,7 @@ def bundle_summary(path: str | Path) -> dict:
         spec = DataSpec.from_manifest(manifest)
     except (BundleError, ValueError, TypeError, OSError) as err:
         return row | {"problem": str(err).replace(str(path), path.name)}
-    config = manifest.get("config") if isinstance(manifest.get("config"), dict) else {}
-    row |= {"data": spec.describe(), "leads": spec.leads,
-            "members": config.get("members") if "ensemble" in manifest.get("components", {})
-            else None,
+    row |= {"data": spec.describe(), "leads": spec.leads, "members": _members(manifest),
             "trained": str(manifest.get("created", ""))[:16].replace("T", " ")}
     try:
         results = stored_results(manifest)
@@ -78,6 +75,15 @@ def bundle_summary(path: str | Path) -> dict:
         if "picp" in results:
             row["picp"] = round(float(results["picp"].sel(model=model).mean()), 3)
     return row
+
+
+def _members(manifest: dict) -> int | None:
+    """The ensemble's members (as its component's network was built), None without one."""
+    ensemble = manifest.get("components", {}).get("ensemble")
+    if not isinstance(ensemble, dict):
+        return None
+    members = ensemble.get("config", {}).get("members_net", {}).get("members")
+    return int(members) if isinstance(members, int) else None
 
 
 def bundle_label(summary: dict) -> str:
