@@ -421,3 +421,252 @@ def test_init_scores_and_mission_span(small_app_ocean):
     assert glider.mission_span(video, 10) == (10, video.n_frames - 10)
     with pytest.raises(ValueError, match="fewer than"):
         scores.truth_after(video, video.n_frames - 5)
+
+
+# ---- The app's data, bundles and session state (DataSpec, uploads, server files, picker) ----
+
+
+def anomaly_netcdf(ocean, frames: int) -> bytes:
+    """One region of ``ocean`` as an SST anomaly file (K differences), as bytes."""
+    import xarray as xr
+
+    lat, lon = ocean["lat"].values[0], ocean["lon"].values[0]
+    sst = ocean["sst"].values[0, :frames]
+    ds = xr.Dataset(
+        {"ssta": (("time", "lat", "lon"), sst - sst.mean(axis=0),  # NaN stays on land
+                  {"units": "K", "long_name": "sea surface temperature anomaly"})},
+        coords={"time": ocean["time"].values[:frames],
+                "lat": ("lat", lat[:, 0], {"units": "degrees_north"}),
+                "lon": ("lon", lon[0, :], {"units": "degrees_east"})})
+    return ds.to_netcdf(engine="h5netcdf")
+
+
+def test_home_reads_the_bundles_own_data_by_default(app_env, small_app_ocean):
+    from oceanlab.appcore import data_source
+
+    at = run_page()
+    assert at.radio(key="source_mode").value == "The bundle's own data"
+    assert "NetCDF file on this server" not in at.radio(key="source_mode").options
+    assert at.session_state["source"] == tiny_spec(small_app_ocean)
+    assert at.text_input(key="data_split").value == "100:0:A,B,val,A,test,B,val,A"
+    assert at.number_input(key="data_leads").value == 10
+    assert not at.warning, [w.value for w in at.warning]  # its own data: no notice
+    assert data_source.ENV_DATA_DIR in " ".join(c.value for c in at.caption)
+
+
+def test_another_source_is_named_beside_the_bundles_own(app_env, small_app_ocean):
+    at = run_page()
+    at.radio(key="source_mode").set_value("Upload a NetCDF file").run()
+    at.get("file_uploader")[0].set_value(("mine.nc", sst_netcdf(small_app_ocean, 400),
+                                          "application/x-netcdf"))
+    at.run()
+    assert not errors(at), errors(at)
+    # The fields are prefilled from what the file holds.
+    assert at.selectbox(key="data_var").value == "sst"
+    assert at.selectbox(key="data_time").value == "time"
+    assert at.selectbox(key="data_units").value == "K"
+    assert at.radio(key="data_kind").value == "temperatures"
+    assert at.text_input(key="data_split").value == "auto"
+    notice = " ".join(w.value for w in at.warning)
+    assert "file mine.nc" in notice and "the synthetic ocean (seed 0" in notice
+    source = at.session_state["source"]
+    assert source.path.endswith("/mine.nc") and source.split is None
+    # A split of the user's: 40-frame videos, 10 shared.
+    at.text_input(key="data_split").set_value("40:10").run()
+    assert at.session_state["source"].split.length == 40
+    assert any("videos of 40 frames" in c.value for c in at.caption)
+    at.switch_page("pages/1_Forecast_explorer.py").run()
+    assert not at.exception
+    labels = at.selectbox(key="explorer_video").options
+    assert labels[0].startswith("0: mine-r0-c0"), labels
+    assert at.slider(key="explorer_init").max == 40 - 11
+
+
+def test_data_that_does_not_fit_the_bundle_is_refused(app_env, small_app_ocean):
+    at = run_page()
+    at.radio(key="source_mode").set_value("Upload a NetCDF file").run()
+    at.get("file_uploader")[0].set_value(("anomalies.nc", anomaly_netcdf(small_app_ocean, 400),
+                                          "application/x-netcdf"))
+    at.run()
+    assert not at.exception
+    assert at.radio(key="data_kind").value == "temperature anomalies"  # found in the file
+    assert any("anomalies.nc" in e and "holds anomalies but the bundle was trained on "
+               "temperatures" in e for e in errors(at)), errors(at)
+    assert "source" not in at.session_state or at.session_state["source"].path is None
+
+
+def test_page_choices_survive_a_visit_to_home(app_env):
+    # AppTest runs a page's file alone, without app.py around it (which hands the widget
+    # values back on every run in a browser), so only a page -> home -> page round trip is
+    # checked here; tests/test_browser_state.py checks the rest in a browser. (A choice among
+    # options that change, such as the videos of other data, starts afresh.)
+    at = run_page("pages/1_Forecast_explorer.py")
+    at.selectbox(key="explorer_video").set_value(1).run()
+    at.slider(key="explorer_init").set_value(30).run()
+    at.switch_page("app.py").run()
+    at.switch_page("pages/1_Forecast_explorer.py").run()
+    assert not at.exception
+    assert at.selectbox(key="explorer_video").value == 1
+    assert at.slider(key="explorer_init").value == 30
+    at.switch_page("pages/3_Glider_mission.py").run()
+    at.selectbox(key="glider_planner").set_value("greedy").run()
+    at.switch_page("app.py").run()
+    at.switch_page("pages/3_Glider_mission.py").run()
+    assert at.selectbox(key="glider_planner").value == "greedy"
+
+
+def test_the_bundle_picker_lists_every_bundle_and_keeps_choices(app_env, monkeypatch,
+                                                                 tmp_path):
+    import shutil
+
+    folder = tmp_path / "bundles"
+    folder.mkdir()
+    shutil.copytree(app_env, folder / "other")
+    (folder / "not-a-bundle").mkdir()
+    monkeypatch.setenv("OCEANLAB_BUNDLES", str(folder))
+    at = run_page("pages/1_Forecast_explorer.py")
+    at.multiselect(key="explorer_models").set_value(["persistence", "gp"]).run()
+    at.switch_page("app.py").run()
+    picker = at.selectbox(key="bundle_choice")
+    assert picker.options == [f"{app_env.name} (the synthetic ocean (seed 0, first 2 regions x "
+                              "800 frames), 2 members)",
+                              "other (the synthetic ocean (seed 0, first 2 regions x 800 "
+                              "frames), 2 members)"]
+    table = at.dataframe[0].value
+    assert list(table.index) == [app_env.name, "other"]
+    assert {"data", "members", "trained", "rmse first lead", "picp"} <= set(table.columns)
+    picker.set_value(str(folder / "other")).run()
+    assert not at.exception and not errors(at)
+    assert "Bundle: other" in " ".join(c.value for c in at.sidebar.caption)
+    at.switch_page("pages/1_Forecast_explorer.py").run()
+    assert at.multiselect(key="explorer_models").value == ["persistence", "gp"]
+
+
+def test_home_offers_the_results_as_csv(app_env):
+    import pandas as pd
+
+    at = run_page()
+    downloads = {b.proto.label: b for b in at.get("download_button")}
+    assert set(downloads) == {"Table (CSV)", "Every lead and metric (CSV)"}, set(downloads)
+    from oceanlab.appcore import model_bundle
+    from oceanlab.registry import read_manifest
+
+    results = model_bundle.stored_results(read_manifest(app_env))
+    from io import BytesIO
+
+    table = pd.read_csv(BytesIO(model_bundle.results_csv(results)))
+    assert {"model", "lead", "rmse", "picp", "cwc"} <= set(table.columns)
+    assert len(table) == results.sizes["model"] * results.sizes["lead"]
+
+
+def test_uploads_are_checked_and_kept_under_their_name(tmp_path, monkeypatch):
+    from oceanlab.appcore import data_source
+
+    monkeypatch.setenv("OCEANLAB_CACHE", str(tmp_path))
+    with pytest.raises(data_source.DataError, match=r"^empty\.nc is empty \(0 bytes\)$"):
+        data_source.save_upload("empty.nc", b"")
+    with pytest.raises(data_source.DataError, match=r"^bad\.nc is not a NetCDF file"):
+        data_source.save_upload("bad.nc", b"hello, not netcdf")
+    with pytest.raises(data_source.DataError, match=r"^big\.nc is 2\.0 kB, more than the "
+                                                     r"1\.0 kB"):
+        data_source.save_upload("big.nc", b"CDF\x01" + bytes(1996), limit=1000)
+    path = data_source.save_upload("../../odd name.nc", b"CDF\x01" + bytes(10))
+    assert path.name == "odd_name.nc" and path.parent.parent == tmp_path / "uploads"
+    hdf5 = data_source.save_upload("h.nc", bytes(512) + data_source.HDF5_SIGNATURE + bytes(8))
+    assert hdf5.is_file()
+    assert not list(tmp_path.glob("uploads/*/empty.nc"))  # refused files are not kept
+
+
+def test_server_files_only_inside_the_data_folder(tmp_path, small_app_ocean):
+    from oceanlab.appcore import data_source
+
+    folder = tmp_path / "data"
+    (folder / "sub").mkdir(parents=True)
+    (folder / "sub" / "a.nc").write_bytes(sst_netcdf(small_app_ocean, 30))
+    secret = tmp_path / "secret.nc"
+    secret.write_bytes(sst_netcdf(small_app_ocean, 30))
+    (folder / "out.nc").symlink_to(secret)
+    (folder / "inside.nc").symlink_to(folder / "sub" / "a.nc")
+    (folder / "text.nc").write_text("no")
+    assert data_source.server_file("sub/a.nc", folder) == folder / "sub" / "a.nc"
+    assert data_source.server_file(str(folder / "sub" / "a.nc"), folder).is_file()
+    assert data_source.server_file("inside.nc", folder) == folder / "sub" / "a.nc"
+    messages = set()
+    for text in ("../secret.nc", str(secret), "out.nc", "sub/../../secret.nc", "/etc/passwd",
+                 "/no/such/file.nc", str(folder) + "/../secret.nc"):
+        with pytest.raises(data_source.DataError) as refused:
+            data_source.server_file(text, folder)
+        messages.add(str(refused.value).replace(repr(text), "X"))
+    assert messages == {"X is not inside the data folder: give a path inside it, without '..'"}
+    with pytest.raises(data_source.DataError, match="no file 'gone.nc' in the data folder"):
+        data_source.server_file("gone.nc", folder)
+    with pytest.raises(data_source.DataError, match="text.nc is not a NetCDF file"):
+        data_source.server_file("text.nc", folder)
+    with pytest.raises(data_source.DataError, match="reading files on this server is off"):
+        data_source.server_file("sub/a.nc", None)
+    assert data_source.folder_files(folder) == ["inside.nc", "sub/a.nc", "text.nc"]
+
+
+def test_a_file_too_large_for_memory_is_refused_before_loading(tmp_path, small_app_ocean):
+    from oceanlab.appcore import data_source
+
+    path = tmp_path / "sst.nc"
+    path.write_bytes(sst_netcdf(small_app_ocean, 100))
+    needed = data_source.decoded_bytes(path)
+    assert needed == 100 * 50 * 50 * (4 + 4 * data_source.WORKING_COPIES)
+    data_source.check_memory(path, "sst.nc", available=needed)
+    with pytest.raises(data_source.DataError, match=r"^sst\.nc would take about 4\.0 MB of "
+                                                     r"memory once decoded, more than the "
+                                                     r"1\.0 MB free"):
+        data_source.check_memory(path, "sst.nc", available=1_000_000)
+
+
+def test_detect_finds_what_a_file_holds(tmp_path, small_app_ocean):
+    from oceanlab.appcore import data_source
+
+    sst, anomalies, text = tmp_path / "sst.nc", tmp_path / "a.nc", tmp_path / "t.nc"
+    sst.write_bytes(sst_netcdf(small_app_ocean, 30))
+    anomalies.write_bytes(anomaly_netcdf(small_app_ocean, 30))
+    text.write_text("no")
+    found = data_source.detect(sst, "sst.nc")
+    assert (found.var, found.time, found.units, found.anomaly, found.problem) == (
+        "sst", "time", "K", False, None)
+    assert found.fields == ("sst",) and found.depths == () and found.mask is None
+    found = data_source.detect(anomalies, "a.nc")
+    assert (found.var, found.anomaly, found.problem) == ("ssta", True, None)
+    with pytest.raises(data_source.DataError) as refused:
+        data_source.detect(text, "t.nc")
+    assert str(tmp_path) not in str(refused.value) and "t.nc" in str(refused.value)
+
+
+def test_the_reduced_synthetic_ocean_is_a_data_spec(monkeypatch):
+    from oceanlab.appcore import data_source
+    from oceanlab.data.spec import DataSpec
+    from oceanlab.data.videos import SplitConfig
+
+    shipped = {"data": {"source": "synthetic", "seed": 0},
+               "split": {"config": {"length": 200, "overlap": 150, "blocks": 8,
+                                    "pattern": list(SplitConfig().pattern)}}}
+    monkeypatch.delenv("OCEANLAB_SYNTH_REGIONS", raising=False)
+    monkeypatch.delenv("OCEANLAB_SYNTH_FRAMES", raising=False)
+    assert data_source.bundle_data(shipped) == DataSpec(split=SplitConfig())
+    monkeypatch.setenv("OCEANLAB_SYNTH_REGIONS", "2")
+    monkeypatch.setenv("OCEANLAB_SYNTH_FRAMES", "800")
+    reduced = data_source.bundle_data(shipped)
+    assert reduced == DataSpec(regions=2, frames=800)  # split chosen for the smaller ocean
+    assert data_source.synthetic_spec(3) == DataSpec(seed=3, regions=2, frames=800)
+    assert not data_source.same_source(reduced, DataSpec())
+    trained_small = {"data_spec": DataSpec(regions=2, frames=800,
+                                           split=SplitConfig(length=100, overlap=0)).to_dict()}
+    assert data_source.bundle_data(trained_small).split.length == 100  # its own split kept
+    assert not data_source.needs_generating(reduced)
+
+
+def test_the_synthetic_ocean_reports_progress():
+    from oceanlab.data import synthetic
+
+    seen = []
+    synthetic.generate(regions=1, n_frames=40, progress=lambda done, total: seen.append(
+        (done, total)))
+    total = synthetic.SPINUP + 40
+    assert seen == [(k, total) for k in range(0, total, synthetic.PROGRESS_EVERY)]

@@ -220,12 +220,17 @@ def test_an_upload_and_every_choice_survive_navigation(browser, setup, tmp_path)
     choose(page, "explorer_video", second_option(page, "explorer_video"))
     chosen = selected(page, "explorer_video")
     assert chosen.startswith("1:")
+    open_page(page, "Glider mission")
+    choose(page, "glider_planner", "greedy")
+    open_page(page, "Confidence bounds")
     open_page(page, "Home")
     assert checked_mode(page) == "Upload a NetCDF file"
     assert "Your file valid_sst.nc" in body(page)
     assert any("valid_sst.nc" in s for s in alerts(page, "Success"))
     open_page(page, "Forecast explorer")
     assert selected(page, "explorer_video") == chosen
+    open_page(page, "Glider mission")
+    assert selected(page, "glider_planner") == "greedy"
     page.reload()  # a reload is a new session: the defaults again, and no error
     wait_idle(page)
     check_clean(page, "state_upload_kept")
