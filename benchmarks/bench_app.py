@@ -2,11 +2,13 @@
 
     OCEANLAB_CACHE=/tmp/oceanlab-cache .venv/bin/python benchmarks/bench_app.py [--out [FILE]]
 
-Measures, on the shipped bundle (or ``$OCEANLAB_BUNDLE``) and the full synthetic ocean:
+Measures, on the shipped bundle (or ``$OCEANLAB_BUNDLE``) and its own data (the full
+synthetic ocean):
 
-- ``home_idle_s``: from launching ``streamlit run app.py`` to the home page idle (target < 10);
+- ``home_idle_s``: from launching ``streamlit run app.py`` to the home page idle, then
+  ``home_warm_s``: the home page of a new browser session on the warm server (target < 5);
 - ``explorer_first_s`` / ``explorer_init_change_s``: the forecast explorer's first figure,
-  then the figure after moving the init one frame (new forecasts; target < 3), and
+  then the figure after moving the init one frame (new forecasts; target < 2), and
   ``explorer_same_init_s``: moving it back (cached forecasts), the floor of a change;
   ``background_fill_s``: until the background thread has forecast every init of the video
   for the three default models, then ``explorer_init_change_filled_s``: a change after that;
@@ -15,11 +17,14 @@ Measures, on the shipped bundle (or ``$OCEANLAB_BUNDLE``) and the full synthetic
   the forecast of later inits is computed as the mission reaches them, unless cached on disk
   from an earlier complete run), beside ``glider_step_compute_s``: one step's planning outside
   the app (plan + perfect knowledge) and ``forecast_per_init_s``: the default model's
-  forecast cost per init, the two costs a live step can wait for.
+  forecast cost per init, the two costs a live step can wait for;
+- ``glider_steps_per_s_3_users``: steps per second of each of three browser sessions flying
+  a mission at once, each on its own test video (target >= 1 each), their forecasts computed
+  beforehand (``three_users_prefill_s``, not timed) so that the users share only the server.
 
 The synthetic set is generated into the cache first if missing (reported, not timed); the
-app's whole-video forecast caches (``app-forecasts``) are cleared first, so every number is
-of a first visit.
+app's whole-video forecast caches (``app-forecasts``) are cleared first, so every number but
+the three users' is of a first visit.
 """
 
 from __future__ import annotations
@@ -45,6 +50,8 @@ CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
                  "--disable-component-update", "--disable-sync", "--no-first-run"]
 LIVE_SECONDS = 10.0
+USERS = 3
+VIEWPORT = {"width": 1400, "height": 1000}
 
 
 def free_port() -> int:
@@ -80,15 +87,73 @@ def steps_shown(page) -> int:
     return int(re.match(r"\d+", box.locator('[data-testid="stMetricValue"]').inner_text()).group())
 
 
+def own_data():
+    """The bundle's own data spec, as the app reads it."""
+    from oceanlab.appcore import data_source, model_bundle
+    from oceanlab.registry import read_manifest
+
+    return data_source.bundle_data(read_manifest(model_bundle.bundle_path()))
+
+
+def own_test_videos():
+    """The test videos of the bundle's own data, as the app cuts them."""
+    from oceanlab.appcore import data_source
+
+    spec = own_data()
+    return data_source.test_videos(data_source.load_ocean(spec), spec)
+
+
+def prefill_forecasts(videos: list[int]) -> float:
+    """Seconds to compute the default model's whole-video forecasts of ``videos`` into the
+    app's disk cache (where the server finds them)."""
+    from oceanlab.appcore import forecast_cache, model_bundle
+
+    started = time.perf_counter()
+    loaded = model_bundle.load_models(model_bundle.bundle_path())
+    model = "ensemble" if "ensemble" in loaded.forecasters else next(iter(loaded.forecasters))
+    test, leads = own_test_videos(), own_data().leads
+    for i in videos:
+        cache_file = forecast_cache.forecast_cache_file(loaded.manifest, model, test[i], leads)
+        forecast_cache.VideoForecast(loaded.forecasters[model], test[i], leads=leads,
+                                     cache_file=cache_file).ensure_all()
+    return time.perf_counter() - started
+
+
+def steps_per_s(pages: list) -> list[float]:
+    """Steps per second of each page's live mission over ``LIVE_SECONDS``, measured at once."""
+    first = [steps_shown(p) for p in pages]
+    t0 = time.monotonic()
+    time.sleep(LIVE_SECONDS)
+    last = [steps_shown(p) for p in pages]
+    t1 = time.monotonic()
+    return [round((b - a) / (t1 - t0), 2) for a, b in zip(first, last, strict=True)]
+
+
+def fly(page, video: int) -> None:
+    """On the glider page: pick test video ``video``, take the first step, start the mission."""
+    page.get_by_role("link", name="Glider mission").first.click()
+    page.locator(".st-key-glider_step button").wait_for(timeout=600_000)
+    wait_idle(page)
+    page.locator(".st-key-glider_video [role='combobox']").click()
+    page.get_by_role("option").nth(video).click()
+    wait_idle(page)
+    page.locator(".st-key-glider_step button").click()
+    page.wait_for_function(
+        "() => [...document.querySelectorAll('[data-testid=\"stMetric\"]')]"
+        ".some(m => m.innerText.includes('1 /'))", timeout=600_000)
+    wait_idle(page)
+    page.locator(".st-key-glider_start button").click()
+
+
 def offline_costs(n_steps: int = 20) -> dict:
     """Outside the app: mean seconds of one GliderSession step (the default planner on the
     truth as forecast, planning costs the same, plus perfect knowledge) and of the default
     model's forecast per init (one chunk of a mission forecast)."""
-    from oceanlab.appcore import data_source, forecast_cache, glider, model_bundle
+    from oceanlab.appcore import forecast_cache, glider, model_bundle
     from oceanlab.constants import FIRST_INIT
     from oceanlab.planning import perfect_forecast
 
-    video = data_source.test_videos(data_source.load_ocean(data_source.DataSource()))[0]
+    video = own_test_videos()[0]
     first, end = glider.mission_span(video, 10)
     session = glider.GliderSession(glider.GliderConfig(video=0, model="truth"), video,
                                     perfect_forecast(video, np.arange(first, end), 10))
@@ -123,11 +188,13 @@ def main() -> int:
     if not (bundle / "manifest.json").is_file():
         print(json.dumps({"error": f"no bundle at {bundle}"}))
         return 2
-    generated = not synthetic.cache_path().exists()
+    for name in (data_source.ENV_SYNTH_REGIONS, data_source.ENV_SYNTH_FRAMES):
+        os.environ.pop(name, None)  # this process reads the bundle's own data, as the server
+    env = dict(os.environ)
+    seed = own_data().seed
+    generated = not synthetic.cache_path(seed).exists()
     shutil.rmtree(forecast_cache.cache_folder(), ignore_errors=True)
-    synthetic.load_synthetic()
-    env = {k: v for k, v in os.environ.items()
-           if k not in (data_source.ENV_SYNTH_REGIONS, data_source.ENV_SYNTH_FRAMES)}
+    synthetic.load_synthetic(seed)
     env.update(OMP_NUM_THREADS="2")
     port = free_port()
     url = f"http://127.0.0.1:{port}"
@@ -136,7 +203,7 @@ def main() -> int:
     log = open(ROOT / "test-output" / "bench_app_server.log", "w")
     with sync_playwright() as pw:  # the browser starts first: its start-up is not the app's
         browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
-        page = browser.new_page(viewport={"width": 1400, "height": 1000})
+        page = browser.new_page(viewport=VIEWPORT)
         launched = time.monotonic()
         server = subprocess.Popen(
             [sys.executable, "-m", "streamlit", "run", "app.py", "--server.headless", "true",
@@ -156,6 +223,13 @@ def main() -> int:
             page.get_by_text("Recorded test metrics").or_(
                 page.get_by_text("no recorded test results")).first.wait_for(timeout=600_000)
             result["home_idle_s"] = round(idle_time(page, launched), 2)
+            warm = browser.new_page(viewport=VIEWPORT)  # a second session, warm caches
+            started = time.monotonic()
+            warm.goto(url)
+            warm.get_by_text("Recorded test metrics").or_(
+                warm.get_by_text("no recorded test results")).first.wait_for(timeout=600_000)
+            result["home_warm_s"] = round(idle_time(warm, started), 2)
+            warm.close()
 
             started = time.monotonic()
             page.get_by_role("link", name="Forecast explorer").first.click()
@@ -196,11 +270,21 @@ def main() -> int:
             result["glider_first_step_s"] = round(idle_time(page, started), 2)
             page.locator(".st-key-glider_start button").click()
             time.sleep(2.0)  # let the ticks settle
-            first, t0 = steps_shown(page), time.monotonic()
-            time.sleep(LIVE_SECONDS)
-            last, t1 = steps_shown(page), time.monotonic()
+            result["glider_steps_per_s"] = steps_per_s([page])[0]
             page.locator(".st-key-glider_pause button").click()
-            result["glider_steps_per_s"] = round((last - first) / (t1 - t0), 2)
+            wait_idle(page)
+            page.close()
+
+            # Three users at once, each flying a mission on its own video.
+            result["three_users_prefill_s"] = round(prefill_forecasts(list(range(USERS))), 1)
+            users = [browser.new_context(viewport=VIEWPORT).new_page() for _ in range(USERS)]
+            for user in users:
+                user.goto(url)
+                wait_idle(user)
+            for video, user in enumerate(users):
+                fly(user, video)
+            time.sleep(2.0)
+            result["glider_steps_per_s_3_users"] = steps_per_s(users)
         finally:
             browser.close()
             server.terminate()
@@ -210,8 +294,8 @@ def main() -> int:
                 server.kill()
             log.close()
     result.update(offline_costs())
-    result["targets"] = {"home_idle_s": "< 10", "explorer_init_change_s": "< 3",
-                         "glider_steps_per_s": ">= 2"}
+    result["targets"] = {"home_warm_s": "< 5", "explorer_init_change_s": "< 2",
+                         "glider_steps_per_s": ">= 2", "glider_steps_per_s_3_users": ">= 1 each"}
     print(json.dumps(result, indent=2))
     if args.out:
         write_benchmark("app", result, args.out)
