@@ -1,14 +1,17 @@
 """Streamlit-free helpers behind the app's pages; the pages wrap them in Streamlit caches and
 widgets. Import the module that holds a helper (``from oceanlab.appcore import glider``):
 
-- ``data_source``: where the ocean comes from (synthetic or NetCDF, uploads), the test videos
-  cut from it, and the inits and cells a user picks in a video;
-- ``model_bundle``: the bundle folder, its loaded models, its facts and stored test results;
+- ``data_source``: the app's data as a ``DataSpec`` (a bundle's own data, the synthetic
+  ocean, an upload, a file in the allowed data folder), the checks on a user's file (size,
+  NetCDF signature, memory, path), what a file holds, and the inits and cells a user picks;
+- ``model_bundle``: the bundles offered (the default and ``OCEANLAB_BUNDLES``), a summary of
+  each, the loaded models of one, its facts, stored test results and their CSV;
 - ``scores``: one init's forecasts, truth and per-lead scores; test results recomputed;
 - ``forecast_cache``: whole-video forecasts filled chunk by chunk, the background thread that
   fills them, and their files on disk;
 - ``glider``: the glider mission session, its preview and the whole-mission comparison.
 
-Environment variables (all optional): ``OCEANLAB_BUNDLE`` (see ``model_bundle``),
-``OCEANLAB_SYNTH_REGIONS`` / ``OCEANLAB_SYNTH_FRAMES`` (see ``data_source``).
+Environment variables (all optional): ``OCEANLAB_BUNDLE`` and ``OCEANLAB_BUNDLES`` (see
+``model_bundle``), ``OCEANLAB_SYNTH_REGIONS`` / ``OCEANLAB_SYNTH_FRAMES`` and
+``OCEANLAB_DATA_DIR`` (see ``data_source``).
 """
