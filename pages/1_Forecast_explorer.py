@@ -5,7 +5,6 @@ import streamlit as st
 
 from oceanlab.appcore import data_source, downloads, scores
 from oceanlab.appcore.timing import format_seconds
-from oceanlab.constants import DEFAULT_LEADS
 from oceanlab.viz.fields import cell_band_figure, forecast_maps, map_grid
 from oceanlab.viz.skill import shared_groups, shared_label
 from pages import common
@@ -19,11 +18,12 @@ PLAY_SECONDS = 0.8
 STATUS_SECONDS = 2.0
 STD_SCALES = ("one per model", "one for all models")
 
+N_LEADS = common.leads()
 st.title("Forecast explorer")
-st.caption("Pick a test video and the last observed frame (the init); step through leads "
-           "1-10 (6 hours each) with the lead slider or Play. Click a cell on any map to see "
-           "its band below. Coverage: green where the truth lies inside mean ± std, red "
-           "outside; land is grey.")
+st.caption(f"Pick a test video and the last observed frame (the init); step through leads "
+           f"1-{N_LEADS} (one frame each) with the lead slider or Play. Click a cell on any "
+           "map to see its band below. Coverage: green where the truth lies inside mean ± std, "
+           "red outside; land is grey.")
 videos, forecasters, labels = common.videos_and_models()
 
 left, middle, right = st.columns([2, 3, 3])
@@ -31,16 +31,20 @@ common.keep_in_range("explorer_video", 0, len(videos) - 1)
 video_index = left.selectbox("Test video", range(len(videos)), format_func=labels.__getitem__,
                              key="explorer_video")
 video = videos[video_index]
-inits = data_source.explorer_inits(video)
+inits = data_source.explorer_inits(video, N_LEADS, common.first_init())
 common.keep_in_range("explorer_init", int(inits[0]), int(inits[-1]))
-init = middle.slider("Init (last observed frame)", int(inits[0]), int(inits[-1]),
-                     value=int(inits[0]), key="explorer_init")
+if inits.size > 1:
+    init = middle.slider("Init (last observed frame)", int(inits[0]), int(inits[-1]),
+                         value=int(inits[0]), key="explorer_init")
+else:  # a slider needs two values
+    init = int(inits[0])
+    middle.caption(f"Init: frame {init}, the only one these videos hold")
 default = [m for m in DEFAULT_MODELS if m in forecasters] or list(forecasters)[:1]
 chosen = right.multiselect("Models", list(forecasters), default=default, key="explorer_models")
 ny, nx = video.mask.shape
 common.keep_in_range("explorer_y", 0, ny - 1)
 common.keep_in_range("explorer_x", 0, nx - 1)
-common.keep_in_range(LEAD_KEY, 1, DEFAULT_LEADS)
+common.keep_in_range(LEAD_KEY, 1, N_LEADS)
 st.session_state.setdefault(LEAD_KEY, 1)
 grid = map_grid(video.mask.shape, video.lat, video.lon)
 centre = data_source.default_cell(video)
@@ -84,7 +88,7 @@ def background_status(names: list[str], polling: bool) -> None:
 
 def explorer() -> None:
     forecasts = common.forecasts_at(video_index, chosen, init)
-    truth = scores.truth_after(video, init)
+    truth = scores.truth_after(video, init, N_LEADS)
     shared = shared_groups({name: mean for name, (mean, _) in forecasts.items()})
 
     scale_column, note_column = st.columns([2, 5])
@@ -113,17 +117,20 @@ def explorer() -> None:
         pause = controls[1].button("Pause", key="explorer_pause", icon=":material/pause:",
                                    disabled=not playing)
         if pause or play:  # a new tick rate: rerun the page
-            if play and st.session_state[LEAD_KEY] >= DEFAULT_LEADS:
+            if play and st.session_state[LEAD_KEY] >= N_LEADS:
                 st.session_state[LEAD_KEY] = 1
             st.session_state[PLAY_KEY] = bool(play)
             st.rerun(scope="app")
         if playing:  # one lead per tick, stopping at the last
-            if st.session_state[LEAD_KEY] >= DEFAULT_LEADS:
+            if st.session_state[LEAD_KEY] >= N_LEADS:
                 st.session_state[PLAY_KEY] = False
                 st.rerun(scope="app")
             st.session_state[LEAD_KEY] += 1
-        lead = controls[2].slider("Lead (6-hourly steps after the init)", 1, DEFAULT_LEADS,
-                                  key=LEAD_KEY)
+        if N_LEADS > 1:
+            lead = controls[2].slider("Lead (frames after the init)", 1, N_LEADS, key=LEAD_KEY)
+        else:  # a slider needs two values
+            lead = 1
+            controls[2].caption("Lead 1, the bundle's only lead")
         k = lead - 1
         cell = int(st.session_state["explorer_y"]), int(st.session_state["explorer_x"])
         figure = forecast_maps(

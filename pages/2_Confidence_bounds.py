@@ -61,7 +61,7 @@ with st.expander("Recompute on test videos", expanded=False):
 
 if RECOMPUTED_KEY in st.session_state:
     n_videos, results = st.session_state[RECOMPUTED_KEY]
-    st.info(f"Recomputed on {n_videos} test video(s) of the {common.current_source().describe()}.")
+    st.info(f"Recomputed on {n_videos} test video(s) of {common.current_source().describe()}.")
     if st.button("Show the bundle's stored results", key="bounds_stored"):
         del st.session_state[RECOMPUTED_KEY]
         st.rerun()

@@ -270,11 +270,11 @@ def video_forecast(video: int, model: str, keep_samples: bool = False,
         videos = _test_videos(_key(source), _file_stamp(source))
         loaded = _models(*bundle_key())
         cache_file = forecast_cache.forecast_cache_file(loaded.manifest, model, videos[video],
-                                                        source.leads)
+                                                        source.leads, source.first)
         with st.spinner(f"Preparing the forecasts of {model}..."):
             store[key] = forecast_cache.VideoForecast(
                 loaded.forecasters[model], videos[video], leads=source.leads,
-                keep_samples=keep_samples, cache_file=cache_file)
+                keep_samples=keep_samples, cache_file=cache_file, first=source.first)
         while len(store) > MAX_VIDEO_FORECASTS:
             store.pop(next(iter(store)))
     return store[key]

@@ -1,17 +1,22 @@
-"""A scientist's own file end to end through the CLI alone: ``data info`` -> ``train`` (tiny)
--> ``evaluate`` -> ``mission`` -> ``report``, on a monthly CF analysis in packed Kelvin with
-0-360 longitudes (tests/flavours.py), and the misfits that must fail fast with one line."""
+"""A scientist's own file end to end: ``data info`` -> ``train`` (tiny) -> ``evaluate`` ->
+``mission`` -> ``report`` through the CLI alone, then the app on that bundle, on a monthly CF
+analysis in packed Kelvin with 0-360 longitudes (tests/flavours.py); and the misfits that
+must fail fast with one line."""
 
 import json
 import time
+from pathlib import Path
 
 import flavours
 import pytest
+from streamlit.testing.v1 import AppTest
 
 from oceanlab.cli import main
+from oceanlab.data.spec import DataSpec
 from oceanlab.protocol.results import load_results
 from oceanlab.registry import load_bundle
 
+APP = str(Path(__file__).resolve().parent.parent / "app.py")
 # 54 monthly frames of one 16x16 tile: videos of 11 frames hold an init from frame 9 with 1
 # lead; the members see 4 true frames before they roll out.
 DATA = ["--tile", "16", "--leads", "1", "--first", "9"]
@@ -26,7 +31,7 @@ def monthly(tmp_path_factory):
     return flavours.write_monthly_analysis(tmp_path_factory.mktemp("monthly"))
 
 
-def test_a_monthly_file_goes_through_every_command(monthly, tmp_path, capsys):
+def test_a_monthly_file_goes_through_every_command(monthly, tmp_path, capsys, monkeypatch):
     path = str(monthly.path)
     assert main(["data", "info", path, *DATA]) == 0
     info = capsys.readouterr().out
@@ -63,6 +68,28 @@ def test_a_monthly_file_goes_through_every_command(monthly, tmp_path, capsys):
     assert main(["report", "--results", str(results), "--missions", str(missions),
                  "--out", str(report)]) == 0
     assert "persistence" in report.read_text()
+
+    # the app on that bundle opens that file, its split and its one lead, with no notice
+    monkeypatch.setenv("OCEANLAB_BUNDLE", str(bundle))
+    monkeypatch.setenv("OCEANLAB_CACHE", str(tmp_path / "app-cache"))
+    at = AppTest.from_file(APP, default_timeout=60).run()
+    assert not at.exception, [e.value for e in at.exception]
+    shown, trained_on = at.session_state["source"], DataSpec.from_manifest(manifest)
+    for field in ("path", "tile", "split", "leads", "first"):  # the file's detected names too
+        assert getattr(shown, field) == getattr(trained_on, field), field
+    assert at.number_input(key="data_leads").value == 1
+    warnings = [w.value for w in at.warning]  # the bundle has no GP: that is said, no more
+    assert not any("own data" in w for w in warnings) and all("gp" in w for w in warnings)
+    assert any("ts_Amon_analysis" in text for text in markdown_of(at))
+    at.switch_page("pages/1_Forecast_explorer.py").run()
+    assert not at.exception, [e.value for e in at.exception]
+    assert not at.error, [e.value for e in at.error]
+
+
+def markdown_of(at) -> list[str]:
+    """Every text the page shows (markdown, captions, info and success boxes)."""
+    return [e.value for kind in ("markdown", "caption", "info", "success")
+            for e in at.get(kind)]
 
 
 @pytest.mark.parametrize("argv, words", [

@@ -21,7 +21,7 @@ from oceanlab.registry import bundle_identity
 
 
 class VideoForecast:
-    """Forecasts of every init of a video (``FIRST_INIT..n_frames - 1 - leads``, ``leads``
+    """Forecasts of every init of a video (``first..n_frames - 1 - leads``, ``leads``
     leads) that fill in chunk by chunk: on demand (``ensure``, as a mission reaches them) or
     in the background (``BackgroundFiller``), so one forecaster call of a few inits is all a
     page waits for. ``forecast`` is the Forecast (its arrays are filled in place; inits not
@@ -32,9 +32,10 @@ class VideoForecast:
     """
 
     def __init__(self, forecaster: Forecaster, video: Video, leads: int = DEFAULT_LEADS,
-                 keep_samples: bool = False, chunk: int = 24, cache_file: Path | None = None):
+                 keep_samples: bool = False, chunk: int = 24, cache_file: Path | None = None,
+                 first: int = FIRST_INIT):
         self.forecaster, self.video, self.leads, self.chunk = forecaster, video, leads, chunk
-        self.inits = valid_inits(video.n_frames, leads, FIRST_INIT)
+        self.inits = valid_inits(video.n_frames, leads, first)
         self.keep_samples, self.cache_file = keep_samples, cache_file
         self.computed = np.zeros(-(-self.inits.size // chunk), dtype=bool)
         self._lock = threading.Lock()
@@ -216,10 +217,11 @@ def cache_folder() -> Path:
     return cache_dir() / "app-forecasts"
 
 
-def forecast_cache_file(manifest: dict, model: str, video: Video, leads: int) -> Path:
-    """Where the complete VideoForecast of (bundle, model, video, leads) is kept."""
+def forecast_cache_file(manifest: dict, model: str, video: Video, leads: int,
+                        first: int = FIRST_INIT) -> Path:
+    """Where the complete VideoForecast of (bundle, model, video, leads, first init) is kept."""
     key = {"bundle": bundle_identity(manifest), "model": model, "region": video.region,
-           "start": int(video.start), "n_frames": video.n_frames, "first": FIRST_INIT,
+           "start": int(video.start), "n_frames": video.n_frames, "first": first,
            "leads": leads,
            "frames": hashlib.sha1(np.ascontiguousarray(video.frames).tobytes()).hexdigest()}
     digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
