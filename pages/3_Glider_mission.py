@@ -5,8 +5,9 @@ import numpy as np
 import streamlit as st
 
 from oceanlab.appcore import data_source, downloads, glider
-from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN, FIRST_INIT
+from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN
 from oceanlab.planning import PLANNERS
+from oceanlab.planning.world import DEFAULT_DEPTH
 from oceanlab.viz.fields import map_grid
 from oceanlab.viz.mission import comparison_bars, mission_figure, score_trace_figure
 from pages import common
@@ -32,15 +33,21 @@ model_names = list(forecasters)
 model = row1[1].selectbox("Model", model_names, key="glider_model",
                           index=model_names.index("ensemble") if "ensemble" in model_names else 0)
 planner = row1[2].selectbox("Planner", PLANNERS, key="glider_planner")
-tmin = row1[3].number_input("Tmin (°C)", value=DEFAULT_TMIN, step=0.1, format="%.2f",
+video = videos[video_index]
+depth = min(DEFAULT_DEPTH, common.leads())  # a plan reaches no further than the forecast
+first = common.first_init()
+band_lo, band_hi, band_from_data = glider.default_band(video, depth, first)
+tmin = row1[3].number_input("Tmin (°C)", value=band_lo, step=0.1, format="%.2f",
                             key="glider_tmin")
-tmax = row1[4].number_input("Tmax (°C)", value=DEFAULT_TMAX, step=0.1, format="%.2f",
+tmax = row1[4].number_input("Tmax (°C)", value=band_hi, step=0.1, format="%.2f",
                             key="glider_tmax")
+if band_from_data:
+    st.caption(f"This video never reaches the default band {DEFAULT_TMIN:g}–{DEFAULT_TMAX:g} "
+               f"°C; the band starts at the 40th–60th percentile of its temperatures.")
 lo_sims, hi_sims = glider.SIMULATIONS_RANGE
 simulations = row1[5].number_input(
     "MCTS budget (simulations)", value=2000, step=100, key="glider_sims",
     disabled=planner not in glider.MCTS_PLANNERS, help=f"{lo_sims}..{hi_sims}")
-video = videos[video_index]
 ny, nx = video.mask.shape
 grid = map_grid(video.mask.shape, video.lat, video.lon)
 row2 = st.columns([2, 1, 1, 1, 3])
@@ -58,9 +65,8 @@ show_perfect = row2[4].checkbox("Draw perfect knowledge's path", value=True,
                                 key="glider_show_perfect")
 
 start = None if start_mode == "random" else (start_y, start_x)
-depth = glider.make_mission_planner(glider.GliderConfig(video_index, model, planner)).depth
 problems = glider.input_errors(
-    video, tmin=tmin, tmax=tmax, start=start, seed=seed, depth=depth,
+    video, tmin=tmin, tmax=tmax, start=start, seed=seed, depth=depth, first=first,
     simulations=simulations if planner in glider.MCTS_PLANNERS else None)
 
 
@@ -94,9 +100,9 @@ def draw(view: dict, status: str, note: str = "", config=None) -> None:
 
 def field_only() -> None:
     """The map of the video's first mission frame, with no mission (inputs to fix first)."""
-    fig = mission_figure(video.frames[FIRST_INIT], None, float(tmin), float(tmax),
+    fig = mission_figure(video.frames[first], None, float(tmin), float(tmax),
                          np.empty((0, 2), dtype=int), grid=grid,
-                         title=f"frame {FIRST_INIT}: fix the inputs above to plan a mission")
+                         title=f"frame {first}: fix the inputs above to plan a mission")
     st.plotly_chart(fig, key="glider_map")
 
 
@@ -105,7 +111,7 @@ def mission_page() -> None:
         video=video_index, model=model, planner=planner, tmin=float(tmin), tmax=float(tmax),
         simulations=int(simulations), start=None if start is None else (int(start_y),
                                                                        int(start_x)),
-        seed=int(seed))
+        seed=int(seed), depth=depth, first=first)
     buttons = st.columns([1, 1, 1, 1, 3])
     start_clicked = buttons[0].button("Start", key="glider_start", type="primary",
                                       icon=":material/play_arrow:")
@@ -121,7 +127,7 @@ def mission_page() -> None:
     needs_samples = planner == "mcts-scenarios"
     try:
         forecast = common.video_forecast(video_index, model, needs_samples, create=False)
-        ready = forecast is not None and forecast.at(FIRST_INIT) is not None
+        ready = forecast is not None and forecast.at(first) is not None
         if reset_clicked or (session is None and (start_clicked or step_clicked or ready)):
             forecast = common.video_forecast(video_index, model, needs_samples)
             with st.spinner(f"Forecasting the first inits with {model}..."):

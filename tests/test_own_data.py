@@ -81,9 +81,11 @@ def test_a_monthly_file_goes_through_every_command(monthly, tmp_path, capsys, mo
     warnings = [w.value for w in at.warning]  # the bundle has no GP: that is said, no more
     assert not any("own data" in w for w in warnings) and all("gp" in w for w in warnings)
     assert any("ts_Amon_analysis" in text for text in markdown_of(at))
-    at.switch_page("pages/1_Forecast_explorer.py").run()
-    assert not at.exception, [e.value for e in at.exception]
-    assert not at.error, [e.value for e in at.error]
+    for page in ("pages/1_Forecast_explorer.py", "pages/2_Confidence_bounds.py",
+                 "pages/3_Glider_mission.py"):
+        at.switch_page(page).run()
+        assert not at.exception, (page, [e.value for e in at.exception])
+        assert not at.error, (page, [e.value for e in at.error])
 
 
 def markdown_of(at) -> list[str]:

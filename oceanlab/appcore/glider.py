@@ -22,20 +22,23 @@ from oceanlab.appcore.timing import left_text
 from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN, END_FRAME, FIRST_INIT
 from oceanlab.data.videos import Video
 from oceanlab.forecast import Forecast
+from oceanlab.planning.reward import default_band as reward_default_band
+from oceanlab.planning.world import DEFAULT_DEPTH
 
 MCTS_PLANNERS = ("mcts", "mcts-scenarios")
 SIMULATIONS_RANGE = (10, 50_000)
 SEED_RANGE = (0, 10_000)
 
 
-def mission_span(video: Video, depth: int) -> tuple[int, int]:
-    """(first, end) frames of a mission on ``video``: the paper's 10..180, shortened to what a
-    shorter video allows (it needs ``end + depth`` frames)."""
+def mission_span(video: Video, depth: int, first: int = FIRST_INIT) -> tuple[int, int]:
+    """(first, end) frames of a mission on ``video``: the paper's 10..180 (from the data's
+    ``first`` init), shortened to what a shorter video allows (it needs ``end + depth``
+    frames)."""
     end = min(END_FRAME, video.n_frames - depth)
-    if end <= FIRST_INIT:
+    if end <= first:
         raise ValueError(f"a video of {video.n_frames} frames is too short for a mission from "
-                         f"frame {FIRST_INIT} with a {depth}-step horizon")
-    return FIRST_INIT, end
+                         f"frame {first} with a {depth}-step horizon")
+    return first, end
 
 
 @dataclass(frozen=True)
@@ -50,13 +53,15 @@ class GliderConfig:
     simulations: int = 2000
     start: tuple[int, int] | None = None
     seed: int = 0
+    depth: int = DEFAULT_DEPTH  # planning horizon, at most the forecast's leads
+    first: int = FIRST_INIT  # the mission's first frame (the data's first init)
 
 
 def make_mission_planner(config: GliderConfig):
     from oceanlab.planning import make_planner
 
     sims = config.simulations if config.planner in MCTS_PLANNERS else None
-    return make_planner(config.planner, sims)
+    return make_planner(config.planner, sims, depth=config.depth)
 
 
 def perfect_planner(depth: int):
@@ -66,14 +71,25 @@ def perfect_planner(depth: int):
     return ExhaustivePlanner(depth=depth)
 
 
-def mission_frames(video: Video, depth: int) -> np.ndarray:
+def mission_frames(video: Video, depth: int, first: int = FIRST_INIT) -> np.ndarray:
     """The true frames a mission on ``video`` can land in: (frames, y, x) degC."""
-    first, end = mission_span(video, depth)
+    first, end = mission_span(video, depth, first)
     return video.frames[first + 1:end + 1]
 
 
+def default_band(video: Video, depth: int, first: int = FIRST_INIT) -> tuple[float, float, bool]:
+    """The band a mission on ``video`` starts with: (tmin, tmax, from_data), as
+    ``oceanlab mission`` chooses it (``reward.default_band`` of the mission's true frames)."""
+    try:
+        frames = mission_frames(video, depth, first)
+    except ValueError:  # too short for a mission: ``input_errors`` says so
+        return DEFAULT_TMIN, DEFAULT_TMAX, False
+    return reward_default_band(frames)
+
+
 def input_errors(video: Video, *, tmin: float, tmax: float, start: tuple[int, int] | None,
-                 simulations: int | float | None, seed: int | float, depth: int) -> list[str]:
+                 simulations: int | float | None, seed: int | float, depth: int,
+                 first: int = FIRST_INIT) -> list[str]:
     """Why these mission inputs cannot be used on ``video`` (empty when they can): a start
     off the grid or on land, an MCTS budget (None: no MCTS planner) or seed out of range, an
     empty band (Tmin >= Tmax) or one the video's true temperatures never reach during the
@@ -100,7 +116,10 @@ def input_errors(video: Video, *, tmin: float, tmax: float, start: tuple[int, in
     if not (np.isfinite(tmin) and np.isfinite(tmax)):
         errors.append("Tmin and Tmax must be numbers.")
         return errors
-    frames = mission_frames(video, depth)
+    try:
+        frames = mission_frames(video, depth, first)
+    except ValueError as err:  # the video is too short for a mission
+        return [*errors, f"{err}."]
     t_lo, t_hi = float(np.nanmin(frames)), float(np.nanmax(frames))
     reach = (f"this video's true temperatures during the mission run from {t_lo:.2f} to "
              f"{t_hi:.2f} °C")
@@ -130,7 +149,7 @@ def preview_view(config: GliderConfig, video: Video) -> dict:
     """What the page draws before the mission's forecast exists (same keys as
     ``GliderSession.view``; no band probability, no plan, no score yet)."""
     depth = make_mission_planner(config).depth
-    first, end = mission_span(video, depth)
+    first, end = mission_span(video, depth, config.first)
     start = mission_start(config, video)
     return {"field": video.frames[first], "band_probability": None,
             "path": np.array([start], dtype=np.int64), "planned": np.empty((0, 2), np.int64),
@@ -158,7 +177,7 @@ class GliderSession:
         if self.source is not None:
             forecast = self.source.forecast
         planner = make_mission_planner(config)
-        first, end = mission_span(video, planner.depth)
+        first, end = mission_span(video, planner.depth, config.first)
         options = {"tmin": config.tmin, "tmax": config.tmax, "first": first, "end": end,
                    "seed": config.seed}
         if self.source is not None:
@@ -281,7 +300,7 @@ def compare_missions(video: Video, forecasts: dict[str, Forecast], planners: lis
         uses_forecast = make_mission_planner(_with_planner(config, name)).uses_forecast
         runs += [(name, model) for model in (forecasts if uses_forecast else [None])]
     depth = make_mission_planner(config).depth
-    first, end = mission_span(video, depth)
+    first, end = mission_span(video, depth, config.first)
     options = {"tmin": config.tmin, "tmax": config.tmax, "first": first, "end": end,
                "seed": config.seed}
     total, done, began = len(runs) * (end - first), 0, time.perf_counter()

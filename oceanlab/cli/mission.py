@@ -109,7 +109,7 @@ def mission_band(frames, tmin: float | None, tmax: float | None) -> tuple[float,
     """The band of a mission over ``frames`` (video, time, y, x) degC: the one given, which
     some frame must reach; else the default band, or one chosen from the data (its 40th-60th
     percentile) when the frames never reach the default, said on stderr."""
-    from oceanlab.planning.reward import band_share, check_band, data_band
+    from oceanlab.planning.reward import band_share, check_band, default_band
 
     low, high = float(np.nanmin(frames)), float(np.nanmax(frames))
     if tmin is not None:
@@ -118,9 +118,9 @@ def mission_band(frames, tmin: float | None, tmax: float | None) -> tuple[float,
             raise ValueError(f"no frame of the chosen videos reaches {tmin:g}..{tmax:g} degC: "
                              f"their water lies in {low:.2f}..{high:.2f} degC")
         return tmin, tmax
-    if band_share(frames, DEFAULT_TMIN, DEFAULT_TMAX) > 0:
-        return DEFAULT_TMIN, DEFAULT_TMAX
-    tmin, tmax = data_band(frames)
+    tmin, tmax, from_data = default_band(frames)
+    if not from_data:
+        return tmin, tmax
     print(f"note: the videos ({low:.2f}..{high:.2f} degC) never reach the default band "
           f"{DEFAULT_TMIN:g}..{DEFAULT_TMAX:g} degC; using {tmin:.2f}..{tmax:.2f} degC, the 40th "
           "to 60th percentile of their water temperatures", file=sys.stderr)

@@ -39,6 +39,14 @@ def data_band(frames: np.ndarray) -> tuple[float, float]:
     return float(np.floor(low * 100) / 100), float(np.ceil(high * 100) / 100)
 
 
+def default_band(frames: np.ndarray) -> tuple[float, float, bool]:
+    """The band a mission over ``frames`` (degC) uses when none is given: (tmin, tmax,
+    from_data). The default 17.0-17.5 C where some value reaches it, else ``data_band``."""
+    if band_share(frames, DEFAULT_TMIN, DEFAULT_TMAX) > 0:
+        return DEFAULT_TMIN, DEFAULT_TMAX, False
+    return (*data_band(frames), True)
+
+
 def band_probability(mean: np.ndarray, std: np.ndarray, tmin: float = DEFAULT_TMIN,
                      tmax: float = DEFAULT_TMAX) -> np.ndarray:
     """P(tmin <= T <= tmax) for T ~ N(mean, std), elementwise, float32 in [0, 1].
