@@ -9,6 +9,11 @@ Conventions (every forecaster follows them):
   NaN on land; ``std`` is the 1-sigma (68%) band half-width.
 - ``Forecast.samples``, when present, is ``(init, member, lead, y, x)``: whole trajectories
   (e.g. each ensemble member's rollout) that a scenario planner can draw from.
+- ``Forecast.errors`` is the predictive distribution of the standardised error
+  ``(truth - mean) / std`` per lead (``oceanlab.distribution``): ``None`` for N(0, 1), or a
+  calibrated ``QuantileMap``. ``cdf``, ``quantile``, ``interval``, ``band`` and
+  ``band_probability`` answer from it, per init, lead and cell; a cell with ``std = 0`` is a
+  point mass at ``mean``.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ import xarray as xr
 
 from oceanlab.constants import DEFAULT_LEADS, FIRST_INIT
 from oceanlab.data.videos import Video
+from oceanlab.distribution import NORMAL, Distribution, QuantileMap, central_probabilities
 
 
 def valid_inits(n_frames: int, leads: int = DEFAULT_LEADS, first: int = FIRST_INIT) -> np.ndarray:
@@ -34,15 +40,15 @@ def valid_inits(n_frames: int, leads: int = DEFAULT_LEADS, first: int = FIRST_IN
     return np.arange(first, last + 1)
 
 
-
 def truth_cube(video: Video, inits: np.ndarray, leads: int) -> np.ndarray:
     """True frames ``(init, lead, y, x)`` degC: element [i, k-1] is frame ``inits[i] + k``."""
     index = inits[:, None] + np.arange(1, leads + 1)[None, :]
     return np.where(video.mask, video.frames[index], np.nan).astype(np.float32)
 
+
 @dataclass
 class Forecast:
-    """Gaussian forecasts of a video for several inits and leads (see module doc for shapes)."""
+    """Forecasts of a video for several inits and leads (see module doc for shapes)."""
 
     mean: np.ndarray
     std: np.ndarray
@@ -53,6 +59,7 @@ class Forecast:
     lat: np.ndarray | None = None
     lon: np.ndarray | None = None
     attrs: dict = field(default_factory=dict)
+    errors: QuantileMap | None = None
 
     def __post_init__(self):
         self.mean = np.asarray(self.mean, dtype=np.float32)
@@ -76,6 +83,59 @@ class Forecast:
     def leads(self) -> int:
         return self.mean.shape[1]
 
+    @property
+    def distribution(self) -> Distribution:
+        """The distribution of the standardised error per lead (N(0, 1) when not calibrated)."""
+        return NORMAL if self.errors is None else self.errors
+
+    def _per_lead(self, values, fn) -> np.ndarray:
+        """``mean + std * fn(lead)``-style arrays: ``fn(k, values[:, k])`` for each lead index k
+        of ``values`` broadcast to (init, lead, y, x), as float64."""
+        values = np.broadcast_to(np.asarray(values, dtype=np.float64), self.mean.shape)
+        out = np.empty(self.mean.shape, dtype=np.float64)
+        for k in range(self.leads):
+            out[:, k] = fn(k, values[:, k])
+        return out
+
+    def cdf(self, x) -> np.ndarray:
+        """P(T <= x) per init, lead and cell (x broadcast to (init, lead, y, x), degC); NaN
+        on land."""
+        def lead_cdf(k, xk):
+            mean, std = self.mean[:, k], self.std[:, k]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                p = self.distribution.cdf((xk - mean) / np.where(std > 0, std, 1.0), k)
+            p = np.where(std > 0, p, (xk >= mean).astype(np.float64))
+            return np.where(np.isfinite(mean) & np.isfinite(std) & ~np.isnan(xk), p, np.nan)
+        return self._per_lead(x, lead_cdf)
+
+    def quantile(self, q: float) -> np.ndarray:
+        """The ``q`` quantile (degC) per init, lead and cell, (init, lead, y, x) float64."""
+        return self._per_lead(0.0, lambda k, _: self.mean[:, k] + self.std[:, k]
+                              * self.distribution.quantile(q, k))
+
+    def interval(self, level: float) -> tuple[np.ndarray, np.ndarray]:
+        """The central interval of probability ``level``: (low, high) quantiles, degC."""
+        lo, hi = central_probabilities(level)
+        return self.quantile(lo), self.quantile(hi)
+
+    def band_quantiles(self) -> np.ndarray:
+        """(lead, 2): the band's edges in std per lead (-1, 1 for a Gaussian forecast)."""
+        return np.array([self.distribution.band(k) for k in range(self.leads)])
+
+    def band(self) -> tuple[np.ndarray, np.ndarray]:
+        """The forecast's 68% band (low, high), degC: mean +/- std for a Gaussian forecast,
+        the calibrated band (``QuantileMap.band_level``) for a calibrated one."""
+        edges = self.band_quantiles()[None, :, None, None, :]
+        return self.mean + edges[..., 0] * self.std, self.mean + edges[..., 1] * self.std
+
+    def band_probability(self, tmin: float, tmax: float) -> np.ndarray:
+        """P(tmin <= T <= tmax) per init, lead and cell from the forecast's own cdf, float32
+        in [0, 1]; 0 on land. Where std = 0 it is the indicator of ``mean`` in the band."""
+        prob = self.cdf(tmax) - self.cdf(tmin)
+        point = (self.mean >= tmin) & (self.mean <= tmax)
+        prob = np.where(self.std > 0, prob, point)
+        return np.clip(np.nan_to_num(prob, nan=0.0), 0.0, 1.0).astype(np.float32)
+
     def at(self, init: int) -> Forecast:
         """The forecast for one init (an init index of the video, not a position)."""
         pos = np.flatnonzero(self.inits == init)
@@ -86,7 +146,7 @@ class Forecast:
         return Forecast(
             self.mean[sel], self.std[sel], self.inits[sel], self.model,
             None if self.samples is None else self.samples[sel],
-            self.times, self.lat, self.lon, dict(self.attrs),
+            self.times, self.lat, self.lon, dict(self.attrs), self.errors,
         )
 
     def to_xarray(self) -> xr.Dataset:
@@ -106,7 +166,15 @@ class Forecast:
         if self.samples is not None:
             data["samples"] = (("init", "member", "lead", "y", "x"), self.samples,
                                {**temp, "long_name": "member trajectories"})
-        return xr.Dataset(data, coords=coords, attrs={"model": self.model, **self.attrs})
+        if self.errors is not None:
+            rows = [self.errors.row(k) for k in range(self.leads)]
+            coords["probability"] = self.errors.probs
+            data["error_quantile"] = (("lead", "probability"), np.array(rows), {
+                "units": "1", "long_name": "quantile of the standardised error (T - mean) / std",
+                "band_level": self.errors.band_level})
+        return xr.Dataset(data, coords=coords, attrs={"model": self.model,
+                                                      "distribution": self.distribution.kind,
+                                                      **self.attrs})
 
 
 @runtime_checkable

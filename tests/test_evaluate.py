@@ -214,3 +214,70 @@ def test_save_and_load_round_trip(splits, tmp_path):
     xr.testing.assert_allclose(load_results(tmp_path), ds[[*RESULT_METRICS, "coverage"]])
     with pytest.raises(FileNotFoundError):
         load_results(tmp_path / "nowhere")
+
+
+class Calibrated(Persistence):
+    """Persistence with a skewed calibrated distribution and two members."""
+
+    name = "calibrated"
+
+    def __init__(self, errors):
+        self.errors = errors
+
+    def forecast(self, video, inits, leads=10):
+        fc = super().forecast(video, inits, leads)
+        members = fc.mean[:, None] + np.float32(0.2) * np.array([-1, 1], np.float32)[
+            None, :, None, None, None]
+        return Forecast(fc.mean, fc.std, inits, self.name, samples=members, errors=self.errors)
+
+
+def test_calibrated_forecasts_are_scored_on_their_own_distribution(splits):
+    """Coverage, band, CRPS, spread, PIT, ranks and the band event's Brier score of a calibrated
+    forecast are those of its own distribution, computed here cell by cell."""
+    from oceanlab.distribution import fit_quantile_map
+    rng = np.random.default_rng(0)
+    errors = fit_quantile_map(np.stack([rng.gamma(2.0, 0.5, 5000) - 1.0] * 10),
+                              np.repeat(np.arange(5), 1000))
+    model = Calibrated(errors)
+    videos = list(splits["val"])
+    tmin, tmax = 15.5, 16.5
+    ds = evaluate({"calibrated": model}, videos, scale=4.0, tmin=tmin, tmax=tmax)
+    row = ds.sel(model="calibrated")
+    inside, crps, brier, pit, ranks, var, count = 0, 0, 0, 0, 0, 0, 0
+    levels = row["level"].values
+    covered = np.zeros((10, len(levels)))
+    for video in videos:
+        inits = valid_inits(video.n_frames)
+        fc = model.forecast(video, inits)
+        truth = truth_cube(video, inits, 10)
+        ok = np.isfinite(truth)
+        lo, hi = fc.band()
+        inside = inside + ((truth >= lo) & (truth <= hi) & ok).sum(axis=(0, 2, 3))
+        u = (truth - fc.mean) / fc.std  # the interval's test in std, as the statistics do
+        for j, level in enumerate(levels):
+            a, b = fc.interval(level)
+            a, b = (a - fc.mean) / fc.std, (b - fc.mean) / fc.std
+            covered[:, j] += ((u >= a - 1e-9) & (u <= b + 1e-9) & ok).sum(axis=(0, 2, 3))
+        cell_crps = np.stack([fc.std[:, k] * errors.crps(u[:, k], k) for k in range(10)], 1)
+        crps = crps + np.where(ok, cell_crps, 0).sum(axis=(0, 2, 3))
+        event = (truth >= tmin) & (truth <= tmax)
+        brier = brier + np.where(ok, (fc.band_probability(tmin, tmax) - event) ** 2,
+                                 0).sum(axis=(0, 2, 3))
+        pit = pit + np.where(ok & (fc.cdf(truth) < 0.05), 1, 0).sum(axis=(0, 2, 3))
+        below = (fc.samples < truth[:, None]).sum(1)
+        ranks = ranks + np.where(ok & (below == 1), 1, 0).sum(axis=(0, 2, 3))
+        var = var + np.where(ok, fc.std.astype(float) ** 2, 0).sum(axis=(0, 2, 3))
+        count = count + ok.sum(axis=(0, 2, 3))
+    np.testing.assert_allclose(row["picp"], inside / count, rtol=1e-6)
+    np.testing.assert_allclose(row["coverage"], covered / count[:, None], atol=1e-4)
+    np.testing.assert_allclose(row["crps"], crps / count, rtol=1e-5)
+    np.testing.assert_allclose(row["brier"], brier / count, rtol=1e-5)
+    np.testing.assert_allclose(row["pit"].isel(pit_bin=0), pit / count, rtol=1e-6)
+    np.testing.assert_allclose(row["ranks"].sel(rank=1), ranks / count, rtol=1e-6)
+    np.testing.assert_allclose(row["spread"],
+                               np.sqrt(var / count * errors.second_moment(0)), rtol=1e-5)
+    widths = [errors.band(k)[1] - errors.band(k)[0] for k in range(10)]
+    np.testing.assert_allclose(row["mpiw"], 0.3 * np.array(widths), rtol=1e-6)  # std 0.3
+    assert float(row["event_count"].sum("event_bin")[0]) == count[0]
+    np.testing.assert_allclose(row["pit"].sum("pit_bin"), 1.0)
+    assert ds.attrs["tmin"] == tmin and "rank" in ds.dims

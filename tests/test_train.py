@@ -201,3 +201,34 @@ def test_rollout_objective_can_start_with_next_frame_epochs():
     config = TrainConfig(objective="rollout", window=18, warmup=8, next_frame_epochs=2)
     assert [warmup_of(config, e) for e in (0, 1, 2, 3)] == [17, 17, 8, 8]
     assert warmup_of(TrainConfig(objective="next-frame", window=18), 5) == 17
+
+
+def test_training_calibrates_the_ensemble_and_the_baselines(tiny_data, tmp_path):
+    """The ensemble's forecasts carry its calibrated distribution; with the baselines, the
+    bundle holds persistence-cal too, and --recalibrate refits both."""
+    out = tmp_path / "bundle"
+    tiny = [a if a != "ensemble" else "ensemble,baselines" for a in TINY]
+    assert main(["train", "--out", str(out), *tiny]) == 0
+    bundle = load_bundle(out)
+    assert sorted(bundle.arrays) == ["baselines", "calibration", "ensemble"]
+    validation = bundle.manifest["validation"]
+    assert validation["ensemble"]["band_level"] == pytest.approx(
+        0.68 + validation["ensemble"]["band_margin"], abs=1e-6)
+    assert set(validation["calibration"]) == {"persistence-cal"}
+    models = load_forecasters(bundle, ["ensemble", "ensemble-raw", "persistence",
+                                       "persistence-cal"])
+    assert "gp-cal" not in load_forecasters(bundle)  # no gp component: no gp-cal
+    video = make_splits(tiny_data, SPLIT)["test"][0]
+    inits = np.array([12, 20])
+    cal, raw = (models[n].forecast(video, inits, 10) for n in ("ensemble", "ensemble-raw"))
+    assert cal.errors.band_level == pytest.approx(validation["ensemble"]["band_level"], abs=1e-6)
+    assert raw.errors is None
+    base, calibrated = (models[n].forecast(video, inits, 10)
+                        for n in ("persistence", "persistence-cal"))
+    np.testing.assert_array_equal(base.mean, calibrated.mean)
+    assert calibrated.model == "persistence-cal" and calibrated.errors is not None
+    assert main(["train", "--recalibrate", "--out", str(out), "--quiet"]) == 0
+    after = load_bundle(out)
+    assert after.manifest["validation"] == bundle.manifest["validation"]
+    np.testing.assert_array_equal(after.component("calibration")[1]["persistence-cal.quantiles"],
+                                  bundle.component("calibration")[1]["persistence-cal.quantiles"])

@@ -33,7 +33,8 @@ def register(subparsers) -> None:
     parser.add_argument("--out", type=Path, required=True,
                         help="folder for the results (finished units are kept in OUT/units)")
     parser.add_argument("--store", action="store_true",
-                        help="also record the results in the bundle manifest (test_results)")
+                        help="also record the results in the bundle manifest (test_results, "
+                             "test_verification)")
     parser.add_argument("--no-cache", action="store_true",
                         help="recompute every forecast instead of reusing cached statistics")
     add_executor_args(parser)
@@ -44,7 +45,12 @@ def run(args: argparse.Namespace) -> int:
     from oceanlab.executor import ProgressBar
     from oceanlab.protocol.evaluation import evaluate_units
     from oceanlab.protocol.inputs import Inputs, spread_indices
-    from oceanlab.protocol.results import results_info, results_to_json, save_results
+    from oceanlab.protocol.results import (
+        results_info,
+        results_to_json,
+        save_results,
+        verification_to_json,
+    )
     from oceanlab.registry import update_manifest
     from oceanlab.viz.skill import summary_table
 
@@ -64,7 +70,8 @@ def run(args: argparse.Namespace) -> int:
     save_results(ds, args.out)
     if args.store:
         update_manifest(inputs.bundle, test_results=results_to_json(ds),
-                        test_results_info=results_info(ds))
+                        test_results_info=results_info(ds),
+                        test_verification=verification_to_json(ds))
     print(summary_table(ds).to_string(float_format=lambda x: f"{x:.4g}"))
     print(f"wrote {args.out / 'results.nc'} and {args.out / 'results.json'}")
     return 0

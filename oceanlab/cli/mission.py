@@ -42,6 +42,9 @@ def register(subparsers) -> None:
     parser.add_argument("--tmax", type=float, default=DEFAULT_TMAX,
                         help="band high edge, degC (%(default)s)")
     parser.add_argument("--seed", type=int, default=0, help="seed of starts and planners (0)")
+    parser.add_argument("--u-from", choices=("forecast", "normal"), default="forecast",
+                        help="the planners' band probability U from each forecast's own cdf "
+                             "(default) or under N(mean, std), the paper's")
     parser.add_argument("--out", type=Path, required=True,
                         help="output folder (finished units are kept in OUT/units)")
     add_executor_args(parser)
@@ -71,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
     ds = run_benchmark_units(inputs, models, spread_indices(n_test, args.videos), args.planner,
                              runs=args.runs, seed=args.seed, tmin=args.tmin, tmax=args.tmax,
                              simulations=args.simulations, store=args.out / "units",
-                             progress=ProgressBar("missions"), **run_options)
+                             progress=ProgressBar("missions"), u_from=args.u_from,
+                             **run_options)
     nc_path, json_path = save_benchmark(ds, args.out)
     print(format_table(ds))
     print(f"wrote {nc_path} and {json_path}")

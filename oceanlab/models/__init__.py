@@ -41,4 +41,4 @@ def load_forecasters(bundle: Bundle, names: list[str] | None = None) -> dict[str
 
 def _import_all() -> None:
     """Import every model module so their ``register`` calls run."""
-    from oceanlab.models import baselines, ensemble, gp  # noqa: F401
+    from oceanlab.models import baselines, calibrated, ensemble, gp  # noqa: F401

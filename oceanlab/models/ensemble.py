@@ -15,7 +15,9 @@ The B members are one vectorised ``ConvLSTMNet`` (grouped convolutions). A forec
    ``ln s_eps^2`` of lead ``k``. (The paper's net is one-step only; this is our roll-out rule.)
 4. std = sqrt(model var + residual var), model var = members' spread around their mean (ddof=1);
    the calibrated variant multiplies lead ``k``'s std by the factor ``c_k`` fitted on the
-   validation split so the 68% band covers 68% of validation cells.
+   validation split so that mean +/- std covers 68.27% of validation cells, and its forecasts
+   carry the calibrated distribution of their standardised errors (``errors``, a
+   ``QuantileMap`` fitted on the same cells and stored in the bundle component).
 
 ``precision="bf16"`` runs the convolutions in bfloat16 (``torch.autocast``; oneDNN's AMX kernels
 on CPUs that have them), keeping the cell states and outputs in float32; its speed and its
@@ -35,6 +37,7 @@ import torch
 
 from oceanlab.constants import DEFAULT_LEADS
 from oceanlab.data.videos import Normaliser, Video
+from oceanlab.distribution import QuantileMap
 from oceanlab.forecast import Forecast
 from oceanlab.models import register
 from oceanlab.models.convlstm import (
@@ -51,6 +54,7 @@ from oceanlab.registry import Bundle, BundleError
 COMPONENT = "ensemble"
 VAR_FLOOR = 1e-6  # floor of the residual variance, normalised units squared
 PRECISIONS = ("fp32", "bf16")
+ERRORS = "errors"  # prefix of the calibrated distribution's arrays in the component
 DEFAULT_CONTEXT = 8  # true frames per init, from a zero state: the cpu preset's training warmup
 
 
@@ -67,11 +71,14 @@ def spread(preds: torch.Tensor, dim: int) -> tuple[torch.Tensor, torch.Tensor]:
 
 
 class EnsembleForecaster:
-    """``Forecaster`` of the bootstrap ensemble. ``calibration`` is ``None`` for raw bands."""
+    """``Forecaster`` of the bootstrap ensemble. ``calibration`` (per-lead std factors) is
+    ``None`` for raw bands; ``errors`` (None: Gaussian) is the distribution of standardised
+    errors its forecasts carry."""
 
     def __init__(self, members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normaliser,
                  calibration: np.ndarray | None, name: str = "ensemble", chunk: int = 8,
-                 context: int | None = DEFAULT_CONTEXT, precision: str = "fp32"):
+                 context: int | None = DEFAULT_CONTEXT, precision: str = "fp32",
+                 errors: QuantileMap | None = None):
         if precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
         self.members, self.residual = members.eval(), residual.eval()
@@ -82,6 +89,7 @@ class EnsembleForecaster:
         self.chunk = chunk  # inits per batch (32 ran slowest on 2 CPU cores: bench_ensemble)
         self.context = context  # true frames up to each init it starts from (None: all)
         self.precision = precision
+        self.errors = errors
         self.rollout = LastRollout()
 
     @property
@@ -109,7 +117,8 @@ class EnsembleForecaster:
         return Forecast(mean_c, std_c, inits, self.name, samples=samples, times=video.times,
                         lat=video.lat, lon=video.lon,
                         attrs={"members": self.n_members,
-                               "calibrated": int(self.calibration is not None)})
+                               "calibrated": int(self.calibration is not None)},
+                        errors=self.errors)
 
     def lead_factors(self, leads: int) -> np.ndarray:
         """Calibration factor per lead; leads past the calibrated ones reuse the last factor."""
@@ -250,15 +259,20 @@ def roll_out(joint: JointNet, state: State, first_m: torch.Tensor, first_r: torc
 # --- bundle component -------------------------------------------------------------------------
 
 def to_component(members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normaliser,
-                 calibration: np.ndarray, extra: dict | None = None) -> tuple[dict, dict]:
+                 calibration: np.ndarray, extra: dict | None = None,
+                 errors: QuantileMap | None = None) -> tuple[dict, dict]:
     """(config, arrays) for ``save_bundle``: weights as float32 CPU arrays whatever the nets'
-    device and dtype, architecture in config."""
+    device and dtype, architecture in config, and the calibrated distribution (``errors``,
+    arrays ``errors.*``) when given."""
     arrays = {f"members.{k}": v for k, v in float32_arrays(members).items()}
     arrays.update({f"residual.{k}": v for k, v in float32_arrays(residual).items()})
     config = {"members_net": members.config.to_dict(), "residual_net": residual.config.to_dict(),
               "normaliser": normaliser.to_dict(),
               "calibration": [float(c) for c in np.asarray(calibration)],
               "var_floor": VAR_FLOOR, **(extra or {})}
+    if errors is not None:
+        config["errors"] = errors.to_config()
+        arrays.update(errors.to_arrays(ERRORS))
     return config, arrays
 
 
@@ -308,10 +322,17 @@ def from_component(config: dict, arrays: dict, calibrated: bool = True,
     calibration = np.asarray(config["calibration"], dtype=np.float32)
     if calibration.ndim != 1 or calibration.size == 0 or not np.all(calibration > 0):
         raise BundleError(f"ensemble component: bad calibration factors {config['calibration']}")
+    errors = None
+    if calibrated and "errors" in config:
+        try:
+            errors = QuantileMap.from_parts(config["errors"], arrays, ERRORS)
+        except (KeyError, ValueError) as err:
+            raise BundleError(f"ensemble component: bad calibrated distribution: {err}") from None
     try:
         return EnsembleForecaster(members, residual, Normaliser.from_dict(config["normaliser"]),
                                   calibration if calibrated else None, name=name,
-                                  context=trained_context(config.get("train_config")))
+                                  context=trained_context(config.get("train_config")),
+                                  errors=errors)
     except ValueError as err:
         raise BundleError(f"ensemble component: {err}") from None
 
@@ -325,14 +346,16 @@ def _load_shared(bundle: Bundle, calibrated: bool, name: str) -> EnsembleForecas
     forecaster = EnsembleForecaster(base.members, base.residual, base.normaliser,
                                     base.calibration if calibrated else None, name=name,
                                     chunk=base.chunk, context=base.context,
-                                    precision=base.precision)
+                                    precision=base.precision,
+                                    errors=base.errors if calibrated else None)
     forecaster.rollout = base.rollout
     return forecaster
 
 
 @register("ensemble")
 def load_calibrated(bundle: Bundle) -> EnsembleForecaster:
-    """The ensemble with per-lead calibrated bands."""
+    """The ensemble with per-lead calibrated bands and, when the bundle has one, its calibrated
+    distribution."""
     return _load_shared(bundle, calibrated=True, name="ensemble")
 
 

@@ -10,6 +10,10 @@ as visited and is not scored. The mission ends on landing in frame ``end`` (180)
 leads, so the video needs at least ``end + depth`` frames (190 by default), also for perfect
 knowledge, which plans on the true frames ``now + 1..now + depth`` (std 0: indicator rewards).
 
+The planner's reward for a forecast cell is ``U = P(tmin <= T <= tmax)`` from the forecast's
+own cdf (``Forecast.band_probability``: its calibrated distribution where it has one), or, with
+``u_from="normal"``, under N(mean, std) whatever the forecast's distribution (the paper's U).
+
 Perfect knowledge alone is a weak yardstick: with no band cell within reach its 0/1 rewards
 are all 0 and it wanders, while a forecast's spread still points toward the band. So the
 perfect forecast carries a tie-breaking guide (``attrs["guide_weight"]``, 1e-3): the band
@@ -46,6 +50,7 @@ from oceanlab.planning.world import (
 PERFECT_GUIDE_WEIGHT = 1e-3
 GUIDE_STD = 0.5  # degC
 PLANNERS = ("mcts", "mcts-scenarios", "exhaustive", "greedy", "lawnmower", "random")
+U_FROM = ("forecast", "normal")  # the band probability from the forecast's cdf, or N(mean, std)
 
 
 def make_planner(name: str, simulations: int | None = None, **options) -> Planner:
@@ -139,7 +144,8 @@ class Mission:
     forecast: a Forecast of ``video`` holding every init ``first..end - 1`` with at least the
     planner's depth of leads (``perfect_forecast`` for perfect knowledge). start: (y, x), or
     None for a random water cell at least 5 cells from every edge. seed: drives the start, the
-    planner and scenario draws. draws: noise draws per member for scenario rewards.
+    planner and scenario draws. draws: noise draws per member for scenario rewards. u_from:
+    "forecast" (the forecast's own cdf) or "normal" (N(mean, std)) for the band probability.
     """
 
     video: Video
@@ -152,10 +158,13 @@ class Mission:
     end: int = END_FRAME
     seed: int = 0
     draws: int = 1
+    u_from: str = "forecast"
     _steps: list = field(default_factory=list, init=False, repr=False)
 
     def __post_init__(self):
         self.tmin, self.tmax = check_band(self.tmin, self.tmax)
+        if self.u_from not in U_FROM:
+            raise ValueError(f"u_from must be one of {U_FROM}, got {self.u_from!r}")
         depth = self.planner.depth
         if not 0 <= self.first < self.end:
             raise ValueError(f"need 0 <= first < end, got first={self.first}, end={self.end}")
@@ -210,7 +219,10 @@ class Mission:
         i = self._init_index[self.now]
         depth = self.planner.depth
         mean, std = self.forecast.mean[i, :depth], self.forecast.std[i, :depth]
-        prob = band_probability(mean, std, self.tmin, self.tmax)
+        if self.u_from == "normal":
+            prob = band_probability(mean, std, self.tmin, self.tmax)
+        else:
+            prob = self.forecast.at(self.now).band_probability(self.tmin, self.tmax)[0, :depth]
         weight = self.forecast.attrs.get("guide_weight", 0.0)
         guide = 0.0 if not weight else weight * band_probability(
             mean, np.maximum(std, GUIDE_STD), self.tmin, self.tmax)

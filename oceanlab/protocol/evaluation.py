@@ -22,13 +22,20 @@ import numpy as np
 import xarray as xr
 
 from oceanlab import metrics, paths
-from oceanlab.constants import DEFAULT_LEADS, FIRST_INIT
+from oceanlab.constants import DEFAULT_LEADS, DEFAULT_TMAX, DEFAULT_TMIN, FIRST_INIT
 from oceanlab.data.videos import Video
 from oceanlab.executor import Unit, run_units
 from oceanlab.forecast import Forecaster, valid_inits
 from oceanlab.protocol.inputs import Inputs
-from oceanlab.protocol.results import RESULT_ATTRS, RESULT_METRICS
-from oceanlab.protocol.stats import model_video_stats
+from oceanlab.protocol.results import RESULT_ATTRS, RESULT_METRICS, VERIFICATION
+from oceanlab.protocol.stats import (
+    EVENT_BINS,
+    PIT_BINS,
+    cache_file,
+    load_cached,
+    models_video_stats,
+    save_cached,
+)
 
 Progress = Callable[[int, int, str], None]
 
@@ -41,9 +48,9 @@ def default_levels() -> tuple[float, ...]:
 def evaluate(forecasters: dict[str, Forecaster], videos: Sequence[Video],
              leads: int = DEFAULT_LEADS, first_init: int = FIRST_INIT, scale: float | None = None,
              cache_dir: str | Path | None = None, progress: Progress | None = None, *,
-             identity: str | None = None, z: float = 1.0,
-             levels: Sequence[float] | None = None, init_chunk: int = 64, split: str = "",
-             data: str = "") -> xr.Dataset:
+             identity: str | None = None, levels: Sequence[float] | None = None,
+             init_chunk: int = 64, tmin: float = DEFAULT_TMIN, tmax: float = DEFAULT_TMAX,
+             split: str = "", data: str = "") -> xr.Dataset:
     """Score every forecaster on every init of every video.
 
     forecasters: name -> Forecaster. videos: a ``VideoSet`` or a list of ``Video``.
@@ -51,14 +58,17 @@ def evaluate(forecasters: dict[str, Forecaster], videos: Sequence[Video],
     default the range of the true frames. cache_dir: where per-(model, video) statistics
     are cached; a model is cached only when its identity is known (the forecaster's
     ``identity`` attribute, else ``identity``, e.g. the bundle's hash). progress:
-    ``callable(done, total, message)``, called once per (video, model). z: band half-width
-    in std for PICP/MPIW/CWC. levels: nominal levels of ``coverage`` (default
-    ``default_levels()``). init_chunk: inits per ``forecast`` call (bounds memory: an
-    ensemble's member samples of 64 inits are tens of MB). split, data: descriptions
-    stored in the attrs.
+    ``callable(done, total, message)``, called once per (video, model). levels: nominal
+    levels of ``coverage`` (default ``default_levels()``). init_chunk: inits per ``forecast``
+    call (bounds memory: an ensemble's member samples of 64 inits are tens of MB). tmin,
+    tmax: the band event ``tmin <= T <= tmax`` of the Brier score (degC). split, data:
+    descriptions stored in the attrs. PICP, MPIW and CWC score each forecast's own band
+    (``Forecast.band``), coverage its own central intervals, CRPS its own distribution.
 
-    Returns a Dataset over (model, lead): rmse, mae, picp, mpiw, nmpiw, cwc, crps, count,
-    missing, and coverage over (model, lead, level).
+    Returns a Dataset over (model, lead): rmse, mae, picp, mpiw, nmpiw, cwc, crps, spread,
+    brier, count, missing; coverage and width over (model, lead, level); and the
+    verification histograms (``VERIFICATION``): pit, ranks, event_count, event_forecast,
+    event_observed.
     """
     if not forecasters:
         raise ValueError("no forecasters to evaluate")
@@ -79,46 +89,57 @@ def evaluate(forecasters: dict[str, Forecaster], videos: Sequence[Video],
                 progress(v * len(names) + m + 1, total, f"{name}: video {v + 1}/{len(videos)}")
 
         summaries.append(video_summary(forecasters, videos[v], leads, first_init, cache, identity,
-                                       z, levels, init_chunk, model_done))
-    ds = _results_from_summaries(names, summaries, leads, levels, z, scale)
-    ds.attrs.update(first_init=first_init, split=split, data=data)
+                                       levels, init_chunk, model_done, tmin, tmax))
+    ds = _results_from_summaries(names, summaries, leads, levels, scale)
+    ds.attrs.update(first_init=first_init, split=split, data=data, tmin=tmin, tmax=tmax)
     return ds
 
 
 def video_summary(forecasters: dict[str, Forecaster], video: Video, leads: int, first_init: int,
-                  cache: Path | None, identity: str | None, z: float, levels: Sequence[float],
-                  init_chunk: int, model_done: Callable[[int, str], None] | None = None) -> dict:
+                  cache: Path | None, identity: str | None, levels: Sequence[float],
+                  init_chunk: int, model_done: Callable[[int, str], None] | None = None,
+                  tmin: float = DEFAULT_TMIN, tmax: float = DEFAULT_TMAX) -> dict:
     """One video's part of ``evaluate``: ``{"stats": {model: sums}, "n_inits": int, "lo": float,
     "hi": float}`` (lo/hi: the range of its scored true frames, degC; +-inf when none).
-    ``model_done(m, name)`` is called after each model."""
+    Models with cached statistics are read back; the others are forecast together, chunk by
+    chunk. ``model_done(m, name)`` is called for each model once its sums are there."""
     inits = valid_inits(video.n_frames, leads, first_init)
     scored = np.where(video.mask, video.frames[inits[0] + 1:inits[-1] + leads + 1], np.nan)
     lo, hi = math.inf, -math.inf
     if np.isfinite(scored).any():
         lo, hi = float(np.nanmin(scored)), float(np.nanmax(scored))
+    files = {name: cache_file(cache, forecaster, name, video, leads, first_init, levels, tmin,
+                              tmax, identity) for name, forecaster in forecasters.items()}
+    found = {name: load_cached(file) for name, file in files.items()}
+    todo = {name: f for name, f in forecasters.items() if found[name] is None}
+    computed = models_video_stats(todo, video, leads, first_init, levels, init_chunk, tmin,
+                                  tmax) if todo else {}
     stats_by_model = {}
-    for m, (name, forecaster) in enumerate(forecasters.items()):
-        stats_by_model[name] = model_video_stats(forecaster, name, video, leads, first_init, z,
-                                                 levels, init_chunk, cache, identity)
+    for m, name in enumerate(forecasters):
+        if name in computed:
+            save_cached(files[name], computed[name])
+        stats_by_model[name] = computed[name] if name in computed else found[name]
         if model_done:
             model_done(m, name)
     return {"stats": stats_by_model, "n_inits": len(inits), "lo": lo, "hi": hi}
 
 
 def evaluate_video_unit(inputs: Inputs, models: tuple[str, ...], index: int, leads: int,
-                        first_init: int, z: float, levels: tuple[float, ...], init_chunk: int,
-                        use_cache: bool) -> dict:
+                        first_init: int, levels: tuple[float, ...], init_chunk: int,
+                        use_cache: bool, tmin: float = DEFAULT_TMIN,
+                        tmax: float = DEFAULT_TMAX) -> dict:
     """A unit of ``evaluate_units``: ``video_summary`` of every model on video ``index`` of
     the split. use_cache: use the statistics cache of this machine (``paths.cache_dir()``)."""
     cache = paths.cache_dir() / "evaluate" if use_cache else None
     return video_summary(inputs.forecasters(models), inputs.videos()[index], leads, first_init,
-                         cache, inputs.identity, z, levels, init_chunk)
+                         cache, inputs.identity, levels, init_chunk, tmin=tmin, tmax=tmax)
 
 
 def evaluate_units(inputs: Inputs, models: Sequence[str], indices: Sequence[int] | None = None,
                    leads: int = DEFAULT_LEADS, first_init: int = FIRST_INIT,
-                   scale: float | None = None, use_cache: bool = False, *, z: float = 1.0,
+                   scale: float | None = None, use_cache: bool = False, *,
                    levels: Sequence[float] | None = None, init_chunk: int = 64,
+                   tmin: float = DEFAULT_TMIN, tmax: float = DEFAULT_TMAX,
                    store: str | Path | None = None, progress: Callable | None = None,
                    **run_options) -> xr.Dataset:
     """``evaluate`` of the ``models`` of ``inputs`` on the videos ``indices`` of its split
@@ -137,17 +158,19 @@ def evaluate_units(inputs: Inputs, models: Sequence[str], indices: Sequence[int]
         raise ValueError("no videos to evaluate on")
     levels = default_levels() if levels is None else tuple(float(q) for q in levels)
     options = {"inputs": inputs, "models": models, "leads": leads, "first_init": first_init,
-               "z": z, "levels": levels, "init_chunk": init_chunk, "use_cache": use_cache}
+               "levels": levels, "init_chunk": init_chunk, "use_cache": use_cache,
+               "tmin": tmin, "tmax": tmax}
     units = [Unit(f"evaluate-{inputs.split}-{int(i):04d}", evaluate_video_unit,
                   {**options, "index": int(i)}) for i in indices]
     results = run_units(units, store=store, progress=progress, **run_options)
-    ds = _results_from_summaries(list(models), list(results.values()), leads, levels, z, scale)
-    ds.attrs.update(first_init=first_init, split=inputs.split, data=inputs.data_name)
+    ds = _results_from_summaries(list(models), list(results.values()), leads, levels, scale)
+    ds.attrs.update(first_init=first_init, split=inputs.split, data=inputs.data_name, tmin=tmin,
+                    tmax=tmax)
     return ds
 
 
 def _results_from_summaries(names: list[str], summaries: Sequence[dict], leads: int,
-                            levels: Sequence[float], z: float, scale: float | None) -> xr.Dataset:
+                            levels: Sequence[float], scale: float | None) -> xr.Dataset:
     """Add up ``video_summary`` results in video order and compute the metrics."""
     totals: dict[str, dict[str, np.ndarray]] = {}
     for summary in summaries:
@@ -160,42 +183,71 @@ def _results_from_summaries(names: list[str], summaries: Sequence[dict], leads: 
         lo = min(summary["lo"] for summary in summaries)
         hi = max(summary["hi"] for summary in summaries)
         scale = hi - lo if hi > lo else 1.0
-    ds = _results_from_stats(names, totals, leads, levels, z, scale)
+    ds = _results_from_stats(names, totals, leads, levels, scale)
     ds.attrs.update(n_videos=len(summaries), n_inits=sum(s["n_inits"] for s in summaries))
     return ds
 
 
 def _results_from_stats(names: list[str], totals: dict[str, dict[str, np.ndarray]], leads: int,
-                        levels: Sequence[float], z: float, scale: float) -> xr.Dataset:
+                        levels: Sequence[float], scale: float) -> xr.Dataset:
     """Metrics from the summed statistics, per (model, lead)."""
-    coords = {"model": names, "lead": np.arange(1, leads + 1), "level": list(levels)}
+    members = max((totals[n]["rank_counts"].shape[1] - 1 for n in names
+                   if "rank_counts" in totals[n]), default=0)
+    coords = {"model": names, "lead": np.arange(1, leads + 1), "level": list(levels),
+              "pit_bin": (np.arange(PIT_BINS) + 0.5) / PIT_BINS,
+              "event_bin": (np.arange(EVENT_BINS) + 0.5) / EVENT_BINS,
+              "rank": np.arange(members + 1)}
 
     def stacked(key: str) -> np.ndarray:
         return np.stack([totals[n][key] for n in names])
 
+    def ranks(name: str) -> np.ndarray:
+        counts = np.full((leads, members + 1), np.nan)
+        if "rank_counts" in totals[name]:
+            given = totals[name]["rank_counts"]
+            counts[:, :given.shape[1]] = given
+        return counts
+
     count = stacked("count")
     with np.errstate(invalid="ignore", divide="ignore"):
-        per_cell = {k: stacked(k) / count for k in ("sse", "sae", "inside", "std_sum",
-                                                     "crps_sum")}
-        cover = stacked("inside_levels") / count[..., None]
+        per_cell = {k: stacked(k) / count for k in ("sse", "sae", "inside", "band_width_sum",
+                                                     "crps_sum", "var_sum", "brier_sum")}
+        per_level = {k: stacked(k) / count[..., None] for k in ("inside_levels", "width_levels",
+                                                                 "pit_counts")}
+        rank = np.stack([ranks(n) for n in names])
+        rank = rank / rank.sum(-1, keepdims=True)
+        event_count = stacked("event_counts")
+        event_forecast = stacked("event_prob_sums") / event_count
+        event_observed = stacked("event_obs_sums") / event_count
     ml = ("model", "lead")
     ds = xr.Dataset(
         {
             "rmse": (ml, np.sqrt(per_cell["sse"])),
             "mae": (ml, per_cell["sae"]),
             "picp": (ml, per_cell["inside"]),
-            "mpiw": (ml, 2 * z * per_cell["std_sum"]),
-            "nmpiw": (ml, 2 * z * per_cell["std_sum"] / scale),
+            "mpiw": (ml, per_cell["band_width_sum"]),
+            "nmpiw": (ml, per_cell["band_width_sum"] / scale),
             "crps": (ml, per_cell["crps_sum"]),
-            "coverage": (("model", "lead", "level"), cover),
+            "spread": (ml, np.sqrt(per_cell["var_sum"])),
+            "brier": (ml, per_cell["brier_sum"]),
+            "coverage": (("model", "lead", "level"), per_level["inside_levels"]),
+            "width": (("model", "lead", "level"), per_level["width_levels"]),
+            "pit": (("model", "lead", "pit_bin"), per_level["pit_counts"]),
+            "ranks": (("model", "lead", "rank"), rank),
+            "event_count": (("model", "lead", "event_bin"), event_count.astype(np.int64)),
+            "event_forecast": (("model", "lead", "event_bin"), event_forecast),
+            "event_observed": (("model", "lead", "event_bin"), event_observed),
             "count": (ml, count.astype(np.int64)),
             "missing": (ml, stacked("missing").astype(np.int64)),
         },
         coords=coords,
     )
+    if members == 0:  # no model has members: no rank histogram
+        ds = ds.drop_dims("rank")
     ds["cwc"] = metrics.cwc(ds["picp"], ds["nmpiw"])
-    ds = ds[[*RESULT_METRICS, "coverage", "count", "missing"]]
-    for name, attrs in RESULT_ATTRS.items():
-        ds[name].attrs.update(attrs)
-    ds.attrs.update(z=z, scale=scale, cwc_eta=metrics.CWC_ETA, cwc_mu=metrics.CWC_MU)
+    ds = ds[[*RESULT_METRICS, "coverage", *(v for v in VERIFICATION if v in ds), "count",
+             "missing"]]
+    for name in ds.data_vars:
+        ds[name].attrs.update(RESULT_ATTRS[name])
+    ds.attrs.update(scale=scale, cwc_eta=metrics.CWC_ETA, cwc_mu=metrics.CWC_MU)
     return ds

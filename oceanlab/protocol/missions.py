@@ -38,7 +38,8 @@ def run_benchmark(videos: Sequence[Video], forecasts: dict[str, Sequence[Forecas
                   planners: Sequence[str | Planner] = ("mcts",), runs: int = 5, seed: int = 0,
                   tmin: float = DEFAULT_TMIN, tmax: float = DEFAULT_TMAX,
                   first: int = FIRST_INIT, end: int = END_FRAME, simulations: int | None = None,
-                  progress: Callable[[int, int], None] | None = None) -> xr.Dataset:
+                  progress: Callable[[int, int], None] | None = None,
+                  u_from: str = "forecast") -> xr.Dataset:
     """Score every (model, planner) on ``runs`` missions per video, against perfect knowledge.
 
     forecasts: model -> one Forecast per video (inits ``first..end - 1``), computed once and
@@ -48,7 +49,8 @@ def run_benchmark(videos: Sequence[Video], forecasts: dict[str, Sequence[Forecas
     planner on the true frames; for the forecast-blind planners (lawnmower, random) it is the
     exhaustive planner on the true frames, which is also reported for all as
     ``perfect_exhaustive`` and the ``*_exh`` summaries.
-    progress(done, total) is called after each mission.
+    progress(done, total) is called after each mission. u_from: the planners' band probability
+    from each forecast's own cdf ("forecast") or under N(mean, std) ("normal").
 
     Returns a Dataset with per-run ``score``/``ratio`` (model, planner, video, run),
     ``perfect`` (planner, video, run), ``perfect_exhaustive`` (video, run) and summaries over
@@ -89,6 +91,7 @@ def run_benchmark(videos: Sequence[Video], forecasts: dict[str, Sequence[Forecas
         for r in range(runs):
             common = _run_options(video, seed, v, r, tmin, tmax, first, end)
             starts[v, r] = common["start"]
+            steered = {**common, "u_from": u_from}
             perfect_exh[v, r] = run_mission(video, truth, exhaustive, **common).total_score
             tick()
             for p, planner in enumerate(chosen):
@@ -96,7 +99,7 @@ def run_benchmark(videos: Sequence[Video], forecasts: dict[str, Sequence[Forecas
                     perfect[p, v, r] = run_mission(video, truth, planner, **common).total_score
                     tick()
                     for m, model in enumerate(models):
-                        record = run_mission(video, forecasts[model][v], planner, **common)
+                        record = run_mission(video, forecasts[model][v], planner, **steered)
                         score[m, p, v, r] = record.total_score
                         tick()
                 else:
@@ -108,7 +111,8 @@ def run_benchmark(videos: Sequence[Video], forecasts: dict[str, Sequence[Forecas
                               [v.region for v in videos], [v.start for v in videos],
                               {"tmin": tmin, "tmax": tmax, "first": first, "end": end,
                                "runs": runs, "seed": seed, "depth": exhaustive.depth,
-                               "simulations": simulations or MCTSPlanner().simulations})
+                               "simulations": simulations or MCTSPlanner().simulations,
+                               "u_from": u_from})
 
 
 # The benchmark as units of work (oceanlab.executor): one per (video, model) and one per video
@@ -116,10 +120,11 @@ def run_benchmark(videos: Sequence[Video], forecasts: dict[str, Sequence[Forecas
 
 def mission_model_unit(inputs: Inputs, model: str, index: int, position: int,
                        planners: tuple[str, ...], runs: int, seed: int, tmin: float, tmax: float,
-                       first: int, end: int, simulations: int | None) -> dict:
+                       first: int, end: int, simulations: int | None,
+                       u_from: str = "forecast") -> dict:
     """Every run of every forecast-using planner on video ``index`` of the split, planned on
     ``model``'s forecast (computed once, inits ``first..end - 1``). ``position``: the video's
-    place in the benchmark, which seeds its runs as in ``run_benchmark``.
+    place in the benchmark, which seeds its runs as in ``run_benchmark``; u_from: as there.
 
     Returns ``{"score": (forecast-using planner, run) int64}``.
     """
@@ -135,7 +140,8 @@ def mission_model_unit(inputs: Inputs, model: str, index: int, position: int,
     for r in range(runs):
         common = _run_options(video, seed, position, r, tmin, tmax, first, end)
         for p, planner in enumerate(steering):
-            score[p, r] = run_mission(video, forecast, planner, **common).total_score
+            score[p, r] = run_mission(video, forecast, planner, **common,
+                                      u_from=u_from).total_score
     return {"score": score}
 
 
@@ -189,7 +195,7 @@ def run_benchmark_units(inputs: Inputs, models: Sequence[str], indices: Sequence
                         first: int = FIRST_INIT, end: int = END_FRAME,
                         simulations: int | None = None, store: str | Path | None = None,
                         progress: Callable[[int, int, str], None] | None = None,
-                        **run_options) -> xr.Dataset:
+                        u_from: str = "forecast", **run_options) -> xr.Dataset:
     """``run_benchmark`` on the videos ``indices`` of ``inputs``' split (in that order) with
     the named ``models`` and ``planners``, as units of work run by
     ``oceanlab.executor.run_units``: one per (video, model), computing that model's forecast
@@ -219,7 +225,7 @@ def run_benchmark_units(inputs: Inputs, models: Sequence[str], indices: Sequence
         for model in models:
             keys[v, model] = f"{name}-model-{model}"
             units.append(Unit(keys[v, model], mission_model_unit,
-                              {**options, **where, "model": model}))
+                              {**options, **where, "model": model, "u_from": u_from}))
     results = run_units(units, store=store, progress=progress, **run_options)
 
     steering = [p for p, planner in enumerate(chosen) if planner.uses_forecast]
@@ -243,7 +249,8 @@ def run_benchmark_units(inputs: Inputs, models: Sequence[str], indices: Sequence
                               [planner.name for planner in chosen], regions, video_starts,
                               {"tmin": tmin, "tmax": tmax, "first": first, "end": end,
                                "runs": runs, "seed": seed, "depth": max(p.depth for p in chosen),
-                               "simulations": simulations or MCTSPlanner().simulations})
+                               "simulations": simulations or MCTSPlanner().simulations,
+                               "u_from": u_from})
 
 
 # Summaries over (video, run), and the benchmark's files.

@@ -1,6 +1,11 @@
 """The results Dataset over (model, lead) of ``oceanlab.protocol.evaluation``: its metric names
 and variable attributes, and its round trip through JSON (also a bundle manifest's
-``test_results``) and NetCDF files."""
+``test_results``) and NetCDF files.
+
+The per-lead metrics and the coverage levels go to ``results.json``; the verification arrays
+(widths per level, PIT and rank histograms, the band event's reliability bins) to
+``verification.json`` (a manifest's ``test_verification``), read back by
+``load_verification``."""
 
 from __future__ import annotations
 
@@ -12,18 +17,35 @@ import xarray as xr
 
 from oceanlab import atomic
 
-RESULT_METRICS = ("rmse", "mae", "picp", "mpiw", "nmpiw", "cwc", "crps")
+RESULT_METRICS = ("rmse", "mae", "picp", "mpiw", "nmpiw", "cwc", "crps", "spread", "brier")
+VERIFICATION = ("width", "pit", "ranks", "event_count", "event_forecast", "event_observed")
+VERIFICATION_FILE = "verification.json"
 
 RESULT_ATTRS = {
     "rmse": {"units": "degC", "long_name": "root mean squared error"},
     "mae": {"units": "degC", "long_name": "mean absolute error"},
-    "picp": {"units": "1", "long_name": "fraction of truth inside mean +/- z std"},
-    "mpiw": {"units": "degC", "long_name": "mean width 2 z std"},
-    "nmpiw": {"units": "1", "long_name": "mean width 2 z std in normalised [0, 1] units"},
+    "picp": {"units": "1", "long_name": "fraction of truth inside the forecast's 68% band"},
+    "mpiw": {"units": "degC", "long_name": "mean width of the forecast's 68% band"},
+    "nmpiw": {"units": "1", "long_name": "mean band width in normalised [0, 1] units"},
     "cwc": {"units": "1", "long_name": "coverage width criterion (eta 50, mu 0.68)"},
-    "crps": {"units": "degC", "long_name": "Gaussian continuous ranked probability score"},
-    "coverage": {"units": "1", "long_name": "fraction of truth inside the central normal "
+    "crps": {"units": "degC", "long_name": "continuous ranked probability score of the "
+             "forecast's distribution"},
+    "spread": {"units": "degC", "long_name": "predicted RMS error: sqrt of the mean of "
+               "std^2 E[U^2]"},
+    "brier": {"units": "1", "long_name": "Brier score of P(tmin <= T <= tmax)"},
+    "coverage": {"units": "1", "long_name": "fraction of truth inside the forecast's central "
                  "interval of nominal probability `level`"},
+    "width": {"units": "degC", "long_name": "mean width of the central interval of nominal "
+              "probability `level`"},
+    "pit": {"units": "1", "long_name": "fraction of scored cells whose F(truth) falls in each "
+            "bin (PIT histogram)"},
+    "ranks": {"units": "1", "long_name": "fraction of scored cells where `rank` members lie "
+             "below the truth (rank histogram)"},
+    "event_count": {"units": "1", "long_name": "scored cells whose band probability falls in "
+                    "each bin"},
+    "event_forecast": {"units": "1", "long_name": "mean band probability in each bin"},
+    "event_observed": {"units": "1", "long_name": "observed frequency of the band event in "
+                       "each bin"},
     "count": {"units": "1", "long_name": "number of scored water cells"},
     "missing": {"units": "1", "long_name": "water cells with a non-finite forecast (not scored)"},
 }
@@ -54,13 +76,49 @@ def results_info(ds: xr.Dataset) -> dict:
     return {k: (v.item() if isinstance(v, np.generic) else v) for k, v in ds.attrs.items()}
 
 
+def verification_to_json(ds: xr.Dataset) -> dict:
+    """The verification arrays as plain JSON: ``{"coords": {dim: [values]}, "models":
+    {model: {name: nested lists over (lead, bin)}}}``; NaN becomes null."""
+    names = [v for v in VERIFICATION if v in ds]
+    dims = sorted({d for v in names for d in ds[v].dims} - {"model", "lead"})
+    out = {"coords": {d: _finite_list(ds[d].values) for d in dims}, "models": {}}
+    for model in ds["model"].values:
+        row = ds.sel(model=model)
+        out["models"][str(model)] = {v: [_finite_list(lead) for lead in row[v].values]
+                                     for v in names}
+    return out
+
+
+def verification_from_json(data: dict) -> xr.Dataset:
+    """Inverse of ``verification_to_json``."""
+    models = list(data["models"])
+    if not models:
+        raise ValueError("the verification holds no model")
+    first = data["models"][models[0]]
+    coords = {"model": models, "lead": np.arange(1, len(next(iter(first.values()))) + 1),
+              **{d: np.asarray(v, dtype=float) for d, v in data["coords"].items()}}
+    dims_of = {"width": "level", "pit": "pit_bin", "ranks": "rank", "event_count": "event_bin",
+               "event_forecast": "event_bin", "event_observed": "event_bin"}
+    variables = {}
+    for name in (v for v in VERIFICATION if v in first):
+        values = np.array([[[np.nan if x is None else x for x in lead]
+                            for lead in data["models"][m][name]] for m in models], dtype=float)
+        variables[name] = (("model", "lead", dims_of[name]), values, RESULT_ATTRS[name])
+    if "rank" in coords:
+        coords["rank"] = coords["rank"].astype(np.int64)
+    return xr.Dataset(variables, coords=coords)
+
+
 def save_results(ds: xr.Dataset, out_dir: str | Path) -> Path:
-    """Write ``results.nc`` and ``results.json`` (see ``results_to_json``) into ``out_dir``."""
+    """Write ``results.nc``, ``results.json`` (see ``results_to_json``) and, when ``ds`` has
+    them, the verification arrays in ``verification.json`` into ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with atomic.atomic_path(out / "results.nc") as tmp:
         ds.to_netcdf(tmp)
     atomic.write_text(out / "results.json", json.dumps(results_to_json(ds), indent=2))
+    if any(v in ds for v in VERIFICATION):
+        atomic.write_text(out / VERIFICATION_FILE, json.dumps(verification_to_json(ds)))
     return out
 
 
@@ -116,3 +174,22 @@ def load_results(source: str | Path | dict) -> xr.Dataset:
         return results_from_json(json.loads(path.read_text()))
     with xr.open_dataset(path) as ds:
         return ds.load()
+
+
+def load_verification(source: str | Path | dict) -> xr.Dataset | None:
+    """The verification arrays from a folder (``results.nc``, else ``verification.json``), a
+    ``verification.json`` file or a bundle manifest dict (its ``test_verification``); None
+    when there are none."""
+    if isinstance(source, dict):
+        data = source.get("test_verification")
+        return None if not data else verification_from_json(data)
+    path = Path(source)
+    if path.is_dir() and (path / "results.nc").is_file():
+        with xr.open_dataset(path / "results.nc") as ds:
+            names = [v for v in VERIFICATION if v in ds]
+            return ds[names].load() if names else None
+    if path.is_dir():
+        path = path / VERIFICATION_FILE
+    if not path.is_file():
+        return None
+    return verification_from_json(json.loads(path.read_text()))

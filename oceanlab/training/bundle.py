@@ -13,11 +13,20 @@ from pathlib import Path
 
 import torch
 
-from oceanlab.data.videos import Normaliser, SplitConfig, make_splits
+from oceanlab.data.videos import Normaliser, SplitConfig, VideoSet, make_splits
+from oceanlab.forecast import Forecaster
+from oceanlab.models import load_forecasters
+from oceanlab.models.calibrated import CALIBRATED_BASELINES
+from oceanlab.models.calibrated import COMPONENT as CALIBRATION
 from oceanlab.models.ensemble import from_component
-from oceanlab.protocol.inputs import bundle_split_config
-from oceanlab.registry import BundleError, load_bundle, save_bundle
-from oceanlab.training.calibration import calibrated_component
+from oceanlab.protocol.inputs import bundle_split_config, spread_indices
+from oceanlab.registry import Bundle, BundleError, load_bundle, save_bundle
+from oceanlab.training.calibration import (
+    baseline_errors,
+    calibrated_component,
+    calibration_component,
+    evaluation_inits,
+)
 from oceanlab.training.config import TrainConfig
 from oceanlab.training.runtime import Precision
 
@@ -100,12 +109,57 @@ def add_each_component(out: Path, ocean, names) -> None:
                   file=sys.stderr)
 
 
+def baseline_forecasters(bundle: Bundle) -> dict[str, Forecaster]:
+    """The bases of ``CALIBRATED_BASELINES`` that the bundle provides, by name."""
+    out = {}
+    for base in CALIBRATED_BASELINES.values():
+        try:
+            out.update(load_forecasters(bundle, [base]))
+        except BundleError:  # the bundle lacks this baseline's component
+            pass
+    return out
+
+
+def fit_calibration(bundle: Bundle, splits: dict[str, VideoSet], config: TrainConfig
+                    ) -> tuple[tuple[dict, dict], dict] | None:
+    """The ``calibration`` component of the baselines the bundle has (fitted on the ensemble's
+    calibration videos and inits) and its summary for the manifest's ``validation``; None when
+    the bundle has none of them."""
+    bases = baseline_forecasters(bundle)
+    if not bases:
+        return None
+    val = splits["val"]
+    videos = spread_indices(len(val), config.calib_videos)
+    inits = evaluation_inits(val.length, config.leads, config.calib_stride)
+    errors = baseline_errors(bases, val, videos, inits, config.leads, len(splits["test"]))
+    summary = {name: {k: v for k, v in e.to_config().items() if k != "kind"}
+               for name, e in errors.items()}
+    return calibration_component(errors, videos, inits), summary
+
+
+def add_calibration(out: Path, ocean) -> Path:
+    """Fit the baselines' ``calibration`` component into the bundle at ``out`` (after they
+    were added), on the data and splits its manifest names; nothing when it has none."""
+    bundle = load_bundle(out)
+    manifest = {k: v for k, v in bundle.manifest.items()
+                if k not in ("format", "version", "components")}
+    config = TrainConfig.from_dict(manifest["config"])
+    fitted = fit_calibration(bundle, make_splits(ocean, bundle_split_config(manifest)), config)
+    if fitted is None:
+        return out
+    manifest.setdefault("validation", {})["calibration"] = fitted[1]
+    existing = {name: bundle.component(name) for name in bundle.arrays}
+    existing[CALIBRATION] = fitted[0]
+    return save_bundle(out, manifest, existing)
+
+
 def recalibrate(out: Path, ocean, command: str | None = None, calib_videos: int | None = None,
                 calib_stride: int | None = None) -> Path:
-    """Refit an existing bundle's calibration, validation metrics and check slice with this
-    version's forecaster (the weights stay as trained); the manifest records it under
-    ``recalibrated``. ``calib_videos`` and ``calib_stride`` (None: the bundle's) replace those
-    fields of the bundle's config and are written to it."""
+    """Refit an existing bundle's calibration (the ensemble's std factors and the
+    ``calibration`` component of the ensemble and the baselines), validation metrics and check
+    slice with this version's forecaster (the weights stay as trained); the manifest records it
+    under ``recalibrated``. ``calib_videos`` and ``calib_stride`` (None: the bundle's) replace
+    those fields of the bundle's config and are written to it."""
     changed = {k: v for k, v in (("calib_videos", calib_videos), ("calib_stride", calib_stride))
                if v is not None}
     bundle = load_bundle(out)
@@ -117,11 +171,15 @@ def recalibrate(out: Path, ocean, command: str | None = None, calib_videos: int 
     forecaster = from_component(*bundle.component("ensemble"))
     started = time.perf_counter()
     component, validation, check = calibrated_component(
-        forecaster.members, forecaster.residual, forecaster.normaliser, splits["val"], config)
+        forecaster.members, forecaster.residual, forecaster.normaliser, splits["val"], config,
+        len(splits["test"]))
+    calibration = fit_calibration(bundle, splits, config)
     manifest["validation"] = {"ensemble": validation}
+    if calibration is not None:
+        manifest["validation"]["calibration"] = calibration[1]
     manifest["check"] = check
-    manifest.pop("test", None)  # test figures of the old calibration no longer hold
-    manifest.pop("test_results", None)
+    for stale in ("test", "test_results", "test_results_info", "test_verification"):
+        manifest.pop(stale, None)  # test figures of the old calibration no longer hold
     manifest["recalibrated"] = {
         "created": utc_now(),
         "command": command or "oceanlab.training.recalibrate (python)",
@@ -129,4 +187,6 @@ def recalibrate(out: Path, ocean, command: str | None = None, calib_videos: int 
         "seconds": round(time.perf_counter() - started, 1)}
     existing = {name: bundle.component(name) for name in bundle.arrays}
     existing["ensemble"] = component
+    if calibration is not None:
+        existing[CALIBRATION] = calibration[0]
     return save_bundle(out, manifest, existing)

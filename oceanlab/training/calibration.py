@@ -1,5 +1,7 @@
-"""Per-lead calibration of a trained ensemble on validation videos: forecast errors, factors,
-validation skill, the recomputable check slice, and the calibrated bundle component."""
+"""Per-lead calibration on validation videos: the ensemble's forecast errors, std factors,
+validation skill, the recomputable check slice and calibrated bundle component, and the
+calibrated distributions (``QuantileMap``) of the ensemble and the baselines, which make the
+bundle's ``calibration`` component (``oceanlab.models.calibrated``)."""
 
 from __future__ import annotations
 
@@ -8,15 +10,15 @@ import hashlib
 import numpy as np
 
 from oceanlab.data.videos import Normaliser, VideoSet
-from oceanlab.forecast import truth_cube, valid_inits
+from oceanlab.distribution import COVERAGE_68, QuantileMap, fit_quantile_map
+from oceanlab.forecast import Forecaster, truth_cube, valid_inits
 from oceanlab.metrics import lead_scores
+from oceanlab.models.calibrated import CALIBRATED_BASELINES
 from oceanlab.models.convlstm import ConvLSTMNet
 from oceanlab.models.ensemble import EnsembleForecaster, to_component
 from oceanlab.protocol.inputs import spread_indices
 from oceanlab.training.config import TrainConfig
 from oceanlab.training.windows import warmup_of
-
-COVERAGE_68 = 0.6826894921370859  # P(|Z| <= 1)
 
 
 def evaluation_inits(n_frames: int, leads: int, stride: int) -> np.ndarray:
@@ -29,10 +31,10 @@ def water_cells(cube: np.ndarray, water: np.ndarray) -> np.ndarray:
     return cube[:, :, water].transpose(1, 0, 2).reshape(cube.shape[1], -1)
 
 
-def forecast_errors(forecaster: EnsembleForecaster, videos: VideoSet, video_ids, inits,
+def forecast_errors(forecaster: Forecaster, videos: VideoSet, video_ids, inits,
                     leads: int) -> dict[str, list[np.ndarray]]:
-    """Per video: errors, raw std and persistence errors over water cells, each (lead, cell)
-    float32 degC."""
+    """Per video: errors (forecast minus truth), std and persistence errors over water cells,
+    each (lead, cell) float32 degC."""
     out = {"err": [], "std": [], "persistence": []}
     for v in video_ids:
         video = videos[int(v)]
@@ -48,6 +50,41 @@ def forecast_errors(forecaster: EnsembleForecaster, videos: VideoSet, video_ids,
 def calibrate(err: np.ndarray, std: np.ndarray) -> np.ndarray:
     """Per-lead factor c_k: the 68.27% quantile of |err| / std (both (lead, cell))."""
     return np.quantile(np.abs(err) / std, COVERAGE_68, axis=1).astype(np.float32)
+
+
+def fit_errors(err: list[np.ndarray], std: list[np.ndarray], unseen_videos: int) -> QuantileMap:
+    """The calibrated distribution of standardised errors ``(truth - mean) / std`` from per-video
+    errors and std (lists of (lead, cell), as ``forecast_errors`` gives), with a band margin
+    for calibrating on these videos and scoring ``unseen_videos`` others."""
+    u = np.concatenate([-e / s for e, s in zip(err, std, strict=True)], 1)
+    videos = np.concatenate([np.full(e.shape[1], i) for i, e in enumerate(err)])
+    return fit_quantile_map(u, videos, unseen_videos=unseen_videos)
+
+
+def baseline_errors(forecasters: dict[str, Forecaster], val: VideoSet, video_ids, inits,
+                    leads: int, unseen_videos: int) -> dict[str, QuantileMap]:
+    """The calibrated distributions of ``CALIBRATED_BASELINES`` whose base is in
+    ``forecasters`` (base name -> forecaster), fitted on the same videos and inits as the
+    ensemble's."""
+    out = {}
+    for name, base in CALIBRATED_BASELINES.items():
+        if base in forecasters:
+            errs = forecast_errors(forecasters[base], val, video_ids, inits, leads)
+            out[name] = fit_errors(errs["err"], errs["std"], unseen_videos)
+    return out
+
+
+def calibration_component(distributions: dict[str, QuantileMap], videos: list[int],
+                          inits: np.ndarray) -> tuple[dict, dict]:
+    """The bundle component ``calibration``: one quantile map per calibrated baseline, and the
+    validation videos and inits they were fitted on."""
+    config = {"videos": [int(v) for v in videos], "inits": [int(t) for t in inits],
+              "models": {name: {"base": CALIBRATED_BASELINES[name], **errors.to_config()}
+                         for name, errors in distributions.items()}}
+    arrays = {}
+    for name, errors in distributions.items():
+        arrays.update(errors.to_arrays(name))
+    return config, arrays
 
 
 def skill(err: np.ndarray, std: np.ndarray, persistence: np.ndarray,
@@ -98,10 +135,12 @@ def check_slice(forecaster: EnsembleForecaster, videos: VideoSet, leads: int) ->
 
 
 def calibrated_component(members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normaliser,
-                         val: VideoSet, config: TrainConfig) -> tuple[tuple[dict, dict], dict,
-                                                                      dict]:
+                         val: VideoSet, config: TrainConfig, unseen_videos: int
+                         ) -> tuple[tuple[dict, dict], dict, dict]:
     """Fit the per-lead calibration on the validation split's calibration videos: the bundle
-    component, the validation metrics and the check slice."""
+    component (with the calibrated distribution of the ensemble's standardised errors, its
+    band margin for ``unseen_videos`` test videos), the validation metrics and the check
+    slice."""
     calib_videos = spread_indices(len(val), config.calib_videos)
     context = warmup_of(config)  # what the bundle's forecaster will use
     raw = EnsembleForecaster(members, residual, normaliser, None, name="ensemble-raw",
@@ -110,10 +149,13 @@ def calibrated_component(members: ConvLSTMNet, residual: ConvLSTMNet, normaliser
     errs = forecast_errors(raw, val, calib_videos, inits, config.leads)
     err, std, pers = (np.concatenate(errs[k], 1) for k in ("err", "std", "persistence"))
     factors = calibrate(err, std)
+    errors = fit_errors(errs["err"], [s * factors[:, None] for s in errs["std"]], unseen_videos)
     validation = {"videos": calib_videos, "inits": inits.tolist(),
-                  "calibration_factors": factors.tolist(), **skill(err, std, pers, factors)}
+                  "calibration_factors": factors.tolist(), **skill(err, std, pers, factors),
+                  "band_level": round(errors.band_level, 6),
+                  "band_margin": round(errors.band_margin, 6)}
     calibrated = EnsembleForecaster(members, residual, normaliser, factors, context=context)
     check = check_slice(calibrated, val, config.leads)
     component = to_component(members, residual, normaliser, factors,
-                             {"train_config": config.to_dict()})
+                             {"train_config": config.to_dict()}, errors)
     return component, validation, check

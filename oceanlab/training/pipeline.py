@@ -4,6 +4,7 @@ after every epoch, written as a bundle."""
 from __future__ import annotations
 
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -13,7 +14,7 @@ import torch
 from oceanlab.data.videos import Normaliser, SplitConfig, make_splits
 from oceanlab.protocol.inputs import spread_indices
 from oceanlab.registry import save_bundle
-from oceanlab.training.bundle import add_each_component, training_manifest
+from oceanlab.training.bundle import add_calibration, add_each_component, training_manifest
 from oceanlab.training.calibration import calibrated_component
 from oceanlab.training.checkpoints import (
     load_checkpoint,
@@ -140,8 +141,8 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
     members = members.eval().to("cpu", torch.float32)
     residual = residual.eval().to("cpu", torch.float32)
     started = time.perf_counter()
-    component, validation, check = calibrated_component(members, residual, normaliser, val,
-                                                        config)
+    component, validation, check = calibrated_component(
+        members, residual, normaliser, val, config, len(splits["test"]))
     seconds["calibration"] = time.perf_counter() - started
     manifest = training_manifest(
         command=command, config=config, data_info=data_info, split_config=split_config,
@@ -151,4 +152,10 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, data_info: dict,
     path = save_bundle(run.out, manifest, {"ensemble": component})
     remove_checkpoints(run, config)
     add_each_component(path, ocean, components)  # the ensemble is safe on disk already
-    return path
+    try:
+        return add_calibration(path, ocean)  # the baselines' calibrated distributions
+    except Exception as err:  # noqa: BLE001 - report and keep the bundle
+        print(f"oceanlab train: calibrating the baselines failed ({type(err).__name__}: {err});"
+              f" refit it later with `oceanlab train --recalibrate --out {path}`",
+              file=sys.stderr)
+        return path
