@@ -6,6 +6,7 @@ OpenSTL's ``method_maps``; each model module adds its own entries with ``registe
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 
 from oceanlab.forecast import Forecaster
@@ -39,6 +40,10 @@ def load_forecasters(bundle: Bundle, names: list[str] | None = None) -> dict[str
     return out
 
 
+MODULES = ("ensemble", "gp", "baselines", "calibrated")  # their models' default order
+
+
 def _import_all() -> None:
     """Import every model module so their ``register`` calls run."""
-    from oceanlab.models import baselines, calibrated, ensemble, gp  # noqa: F401
+    for module in MODULES:
+        importlib.import_module(f"oceanlab.models.{module}")
