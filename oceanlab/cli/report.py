@@ -60,10 +60,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def write_html(args: argparse.Namespace) -> None:
-    from oceanlab.protocol.results import load_results
+    from oceanlab.protocol.results import load_results, load_verification
     from oceanlab.reporting.html import MISSION_FILES, load_missions, write_report
 
     results = load_results(args.results)
+    if "pit" not in results:
+        extra = load_verification(args.results)
+        results = results if extra is None else results.merge(extra)
     missions_source = args.missions
     if missions_source is None and args.results.is_dir() and any(
             (args.results / f).is_file() for f in MISSION_FILES):

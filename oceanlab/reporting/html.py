@@ -1,4 +1,5 @@
-"""A self-contained HTML skill report: the figures of ``oceanlab.viz.skill`` and a table.
+"""A self-contained HTML skill report: the figures of ``oceanlab.viz.skill``, the verification
+figures of ``oceanlab.viz.verification`` (when the results hold them) and a table.
 
 The plotly library is inlined once (with the first figure), so the page opens offline.
 An optional mission section shows each model's glider score as a share of perfect knowledge.
@@ -13,7 +14,7 @@ from pathlib import Path
 import xarray as xr
 
 from oceanlab import atomic
-from oceanlab.viz import skill
+from oceanlab.viz import skill, verification
 
 MISSION_FILES = ("missions.nc", "missions.json")
 
@@ -28,10 +29,13 @@ table.skill th, table.skill td { border: 1px solid #ccc; padding: 3px 8px; text-
 
 _METRICS_NOTE = (
     "Scored on water cells of every init from frame {first_init}, leads 1-{leads}. "
-    "RMSE, MAE, CRPS and MPIW in °C. PICP: fraction of true values inside mean ± {z:g} std "
-    "(the paper's 68% band). NMPIW: MPIW divided by the normaliser range ({scale:.3g} °C). "
+    "RMSE, MAE, CRPS and MPIW in °C. PICP: fraction of true values inside the forecast's own "
+    "68% band (mean ± std for a Gaussian forecast, the calibrated band for a calibrated one). "
+    "NMPIW: MPIW divided by the normaliser range ({scale:.3g} °C). "
     "CWC = NMPIW (1 + g e<sup>-50 (PICP - 0.68)</sup>), g = 1 if PICP &lt; 0.68. "
-    "Coverage levels use the exact normal quantile (68% → z = 0.994)."
+    "Coverage: of each forecast's own central intervals (the exact normal quantile for a "
+    "Gaussian forecast, 68% → z = 0.994). CRPS: of each forecast's own distribution. "
+    "Brier: of the forecast probability of the band event (the glider's band)."
 )
 
 
@@ -91,6 +95,19 @@ def build_report(results: xr.Dataset, missions: xr.Dataset | None = None,
     ]
     if "coverage" in results:
         figures.append(("Reliability diagram", skill.reliability(results)))
+    if "pit" in results:
+        figures += [
+            ("Reliability per lead, raw and calibrated",
+             verification.reliability_per_lead(results)),
+            ("Band width against the central 68% interval",
+             verification.band_width_trade(results)),
+            ("PIT histogram", verification.pit_histogram(results)),
+            ("Spread against skill", verification.spread_skill(results)),
+            ("Brier score of the band event", verification.brier_per_lead(results)),
+            ("Reliability of the band event", verification.band_reliability(results)),
+        ]
+    if "ranks" in results:
+        figures.append(("Rank histogram", verification.rank_histogram(results)))
     if missions is not None:
         figures.append(("Glider missions", skill.mission_scores(missions)))
     attrs = results.attrs
@@ -98,7 +115,7 @@ def build_report(results: xr.Dataset, missions: xr.Dataset | None = None,
                      for k in ("data", "split", "n_videos", "n_inits") if attrs.get(k) not in
                      (None, ""))
     note = _METRICS_NOTE.format(first_init=attrs.get("first_init", 10),
-                                leads=int(results["lead"].max()), z=attrs.get("z", 1.0),
+                                leads=int(results["lead"].max()),
                                 scale=float(attrs.get("scale", float("nan"))))
     table = skill.summary_table(results).to_html(
         classes="skill", float_format=lambda x: f"{x:.4g}", na_rep="–", border=0)

@@ -3,6 +3,8 @@ a benchmark stores its own, and reading them back for the generated docs (``page
 
 - ``test_results.json``: ``oceanlab evaluate`` results of the shipped bundle,
   ``{model: {metric: [one value per lead], "coverage": {level: [per lead]}}}``;
+- ``test_verification.json``: the same run's verification arrays (``verification.json``:
+  widths per level, PIT and rank histograms, the band event's reliability bins);
 - ``missions_<name>.json``: ``oceanlab mission`` summaries,
   ``{"settings": {...}, "perfect_mean": {planner: score}, "summary": {model: {planner: {...}}}}``;
 - ``sources.json``: for each of those files the ``command`` that made it and a ``note``, and
@@ -28,6 +30,7 @@ ROOT = ASSETS.parent
 RESULTS_DIR = ASSETS / "results"
 BENCHMARKS_DIR = RESULTS_DIR / "benchmarks"
 TEST_RESULTS = "test_results.json"
+TEST_VERIFICATION = "test_verification.json"
 SOURCES = "sources.json"
 MISSIONS_PREFIX = "missions_"
 

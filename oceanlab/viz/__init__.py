@@ -14,14 +14,30 @@ from oceanlab.viz.skill import (
     rmse_per_lead,
     summary_table,
 )
+from oceanlab.viz.verification import (
+    band_reliability,
+    band_width_trade,
+    brier_per_lead,
+    pit_histogram,
+    rank_histogram,
+    reliability_per_lead,
+    spread_skill,
+)
 
 __all__ = [
     "MODEL_COLORS",
+    "band_reliability",
+    "band_width_trade",
+    "brier_per_lead",
     "cwc_per_lead",
     "mission_scores",
     "model_color",
     "mpiw_vs_picp",
+    "pit_histogram",
+    "rank_histogram",
     "reliability",
+    "reliability_per_lead",
     "rmse_per_lead",
+    "spread_skill",
     "summary_table",
 ]

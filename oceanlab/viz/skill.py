@@ -17,17 +17,20 @@ MODEL_COLORS = {
     "ensemble": "#1f77b4",
     "ensemble-raw": "#9467bd",
     "gp": "#d62728",
+    "gp-cal": "#8c564b",
     "gp-iv": "#ff7f0e",
     "persistence": "#7f7f7f",
+    "persistence-cal": "#17becf",
     "climatology": "#2ca02c",
 }
 FALLBACK_COLORS = plotly.colors.qualitative.Safe
 TARGET_PICP = 0.68
 FIGURE_HEIGHT = 420
-TABLE_METRICS = ("rmse", "mae", "crps", "picp", "mpiw", "cwc")
+TABLE_METRICS = ("rmse", "mae", "crps", "picp", "mpiw", "cwc", "brier")
 METRIC_LABELS = {
     "rmse": "RMSE (°C)", "mae": "MAE (°C)", "crps": "CRPS (°C)", "picp": "PICP",
-    "mpiw": "MPIW (°C)", "nmpiw": "NMPIW", "cwc": "CWC",
+    "mpiw": "MPIW (°C)", "nmpiw": "NMPIW", "cwc": "CWC", "spread": "spread (°C)",
+    "brier": "Brier (band)",
 }
 
 
@@ -109,16 +112,21 @@ def pooled_coverage(ds: xr.Dataset) -> xr.DataArray:
     return ds["coverage"].mean("lead")
 
 
-def reliability(ds: xr.Dataset, lead: int | None = None) -> go.Figure:
-    """Reliability diagram: observed against nominal coverage of the central normal
-    intervals (at one ``lead``, or pooled over leads), with the diagonal."""
+def reliability(ds: xr.Dataset, lead: int | None = None,
+                models: list[str] | None = None) -> go.Figure:
+    """Reliability diagram: observed against nominal coverage of each model's own central
+    intervals (normal for a Gaussian forecast, calibrated for a calibrated one), at one
+    ``lead`` or pooled over leads, with the diagonal; ``models`` (default all) picks e.g. a
+    model raw and calibrated (``oceanlab.viz.verification.reliability_per_lead`` shows every
+    lead)."""
     observed = pooled_coverage(ds) if lead is None else ds["coverage"].sel(lead=lead)
-    models = _models(ds)
+    everyone = _models(ds)
+    chosen = everyone if models is None else [m for m in models if m in everyone]
     fig = go.Figure()
-    for model in models:
+    for model in chosen:
         fig.add_trace(go.Scatter(
             x=ds["level"].values, y=observed.sel(model=model).values, name=model,
-            mode="lines+markers", line={"color": model_color(model, models)},
+            mode="lines+markers", line={"color": model_color(model, everyone)},
             hovertemplate=f"{model}<br>nominal %{{x:.2f}}<br>observed %{{y:.3f}}<extra></extra>",
         ))
     fig.add_shape(type="line", x0=0, y0=0, x1=1, y1=1, line={"dash": "dash", "color": "black"})

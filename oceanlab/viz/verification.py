@@ -1,0 +1,190 @@
+"""Verification figures of probabilistic forecasts from a results Dataset
+(``oceanlab.protocol.evaluation``, with its verification arrays): rank and PIT histograms,
+spread against skill, the band event's Brier score and reliability diagram, and the width a
+calibrated band pays for its coverage.
+
+Every figure has one trace per model in ``skill.model_color``'s colours; reference lines (the
+flat histogram, the diagonal) are layout shapes, not traces. ``lead=None`` pools the leads,
+weighting each by its scored cells.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import plotly.graph_objects as go
+import xarray as xr
+from plotly.subplots import make_subplots
+
+from oceanlab.viz.skill import FIGURE_HEIGHT, _layout, _models, model_color
+
+
+def _at_lead(ds: xr.Dataset, name: str, lead: int | None) -> xr.DataArray:
+    """``ds[name]`` at one lead, or its mean over leads weighted by the scored cells."""
+    values = ds[name]
+    if lead is not None:
+        return values.sel(lead=lead)
+    weights = ds["count"].fillna(0) if "count" in ds else xr.ones_like(ds["rmse"])
+    return (values * weights).sum("lead") / weights.sum("lead")
+
+
+def _which(lead: int | None) -> str:
+    return "all leads" if lead is None else f"lead {lead}"
+
+
+def rank_histogram(ds: xr.Dataset, lead: int | None = None) -> go.Figure:
+    """Rank of the truth among the members (0: below every member), as a fraction of cells,
+    for the models with members; a flat histogram at 1 / (members + 1) is the ideal."""
+    ranks = _at_lead(ds, "ranks", lead)
+    models = [m for m in _models(ds) if np.isfinite(ranks.sel(model=m).values).all()]
+    fig = go.Figure()
+    for model in models:
+        fig.add_trace(go.Bar(x=ds["rank"].values, y=ranks.sel(model=model).values, name=model,
+                             marker_color=model_color(model, _models(ds)),
+                             hovertemplate=f"{model}<br>rank %{{x}}<br>%{{y:.3f}}<extra></extra>"))
+    fig.add_hline(y=1 / ds.sizes["rank"], line_dash="dash", line_color="black",
+                  annotation_text="flat")
+    fig.update_xaxes(dtick=1)
+    fig.update_layout(barmode="group")
+    return _layout(fig, f"Rank of the truth among the members ({_which(lead)})",
+                   "members below the truth", "fraction of cells")
+
+
+def pit_histogram(ds: xr.Dataset, lead: int | None = None) -> go.Figure:
+    """Histogram of the probability integral transform F(truth) as a density (1: uniform, the
+    calibrated ideal; a U shape: too narrow; a hump: too wide)."""
+    pit = _at_lead(ds, "pit", lead) * ds.sizes["pit_bin"]
+    models = _models(ds)
+    fig = go.Figure()
+    for model in models:
+        fig.add_trace(go.Scatter(
+            x=ds["pit_bin"].values, y=pit.sel(model=model).values, name=model,
+            mode="lines+markers", line={"shape": "hvh", "color": model_color(model, models)},
+            hovertemplate=f"{model}<br>F(truth) %{{x:.3f}}<br>density %{{y:.3f}}<extra></extra>"))
+    fig.add_hline(y=1.0, line_dash="dash", line_color="black", annotation_text="uniform")
+    fig.update_xaxes(range=[0, 1])
+    fig.update_yaxes(type="log")
+    return _layout(fig, f"PIT histogram ({_which(lead)})", "F(truth)", "density")
+
+
+def spread_skill(ds: xr.Dataset) -> go.Figure:
+    """Predicted RMS error (``spread``) against the RMSE per model, marker size growing with
+    lead; on the diagonal the spread matches the skill."""
+    models = _models(ds)
+    leads = ds["lead"].values
+    sizes = 6 + 14 * (leads - leads.min()) / max(leads.max() - leads.min(), 1)
+    fig = go.Figure()
+    for model in models:
+        row = ds.sel(model=model)
+        fig.add_trace(go.Scatter(
+            x=row["rmse"].values, y=row["spread"].values, name=model, mode="lines+markers",
+            marker={"size": sizes, "color": model_color(model, models)},
+            line={"color": model_color(model, models), "width": 1}, customdata=leads,
+            hovertemplate=(f"{model}<br>lead %{{customdata}}<br>RMSE %{{x:.3f}} °C"
+                           "<br>spread %{y:.3f} °C<extra></extra>")))
+    top = float(np.nanmax(np.concatenate([ds["rmse"].values.ravel(),
+                                          ds["spread"].values.ravel()])))
+    fig.add_shape(type="line", x0=0, y0=0, x1=top, y1=top,
+                  line={"dash": "dash", "color": "black"})
+    fig.update_xaxes(type="log")
+    fig.update_yaxes(type="log")
+    return _layout(fig, "Spread against skill (marker size: lead)", "RMSE (°C)",
+                   "spread: predicted RMS error (°C)")
+
+
+def brier_per_lead(ds: xr.Dataset) -> go.Figure:
+    """Brier score of the band event ``tmin <= T <= tmax`` against lead (smaller is better)."""
+    models = _models(ds)
+    fig = go.Figure()
+    for model in models:
+        fig.add_trace(go.Scatter(
+            x=ds["lead"].values, y=ds["brier"].sel(model=model).values, name=model,
+            mode="lines+markers", line={"color": model_color(model, models)},
+            hovertemplate=f"{model}<br>lead %{{x}}<br>Brier %{{y:.4g}}<extra></extra>"))
+    fig.update_xaxes(dtick=1)
+    fig.update_yaxes(type="log")
+    return _layout(fig, f"Brier score of the band event ({_band(ds)})", "lead (frames ahead)",
+                   "Brier score")
+
+
+def _band(ds: xr.Dataset) -> str:
+    tmin, tmax = ds.attrs.get("tmin"), ds.attrs.get("tmax")
+    return "T in the band" if tmin is None else f"{tmin:g} ≤ T ≤ {tmax:g} °C"
+
+
+def band_reliability(ds: xr.Dataset, lead: int | None = None) -> go.Figure:
+    """Reliability diagram of the band event: observed frequency against the forecast
+    probability, per probability bin (bins with no cell are left out)."""
+    if lead is None:
+        count = ds["event_count"].sum("lead")
+        forecast = (ds["event_forecast"] * ds["event_count"]).sum("lead") / count
+        observed = (ds["event_observed"] * ds["event_count"]).sum("lead") / count
+    else:
+        count, forecast, observed = (ds[v].sel(lead=lead) for v in (
+            "event_count", "event_forecast", "event_observed"))
+    models = _models(ds)
+    fig = go.Figure()
+    for model in models:
+        n = count.sel(model=model).values
+        keep = n > 0
+        fig.add_trace(go.Scatter(
+            x=forecast.sel(model=model).values[keep], y=observed.sel(model=model).values[keep],
+            name=model, mode="lines+markers", customdata=n[keep],
+            line={"color": model_color(model, models)},
+            hovertemplate=(f"{model}<br>forecast %{{x:.3f}}<br>observed %{{y:.3f}}"
+                           "<br>%{customdata} cells<extra></extra>")))
+    fig.add_shape(type="line", x0=0, y0=0, x1=1, y1=1, line={"dash": "dash", "color": "black"})
+    fig.update_xaxes(range=[0, 1])
+    fig.update_yaxes(range=[0, 1])
+    return _layout(fig, f"Band event reliability ({_band(ds)}, {_which(lead)})",
+                   "forecast probability", "observed frequency")
+
+
+def band_width_trade(ds: xr.Dataset, level: float = 0.68) -> go.Figure:
+    """What a band's coverage costs in width: per lead, each model's band width (MPIW, °C)
+    over the width of its central ``level`` interval; the band's coverage (PICP) in the
+    hover."""
+    models = _models(ds)
+    nominal = ds["width"].sel(level=level, method="nearest")
+    fig = go.Figure()
+    for model in models:
+        ratio = (ds["mpiw"] / nominal).sel(model=model).values
+        fig.add_trace(go.Scatter(
+            x=ds["lead"].values, y=ratio, name=model, mode="lines+markers",
+            line={"color": model_color(model, models)},
+            customdata=np.stack([ds["picp"].sel(model=model).values,
+                                 ds["mpiw"].sel(model=model).values], axis=-1),
+            hovertemplate=(f"{model}<br>lead %{{x}}<br>band / {level:.0%} width %{{y:.3f}}"
+                           "<br>PICP %{customdata[0]:.3f}<br>MPIW %{customdata[1]:.3f} °C"
+                           "<extra></extra>")))
+    fig.add_hline(y=1.0, line_dash="dot", line_color="black")
+    fig.update_xaxes(dtick=1)
+    return _layout(fig, f"Band width over the width of the central {level:.0%} interval",
+                   "lead (frames ahead)", "width ratio")
+
+
+def reliability_per_lead(ds: xr.Dataset, models: list[str] | None = None) -> go.Figure:
+    """Observed against nominal coverage of each model's own central intervals, one panel per
+    lead (default models: every one in ``ds``, e.g. ``ensemble-raw`` and the calibrated
+    ``ensemble``), with the diagonal."""
+    names = _models(ds) if models is None else [m for m in models if m in _models(ds)]
+    leads = [int(k) for k in ds["lead"].values]
+    cols = min(5, len(leads))
+    rows = -(-len(leads) // cols)
+    fig = make_subplots(rows=rows, cols=cols, shared_xaxes=True, shared_yaxes=True,
+                        subplot_titles=[f"lead {k}" for k in leads],
+                        horizontal_spacing=0.03, vertical_spacing=0.12)
+    levels = ds["level"].values
+    for i, lead in enumerate(leads):
+        r, c = i // cols + 1, i % cols + 1
+        for model in names:
+            fig.add_trace(go.Scatter(
+                x=levels, y=(ds["coverage"].sel(model=model, lead=lead) - levels).values,
+                name=model, legendgroup=model, showlegend=i == 0, mode="lines",
+                line={"color": model_color(model, _models(ds))},
+                hovertemplate=(f"{model}<br>lead {lead}<br>nominal %{{x:.2f}}"
+                               "<br>observed - nominal %{y:.3f}<extra></extra>")), row=r, col=c)
+        fig.add_hline(y=0.0, line_dash="dash", line_color="black", row=r, col=c)
+    fig.update_xaxes(range=[0, 1])
+    _layout(fig, "Reliability per lead: observed minus nominal coverage", "", "")
+    fig.update_layout(height=max(FIGURE_HEIGHT, 260 * rows))
+    return fig
