@@ -177,3 +177,30 @@ def test_perfect_knowledge_heads_for_a_band_out_of_reach():
     unguided = Forecast(truth.mean, truth.std, truth.inits, "perfect", samples=truth.samples)
     wander = run_mission(video, unguided, make_planner("exhaustive"), start=start, seed=1)
     assert wander.total_score < guided.total_score
+
+
+def test_the_planner_reward_comes_from_the_forecast_cdf(video, forecast):
+    """U is P(tmin <= T <= tmax) under the forecast's own distribution; u_from="normal" keeps
+    the Gaussian U whatever the forecast carries."""
+    import dataclasses
+
+    from oceanlab.distribution import fit_quantile_map
+    from oceanlab.planning.reward import band_probability
+
+    rng = np.random.default_rng(0)
+    skewed = fit_quantile_map(rng.gamma(1.5, 1.0, (10, 4000)) - 1.5, np.repeat(np.arange(4),
+                                                                                 1000))
+    calibrated = dataclasses.replace(forecast, errors=skewed)
+    planner = make_planner("greedy")
+    own = Mission(video, calibrated, planner, seed=1)
+    normal = Mission(video, calibrated, planner, seed=1, u_from="normal")
+    i = int(np.flatnonzero(forecast.inits == own.now)[0])
+    expected_own = calibrated.band_probability(own.tmin, own.tmax)[i]
+    expected_normal = band_probability(forecast.mean[i], forecast.std[i], own.tmin, own.tmax)
+    np.testing.assert_allclose(own.rewards()[0], expected_own)
+    np.testing.assert_allclose(normal.rewards()[0], expected_normal)
+    assert not np.allclose(expected_own, expected_normal, atol=1e-3)
+    gaussian = Mission(video, forecast, planner, seed=1)  # no map: the two U agree
+    np.testing.assert_array_equal(gaussian.rewards()[0], expected_normal)
+    with pytest.raises(ValueError, match="u_from"):
+        Mission(video, forecast, planner, u_from="student")
