@@ -6,7 +6,8 @@ Conventions (every forecaster follows them):
 - An *init* is the index ``t`` of the last observed frame: the forecaster may use frames
   ``0..t`` and nothing later. Lead ``k`` (1-based) is the forecast of frame ``t + k``.
 - ``Forecast.mean`` and ``Forecast.std`` are ``(init, lead, y, x)`` float32 arrays in Celsius,
-  NaN on land; ``std`` is the 1-sigma (68%) band half-width.
+  NaN on land; ``std`` is the forecast's scale: for a Gaussian forecast the 1-sigma (68%)
+  band half-width.
 - ``Forecast.samples``, when present, is ``(init, member, lead, y, x)``: whole trajectories
   (e.g. each ensemble member's rollout) that a scenario planner can draw from.
 - ``Forecast.errors`` is the predictive distribution of the standardised error

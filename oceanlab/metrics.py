@@ -1,5 +1,10 @@
 """Skill metrics of Gaussian forecasts, with the definitions of docs/design.md (Metrics).
 
+The evaluation (``oceanlab.protocol.stats``) scores each forecast on its own distribution
+(``Forecast.band``, ``interval``, ``cdf``; ``oceanlab.distribution``): for a Gaussian forecast
+that is exactly what these functions give; for a calibrated one its own band, intervals and
+CRPS.
+
 xarray in, xarray out. Every reducing metric takes ``dim=``, the dims to average over
 (default: every dim except ``lead`` and ``model``), and keeps the others, as xskillscore
 does. Land is NaN and is left out: a cell counts only where the truth, the mean (and the

@@ -36,7 +36,7 @@ README_END = "<!-- results:end -->"
 PER_LEAD = (  # (key in the results, heading)
     ("rmse", "RMSE (°C)"),
     ("mae", "MAE (°C)"),
-    ("picp", "PICP of the 68% band (mean ± 1 std)"),
+    ("picp", "PICP of each forecast's 68% band (mean ± 1 std for a Gaussian forecast)"),
     ("mpiw", "MPIW (°C)"),
     ("nmpiw", "NMPIW (normalised units)"),
     ("cwc", "CWC (smaller is better)"),
@@ -164,7 +164,8 @@ def skill_section(results: dict, manifest: dict, sources: dict, results_file: st
         f"{info.get('data', '?')}; "
         + ("the same figures as the manifest's `test_results`." if same else
            "**not** the figures of the manifest's `test_results`."),
-        f"Bands are mean ± {md.number(info.get('z', 1.0))} std; NMPIW divides MPIW by the "
+        "Bands are each forecast's own (mean ± 1 std for a Gaussian forecast, see "
+        f"[calibration](#calibration)); NMPIW divides MPIW by the "
         f"normaliser range ({md.number(info.get('scale'), 4)} °C); CWC uses eta = "
         f"{md.number(info.get('cwc_eta', 50.0))} and mu = {md.number(info.get('cwc_mu', 0.68))}"
         " (definitions in [design.md](design.md#metrics)). A lead is one frame (6 hours).", ""]
@@ -225,8 +226,8 @@ def targets_table(results: dict) -> str:
     return md.table(["target", "measured", "met"], rows, numeric=False)
 
 
-def calibration_section(results: dict, manifest: dict, verification: dict | None
-                        ) -> list[str]:
+def calibration_section(results: dict, manifest: dict, verification: dict | None,
+                        missions: dict[str, dict] | None = None) -> list[str]:
     """The calibrated distributions: how they were fitted, their band levels, what the band
     costs in width, how much of the ensemble's lead is calibration, and the verification."""
     validation = manifest.get("validation", {})
@@ -269,7 +270,32 @@ def calibration_section(results: dict, manifest: dict, verification: dict | None
     out += decomposition_section(results)
     if verification:
         out += rank_section(verification)
-    return out
+    return out + u_section(missions or {})
+
+
+U_FILES = {"forecast": "missions_u_forecast.json", "normal": "missions_u_normal.json"}
+
+
+def u_section(missions: dict[str, dict]) -> list[str]:
+    """The glider score with the planner's U from the forecast's cdf beside the normal U, on
+    the same videos, runs and starts (``missions_u_forecast.json``, ``missions_u_normal.json``)."""
+    if not all(name in missions for name in U_FILES.values()):
+        return []
+    rows = []
+    for u_from, name in U_FILES.items():
+        for model, planners in missions[name]["summary"].items():
+            for planner, summary in planners.items():
+                rows.append([md.code(model), md.code(planner),
+                             "the forecast's cdf" if u_from == "forecast" else "N(mean, std)",
+                             f"{summary['ratio_mean']:.3f} ± {summary['ratio_sem']:.3f}",
+                             f"{summary['pooled_ratio']:.3f}", md.code(name)])
+    return ["### The glider with the calibrated U", "",
+            "Score / perfect knowledge (mean ± SEM over videos; pooled) with the planner's "
+            "band probability U from the calibrated distribution and from the normal cdf of "
+            "the same mean and std, on the same videos, runs and starts (the commands are "
+            "under [glider missions](#glider-missions)).", "",
+            md.table(["model", "planner", "U from", "ratio", "pooled", "file"], rows,
+                     numeric=False), ""]
 
 
 def width_section(results: dict, verification: dict) -> list[str]:
@@ -423,7 +449,7 @@ def results_page(results_dir: str | Path = RESULTS_DIR,
     parts += ["", data_warning(manifest), "", CONTENTS, "",
              *bundle_section(manifest, shown(bundle_dir)),
              *skill_section(results, manifest, sources, shown(results_file)),
-             *calibration_section(results, manifest, verification),
+             *calibration_section(results, manifest, verification, missions),
              *manifest_skill_section(manifest),
              *missions_section(missions, sources, str(results_dir))]
     return "\n".join(parts).rstrip() + "\n"

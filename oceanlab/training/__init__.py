@@ -17,7 +17,9 @@ Stages (each resumable from a checkpoint written after every epoch):
    0.5 * mean(ln s^2 + r^2 / s^2), r^2 = max((t - y)^2 - s_model^2, 0) from the frozen members
    over the same windows (with ``"rollout"`` the residual net is fed the ensemble mean past the
    warm-up, exactly as at forecast time).
-3. calibration: per-lead factor c_k = the 68.27% quantile of |error| / std over validation cells.
+3. calibration: per-lead factor c_k = the 68.27% quantile of |error| / std over validation cells,
+   and the quantile map of the calibrated standardised errors (``oceanlab.distribution``); the
+   calibrated baselines' maps on the same cells once their components exist.
 
 An epoch is ``steps_per_epoch`` optimiser steps on random windows (time windows, optionally
 spatial crops: the nets are fully convolutional). Everything is in normalised units. On CUDA the
