@@ -46,6 +46,8 @@ def make_tiny_bundle(path: Path, ocean) -> Path:
     from oceanlab.protocol.evaluation import evaluate
     from oceanlab.protocol.results import results_info, results_to_json
     from oceanlab.registry import load_bundle, save_bundle, update_manifest
+    from oceanlab.training import TrainConfig
+    from oceanlab.training.bundle import fit_calibration
 
     torch.manual_seed(0)
     spec = tiny_spec(ocean)
@@ -60,9 +62,13 @@ def make_tiny_bundle(path: Path, ocean) -> Path:
         "gp": (gp_params.to_dict(), {}),
         "baselines": baselines.fit_component(splits),
     }
-    save_bundle(path, {"preset": "tiny-test", "normaliser": normaliser.to_dict(),
-                       "data_spec": spec.to_dict(), "created": "2026-12-16T10:00:00+00:00",
-                       "training_seconds": {"ensemble": 0.0}}, components)
+    manifest = {"preset": "tiny-test", "normaliser": normaliser.to_dict(),
+                "data_spec": spec.to_dict(), "created": "2026-12-16T10:00:00+00:00",
+                "training_seconds": {"ensemble": 0.0}}
+    save_bundle(path, manifest, components)
+    calibration, _ = fit_calibration(load_bundle(path), splits,  # gp-cal, persistence-cal
+                                     TrainConfig(members=2, calib_videos=1, calib_stride=20))
+    save_bundle(path, manifest, {**components, "calibration": calibration})
     forecasters = load_forecasters(load_bundle(path))
     video = splits["test"][0]
     short = Video(video.frames[:25], video.times[:25], video.mask, video.lat, video.lon,

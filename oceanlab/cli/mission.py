@@ -52,6 +52,9 @@ def register(subparsers) -> None:
                         help="planning depth in steps (default %(default)s; at most the "
                              "bundle's leads)")
     parser.add_argument("--seed", type=int, default=0, help="seed of starts and planners (0)")
+    parser.add_argument("--u-from", choices=("forecast", "normal"), default="forecast",
+                        help="the planners' band probability U from each forecast's own cdf "
+                             "(default) or under N(mean, std), the paper's")
     parser.add_argument("--out", type=Path, required=True,
                         help="output folder (finished units are kept in OUT/units)")
     add_data_options(parser, "the bundle's own data, split and leads; --first is the "
@@ -98,6 +101,7 @@ def run(args: argparse.Namespace) -> int:
                              seed=args.seed, tmin=tmin, tmax=tmax, first=first, end=end,
                              simulations=args.simulations, depth=args.horizon,
                              store=args.out / "units", progress=ProgressBar("missions"),
+                             u_from=args.u_from,
                              **run_options)
     nc_path, json_path = save_benchmark(ds, args.out)
     print(format_table(ds))

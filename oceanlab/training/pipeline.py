@@ -4,6 +4,7 @@ after every epoch, written as a bundle."""
 from __future__ import annotations
 
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -14,7 +15,7 @@ from oceanlab.data.spec import DataSpec
 from oceanlab.data.videos import Normaliser, make_splits
 from oceanlab.protocol.inputs import spread_indices
 from oceanlab.registry import save_bundle
-from oceanlab.training.bundle import add_each_component, training_manifest
+from oceanlab.training.bundle import add_calibration, add_each_component, training_manifest
 from oceanlab.training.calibration import calibrated_component
 from oceanlab.training.checkpoints import (
     load_checkpoint,
@@ -142,8 +143,8 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, spec: DataSpec,
     members = members.eval().to("cpu", torch.float32)
     residual = residual.eval().to("cpu", torch.float32)
     started = time.perf_counter()
-    component, validation, check = calibrated_component(members, residual, normaliser, val,
-                                                        config, spec.first)
+    component, validation, check = calibrated_component(
+        members, residual, normaliser, val, config, len(splits["test"]), spec.first)
     seconds["calibration"] = time.perf_counter() - started
     manifest = training_manifest(
         command=command, config=config, spec=spec, ocean=ocean, splits=splits,
@@ -153,7 +154,13 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, spec: DataSpec,
     path = save_bundle(run.out, manifest, {"ensemble": component})
     remove_checkpoints(run, config)
     add_each_component(path, ocean, components)  # the ensemble is safe on disk already
-    return path
+    try:
+        return add_calibration(path, ocean)  # the baselines' calibrated distributions
+    except Exception as err:  # noqa: BLE001 - report and keep the bundle
+        print(f"oceanlab train: calibrating the baselines failed ({type(err).__name__}: {err});"
+              f" refit it later with `oceanlab train --recalibrate --out {path}`",
+              file=sys.stderr)
+        return path
 
 
 def check_training(ocean, config: TrainConfig, spec: DataSpec) -> DataSpec:
