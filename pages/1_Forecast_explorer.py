@@ -15,7 +15,6 @@ PLAY_KEY = "explorer_playing"
 LEAD_KEY = "explorer_lead"
 PICK_KEY = "explorer_last_pick"
 PLAY_SECONDS = 0.8
-STATUS_SECONDS = 2.0
 STD_SCALES = ("one per model", "one for all models")
 
 N_LEADS = common.leads()
@@ -64,20 +63,19 @@ def cell_of(event) -> tuple[int, int] | None:
     return None
 
 
-def background_status(names: list[str], polling: bool) -> None:
+def background_status(names: list[str]) -> None:
     """Progress of the background forecasting of this video's other inits, per model in the
-    order they are computed (the models as listed, the first first); when ``polling`` and
-    all are done, one rerun of the page stops the polling."""
+    order they are computed (the models as listed, the first first), as of this run. It is
+    not polled: a fragment's timed reruns go on after the user leaves the page, and they drop
+    the widget values of the other pages."""
     ready = {name: common.video_forecast(video_index, name) for name in names}
     waiting = {name: f for name, f in ready.items() if not f.complete}
     if not waiting:
-        if polling:
-            st.rerun(scope="app")
         st.caption("Every init of this video is forecast: a new init shows at once.")
         return
     st.caption("Forecasting the other inits of this video in the background, "
                f"{' then '.join(waiting)}; until a model is done, a new init takes one "
-               "forecast of it.")
+               "forecast of it (the progress shown is as of the last change on this page).")
     columns = st.columns(len(waiting))
     for column, (name, forecast) in zip(columns, waiting.items(), strict=True):
         left = forecast.seconds_left()
@@ -149,9 +147,7 @@ def explorer() -> None:
                       "explorer_maps_html")
 
     maps()
-    status_running = any(not common.video_forecast(video_index, n).complete for n in chosen)
-    st.fragment(run_every=STATUS_SECONDS if status_running else None)(background_status)(
-        chosen, status_running)
+    background_status(chosen)
 
     st.subheader("The band at one cell")
     cell_left, cell_right, cell_note = st.columns([1, 1, 4])

@@ -108,8 +108,11 @@ def test_explorer_maps_are_readable_and_a_click_picks_the_cell(page, app_data):
     std_scales = {k: (v["cmin"], v["cmax"]) for k, v in spec["layout"].items()
                   if k.startswith("coloraxis") and k not in ("coloraxis", "coloraxis2")}
     # Click a water cell (not the default) on the gp std map: the band chart follows.
-    page.wait_for_function("() => document.body.innerText.includes('Every init of this video')",
-                           timeout=120_000)  # background forecasting done: no rerun to come
+    for _ in range(60):  # background forecasting done (the page shows it on a rerun)
+        if "Every init of this video" in text_of(page):
+            break
+        time.sleep(2.0)
+        go(page, "Forecast explorer")
     wait_idle(page)
     if ocean is not None:
         lat, lon = ocean["lat"].values[0], ocean["lon"].values[0]
