@@ -32,6 +32,7 @@ from test_browser import (
     metric_value,
     wait_healthy,
 )
+from test_browser import wait_idle as browser_wait_idle
 
 pytestmark = pytest.mark.browser
 
@@ -123,23 +124,9 @@ def new_user(browser, url: str):
     return page
 
 
-def wait_idle(page, timeout_s: float = IDLE_TIMEOUT_S, quiet_s: float = 0.8) -> None:
-    """Until the script has stayed not running for ``quiet_s`` (as in test_browser.py)."""
-    app = page.locator('[data-testid="stApp"]')
-    app.wait_for(timeout=timeout_s * 1000)
-    status = page.locator('[data-testid="stStatusWidget"]')
-    deadline, quiet_since = time.monotonic() + timeout_s, None
-    while time.monotonic() < deadline:
-        idle = app.get_attribute("data-test-script-state") == "notRunning" and not (
-            status.count() and "Running" in status.first.inner_text())
-        if not idle:
-            quiet_since = None
-        elif quiet_since is None:
-            quiet_since = time.monotonic()
-        elif time.monotonic() - quiet_since >= quiet_s:
-            return
-        time.sleep(0.1)
-    raise TimeoutError(f"the app was still running after {timeout_s} s")
+def wait_idle(page, timeout_s: float = IDLE_TIMEOUT_S) -> None:
+    """test_browser's wait for the script to stay idle, with this module's longer timeout."""
+    browser_wait_idle(page, timeout_s)
 
 
 def check_clean(page, name: str) -> None:
