@@ -30,6 +30,7 @@ from test_browser import (
     click,
     free_port,
     metric_value,
+    stop_server,
     wait_healthy,
 )
 from test_browser import wait_idle as browser_wait_idle
@@ -84,12 +85,7 @@ def setup(tmp_path_factory):
         yield {"url": url, "data": data, "outside": outside, "cache": cache, "ocean": ocean,
                "folder": folder}
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop_server(proc)
 
 
 @pytest.fixture(scope="module")
