@@ -49,6 +49,7 @@ with st.expander("Recompute on test videos", expanded=False):
                 def report(fraction: float, message: str) -> None:
                     bar.progress(fraction, text=message)
 
+                common.filler().hold()  # the user waits on this: background forecasts wait
                 try:
                     results = scores.recompute_results(
                         {n: forecasters[n] for n in names}, videos, int(n_videos), manifest,
@@ -58,6 +59,8 @@ with st.expander("Recompute on test videos", expanded=False):
                 else:
                     st.session_state[RECOMPUTED_KEY] = (int(n_videos), results)
                     bar.progress(1.0, text="done")
+                finally:
+                    common.filler().release()
 
 if RECOMPUTED_KEY in st.session_state:
     n_videos, results = st.session_state[RECOMPUTED_KEY]

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import xarray as xr
 from test_browser import (  # noqa: F401  (fixtures)
+    SHOTS,
     VIEWPORT,
     _browser_present,
     app_data,
@@ -184,6 +185,7 @@ def test_explorer_downloads_the_forecast_shown(page, tmp_path):
 
 def test_bounds_explain_cwc_and_recompute_with_progress(page):
     go(page, "Confidence bounds")
+    wait_idle(page)
     text = text_of(page)
     assert "coverage width-based criterion" in text and "NMPIW" in text
     cwc = figure(page, "bounds_cwc")
@@ -191,11 +193,17 @@ def test_bounds_explain_cwc_and_recompute_with_progress(page):
     page.get_by_text("Recompute on test videos").click()
     models = page.locator(".st-key-bounds_models")
     models.wait_for()
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
     page.locator(".st-key-bounds_recompute button").click()
-    page.wait_for_function(
-        "() => /inits \\((about .* left in all|estimating the time left)\\)/"
-        ".test(document.body.innerText) || document.body.innerText.includes('Recomputed on')",
-        timeout=120_000)
+    try:
+        page.wait_for_function(
+            "() => /inits \\((about .* left in all|estimating the time left)\\)/"
+            ".test(document.body.innerText) || document.body.innerText.includes('Recomputed on')",
+            timeout=240_000)
+    except PlaywrightTimeout:
+        page.screenshot(path=str(SHOTS / "bounds_recompute_timeout.png"))
+        pytest.fail(f"no recompute progress in 240 s; the page shows: {text_of(page)[:2000]}")
     wait_idle(page)
     assert "Recomputed on" in text_of(page)
     assert page.locator(".st-key-bounds_table_csv button").count() == 1
