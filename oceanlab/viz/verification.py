@@ -17,6 +17,9 @@ from plotly.subplots import make_subplots
 
 from oceanlab.viz.skill import FIGURE_HEIGHT, _layout, _models, model_color
 
+RAW_AND_CALIBRATED = ("ensemble-raw", "ensemble", "gp", "gp-cal", "persistence",
+                      "persistence-cal")  # each raw model beside its calibrated self
+
 
 def _at_lead(ds: xr.Dataset, name: str, lead: int | None) -> xr.DataArray:
     """``ds[name]`` at one lead, or its mean over leads weighted by the scored cells."""
@@ -163,10 +166,12 @@ def band_width_trade(ds: xr.Dataset, level: float = 0.68) -> go.Figure:
 
 
 def reliability_per_lead(ds: xr.Dataset, models: list[str] | None = None) -> go.Figure:
-    """Observed against nominal coverage of each model's own central intervals, one panel per
-    lead (default models: every one in ``ds``, e.g. ``ensemble-raw`` and the calibrated
-    ``ensemble``), with the diagonal."""
-    names = _models(ds) if models is None else [m for m in models if m in _models(ds)]
+    """Observed minus nominal coverage of each model's own central intervals, one panel per
+    lead, with the zero line. Default models: those of ``RAW_AND_CALIBRATED`` in ``ds`` (each
+    raw model beside its calibrated self), else every model."""
+    if models is None:
+        models = [m for m in RAW_AND_CALIBRATED if m in _models(ds)] or _models(ds)
+    names = [m for m in models if m in _models(ds)]
     leads = [int(k) for k in ds["lead"].values]
     cols = min(5, len(leads))
     rows = -(-len(leads) // cols)
