@@ -26,7 +26,7 @@ def register(name: str):
 def load_forecasters(bundle: Bundle, names: list[str] | None = None) -> dict[str, Forecaster]:
     """Build the named forecasters (default: every one the bundle can provide)."""
     _import_all()
-    chosen = names if names is not None else list(MODELS)
+    chosen = names if names is not None else default_order()
     unknown = [n for n in chosen if n not in MODELS]
     if unknown:
         raise ValueError(f"unknown models {unknown}; known: {sorted(MODELS)}")
@@ -41,6 +41,15 @@ def load_forecasters(bundle: Bundle, names: list[str] | None = None) -> dict[str
 
 
 MODULES = ("ensemble", "gp", "baselines", "calibrated")  # their models' default order
+
+
+def default_order() -> list[str]:
+    """Every registered model, by its module's place in ``MODULES`` (then registration), so the
+    order does not depend on which module another import loaded first."""
+    def place(name: str) -> int:
+        module = MODELS[name].__module__.rsplit(".", 1)[-1]
+        return MODULES.index(module) if module in MODULES else len(MODULES)
+    return sorted(MODELS, key=place)
 
 
 def _import_all() -> None:

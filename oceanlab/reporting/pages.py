@@ -231,7 +231,10 @@ def calibration_section(results: dict, manifest: dict, verification: dict | None
     """The calibrated distributions: how they were fitted, their band levels, what the band
     costs in width, how much of the ensemble's lead is calibration, and the verification."""
     validation = manifest.get("validation", {})
-    fitted = {"ensemble": validation.get("ensemble", {}), **validation.get("calibration", {})}
+    ensemble_map = manifest.get("components", {}).get("ensemble", {}).get("config", {}).get(
+        "errors", {})
+    fitted = {"ensemble": {**validation.get("ensemble", {}), **ensemble_map},
+              **validation.get("calibration", {})}
     if "band_level" not in fitted["ensemble"]:
         return []
     ens = fitted["ensemble"]
@@ -350,9 +353,10 @@ def rank_section(verification: dict) -> list[str]:
     rows = [[str(k), *(md.number(v) for v in ranks[k - 1])] for k in shown_leads]
     return ["### Rank of the truth among the ensemble's members", "",
             f"Fraction of cells with 0..{n_ranks - 1} members below the truth (flat: "
-            f"{md.number(1 / n_ranks)}); the members alone are too close together where the "
-            "outer ranks are crowded, which the residual variance and the calibration make up "
-            "for.", "", md.table(["lead", *map(str, range(n_ranks))], rows), ""]
+            f"{md.number(1 / n_ranks)}). Crowded outer ranks mean the members alone are too "
+            "close together; the ensemble's std adds the residual variance to their spread, "
+            "and its calibration rescales the sum.", "",
+            md.table(["lead", *map(str, range(n_ranks))], rows), ""]
 
 
 def manifest_skill_section(manifest: dict) -> list[str]:

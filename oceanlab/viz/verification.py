@@ -84,9 +84,10 @@ def spread_skill(ds: xr.Dataset) -> go.Figure:
             line={"color": model_color(model, models), "width": 1}, customdata=leads,
             hovertemplate=(f"{model}<br>lead %{{customdata}}<br>RMSE %{{x:.3f}} °C"
                            "<br>spread %{y:.3f} °C<extra></extra>")))
-    top = float(np.nanmax(np.concatenate([ds["rmse"].values.ravel(),
-                                          ds["spread"].values.ravel()])))
-    fig.add_shape(type="line", x0=0, y0=0, x1=top, y1=top,
+    values = np.concatenate([ds["rmse"].values.ravel(), ds["spread"].values.ravel()])
+    values = values[np.isfinite(values) & (values > 0)]
+    low, top = float(values.min()), float(values.max())  # the diagonal within the log axes
+    fig.add_shape(type="line", x0=low, y0=low, x1=top, y1=top,
                   line={"dash": "dash", "color": "black"})
     fig.update_xaxes(type="log")
     fig.update_yaxes(type="log")
@@ -179,6 +180,8 @@ def reliability_per_lead(ds: xr.Dataset, models: list[str] | None = None) -> go.
                         subplot_titles=[f"lead {k}" for k in leads],
                         horizontal_spacing=0.03, vertical_spacing=0.12)
     levels = ds["level"].values
+    deviation = ds["coverage"].sel(model=names) - ds["level"]
+    limit = 1.1 * float(np.nanmax(np.abs(deviation.values))) or 0.05
     for i, lead in enumerate(leads):
         r, c = i // cols + 1, i % cols + 1
         for model in names:
@@ -190,6 +193,7 @@ def reliability_per_lead(ds: xr.Dataset, models: list[str] | None = None) -> go.
                                "<br>observed - nominal %{y:.3f}<extra></extra>")), row=r, col=c)
         fig.add_hline(y=0.0, line_dash="dash", line_color="black", row=r, col=c)
     fig.update_xaxes(range=[0, 1])
+    fig.update_yaxes(range=[-limit, limit])
     _layout(fig, "Reliability per lead: observed minus nominal coverage", "", "")
     fig.update_layout(height=max(FIGURE_HEIGHT, 260 * rows))
     return fig
