@@ -151,18 +151,18 @@ class QuantileMap:
                         np.where(u > x[-1], below[-1] + u - x[-1], inside))
 
     def to_config(self) -> dict:
-        """The JSON-able fields (the arrays go in ``to_arrays``)."""
+        """The fields as JSON (a bundle component's config): the band and sample sizes, and
+        the knots and quantiles as lists (exact: JSON floats round-trip)."""
         return {"kind": self.kind, "band_level": float(self.band_level),
                 "band_margin": float(self.band_margin), "samples": int(self.samples),
-                "clusters": int(self.clusters)}
-
-    def to_arrays(self, prefix: str) -> dict[str, np.ndarray]:
-        return {f"{prefix}.probs": self.probs.astype(np.float64),
-                f"{prefix}.quantiles": self.values.astype(np.float64)}
+                "clusters": int(self.clusters), "probs": self.probs.tolist(),
+                "quantiles": self.values.tolist()}
 
     @classmethod
-    def from_parts(cls, config: dict, arrays: dict, prefix: str) -> QuantileMap:
-        return cls(np.asarray(arrays[f"{prefix}.probs"]), np.asarray(arrays[f"{prefix}.quantiles"]),
+    def from_config(cls, config: dict) -> QuantileMap:
+        """Inverse of ``to_config``; KeyError or ValueError when it is not one."""
+        return cls(np.asarray(config["probs"], dtype=np.float64),
+                   np.asarray(config["quantiles"], dtype=np.float64),
                    float(config["band_level"]), float(config.get("band_margin", 0.0)),
                    int(config.get("samples", 0)), int(config.get("clusters", 0)))
 

@@ -20,18 +20,21 @@ TIMEOUT = 60
 
 def make_tiny_bundle(path: Path, ocean) -> Path:
     """A bundle of every model, built in seconds: an untrained 2-member ensemble with 4
-    filters, GP hyperparameters set by hand (not fitted), fitted baselines, and test results
-    from ``evaluate`` on one short video."""
+    filters, GP hyperparameters set by hand (not fitted), fitted baselines, calibrated
+    baselines' distributions fitted on Gaussian draws, and test results from ``evaluate`` on
+    one short video."""
     import torch
 
     from oceanlab.appcore import data_source
     from oceanlab.data.videos import Normaliser, Video, make_splits
+    from oceanlab.distribution import fit_quantile_map
     from oceanlab.models import baselines, ensemble, load_forecasters
     from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet
     from oceanlab.models.gp import GPParams
     from oceanlab.protocol.evaluation import evaluate
     from oceanlab.protocol.results import results_info, results_to_json
     from oceanlab.registry import load_bundle, save_bundle, update_manifest
+    from oceanlab.training.calibration import calibration_component
 
     torch.manual_seed(0)
     splits = make_splits(ocean, data_source.split_config(ocean.sizes["time"]))
@@ -45,6 +48,10 @@ def make_tiny_bundle(path: Path, ocean) -> Path:
         "gp": (gp_params.to_dict(), {}),
         "baselines": baselines.fit_component(splits),
     }
+    draws = np.random.default_rng(0).standard_normal((10, 2000))
+    errors = fit_quantile_map(draws, np.repeat(np.arange(4), 500))
+    components["calibration"] = calibration_component(
+        {"gp-cal": errors, "persistence-cal": errors}, [0], np.arange(10, 20))
     save_bundle(path, {"preset": "tiny-test", "normaliser": normaliser.to_dict(),
                        "training_seconds": {"ensemble": 0.0}}, components)
     forecasters = load_forecasters(load_bundle(path))

@@ -1,6 +1,8 @@
 """Calibrated predictive distributions: the quantile map's fit, cdf, quantiles, CRPS and band,
 and the Forecast methods built on them."""
 
+import json
+
 import numpy as np
 import pytest
 from scipy.special import ndtr, ndtri
@@ -107,7 +109,7 @@ def test_a_map_checks_its_arrays():
     with pytest.raises(ValueError, match="increasing"):
         QuantileMap(np.array([0.0, 1.0]), np.array([[1.0, 1.0]]), 0.7)
     qm = QuantileMap(KNOTS, np.tile(ndtri(np.clip(KNOTS, 1e-4, 1 - 1e-4)), (2, 1)), 0.7)
-    back = QuantileMap.from_parts(qm.to_config(), qm.to_arrays("m"), "m")
+    back = QuantileMap.from_config(json.loads(json.dumps(qm.to_config())))
     np.testing.assert_array_equal(back.values, qm.values)
     assert back.band_level == 0.7
 

@@ -230,5 +230,6 @@ def test_training_calibrates_the_ensemble_and_the_baselines(tiny_data, tmp_path)
     assert main(["train", "--recalibrate", "--out", str(out), "--quiet"]) == 0
     after = load_bundle(out)
     assert after.manifest["validation"] == bundle.manifest["validation"]
-    np.testing.assert_array_equal(after.component("calibration")[1]["persistence-cal.quantiles"],
-                                  bundle.component("calibration")[1]["persistence-cal.quantiles"])
+    assert after.component("calibration")[0] == bundle.component("calibration")[0]
+    assert after.component("ensemble")[0]["errors"] == bundle.component("ensemble")[0]["errors"]
+    assert all(a.dtype == np.float32 for a in after.component("ensemble")[1].values())

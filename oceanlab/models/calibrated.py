@@ -3,9 +3,9 @@ its standardised errors (``oceanlab.distribution.QuantileMap``), as a model of i
 
 ``gp-cal`` and ``persistence-cal`` get the treatment the calibrated ensemble gets (whose map
 lives in the ensemble component), so a comparison can tell calibration from forecast skill.
-The bundle component ``calibration`` holds their quantile maps (config ``{"videos", "inits",
-"models": {name: {"base": base model, band_level, ...}}}``, arrays ``<name>.probs`` and
-``<name>.quantiles``), fitted on the ensemble's calibration cells of the validation split by
+The bundle component ``calibration`` holds their quantile maps in its config (``{"videos",
+"inits", "models": {name: {"base": base model, **QuantileMap.to_config()}}}``, no arrays),
+fitted on the ensemble's calibration cells of the validation split by
 ``oceanlab.training.calibration``.
 """
 
@@ -30,12 +30,11 @@ def bundle_errors(bundle: Bundle, name: str) -> QuantileMap | None:
     """The calibrated distribution of model ``name`` in the bundle, None when it has none."""
     if COMPONENT not in bundle.arrays:
         return None
-    config, arrays = bundle.component(COMPONENT)
-    entry = config.get("models", {}).get(name)
+    entry = bundle.component(COMPONENT)[0].get("models", {}).get(name)
     if entry is None:
         return None
     try:
-        return QuantileMap.from_parts(entry, arrays, name)
+        return QuantileMap.from_config(entry)
     except (KeyError, ValueError) as err:
         raise BundleError(f"calibration component: bad distribution of {name!r}: {err}") from None
 

@@ -54,7 +54,6 @@ from oceanlab.registry import Bundle, BundleError
 COMPONENT = "ensemble"
 VAR_FLOOR = 1e-6  # floor of the residual variance, normalised units squared
 PRECISIONS = ("fp32", "bf16")
-ERRORS = "errors"  # prefix of the calibrated distribution's arrays in the component
 DEFAULT_CONTEXT = 8  # true frames per init, from a zero state: the cpu preset's training warmup
 
 
@@ -262,8 +261,8 @@ def to_component(members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normal
                  calibration: np.ndarray, extra: dict | None = None,
                  errors: QuantileMap | None = None) -> tuple[dict, dict]:
     """(config, arrays) for ``save_bundle``: weights as float32 CPU arrays whatever the nets'
-    device and dtype, architecture in config, and the calibrated distribution (``errors``,
-    arrays ``errors.*``) when given."""
+    device and dtype; architecture and, when given, the calibrated distribution (``errors``)
+    in config."""
     arrays = {f"members.{k}": v for k, v in float32_arrays(members).items()}
     arrays.update({f"residual.{k}": v for k, v in float32_arrays(residual).items()})
     config = {"members_net": members.config.to_dict(), "residual_net": residual.config.to_dict(),
@@ -272,7 +271,6 @@ def to_component(members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normal
               "var_floor": VAR_FLOOR, **(extra or {})}
     if errors is not None:
         config["errors"] = errors.to_config()
-        arrays.update(errors.to_arrays(ERRORS))
     return config, arrays
 
 
@@ -325,7 +323,7 @@ def from_component(config: dict, arrays: dict, calibrated: bool = True,
     errors = None
     if calibrated and "errors" in config:
         try:
-            errors = QuantileMap.from_parts(config["errors"], arrays, ERRORS)
+            errors = QuantileMap.from_config(config["errors"])
         except (KeyError, ValueError) as err:
             raise BundleError(f"ensemble component: bad calibrated distribution: {err}") from None
     try:

@@ -233,7 +233,8 @@ def calibration_section(results: dict, manifest: dict, verification: dict | None
     validation = manifest.get("validation", {})
     ensemble_map = manifest.get("components", {}).get("ensemble", {}).get("config", {}).get(
         "errors", {})
-    fitted = {"ensemble": {**validation.get("ensemble", {}), **ensemble_map},
+    sizes = {k: ensemble_map[k] for k in ("samples", "clusters") if k in ensemble_map}
+    fitted = {"ensemble": {**validation.get("ensemble", {}), **sizes},
               **validation.get("calibration", {})}
     if "band_level" not in fitted["ensemble"]:
         return []

@@ -132,7 +132,8 @@ def fit_calibration(bundle: Bundle, splits: dict[str, VideoSet], config: TrainCo
     videos = spread_indices(len(val), config.calib_videos)
     inits = evaluation_inits(val.length, config.leads, config.calib_stride)
     errors = baseline_errors(bases, val, videos, inits, config.leads, len(splits["test"]))
-    summary = {name: {k: v for k, v in e.to_config().items() if k != "kind"}
+    summary = {name: {"band_level": e.band_level, "band_margin": e.band_margin,
+                      "samples": e.samples, "clusters": e.clusters}
                for name, e in errors.items()}
     return calibration_component(errors, videos, inits), summary
 

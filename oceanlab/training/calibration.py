@@ -81,10 +81,7 @@ def calibration_component(distributions: dict[str, QuantileMap], videos: list[in
     config = {"videos": [int(v) for v in videos], "inits": [int(t) for t in inits],
               "models": {name: {"base": CALIBRATED_BASELINES[name], **errors.to_config()}
                          for name, errors in distributions.items()}}
-    arrays = {}
-    for name, errors in distributions.items():
-        arrays.update(errors.to_arrays(name))
-    return config, arrays
+    return config, {}
 
 
 def skill(err: np.ndarray, std: np.ndarray, persistence: np.ndarray,
