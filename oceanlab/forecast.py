@@ -121,7 +121,7 @@ class Forecast:
 
     def band_quantiles(self) -> np.ndarray:
         """(lead, 2): the band's edges in std per lead (-1, 1 for a Gaussian forecast)."""
-        return np.array([self.distribution.band(k) for k in range(self.leads)])
+        return band_edges(self.errors, self.leads)
 
     def band(self) -> tuple[np.ndarray, np.ndarray]:
         """The forecast's 68% band (low, high), degC: mean +/- std for a Gaussian forecast,
@@ -178,12 +178,27 @@ class Forecast:
                                                       **self.attrs})
 
 
+def band_edges(errors: QuantileMap | None, leads: int) -> np.ndarray:
+    """(lead, 2): the 68% band's edges in std per lead of forecasts carrying ``errors``
+    (-1, 1 for a Gaussian forecast, ``errors = None``)."""
+    distribution = NORMAL if errors is None else errors
+    return np.array([distribution.band(k) for k in range(leads)], dtype=np.float64)
+
+
+def forecaster_errors(forecaster) -> QuantileMap | None:
+    """The calibrated distribution a forecaster's forecasts carry (its ``errors``
+    attribute), None for a Gaussian forecaster."""
+    return getattr(forecaster, "errors", None)
+
+
 @runtime_checkable
 class Forecaster(Protocol):
     """Anything that forecasts a video: ``forecast(video, inits, leads) -> Forecast``.
 
     ``inits`` are indices of last observed frames; a forecaster must use only frames
-    ``0..init`` for each init. One call covers many inits (batched, reusing state).
+    ``0..init`` for each init. One call covers many inits (batched, reusing state). A
+    calibrated forecaster also has ``errors``, the ``QuantileMap`` its forecasts carry
+    (``forecaster_errors``).
     """
 
     name: str

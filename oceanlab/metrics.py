@@ -157,14 +157,22 @@ def reliability(truth: xr.DataArray, mean: xr.DataArray, std: xr.DataArray,
     return coverage(truth, mean, std, levels, dim)
 
 
-def lead_scores(err: np.ndarray, std: np.ndarray) -> dict[str, np.ndarray]:
+def lead_scores(err: np.ndarray, std: np.ndarray,
+                edges: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Per lead, over the cells where both are finite: ``rmse`` (degC), ``picp`` (fraction of
-    ``|err| <= std``) and ``mean_std`` (degC), each (lead,) float64, NaN where a lead has no
-    cell. err, std: (lead, cell) arrays, forecast minus truth and the 1-sigma band in degC."""
+    truths inside the band ``mean + edges * std``) and ``mean_std`` (degC), each (lead,)
+    float64, NaN where a lead has no cell. err, std: (lead, cell) arrays, forecast minus truth
+    and the forecast's scale in degC; edges: (lead, 2) band edges in std
+    (``forecast.band_edges``), None for mean +/- std (``|err| <= std``)."""
     ok = np.isfinite(err) & np.isfinite(std)
     count = ok.sum(1)
+    if edges is None:
+        inside = np.abs(err) <= std
+    else:  # truth - mean = -err within [lo, hi] * std
+        lo, hi = np.asarray(edges, dtype=np.float64)[:, :1], np.asarray(edges)[:, 1:]
+        inside = (-err >= lo * std) & (-err <= hi * std)
     with np.errstate(invalid="ignore", divide="ignore"):
         def mean(values):
             return np.where(ok, values, 0.0).sum(1, dtype=np.float64) / count
         return {"rmse": np.sqrt(mean(np.square(err, dtype=np.float64))),
-                "picp": mean(np.abs(err) <= std), "mean_std": mean(std)}
+                "picp": mean(inside), "mean_std": mean(std)}

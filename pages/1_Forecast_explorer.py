@@ -5,6 +5,7 @@ import streamlit as st
 
 from oceanlab.appcore import data_source, downloads, scores
 from oceanlab.appcore.timing import format_seconds
+from oceanlab.forecast import band_edges, forecaster_errors
 from oceanlab.viz.fields import cell_band_figure, forecast_maps, map_grid
 from oceanlab.viz.skill import shared_groups, shared_label
 from pages import common
@@ -21,8 +22,9 @@ N_LEADS = common.leads()
 st.title("Forecast explorer")
 st.caption(f"Pick a test video and the last observed frame (the init); step through leads "
            f"1-{N_LEADS} (one frame each) with the lead slider or Play. Click a cell on any "
-           "map to see its band below. Coverage: green where the truth lies inside mean ± std, "
-           "red outside; land is grey.")
+           "map to see its band below. Coverage: green where the truth lies inside the model's "
+           "68% band (mean ± std for a Gaussian model, its calibrated band for a calibrated "
+           "one), red outside; land is grey.")
 videos, forecasters, labels = common.videos_and_models()
 
 left, middle, right = st.columns([2, 3, 3])
@@ -88,6 +90,8 @@ def explorer() -> None:
     forecasts = common.forecasts_at(video_index, chosen, init)
     truth = scores.truth_after(video, init, N_LEADS)
     shared = shared_groups({name: mean for name, (mean, _) in forecasts.items()})
+    edges = {name: band_edges(forecaster_errors(forecasters[name]), N_LEADS)
+             for name in forecasts}
 
     scale_column, note_column = st.columns([2, 5])
     per_model = scale_column.radio(
@@ -102,7 +106,7 @@ def explorer() -> None:
     if shared:
         note_column.caption("Same mean, one map and one line: " + "; ".join(
             shared_label([first] + [m for m, f in shared.items() if f == first])
-            for first in dict.fromkeys(shared.values())) + ". Only their std differ.")
+            for first in dict.fromkeys(shared.values())) + ". Only their bands differ.")
     temperature_range = (float(np.nanmin(video.frames)), float(np.nanmax(video.frames)))
 
     playing = st.session_state.get(PLAY_KEY, False)
@@ -134,6 +138,7 @@ def explorer() -> None:
         figure = forecast_maps(
             truth[k], {name: (m[k], s[k]) for name, (m, s) in forecasts.items()}, grid,
             temperature_range, std_ranges, shared, chosen=cell if video.mask[cell] else None,
+            edges={name: tuple(e[k]) for name, e in edges.items()},
             title=f"{labels[video_index]}: init {data_source.init_label(video, init)}, "
                   f"lead {lead} (frame {init + lead})")
         event = st.plotly_chart(figure, key="explorer_maps", on_select="rerun",
@@ -160,17 +165,18 @@ def explorer() -> None:
         history = video.frames[max(0, init - 9):init + 1, y, x]
         band = cell_band_figure(
             truth[:, y, x], {name: (m[:, y, x], s[:, y, x]) for name, (m, s) in forecasts.items()},
-            history=history, title=f"cell {grid.cell_name(y, x)}", shared_means=shared)
+            history=history, title=f"cell {grid.cell_name(y, x)}", shared_means=shared,
+            edges=edges)
         st.plotly_chart(band, key="explorer_cell")
         figure_button(band, f"band-video{video_index}-init{init}-y{y}-x{x}", "explorer_cell_html")
 
     st.subheader("This init's error and coverage per lead")
-    table = scores.init_scores(truth, forecasts).pivot(index="lead", columns="model",
+    table = scores.init_scores(truth, forecasts, edges).pivot(index="lead", columns="model",
                                                        values=["rmse", "coverage"])
     table.columns = [f"{model} {metric}" for metric, model in table.columns]
     st.dataframe(table.round(3), key="explorer_scores")
     st.caption("rmse in °C over the water cells; coverage: share of water cells whose truth "
-               "lies inside mean ± std (68% is nominal).")
+               "lies inside the model's 68% band (68% is nominal).")
     buttons = st.columns(3)
     data_button("forecast (NetCDF)", lambda: downloads.netcdf_bytes(
         scores.init_dataset(video, init, truth, forecasts)),

@@ -5,6 +5,7 @@ import streamlit as st
 
 from oceanlab import metrics
 from oceanlab.appcore import downloads, model_bundle, scores
+from oceanlab.viz import verification
 from oceanlab.viz.skill import (
     cwc_ceiling,
     cwc_per_lead,
@@ -24,6 +25,41 @@ CWC_TEXT = (
     "band width (2 × std) divided by the temperature range, η = {eta:g}. A band a few "
     "points short of {mu:.0%} costs a factor e^({eta:g} × gap), so under-covering models "
     "rise by orders of magnitude. Smaller is better.")
+
+VERIFICATION_TEXT = {
+    "reliability_per_lead": "Coverage of each central interval against its nominal level, per "
+                            "lead; a calibrated model sits on the diagonal at every lead.",
+    "width_trade": "What the band's coverage costs: its mean width over the width of the "
+                   "model's own central 68% interval, per lead (PICP in the hover).",
+    "pit": "Where the truth falls in each model's predictive distribution: flat is calibrated, "
+           "U-shaped over-confident, humped under-confident.",
+    "spread_skill": "Mean predicted std against RMSE per lead: on the diagonal the spread "
+                    "says how large the errors are.",
+    "brier": "Brier score of the glider's event, the truth inside [Tmin, Tmax], per lead "
+             "(smaller is better).",
+    "band_reliability": "Forecast probability of the band event against how often it "
+                        "happened: on the diagonal the planner's U means what it says.",
+    "ranks": "Rank of the truth among the ensemble members: flat when the members are "
+             "exchangeable with the truth, U-shaped when their spread is too small.",
+}
+
+
+def verification_figures_of(results) -> list[tuple[str, str, object]]:
+    """(tab title, name, figure) of the verification plots the results hold."""
+    out = []
+    if "pit" in results:
+        out += [("Reliability per lead", "reliability_per_lead",
+                 verification.reliability_per_lead(results)),
+                ("Width of the band", "width_trade", verification.band_width_trade(results)),
+                ("PIT histogram", "pit", verification.pit_histogram(results)),
+                ("Spread and skill", "spread_skill", verification.spread_skill(results)),
+                ("Brier score", "brier", verification.brier_per_lead(results)),
+                ("Band event reliability", "band_reliability",
+                 verification.band_reliability(results))]
+    if "ranks" in results:
+        out.append(("Rank histogram", "ranks", verification.rank_histogram(results)))
+    return out
+
 
 st.title("Confidence bounds")
 loaded = common.models()
@@ -100,6 +136,18 @@ if "reliability" in figures:
     bottom_right.plotly_chart(figures["reliability"], key="bounds_reliability")
 else:
     bottom_right.info("These results hold no coverage levels, so no reliability diagram.")
+
+st.subheader("Verification")
+verification_figures = verification_figures_of(results)
+if verification_figures:
+    tabs = st.tabs([title for title, _, _ in verification_figures])
+    for tab, (_, name, figure) in zip(tabs, verification_figures, strict=True):
+        tab.plotly_chart(figure, key=f"bounds_{name}")
+        tab.caption(VERIFICATION_TEXT[name])
+        figures[name] = figure
+else:
+    st.info("These results hold no verification histograms (PIT, ranks, band event): "
+            "they come with results from `oceanlab evaluate` or a recompute above.")
 
 st.subheader("Downloads")
 table = summary_table(results, leads=tuple(int(k) for k in results["lead"].values))

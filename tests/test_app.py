@@ -44,7 +44,7 @@ def make_tiny_bundle(path: Path, ocean) -> Path:
     from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet
     from oceanlab.models.gp import GPParams
     from oceanlab.protocol.evaluation import evaluate
-    from oceanlab.protocol.results import results_info, results_to_json
+    from oceanlab.protocol.results import results_info, results_to_json, verification_to_json
     from oceanlab.registry import load_bundle, save_bundle, update_manifest
     from oceanlab.training import TrainConfig
     from oceanlab.training.bundle import fit_calibration
@@ -75,7 +75,8 @@ def make_tiny_bundle(path: Path, ocean) -> Path:
                   video.region, video.start)
     results = evaluate(forecasters, [short], scale=normaliser.scale, split="test")
     update_manifest(path, test_results=results_to_json(results),
-                    test_results_info=results_info(results))
+                    test_results_info=results_info(results),
+                    test_verification=verification_to_json(results))
     return path
 
 
@@ -278,6 +279,12 @@ def test_confidence_bounds_figures_and_recompute(app_env):
     for key in ("bounds_rmse", "bounds_cwc", "bounds_mpiw", "bounds_reliability"):
         assert chart(at, key)["data"], key
     assert any("Stored" in i.value for i in at.info)
+    # The stored verification: every plot in its own tab, from the manifest's arrays.
+    assert [t.label for t in at.tabs] == [
+        "Reliability per lead", "Width of the band", "PIT histogram", "Spread and skill",
+        "Brier score", "Band event reliability", "Rank histogram"]
+    pit = chart(at, "bounds_pit")
+    assert {t["name"] for t in pit["data"]} >= {"ensemble", "gp-cal"}
     at.number_input(key="bounds_videos").set_value(1)
     at.multiselect(key="bounds_models").set_value(["persistence", "climatology"])
     at.button(key="bounds_recompute").click().run()
@@ -408,6 +415,26 @@ def test_video_forecast_fills_by_chunk_in_the_background_and_caches(
     assert seen == [(4, 10), (8, 10), (10, 10)]
 
 
+def test_video_forecast_of_a_calibrated_model_carries_its_distribution(
+        tiny_bundle, small_app_ocean, tmp_path):
+    """The app's whole-video forecasts (and the glider's U from them) use the calibrated
+    distribution, also when loaded from the cache file (which holds only mean and std)."""
+    from oceanlab.appcore import forecast_cache, model_bundle
+
+    video = small_test_videos(small_app_ocean)[0]
+    short = type(video)(video.frames[:30], video.times[:30], video.mask, video.lat, video.lon,
+                        video.region, video.start)
+    calibrated = model_bundle.load_models(tiny_bundle).forecasters["persistence-cal"]
+    cache = tmp_path / "cal.npz"
+    forecast_cache.VideoForecast(calibrated, short, chunk=4, cache_file=cache).ensure_all()
+    cached = forecast_cache.VideoForecast(calibrated, short, chunk=4, cache_file=cache).forecast
+    direct = calibrated.forecast(short, np.arange(10, 20), 10)
+    assert cached.errors is calibrated.errors is not None
+    np.testing.assert_allclose(cached.band()[0], direct.band()[0], atol=1e-5)
+    np.testing.assert_allclose(cached.band_probability(17.0, 17.5),
+                               direct.band_probability(17.0, 17.5), atol=1e-5)
+
+
 def test_glider_end_compares_planners(app_env):
     at = run_page("pages/3_Glider_mission.py", FAST_GLIDER)
     at.button(key="glider_step").click().run()
@@ -458,6 +485,11 @@ def test_init_scores_and_mission_span(small_app_ocean):
     np.testing.assert_allclose(exact.coverage, 1.0)
     np.testing.assert_allclose(off.rmse, 1.0, atol=1e-5)
     np.testing.assert_allclose(off.coverage, 0.0)
+    # A calibrated band [mean - 3 std, mean - 1 std] holds the truth 1 degC below a mean
+    # with std 0.5.
+    edges = {"off": np.tile([-3.0, -1.0], (10, 1))}
+    shifted = scores.init_scores(truth, {"off": (truth + 1.0, np.full_like(truth, 0.5))}, edges)
+    np.testing.assert_allclose(shifted.coverage, 1.0)
     assert glider.mission_span(video, 10) == (10, video.n_frames - 10)
     with pytest.raises(ValueError, match="fewer than"):
         scores.truth_after(video, video.n_frames - 5)

@@ -12,7 +12,6 @@ from tiny_training import train as train_tiny
 from oceanlab.data.videos import Normaliser, make_splits
 from oceanlab.models import load_forecasters
 from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet
-from oceanlab.models.ensemble import ERRORS
 from oceanlab.registry import load_bundle
 from oceanlab.training import (
     Precision,
@@ -141,12 +140,12 @@ def test_member_groups_select_the_same_members(selected, ocean, tmp_path):
     assert a.manifest["selection"]["epoch"] == b.manifest["selection"]["epoch"]
     np.testing.assert_allclose(a.manifest["selection"]["rollout_mse"],
                                b.manifest["selection"]["rollout_mse"], rtol=1e-5)
-    wa, wb = a.component("ensemble")[1], b.component("ensemble")[1]
+    (ca, wa), (cb, wb) = a.component("ensemble"), b.component("ensemble")
     for key in wa:
-        # the calibrated error quantiles are errors divided by std: relative differences
-        tol = {"rtol": 1e-4, "atol": 1e-5} if key.startswith(ERRORS) else \
-            {"atol": GROUPING_ATOL}
-        np.testing.assert_allclose(wa[key], wb[key], err_msg=key, **tol)
+        np.testing.assert_allclose(wa[key], wb[key], err_msg=key, atol=GROUPING_ATOL)
+    # the calibrated error quantiles are errors divided by std: relative differences
+    np.testing.assert_allclose(ca["errors"]["quantiles"], cb["errors"]["quantiles"],
+                               rtol=1e-4, atol=1e-5)
 
 
 def test_a_resumed_run_keeps_its_selection(selected, ocean, tmp_path):

@@ -15,7 +15,7 @@ from oceanlab.data.spec import DataSpec
 from oceanlab.data.videos import Normaliser, make_splits
 from oceanlab.models import load_forecasters
 from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, masked_mse, split_members
-from oceanlab.models.ensemble import ERRORS, from_component, to_component
+from oceanlab.models.ensemble import from_component, to_component
 from oceanlab.models.member_groups import group_bounds, join_members
 from oceanlab.registry import load_bundle, save_bundle
 from oceanlab.training import (
@@ -85,6 +85,11 @@ def grouped(ocean, tmp_path_factory):
 
 def weights(path) -> dict:
     return load_bundle(path).component("ensemble")[1]
+
+
+def errors_of(path) -> dict:
+    """The ensemble component's calibrated distribution (``QuantileMap.to_config``)."""
+    return load_bundle(path).component("ensemble")[0]["errors"]
 
 
 def assert_same_weights(path, expected):
@@ -186,10 +191,10 @@ def test_member_groups_give_the_in_process_result(single, grouped):
     a, b = weights(single), weights(grouped)
     assert a.keys() == b.keys()
     for key in a:
-        # the calibrated error quantiles are errors divided by std: relative differences
-        tol = {"rtol": 1e-4, "atol": 1e-5} if key.startswith(ERRORS) else \
-            {"rtol": 0, "atol": GROUPING_ATOL}
-        np.testing.assert_allclose(b[key], a[key], err_msg=key, **tol)
+        np.testing.assert_allclose(b[key], a[key], err_msg=key, rtol=0, atol=GROUPING_ATOL)
+    # the calibrated error quantiles are errors divided by std: relative differences
+    np.testing.assert_allclose(errors_of(grouped)["quantiles"], errors_of(single)["quantiles"],
+                               rtol=1e-4, atol=1e-5)
     assert load_bundle(single).manifest["precision"] == "fp32"
 
 
@@ -272,8 +277,7 @@ def test_mixed_precision_bundle_is_float32_and_reproduces_its_check(ocean, singl
     path = train(ocean, tmp_path, precision="bf16")
     bundle = load_bundle(path)
     assert bundle.manifest["precision"] == "bf16" and bundle.manifest["device"] == "cpu"
-    arrays = {k: a for k, a in bundle.component("ensemble")[1].items()
-              if not k.startswith(ERRORS)}  # the nets' weights, not the error quantiles
+    arrays = bundle.component("ensemble")[1]  # the nets' weights (the quantiles are config)
     assert all(a.dtype == np.float32 for a in arrays.values())
     fp32 = weights(single)
     assert max(np.abs(arrays[k] - fp32[k]).max() for k in arrays) > 1e-5  # autocast was on

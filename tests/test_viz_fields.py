@@ -25,6 +25,10 @@ def test_coverage_map_marks_inside_outside_and_land():
     cover = coverage_map(truth, np.array([1.2, 2.0, 0.0, 1.0]), np.array([0.5, 0.5, 1.0, 1.0]))
     np.testing.assert_array_equal(cover[:3], [1.0, 0.0, 1.0])
     assert np.isnan(cover[3])
+    # A calibrated band's edges in std: [mean - 0.2 std, mean + 2 std].
+    shifted = coverage_map(truth, np.array([1.2, 0.5, 0.0, 1.0]),
+                           np.array([0.5, 0.5, 1.0, 1.0]), edges=(-0.2, 2.0))
+    np.testing.assert_array_equal(shifted[:3], [0.0, 1.0, 1.0])
 
 
 def grid_lat_lon(ny=12, nx=9):
@@ -98,9 +102,14 @@ def test_cell_band_draws_mean_plus_minus_std_and_the_truth():
     truth = np.linspace(15, 16, 10)
     mean, std = truth + 0.1, np.full(10, 0.3)
     fig = cell_band_figure(truth, {"gp": (mean, std)}, history=np.array([14.0, 14.5]))
-    band = next(t for t in fig.data if t.name == "gp ± std")
+    band = next(t for t in fig.data if t.name == "gp 68% band")
     np.testing.assert_allclose(band.y[:10], mean + std)
     np.testing.assert_allclose(band.y[10:], (mean - std)[::-1])
+    calibrated = cell_band_figure(truth, {"gp": (mean, std)},
+                                  edges={"gp": np.tile([-0.5, 2.0], (10, 1))})
+    band = next(t for t in calibrated.data if t.name == "gp 68% band")
+    np.testing.assert_allclose(band.y[:10], mean + 2 * std)
+    np.testing.assert_allclose(band.y[10:], (mean - 0.5 * std)[::-1])
     observed = next(t for t in fig.data if t.name == "observed")
     np.testing.assert_array_equal(observed.x, [-1, 0])
     np.testing.assert_array_equal(next(t for t in fig.data if t.name == "truth").y, truth)
@@ -109,7 +118,7 @@ def test_cell_band_draws_mean_plus_minus_std_and_the_truth():
                             shared_means={"gp-iv": "gp"})
     names = [t.name for t in both.data]
     assert names.count("gp = gp-iv (shared mean) mean") == 1
-    assert {"gp ± std", "gp-iv ± std"} <= set(names) and "gp-iv mean" not in names
+    assert {"gp 68% band", "gp-iv 68% band"} <= set(names) and "gp-iv mean" not in names
 
 
 def test_band_region_and_mission_figure():

@@ -15,7 +15,7 @@ import numpy as np
 from oceanlab import atomic
 from oceanlab.constants import DEFAULT_LEADS, FIRST_INIT
 from oceanlab.data.videos import Video
-from oceanlab.forecast import Forecast, Forecaster, valid_inits
+from oceanlab.forecast import Forecast, Forecaster, forecaster_errors, valid_inits
 from oceanlab.paths import cache_dir
 from oceanlab.registry import bundle_identity
 
@@ -53,7 +53,8 @@ class VideoForecast:
                 members = first_chunk.samples.shape[1]
                 samples = np.full((shape[0], members, *shape[1:]), np.nan, np.float32)
         self.forecast = Forecast(mean, std, self.inits, forecaster.name, samples=samples,
-                                 times=video.times, lat=video.lat, lon=video.lon)
+                                 times=video.times, lat=video.lat, lon=video.lon,
+                                 errors=forecaster_errors(forecaster))
         if first_chunk is not None:
             self._store(0, first_chunk)
 

@@ -155,12 +155,16 @@ def bundle_facts(manifest: dict) -> dict[str, str]:
 
 
 def stored_results(manifest: dict) -> xr.Dataset | None:
-    """The bundle's recorded test results (model, lead), or None when it has none."""
-    from oceanlab.protocol.results import load_results
+    """The bundle's recorded test results (model, lead), with its verification arrays (PIT
+    and rank histograms, band-event reliability) merged in when it has them; None when it
+    has no test results."""
+    from oceanlab.protocol.results import load_results, load_verification
 
     if not manifest.get("test_results"):
         return None
-    return load_results(manifest)
+    results = load_results(manifest)
+    verification = load_verification(manifest)
+    return results if verification is None else results.merge(verification)
 
 
 def results_csv(results: xr.Dataset) -> bytes:

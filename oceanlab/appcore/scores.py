@@ -33,17 +33,20 @@ def truth_after(video: Video, init: int, leads: int = DEFAULT_LEADS) -> np.ndarr
     return video.frames[init + 1:init + 1 + leads]
 
 
-def init_scores(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.ndarray]]
-                ) -> pd.DataFrame:
-    """Per model and lead on the water cells: RMSE (degC), coverage of mean +/- std, mean std.
+def init_scores(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.ndarray]],
+                edges: dict[str, np.ndarray] | None = None) -> pd.DataFrame:
+    """Per model and lead on the water cells: RMSE (degC), coverage of the 68% band, mean std.
 
-    truth: (lead, y, x); forecasts: model -> (mean, std), each (lead, y, x). Rows of model,
-    lead (1-based), rmse, coverage, mean std; NaN where a lead has no water cell.
+    truth: (lead, y, x); forecasts: model -> (mean, std), each (lead, y, x); edges: model ->
+    (lead, 2) band edges in std (``forecast.band_edges``; mean +/- std for a model not in it).
+    Rows of model, lead (1-based), rmse, coverage, mean std; NaN where a lead has no water cell.
     """
+    edges = edges or {}
     n_leads = truth.shape[0]
     rows = []
     for name, (mean, std) in forecasts.items():
-        per_lead = lead_scores((mean - truth).reshape(n_leads, -1), std.reshape(n_leads, -1))
+        per_lead = lead_scores((mean - truth).reshape(n_leads, -1), std.reshape(n_leads, -1),
+                               edges.get(name))
         rows += [{"model": name, "lead": k + 1, "rmse": float(per_lead["rmse"][k]),
                   "coverage": float(per_lead["picp"][k]),
                   "mean std": float(per_lead["mean_std"][k])} for k in range(n_leads)]

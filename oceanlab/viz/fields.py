@@ -23,7 +23,7 @@ LAND_GREY = "#b0b0b0"
 TEMPERATURE_SCALE = "RdYlBu_r"
 STD_SCALE = "Viridis"
 COVERAGE_SCALE = [[0.0, "#d62728"], [0.5, "#d62728"], [0.5, "#2ca02c"], [1.0, "#2ca02c"]]
-COVERAGE_TITLE = "truth inside<br>mean ± std"
+COVERAGE_TITLE = "truth inside<br>the 68% band"
 PANEL_PX = 250
 COLORBAR_PX = 200
 CELL_TRACE = "cells"
@@ -99,9 +99,12 @@ def land_layer(land: np.ndarray, grid: MapGrid) -> go.Heatmap:
                       name=LAND_NAME, hoverinfo="skip")
 
 
-def coverage_map(truth: np.ndarray, mean: np.ndarray, std: np.ndarray) -> np.ndarray:
-    """1.0 where ``truth`` lies inside ``mean +/- std``, 0.0 outside, NaN on land (any shape)."""
-    inside = np.abs(truth - mean) <= std
+def coverage_map(truth: np.ndarray, mean: np.ndarray, std: np.ndarray,
+                 edges: tuple[float, float] = (-1.0, 1.0)) -> np.ndarray:
+    """1.0 where ``truth`` lies inside the band ``mean + edges * std`` (mean +/- std for a
+    Gaussian forecast, the calibrated band's edges in std otherwise), 0.0 outside, NaN on land
+    (any shape)."""
+    inside = (truth >= mean + edges[0] * std) & (truth <= mean + edges[1] * std)
     return np.where(np.isfinite(truth) & np.isfinite(mean), inside.astype(np.float32), np.nan)
 
 
@@ -118,7 +121,8 @@ def forecast_maps(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.n
                   grid: MapGrid, temperature_range: tuple[float, float],
                   std_ranges: dict[str, tuple[float, float]],
                   shared_means: dict[str, str] | None = None,
-                  chosen: tuple[int, int] | None = None, title: str = "") -> go.Figure:
+                  chosen: tuple[int, int] | None = None, title: str = "",
+                  edges: dict[str, tuple[float, float]] | None = None) -> go.Figure:
     """The maps of one lead: one row per model (columns truth | mean | std | coverage; the
     truth only in the first row).
 
@@ -126,8 +130,10 @@ def forecast_maps(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.n
     temperature_range: (lo, hi) degC of the truth and mean colour scale. std_ranges: model ->
     (lo, hi) degC of its std colour scale; models with the same range share one colour bar.
     shared_means: model -> the earlier model whose mean it shares (its mean map is not drawn
-    again). chosen: (y, x) marked on every map.
+    again). chosen: (y, x) marked on every map. edges: model -> this lead's band edges in std
+    (``forecast.band_edges``; -1, 1 when not given): where coverage counts the truth inside.
     """
+    edges = edges or {}
     names = list(forecasts)
     if not names:
         raise ValueError("forecast_maps needs at least one model")
@@ -178,7 +184,8 @@ def forecast_maps(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.n
         else:
             add_map(mean, "coloraxis", f"{name} mean", "°C", r, 2)
         add_map(std, std_axes[name], f"{name} std", "°C", r, 3)
-        add_map(coverage_map(truth, mean, std), "coloraxis2", f"{name} coverage", "", r, 4)
+        add_map(coverage_map(truth, mean, std, edges.get(name, (-1.0, 1.0))), "coloraxis2",
+                f"{name} coverage", "", r, 4)
 
     t_lo, t_hi = temperature_range
     layout = {
@@ -266,25 +273,29 @@ def _map_axes(fig: go.Figure, grid: MapGrid, shape: tuple[int, int]) -> None:
 
 def cell_band_figure(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.ndarray]],
                      history: np.ndarray | None = None, title: str = "",
-                     shared_means: dict[str, str] | None = None) -> go.Figure:
-    """The band mean +/- std of each model against the truth at one cell, over the leads.
+                     shared_means: dict[str, str] | None = None,
+                     edges: dict[str, np.ndarray] | None = None) -> go.Figure:
+    """The 68% band of each model against the truth at one cell, over the leads.
 
     truth: (lead,) degC at the cell for leads 1..L. forecasts: model -> (mean, std), each (lead,).
     history: optional (h,) degC of the observed frames up to the init (drawn at leads 1-h..0).
     shared_means: model -> the earlier model whose mean it shares; that mean is drawn once,
-    named after every model sharing it.
+    named after every model sharing it. edges: model -> (lead, 2) band edges in std
+    (``forecast.band_edges``); a model not in it is drawn mean +/- std.
     """
-    shared_means = shared_means or {}
-    leads = np.arange(1, truth.shape[0] + 1)
+    shared_means, edges = shared_means or {}, edges or {}
+    n_leads = truth.shape[0]
+    leads = np.arange(1, n_leads + 1)
     fig = go.Figure()
     names = list(forecasts)
     for name, (mean, std) in forecasts.items():
         colour = model_color(name, names)
+        lo_hi = edges.get(name, np.tile([-1.0, 1.0], (n_leads, 1)))
+        low, high = mean + lo_hi[:, 0] * std, mean + lo_hi[:, 1] * std
         fig.add_trace(go.Scatter(
-            x=np.concatenate([leads, leads[::-1]]),
-            y=np.concatenate([mean + std, (mean - std)[::-1]]),
+            x=np.concatenate([leads, leads[::-1]]), y=np.concatenate([high, low[::-1]]),
             fill="toself", fillcolor=_transparent(colour), line={"width": 1, "color": colour},
-            name=f"{name} ± std", hoverinfo="skip", legendgroup=name))
+            name=f"{name} 68% band", hoverinfo="skip", legendgroup=name))
         if name in shared_means:
             continue
         sharing = [name] + [m for m, first in shared_means.items() if first == name]
