@@ -21,10 +21,11 @@ STD_SCALES = ("one per model", "one for all models")
 N_LEADS = common.leads()
 st.title("Forecast explorer")
 st.caption(f"Pick a test video and the last observed frame (the init); step through leads "
-           f"1-{N_LEADS} (one frame each) with the lead slider or Play. Click a cell on any "
-           "map to see its band below. Coverage: green where the truth lies inside the model's "
-           "68% band (mean ± std for a Gaussian model, its calibrated band for a calibrated "
-           "one), red outside; land is grey.")
+           f"1-{N_LEADS} (one frame each) with the lead slider or Play. Click a cell on the "
+           "truth map (top left) to see its band below; hover any map for its values. "
+           "Coverage: green where the truth lies inside the model's 68% band (mean ± std "
+           "for a Gaussian model, its calibrated band for a calibrated one), red outside; "
+           "land is grey.")
 videos, forecasters, labels = common.videos_and_models()
 
 left, middle, right = st.columns([2, 3, 3])
@@ -158,7 +159,7 @@ def explorer() -> None:
     cell_left, cell_right, cell_note = st.columns([1, 1, 4])
     y = int(cell_left.number_input("y (row)", 0, ny - 1, key="explorer_y"))
     x = int(cell_right.number_input("x (column)", 0, nx - 1, key="explorer_x"))
-    cell_note.caption("Click a cell on a map above, or type its row and column.")
+    cell_note.caption("Click a cell on the truth map above, or type its row and column.")
     if not video.mask[y, x]:
         st.error(f"Cell (y={y}, x={x}) is land; pick a water cell.")
     else:

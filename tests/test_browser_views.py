@@ -108,7 +108,7 @@ def test_explorer_maps_are_readable_and_a_click_picks_the_cell(page, app_data):
     assert "Same mean, one map and one line" in text_of(page)
     std_scales = {k: (v["cmin"], v["cmax"]) for k, v in spec["layout"].items()
                   if k.startswith("coloraxis") and k not in ("coloraxis", "coloraxis2")}
-    # Click a water cell (not the default) on the gp std map: the band chart follows.
+    # Click a water cell (not the default) on the truth map: the band chart follows.
     for _ in range(60):  # background forecasting done (the page shows it on a rerun)
         if "Every init of this video" in text_of(page):
             break
@@ -118,7 +118,7 @@ def test_explorer_maps_are_readable_and_a_click_picks_the_cell(page, app_data):
     if ocean is not None:
         lat, lon = ocean["lat"].values[0], ocean["lon"].values[0]
         y, x = 10, 12
-        click_cell(page, "explorer_maps", float(lon[y, x]), float(lat[y, x]), "6")
+        click_cell(page, "explorer_maps", float(lon[y, x]), float(lat[y, x]))
         page.wait_for_function(  # cells are ~3 px wide: the click may pick a neighbour
             "() => { const gd = document.querySelector('.st-key-explorer_cell .js-plotly-plot');"
             " return gd && !gd.layout.title.text.includes('y=24, x=24'); }", timeout=30_000)

@@ -1,11 +1,15 @@
 """ConvLSTM of eqs. 8-12: peepholes, causal head, any grid size, masked loss, vectorised members."""
 
+import numpy as np
 import torch
 
+from oceanlab.data.synthetic import advect
 from oceanlab.models.convlstm import (
+    MAX_DISPLACEMENT,
     ConvLSTMConfig,
     ConvLSTMNet,
     masked_mse,
+    semi_lagrangian,
     split_members,
     stack_inputs,
 )
@@ -122,3 +126,49 @@ def test_sst_gain_is_a_reparametrisation_of_the_first_layer_and_head():
     out_plain, _ = plain(x)
     assert torch.allclose(out_scaled, out_plain, atol=1e-5)
     assert not torch.allclose(out_scaled, tiny_net(delta=True)(x)[0], atol=1e-3)
+
+
+def test_semi_lagrangian_matches_the_generators_advection_over_water():
+    """All water: the same bilinear departure-point sampling as the synthetic ocean's own
+    advection step (edges clamped), for a displacement that varies over the grid."""
+    rng = np.random.default_rng(0)
+    field = rng.random((2, 10, 13)).astype(np.float32)
+    v, u = (rng.uniform(-2, 2, (2, 10, 13)).astype(np.float32) for _ in range(2))
+    moved = semi_lagrangian(torch.as_tensor(field), torch.ones(2, 10, 13),
+                            torch.as_tensor(np.stack([v, u], 1)))
+    np.testing.assert_allclose(moved.numpy(), advect(field, u, v), atol=1e-5)
+
+
+def test_semi_lagrangian_never_pulls_land_into_the_water():
+    """Water at 5 beside land filled with 0: every water cell stays 5 whatever the motion;
+    a cell whose departure point is all land keeps its own value."""
+    field = torch.full((1, 8, 8), 5.0)
+    water = torch.ones(1, 8, 8)
+    water[:, :, :3] = 0
+    field = field * water
+    displacement = torch.zeros(1, 2, 8, 8)
+    displacement[:, 1] = 2.5  # from 2.5 cells west: into the land strip near x = 3..5
+    moved = semi_lagrangian(field, water, displacement)
+    np.testing.assert_allclose(moved[water > 0].numpy(), 5.0, atol=1e-6)
+
+
+def test_advecting_net_starts_near_persistence_and_learns_its_displacement():
+    net = tiny_net(advect=True)
+    assert net.head.out_channels == 3  # dy, dx, source
+    x = inputs()
+    out, _ = net(x)
+    assert out.shape == x[:, :, :, 0].shape
+    assert (out - x[:, :, :, 0]).abs().mean() < 0.1
+    # A frame shifted one cell east is fitted by moving water east: gradients reach the head.
+    target = torch.roll(x[:, :, :, 0], 1, dims=-1)
+    loss = masked_mse(out, target, x[:, :, :, 1])
+    loss.backward()
+    assert net.head.weight.grad.abs().sum() > 0
+    assert torch.isfinite(net.head.weight.grad).all()
+    with torch.no_grad():  # a bias of atanh(1 / MAX) moves everything one cell along +x
+        net.head.weight.zero_()
+        net.head.bias.copy_(torch.tensor([0.0, float(np.arctanh(1 / MAX_DISPLACEMENT)), 0.0]))
+    shifted, _ = net(x)
+    interior = (slice(None), slice(None), slice(None), slice(4, None), slice(4, None))
+    np.testing.assert_allclose(shifted[interior].detach().numpy(),
+                               x[:, :, :, 0][..., 4:, 3:-1].numpy(), atol=1e-5)

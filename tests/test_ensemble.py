@@ -35,9 +35,10 @@ def blob_video(n_frames=40, ny=14, nx=18, seed=0) -> Video:
                  np.zeros((ny, nx)), "blob")
 
 
-def forecaster(calibration=None, context=None, members=3, clock=False):
+def forecaster(calibration=None, context=None, members=3, clock=False, advect=False):
     torch.manual_seed(0)
-    nets = ConvLSTMNet(ConvLSTMConfig(clock=clock, filters=(4, 4, 4), members=members))
+    nets = ConvLSTMNet(ConvLSTMConfig(clock=clock, filters=(4, 4, 4), members=members,
+                                      advect=advect))
     resid = ConvLSTMNet(ConvLSTMConfig(clock=clock, filters=(4, 4, 4), members=1, delta=False))
     with torch.no_grad():  # make the members disagree visibly
         for p in nets.parameters():
@@ -213,11 +214,13 @@ def test_bf16_precision_stays_close_to_float32_and_bad_precision_is_refused():
                            precision="fp8")
 
 
-def test_joint_step_equals_the_members_and_residual_net_run_apart():
-    """The forecaster runs members and residual net as one grouped net; a plain rollout with
-    the two nets (members fed their own predictions, the residual net their mean) agrees."""
+@pytest.mark.parametrize("advect", [False, True])
+def test_joint_step_equals_the_members_and_residual_net_run_apart(advect):
+    """The forecaster runs members and residual net as one grouped net (advecting members: as
+    two calls); a plain rollout with the two nets (members fed their own predictions, the
+    residual net their mean) agrees."""
     video = blob_video()
-    f = forecaster(clock=True)
+    f = forecaster(clock=True, advect=advect)
     init = 25
     mean, member_preds, resid_var = f.rollout_normalised(video, np.array([init]), LEADS)
     water = torch.as_tensor(video.mask, dtype=torch.float32)[None]

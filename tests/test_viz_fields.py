@@ -69,10 +69,13 @@ def test_maps_of_one_lead_with_fixed_scales_clickable_cells_and_shared_means():
     assert len(std_axes) == 2
     assert fig.layout.coloraxis2.colorbar.title.text.startswith("truth inside")
     assert list(fig.layout.coloraxis2.colorbar.ticktext) == ["no", "yes"]
-    # Every map has ticks in degrees; every drawn map has invisible, clickable cell markers.
+    # Every map has ticks in degrees and a hover; the truth map has invisible, clickable cell
+    # markers (one SVG node each: on every map they cost seconds in the browser).
     assert fig.layout.xaxis.ticksuffix == "°E" and fig.layout.yaxis.ticksuffix == "°N"
+    assert all("°N" in t.hovertemplate for t in fig.data
+               if t.type == "heatmap" and t.name != "land")
     markers = [t for t in fig.data if t.name == "cells"]
-    assert len(markers) == len(heatmaps)
+    assert len(markers) == 1 and markers[0].xaxis == "x"
     water = int(np.isfinite(truth).sum())
     custom = np.asarray(markers[0].customdata)
     assert custom.shape == (water, 3) and markers[0].marker.opacity == 0

@@ -23,6 +23,7 @@ from oceanlab.training import (
 )
 
 COMPONENTS = ("ensemble", "gp", "baselines")
+HEADS = ("delta", "advect")
 
 
 def register(subparsers) -> None:
@@ -63,6 +64,10 @@ def register(subparsers) -> None:
     p.add_argument("--sst-gain", type=float,
                    help="the nets see (SST - sst_offset) * GAIN, with SST normalised to [0, 1] "
                         "and the preset's sst_offset")
+    p.add_argument("--head", choices=HEADS,
+                   help="the members' head: delta (the change from the last frame) or advect "
+                        "(a displacement and a source per cell; the last frame moved "
+                        "semi-Lagrangian); default: the preset's")
     p.add_argument("--calib-videos", type=int, help="validation videos for calibration")
     p.add_argument("--calib-stride", type=int, help="every n-th valid init for calibration")
     p.add_argument("--components", default=",".join(COMPONENTS),
@@ -124,7 +129,8 @@ def run(args) -> int:
                     window=args.window, warmup=args.warmup, crop=args.crop,
                     calib_videos=args.calib_videos, calib_stride=args.calib_stride,
                     select_every=args.select_every, select_starts=args.select_starts,
-                    sst_gain=args.sst_gain, leads=spec.leads)
+                    sst_gain=args.sst_gain, leads=spec.leads,
+                    advect=None if args.head is None else args.head == "advect")
     run_ = Run(out=args.out, checkpoint_dir=args.checkpoint, resume=args.resume,
                device=args.device, threads=args.threads,
                max_epochs_this_run=args.max_epochs_this_run, progress=not args.quiet,

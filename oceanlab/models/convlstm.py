@@ -21,6 +21,7 @@ from torch import nn
 from torch.nn import functional as F
 
 CLOCK_CHANNELS = 4
+MAX_DISPLACEMENT = 3.0  # cells per frame an advecting head can move water (tanh-bounded)
 
 
 @dataclass(frozen=True)
@@ -30,7 +31,12 @@ class ConvLSTMConfig:
     (constant over space), so the net knows the phase of the diurnal and seasonal cycles.
     ``sst_gain``, ``sst_offset``: the SST channel enters the cells as ``(sst - offset) * gain``
     over water and a delta head's output is divided by ``gain`` (normalised SST varies by a few
-    hundredths between frames; a gain brings that to order 0.1-1)."""
+    hundredths between frames; a gain brings that to order 0.1-1).
+    ``advect``: the head predicts per cell a displacement (dy, dx, cells per frame, at most
+    ``MAX_DISPLACEMENT``) and a source term; the next frame is the input frame sampled
+    bilinearly at the departure point ``(y - dy, x - dx)`` over water only
+    (``semi_lagrangian``) plus the source (divided by ``gain``), as optical-flow nowcasting
+    extrapolates. It replaces the delta head (``delta`` is then ignored)."""
 
     clock: bool = False
     filters: tuple[int, ...] = (16, 16, 16)
@@ -40,10 +46,16 @@ class ConvLSTMConfig:
     members: int = 1
     sst_gain: float = 1.0
     sst_offset: float = 0.0
+    advect: bool = False
 
     @property
     def in_channels(self) -> int:
         return 2 + (CLOCK_CHANNELS if self.clock else 0)  # SST (land 0), water mask, clock
+
+    @property
+    def head_outputs(self) -> int:
+        """Head channels per member: dy, dx, source for an advecting head, else one."""
+        return 3 if self.advect else 1
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -129,17 +141,17 @@ class ConvLSTMNet(nn.Module):
             ConvLSTMCell(chans[k], chans[k + 1], config.kernel, b)
             for k in range(len(config.filters))
         )
-        self.head = nn.Conv3d(b * config.filters[-1], b, (config.head_time, config.kernel,
-                              config.kernel), padding=(0, config.kernel // 2, config.kernel // 2),
-                              groups=b)
-        if config.delta:  # start from persistence: a zero change
+        self.head = nn.Conv3d(b * config.filters[-1], b * config.head_outputs,
+                              (config.head_time, config.kernel, config.kernel),
+                              padding=(0, config.kernel // 2, config.kernel // 2), groups=b)
+        if config.delta or config.advect:  # start from persistence: no change, no motion
             with torch.no_grad():
                 self.head.weight.mul_(0.1)
                 self.head.bias.zero_()
 
     def apply_head(self, seq: torch.Tensor) -> torch.Tensor:
         """The causal 3D conv over hidden states seq (N, T + kt - 1, Y, X, B, F) ->
-        (N, T, B, Y, X).
+        (N, T, B, Y, X), or (N, T, B, 3, Y, X) for an advecting head.
 
         Computed as a 2D conv over the ``kt`` stacked time taps (the same arithmetic as
         ``Conv3d`` without time padding; much faster on CPU for grouped kernels).
@@ -148,10 +160,11 @@ class ConvLSTMNet(nn.Module):
         n, t_all, ny, nx, b, f = seq.shape
         t = t_all - kt + 1
         taps = seq.unfold(1, kt, 1).reshape(n * t, ny, nx, b * f * kt)  # channel (b, f, tap)
-        weight = self.head.weight.reshape(b, f * kt, *self.head.weight.shape[3:])
+        k = self.config.head_outputs
+        weight = self.head.weight.reshape(b * k, f * kt, *self.head.weight.shape[3:])
         out = F.conv2d(taps.permute(0, 3, 1, 2), weight, self.head.bias,
                        padding=self.config.kernel // 2, groups=b)
-        return out.reshape(n, t, b, ny, nx)
+        return out.reshape(n, t, b, ny, nx) if k == 1 else out.reshape(n, t, b, k, ny, nx)
 
     def scale_sst(self, x: torch.Tensor) -> torch.Tensor:
         """x (N, T, B, Cin, Y, X) with channel 0 as ``(sst - offset) * gain`` over water."""
@@ -182,11 +195,46 @@ class ConvLSTMNet(nn.Module):
                 inp = h[k]
             tops.append(inp)
         seq = torch.cat([state.past, torch.stack(tops, dim=1)], dim=1)  # (N, T+kt-1, Y, X, B, F)
-        out = self.apply_head(seq)  # (N, T, B, Y, X)
-        if self.config.delta:
+        out = self.apply_head(seq)  # (N, T, B, Y, X); advecting: (N, T, B, 3, Y, X)
+        if self.config.advect:
+            out = self.advect(out, x)
+        elif self.config.delta:
             out = out / self.config.sst_gain + x[:, :, :, 0]
         past = seq[:, seq.shape[1] - (self.config.head_time - 1):]
         return out, State(h, c, past)
+
+    def advect(self, head: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+        """The next frames (N, T, B, Y, X) from an advecting head's output head (N, T, B, 3, Y,
+        X) (raw dy, dx, source) and the inputs x (N, T, B, Cin, Y, X): frame (channel 0)
+        moved by the displacement over water (channel 1), plus the source."""
+        displacement = MAX_DISPLACEMENT * torch.tanh(head[:, :, :, :2])
+        moved = semi_lagrangian(x[:, :, :, 0], x[:, :, :, 1], displacement)
+        return moved + head[:, :, :, 2] / self.config.sst_gain
+
+
+def semi_lagrangian(field: torch.Tensor, water: torch.Tensor,
+                    displacement: torch.Tensor) -> torch.Tensor:
+    """``field`` at the departure points ``(y - dy, x - dx)``, bilinear over water only: the
+    four neighbours' weights on land are dropped and the rest renormalised; where all four are
+    land the cell keeps its own value. Differentiable in ``field`` and ``displacement``.
+
+    field, water: (..., Y, X) (water float 0/1); displacement: (..., 2, Y, X) in cells
+    (dy along +y, dx along +x). Edges are clamped (``padding_mode='border'``).
+    """
+    *lead, ny, nx = field.shape
+    flat = field.reshape(-1, ny, nx)
+    wet = water.expand_as(field).reshape(-1, ny, nx)
+    dy, dx = displacement.reshape(-1, 2, ny, nx).unbind(1)
+    yy = torch.arange(ny, dtype=field.dtype, device=field.device)[:, None]
+    xx = torch.arange(nx, dtype=field.dtype, device=field.device)[None, :]
+    # grid_sample's coordinates: -1 and 1 at the centres of the first and last cells
+    gx = (xx - dx) * (2.0 / max(nx - 1, 1)) - 1.0
+    gy = (yy - dy) * (2.0 / max(ny - 1, 1)) - 1.0
+    both = F.grid_sample(torch.stack([flat * wet, wet], 1), torch.stack([gx, gy], -1),
+                         mode="bilinear", padding_mode="border", align_corners=True)
+    weight = both[:, 1]
+    moved = torch.where(weight > 1e-3, both[:, 0] / weight.clamp_min(1e-3), flat)
+    return moved.reshape(*lead, ny, nx)
 
 
 def masked_mse(pred: torch.Tensor, target: torch.Tensor, water: torch.Tensor) -> torch.Tensor:

@@ -43,7 +43,6 @@ from oceanlab.models import register
 from oceanlab.models.convlstm import (
     ConvLSTMConfig,
     ConvLSTMNet,
-    State,
     clock_features,
     float32_arrays,
     stack_inputs,
@@ -184,6 +183,9 @@ class JointNet:
 
     def __init__(self, members: ConvLSTMNet, residual: ConvLSTMNet):
         self.b, self.config = members.config.members, members.config
+        self.members, self.residual, self.net = members, residual, None
+        if self.config.advect:  # 3 head outputs per member against 1: the two nets apart
+            return
         device = next(members.parameters()).device
         try:
             self.net = join_members([members, residual], delta=False).to(device).eval()
@@ -191,9 +193,14 @@ class JointNet:
             raise ValueError(f"the members and the residual net need the same architecture: "
                              f"{err}") from None
 
-    def __call__(self, x: torch.Tensor, state: State | None):
+    def __call__(self, x: torch.Tensor, state):
         """x (N, T, B + 1, C, Y, X) -> member predictions (N, T, B, Y, X), the residual net's
-        ln s^2 (N, T, Y, X) and the state."""
+        ln s^2 (N, T, Y, X) and the state (opaque: hand it back on the next call)."""
+        if self.net is None:
+            member_state, residual_state = (None, None) if state is None else state
+            preds, member_state = self.members(x[:, :, :self.b], member_state)
+            log_var, residual_state = self.residual(x[:, :, self.b:], residual_state)
+            return preds, log_var[:, :, 0], (member_state, residual_state)
         out, state = self.net(x, state)
         preds = out[:, :, :self.b]
         if self.config.delta:
@@ -236,7 +243,7 @@ def frame_step(times: np.ndarray) -> np.timedelta64:
         "timedelta64[s]")
 
 
-def roll_out(joint: JointNet, state: State, first_m: torch.Tensor, first_r: torch.Tensor,
+def roll_out(joint: JointNet, state, first_m: torch.Tensor, first_r: torch.Tensor,
              water: torch.Tensor, leads: int, clock: torch.Tensor | None = None):
     """Autoregressive rollout from a state whose lead-1 outputs are ``first_m`` (N, B, Y, X)
     (members) and ``first_r`` (N, Y, X) (residual net); ``clock`` (N, leads - 1, 1, 4) of the

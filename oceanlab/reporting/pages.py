@@ -466,7 +466,8 @@ def readme_block(results_dir: str | Path = RESULTS_DIR,
     at the last, and the MCTS glider score (``missions_mcts.json``, when stored)."""
     results = read_json(Path(results_dir) / TEST_RESULTS)
     manifest = read_manifest(bundle_dir)
-    missions = load_missions(results_dir).get("missions_mcts.json", {}).get("summary", {})
+    stored = load_missions(results_dir)
+    missions = stored.get("missions_mcts.json", {}).get("summary", {})
     leads = len(next(iter(results.values()))["rmse"])
     persistence = results.get("persistence", {}).get("rmse")
     info = manifest.get("test_results_info", {})
@@ -481,12 +482,25 @@ def readme_block(results_dir: str | Path = RESULTS_DIR,
     header = ["model", "RMSE lead 1 (°C)", f"RMSE lead {leads} (°C)",
               f"lead {leads} / persistence", "PICP lead 1", f"PICP lead {leads}",
               f"CRPS lead {leads} (°C)", "glider / perfect (MCTS)"]
-    return "\n".join([
+    parts = [
         md.table(header, rows), "",
         f"Data: {info.get('data', '?')}; {info.get('n_videos', '?')} {info.get('split', 'test')} "
         f"videos, {info.get('n_inits', '?')} inits, leads of 6 hours. PICP: the 68% band. "
         "Glider: score / perfect knowledge with MCTS (`missions_mcts.json`), mean ± SEM over "
-        "videos."])
+        "videos."]
+    u_runs = {key: stored.get(file, {}).get("summary", {}).get("ensemble", {}).get("mcts")
+              for key, file in U_FILES.items()}
+    if all(u_runs.values()):
+        cdf, normal = u_runs["forecast"], u_runs["normal"]
+        parts[-1] += (" The recalibrated ensemble on the same missions: "
+                      f"{cdf['ratio_mean']:.3f} ± {cdf['ratio_sem']:.3f} with the planner's U "
+                      f"from its calibrated cdf, {normal['ratio_mean']:.3f} ± "
+                      f"{normal['ratio_sem']:.3f} with U from N(mean, std).")
+    if "coverage" in results.get("ensemble", {}):
+        parts += ["", "Calibration targets on the same inits (the calibrated `ensemble`; "
+                  "[docs/results.md](docs/results.md#calibration) has the rest):", "",
+                  targets_table(results)]
+    return "\n".join(parts)
 
 
 def benchmark_section(name: str, record: dict, file: str) -> list[str]:

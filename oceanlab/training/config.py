@@ -20,6 +20,7 @@ class TrainConfig:
     kernel: int = 3
     head_time: int = 2
     delta: bool = True  # predict the change from the last frame
+    advect: bool = False  # predict a displacement and a source; warp the last frame
     clock: bool = True  # hour-of-day and day-of-year input channels
     objective: str = "rollout"
     next_frame_epochs: int = 0  # rollout: first member epochs on next-frame MSE (a warm start)
@@ -64,7 +65,8 @@ class TrainConfig:
     def member_net(self) -> ConvLSTMConfig:
         return ConvLSTMConfig(clock=self.clock, filters=tuple(self.filters), kernel=self.kernel,
                               head_time=self.head_time, delta=self.delta, members=self.members,
-                              sst_gain=self.sst_gain, sst_offset=self.sst_offset)
+                              sst_gain=self.sst_gain, sst_offset=self.sst_offset,
+                              advect=self.advect)
 
     def residual_net(self) -> ConvLSTMConfig:
         return ConvLSTMConfig(clock=self.clock, filters=tuple(self.filters), kernel=self.kernel,

@@ -158,14 +158,16 @@ def forecast_maps(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.n
     land = ~np.isfinite(truth)
     panel = 0
 
-    def add_map(z, coloraxis, label, unit, row, col) -> None:
+    def add_map(z, coloraxis, label, unit, row, col, clickable=False) -> None:
         nonlocal panel
         panel += 1
         fig.add_trace(land_layer(land, grid), row=row, col=col)
         fig.add_trace(go.Heatmap(z=np.asarray(z, dtype=np.float32), **grid.heatmap_coords(),
-                                 coloraxis=coloraxis, name=label, hoverinfo="skip"),
+                                 coloraxis=coloraxis, name=label,
+                                 hovertemplate=_map_hover(grid, label, unit)),
                       row=row, col=col)
-        fig.add_trace(_cell_markers(z, water, grid, label, unit), row=row, col=col)
+        if clickable:  # one invisible SVG marker per cell: costly in the browser, so one map
+            fig.add_trace(_cell_markers(z, water, grid, label, unit), row=row, col=col)
         if chosen is not None:
             cx, cy = grid.cell_xy(np.array([chosen]))
             fig.add_trace(go.Scatter(x=cx, y=cy, mode="markers", name="chosen cell",
@@ -173,7 +175,7 @@ def forecast_maps(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.n
                                              "color": "black", "line": {"width": 2}},
                                      hoverinfo="skip", showlegend=False), row=row, col=col)
 
-    add_map(truth, "coloraxis", "truth", "°C", 1, 1)
+    add_map(truth, "coloraxis", "truth", "°C", 1, 1, clickable=True)
     for r, name in enumerate(names, start=1):
         mean, std = forecasts[name]
         if name in shared_means:
@@ -236,6 +238,13 @@ def _row_centre(fig: go.Figure, row: int) -> float:
     """The paper y of the middle of a row of subplots."""
     lo, hi = fig.get_subplot(row, 2).yaxis.domain
     return (lo + hi) / 2
+
+
+def _map_hover(grid: MapGrid, label: str, unit: str) -> str:
+    """A heatmap's hover: the map, where, and the value (coverage as 1 = yes / 0 = no)."""
+    where = ("%{y:.2f}°N %{x:.2f}°E" if grid.geographic else "y=%{y:.0f} x=%{x:.0f}")
+    value = "%{z:.2f} " + unit if unit else "%{z:.0f} (1 = yes)"
+    return f"{label}<br>{where}<br>{value}<extra></extra>"
 
 
 def _cell_markers(z: np.ndarray, water: np.ndarray, grid: MapGrid, label: str,
