@@ -252,8 +252,9 @@ def main() -> int:
             while len(list(folder.glob("*.npz"))) < 3 and time.monotonic() - filled < 900:
                 time.sleep(1.0)
             result["background_fill_s"] = round(time.monotonic() - filled, 1)
+            slider.press("ArrowRight")  # to init + 1 (seen already), then one timed change
+            wait_idle(page)
             started = time.monotonic()
-            slider.press("ArrowRight")
             slider.press("ArrowRight")
             page.wait_for_function(
                 "n => (document.querySelector('.js-plotly-plot .gtitle') || {})"

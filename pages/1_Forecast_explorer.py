@@ -16,6 +16,7 @@ PLAY_KEY = "explorer_playing"
 LEAD_KEY = "explorer_lead"
 PICK_KEY = "explorer_last_pick"
 PLAY_SECONDS = 0.8
+DEFER_SECONDS = 3.0  # background forecasting pauses this long after each run of the page
 STD_SCALES = ("one per model", "one for all models")
 
 N_LEADS = common.leads()
@@ -88,6 +89,8 @@ def background_status(names: list[str]) -> None:
 
 
 def explorer() -> None:
+    # The background thread waits while this run and the browser's drawing of it go on.
+    common.filler().defer(DEFER_SECONDS)
     forecasts = common.forecasts_at(video_index, chosen, init)
     truth = scores.truth_after(video, init, N_LEADS)
     shared = shared_groups({name: mean for name, (mean, _) in forecasts.items()})

@@ -415,6 +415,26 @@ def test_video_forecast_fills_by_chunk_in_the_background_and_caches(
     assert seen == [(4, 10), (8, 10), (10, 10)]
 
 
+def test_background_filler_waits_while_deferred(tiny_bundle, small_app_ocean):
+    from oceanlab.appcore import forecast_cache, model_bundle
+
+    video = small_test_videos(small_app_ocean)[0]
+    short = type(video)(video.frames[:30], video.times[:30], video.mask, video.lat, video.lon,
+                        video.region, video.start)
+    persistence = model_bundle.load_models(tiny_bundle).forecasters["persistence"]
+    lazy = forecast_cache.VideoForecast(persistence, short, chunk=4)
+    filler = forecast_cache.BackgroundFiller()
+    filler.defer(1.0)
+    filler.request(lazy)
+    time.sleep(0.5)
+    assert lazy.n_computed == 0  # deferred: not a chunk yet
+    deadline = time.monotonic() + 30
+    while not lazy.complete and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert lazy.complete and not filler.errors
+    filler.stop()
+
+
 def test_video_forecast_of_a_calibrated_model_carries_its_distribution(
         tiny_bundle, small_app_ocean, tmp_path):
     """The app's whole-video forecasts (and the glider's U from them) use the calibrated

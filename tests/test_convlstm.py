@@ -12,6 +12,7 @@ from oceanlab.models.convlstm import (
     semi_lagrangian,
     split_members,
     stack_inputs,
+    with_lead,
 )
 
 torch.set_num_threads(1)
@@ -172,3 +173,18 @@ def test_advecting_net_starts_near_persistence_and_learns_its_displacement():
     interior = (slice(None), slice(None), slice(None), slice(4, None), slice(4, None))
     np.testing.assert_allclose(shifted[interior].detach().numpy(),
                                x[:, :, :, 0][..., 4:, 3:-1].numpy(), atol=1e-5)
+
+
+def test_lead_channel_is_one_more_input_holding_the_lead_over_the_leads():
+    net = tiny_net(lead_channel=10)
+    assert net.config.in_channels == tiny_net().config.in_channels + 1
+    x = inputs()
+    told = with_lead(x, net, 3)
+    assert told.shape[3] == x.shape[3] + 1
+    assert torch.equal(told[:, :, :, :-1], x) and torch.all(told[:, :, :, -1] == 0.3)
+    per_step = with_lead(x, net, torch.arange(1, 7, dtype=torch.float32).expand(2, 6))
+    assert torch.allclose(per_step[0, :, 0, -1, 0, 0], torch.arange(1, 7) / 10)
+    assert with_lead(x, tiny_net(), 3) is x  # a net without the channel gets x itself
+    out_a, _ = net(with_lead(x, net, 1))
+    out_b, _ = net(with_lead(x, net, 9))
+    assert not torch.allclose(out_a, out_b)  # the lead reaches the output

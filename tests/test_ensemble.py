@@ -6,7 +6,7 @@ import torch
 
 from oceanlab.data.videos import Normaliser, Video
 from oceanlab.forecast import Forecaster
-from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, stack_inputs
+from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, stack_inputs, with_lead
 from oceanlab.models.ensemble import (
     DEFAULT_CONTEXT,
     VAR_FLOOR,
@@ -35,11 +35,13 @@ def blob_video(n_frames=40, ny=14, nx=18, seed=0) -> Video:
                  np.zeros((ny, nx)), "blob")
 
 
-def forecaster(calibration=None, context=None, members=3, clock=False, advect=False):
+def forecaster(calibration=None, context=None, members=3, clock=False, advect=False,
+               lead_channel=0):
     torch.manual_seed(0)
     nets = ConvLSTMNet(ConvLSTMConfig(clock=clock, filters=(4, 4, 4), members=members,
                                       advect=advect))
-    resid = ConvLSTMNet(ConvLSTMConfig(clock=clock, filters=(4, 4, 4), members=1, delta=False))
+    resid = ConvLSTMNet(ConvLSTMConfig(clock=clock, filters=(4, 4, 4), members=1, delta=False,
+                                       lead_channel=lead_channel))
     with torch.no_grad():  # make the members disagree visibly
         for p in nets.parameters():
             p.add_(0.05 * torch.randn_like(p))
@@ -214,13 +216,14 @@ def test_bf16_precision_stays_close_to_float32_and_bad_precision_is_refused():
                            precision="fp8")
 
 
-@pytest.mark.parametrize("advect", [False, True])
-def test_joint_step_equals_the_members_and_residual_net_run_apart(advect):
-    """The forecaster runs members and residual net as one grouped net (advecting members: as
-    two calls); a plain rollout with the two nets (members fed their own predictions, the
-    residual net their mean) agrees."""
+@pytest.mark.parametrize(("advect", "lead_channel"), [(False, 0), (True, 0), (False, LEADS)])
+def test_joint_step_equals_the_members_and_residual_net_run_apart(advect, lead_channel):
+    """The forecaster runs members and residual net as one grouped net (advecting members or a
+    lead-aware residual net: as two calls); a plain rollout with the two nets (members fed
+    their own predictions, the residual net their mean and, when it takes it, the lead)
+    agrees."""
     video = blob_video()
-    f = forecaster(clock=True, advect=advect)
+    f = forecaster(clock=True, advect=advect, lead_channel=lead_channel)
     init = 25
     mean, member_preds, resid_var = f.rollout_normalised(video, np.array([init]), LEADS)
     water = torch.as_tensor(video.mask, dtype=torch.float32)[None]
@@ -229,14 +232,15 @@ def test_joint_step_equals_the_members_and_residual_net_run_apart(advect):
     x = stack_inputs(frames, water[:, None], clock[:, :init + 1])
     with torch.no_grad():
         pred_m, state_m = f.members(x.expand(-1, -1, 3, -1, -1, -1))
-        pred_r, state_r = f.residual(x)
+        pred_r, state_r = f.residual(with_lead(x, f.residual, 1))
         preds, log_vars = [pred_m[:, -1]], [pred_r[:, -1, 0]]
         for k in range(1, LEADS):
             clock_k = clock[:, init + k:init + k + 1]
             out_m, state_m = f.members(stack_inputs(preds[-1][:, None], water.expand(1, 3, -1, -1),
                                                     clock_k.expand(-1, -1, 3, -1)), state_m)
-            out_r, state_r = f.residual(stack_inputs(preds[-1].mean(1, keepdim=True)[:, None],
-                                                     water[:, None], clock_k), state_r)
+            out_r, state_r = f.residual(with_lead(stack_inputs(
+                preds[-1].mean(1, keepdim=True)[:, None], water[:, None], clock_k),
+                f.residual, k + 1), state_r)
             preds.append(out_m[:, 0])
             log_vars.append(out_r[:, 0, 0])
     expected = torch.stack(preds, 1).transpose(1, 2).numpy()  # (1, member, lead, y, x)

@@ -52,13 +52,16 @@ def tiny_data(tmp_path):
     return ocean, ["--data", str(path)]
 
 
-def test_cli_trains_an_advecting_ensemble_that_loads_and_forecasts(tiny_data, tmp_path):
+def test_cli_trains_an_advecting_lead_aware_ensemble_that_loads_and_forecasts(tiny_data, tmp_path):
     out = tmp_path / "advect"
-    assert main(["train", "--out", str(out), *TINY, *tiny_data[1], "--head", "advect"]) == 0
+    assert main(["train", "--out", str(out), *TINY, *tiny_data[1], "--head", "advect",
+                 "--lead-residual"]) == 0
     bundle = load_bundle(out)
     assert bundle.manifest["config"]["advect"] is True
+    assert bundle.manifest["config"]["lead_residual"] is True
     model = load_forecasters(bundle, ["ensemble"])["ensemble"]
     assert model.members.config.advect and not model.residual.config.advect
+    assert model.residual.config.lead_channel == 10  # told the lead, over 10 leads
     assert model.members.head.out_channels == 2 * 3  # 2 members x (dy, dx, source)
     video = make_splits(tiny_data[0], SPLIT)["test"][0]
     fc = model.forecast(video, np.array([12, 20]), 10)

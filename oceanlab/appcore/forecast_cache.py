@@ -32,7 +32,7 @@ class VideoForecast:
     """
 
     def __init__(self, forecaster: Forecaster, video: Video, leads: int = DEFAULT_LEADS,
-                 keep_samples: bool = False, chunk: int = 24, cache_file: Path | None = None,
+                 keep_samples: bool = False, chunk: int = 8, cache_file: Path | None = None,
                  first: int = FIRST_INIT):
         self.forecaster, self.video, self.leads, self.chunk = forecaster, video, leads, chunk
         self.inits = valid_inits(video.n_frames, leads, first)
@@ -136,8 +136,9 @@ class BackgroundFiller:
     """One daemon thread that completes VideoForecasts a chunk at a time, the most recently
     requested first (so the video a user looks at now comes next). ``hold`` makes it wait
     after its current chunk (a live mission needs the CPU, and the interpreter lock, more);
-    ``request`` or ``release`` let it go on. At interpreter exit it stops after its current
-    chunk (a thread killed inside torch would abort the process)."""
+    ``request`` or ``release`` let it go on; ``defer`` makes it wait a few seconds after its
+    current chunk (a page the user is working on renders first). At interpreter exit it stops
+    after its current chunk (a thread killed inside torch would abort the process)."""
 
     def __init__(self):
         self._queue: list[VideoForecast] = []
@@ -145,6 +146,7 @@ class BackgroundFiller:
         self._thread: threading.Thread | None = None
         self._stopping = False
         self._held = False
+        self._resume_at = 0.0  # time.monotonic() before which no chunk starts (``defer``)
         self.errors: list[str] = []
         atexit.register(self.stop)
 
@@ -179,6 +181,11 @@ class BackgroundFiller:
         with self._wake:
             self._held = True
 
+    def defer(self, seconds: float) -> None:
+        """Start no chunk in the next ``seconds`` (the one running finishes)."""
+        with self._wake:
+            self._resume_at = max(self._resume_at, time.monotonic() + seconds)
+
     def release(self) -> None:
         with self._wake:
             self._held = False
@@ -199,6 +206,10 @@ class BackgroundFiller:
                     self._wake.wait()
                 if self._stopping:
                     return
+                wait = self._resume_at - time.monotonic()
+                if wait > 0:  # deferred: look again when the wait is over
+                    self._wake.wait(wait)
+                    continue
                 forecast = self._queue[0]
             k = forecast.next_chunk()
             if k is not None:

@@ -68,6 +68,9 @@ def register(subparsers) -> None:
                    help="the members' head: delta (the change from the last frame) or advect "
                         "(a displacement and a source per cell; the last frame moved "
                         "semi-Lagrangian); default: the preset's")
+    p.add_argument("--lead-residual", action="store_true", default=None,
+                   help="tell the residual net the lead of each forecast (one more input "
+                        "channel), so its variance can grow with the lead")
     p.add_argument("--calib-videos", type=int, help="validation videos for calibration")
     p.add_argument("--calib-stride", type=int, help="every n-th valid init for calibration")
     p.add_argument("--components", default=",".join(COMPONENTS),
@@ -130,7 +133,8 @@ def run(args) -> int:
                     calib_videos=args.calib_videos, calib_stride=args.calib_stride,
                     select_every=args.select_every, select_starts=args.select_starts,
                     sst_gain=args.sst_gain, leads=spec.leads,
-                    advect=None if args.head is None else args.head == "advect")
+                    advect=None if args.head is None else args.head == "advect",
+                    lead_residual=args.lead_residual)
     run_ = Run(out=args.out, checkpoint_dir=args.checkpoint, resume=args.resume,
                device=args.device, threads=args.threads,
                max_epochs_this_run=args.max_epochs_this_run, progress=not args.quiet,

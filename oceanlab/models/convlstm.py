@@ -36,7 +36,11 @@ class ConvLSTMConfig:
     ``MAX_DISPLACEMENT``) and a source term; the next frame is the input frame sampled
     bilinearly at the departure point ``(y - dy, x - dx)`` over water only
     (``semi_lagrangian``) plus the source (divided by ``gain``), as optical-flow nowcasting
-    extrapolates. It replaces the delta head (``delta`` is then ignored)."""
+    extrapolates. It replaces the delta head (``delta`` is then ignored).
+    ``lead_channel``: 0, or the number of leads L: one more input channel holding, at every
+    step, the lead its output forecasts over L (1 / L after a true frame, (k + 1) / L after
+    the k-th fed forecast; ``with_lead``), so a residual net rolled out on forecasts knows how
+    far out it is."""
 
     clock: bool = False
     filters: tuple[int, ...] = (16, 16, 16)
@@ -47,10 +51,11 @@ class ConvLSTMConfig:
     sst_gain: float = 1.0
     sst_offset: float = 0.0
     advect: bool = False
+    lead_channel: int = 0
 
     @property
-    def in_channels(self) -> int:
-        return 2 + (CLOCK_CHANNELS if self.clock else 0)  # SST (land 0), water mask, clock
+    def in_channels(self) -> int:  # SST (land 0), water mask, clock, lead
+        return 2 + (CLOCK_CHANNELS if self.clock else 0) + (1 if self.lead_channel else 0)
 
     @property
     def head_outputs(self) -> int:
@@ -261,6 +266,18 @@ def stack_inputs(frames: torch.Tensor, water: torch.Tensor,
     if clock is not None:
         channels += [clock[..., k, None, None].expand_as(frames) for k in range(clock.shape[-1])]
     return torch.stack(channels, dim=3)
+
+
+def with_lead(x: torch.Tensor, net: ConvLSTMNet, lead) -> torch.Tensor:
+    """Inputs x (N, T, B, C, Y, X) with the lead channel of ``net`` appended (x itself when
+    it has none): ``lead`` (a number, or (N, T) per step) over the net's ``lead_channel``."""
+    leads = net.config.lead_channel
+    if not leads:
+        return x
+    n, t, b, _, ny, nx = x.shape
+    value = torch.as_tensor(lead, dtype=x.dtype, device=x.device) / leads
+    channel = value.reshape(-1, t if value.ndim else 1, 1, 1, 1, 1).expand(n, t, b, 1, ny, nx)
+    return torch.cat([x, channel], dim=3)
 
 
 def clock_features(times: np.ndarray) -> np.ndarray:

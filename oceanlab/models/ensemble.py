@@ -46,6 +46,7 @@ from oceanlab.models.convlstm import (
     clock_features,
     float32_arrays,
     stack_inputs,
+    with_lead,
 )
 from oceanlab.models.member_groups import join_members
 from oceanlab.registry import Bundle, BundleError
@@ -184,7 +185,7 @@ class JointNet:
     def __init__(self, members: ConvLSTMNet, residual: ConvLSTMNet):
         self.b, self.config = members.config.members, members.config
         self.members, self.residual, self.net = members, residual, None
-        if self.config.advect:  # 3 head outputs per member against 1: the two nets apart
+        if self.config.advect or residual.config.lead_channel:  # heads or inputs differ
             return
         device = next(members.parameters()).device
         try:
@@ -193,13 +194,16 @@ class JointNet:
             raise ValueError(f"the members and the residual net need the same architecture: "
                              f"{err}") from None
 
-    def __call__(self, x: torch.Tensor, state):
+    def __call__(self, x: torch.Tensor, state, lead: int = 1):
         """x (N, T, B + 1, C, Y, X) -> member predictions (N, T, B, Y, X), the residual net's
-        ln s^2 (N, T, Y, X) and the state (opaque: hand it back on the next call)."""
+        ln s^2 (N, T, Y, X) and the state (opaque: hand it back on the next call). ``lead``:
+        the lead these outputs forecast (1 after true frames), for a residual net that is
+        told it (``ConvLSTMConfig.lead_channel``)."""
         if self.net is None:
             member_state, residual_state = (None, None) if state is None else state
             preds, member_state = self.members(x[:, :, :self.b], member_state)
-            log_var, residual_state = self.residual(x[:, :, self.b:], residual_state)
+            log_var, residual_state = self.residual(
+                with_lead(x[:, :, self.b:], self.residual, lead), residual_state)
             return preds, log_var[:, :, 0], (member_state, residual_state)
         out, state = self.net(x, state)
         preds = out[:, :, :self.b]
@@ -257,7 +261,7 @@ def roll_out(joint: JointNet, state, first_m: torch.Tensor, first_r: torch.Tenso
         last = preds[-1]
         fed = torch.cat([last, last.mean(1, keepdim=True)], 1)[:, None]  # (N, 1, B + 1, Y, X)
         clock_k = None if clock is None else clock[:, k:k + 1].expand(-1, -1, b + 1, -1)
-        out_m, out_r, state = joint(stack_inputs(fed, water, clock_k), state)
+        out_m, out_r, state = joint(stack_inputs(fed, water, clock_k), state, lead=k + 2)
         preds.append(out_m[:, 0])
         log_vars.append(out_r[:, 0])
     return torch.stack(preds, 1), torch.stack(log_vars, 1)

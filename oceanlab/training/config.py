@@ -21,6 +21,7 @@ class TrainConfig:
     head_time: int = 2
     delta: bool = True  # predict the change from the last frame
     advect: bool = False  # predict a displacement and a source; warp the last frame
+    lead_residual: bool = False  # the residual net is told the lead of each forecast
     clock: bool = True  # hour-of-day and day-of-year input channels
     objective: str = "rollout"
     next_frame_epochs: int = 0  # rollout: first member epochs on next-frame MSE (a warm start)
@@ -71,7 +72,8 @@ class TrainConfig:
     def residual_net(self) -> ConvLSTMConfig:
         return ConvLSTMConfig(clock=self.clock, filters=tuple(self.filters), kernel=self.kernel,
                               head_time=self.head_time, delta=False, members=1,
-                              sst_gain=self.sst_gain, sst_offset=self.sst_offset)
+                              sst_gain=self.sst_gain, sst_offset=self.sst_offset,
+                              lead_channel=self.leads if self.lead_residual else 0)
 
     def groups(self) -> list[tuple[int, int]]:
         """Member ranges ``[b0, b1)`` of the member groups."""

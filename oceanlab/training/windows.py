@@ -9,7 +9,7 @@ import numpy as np
 import torch
 
 from oceanlab.data.videos import Normaliser, VideoSet
-from oceanlab.models.convlstm import ConvLSTMNet, clock_features, stack_inputs
+from oceanlab.models.convlstm import ConvLSTMNet, clock_features, stack_inputs, with_lead
 from oceanlab.models.ensemble import trained_context
 from oceanlab.training.config import TrainConfig
 
@@ -84,15 +84,18 @@ def unroll(net: ConvLSTMNet, win: Windows, warmup: int,
 
     Inputs ``0..warmup-1`` are true frames; from then on the input for step s is the net's own
     prediction of frame s, or ``feed[:, s - 1]`` when ``feed`` (N, T-1, B, Y, X) is given.
-    Under autocast the net's outputs are cast back to float32 at every step.
+    A net with a lead channel is told the lead of each output: 1 after a true frame, then
+    ``s - warmup + 2``. Under autocast the net's outputs are cast back to float32 at every step.
     """
     def clock(a, b):
         return None if win.clock is None else win.clock[:, a:b]
-    preds, state = net(stack_inputs(win.frames[:, :warmup], win.water, clock(0, warmup)))
+    preds, state = net(with_lead(stack_inputs(win.frames[:, :warmup], win.water,
+                                              clock(0, warmup)), net, 1))
     outs = [preds.float()]
     for s in range(warmup, win.frames.shape[1] - 1):
         last = outs[-1][:, -1:] if feed is None else feed[:, s - 1:s]
-        out, state = net(stack_inputs(last, win.water, clock(s, s + 1)), state)
+        out, state = net(with_lead(stack_inputs(last, win.water, clock(s, s + 1)), net,
+                                   s - warmup + 2), state)
         outs.append(out.float())
     return torch.cat(outs, 1)
 
