@@ -32,7 +32,7 @@ class VideoForecast:
     """
 
     def __init__(self, forecaster: Forecaster, video: Video, leads: int = DEFAULT_LEADS,
-                 keep_samples: bool = False, chunk: int = 8, cache_file: Path | None = None,
+                 keep_samples: bool = False, chunk: int = 4, cache_file: Path | None = None,
                  first: int = FIRST_INIT):
         self.forecaster, self.video, self.leads, self.chunk = forecaster, video, leads, chunk
         self.inits = valid_inits(video.n_frames, leads, first)

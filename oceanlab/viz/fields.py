@@ -268,16 +268,19 @@ def _map_axes(fig: go.Figure, grid: MapGrid, shape: tuple[int, int]) -> None:
     ny, nx = shape
     dx = float(grid.xs[1] - grid.xs[0]) if nx > 1 else 1.0
     dy = float(grid.ys[1] - grid.ys[0]) if ny > 1 else 1.0
-    fig.update_xaxes(range=[grid.xs[0] - dx / 2, grid.xs[-1] + dx / 2], showgrid=False,
-                     zeroline=False, constrain="domain", nticks=4, ticksuffix=grid.x_suffix,
-                     tickfont={"size": 9})
-    fig.update_yaxes(range=[grid.ys[0] - dy / 2, grid.ys[-1] + dy / 2], showgrid=False,
-                     zeroline=False, constrain="domain", nticks=4, ticksuffix=grid.y_suffix,
-                     tickfont={"size": 9})
+    common = {"showgrid": False, "zeroline": False, "constrain": "domain", "nticks": 4,
+              "tickfont": {"size": 9}}
+    updates = {}  # one layout update (per-axis property sets are slow in plotly)
     for key in fig.layout:
-        if key.startswith("yaxis"):
-            fig.layout[key].scaleanchor = "x" + key.removeprefix("yaxis")
-            fig.layout[key].scaleratio = grid.scaleratio
+        if key.startswith("xaxis"):
+            updates[key] = {**common, "range": [grid.xs[0] - dx / 2, grid.xs[-1] + dx / 2],
+                            "ticksuffix": grid.x_suffix}
+        elif key.startswith("yaxis"):
+            updates[key] = {**common, "range": [grid.ys[0] - dy / 2, grid.ys[-1] + dy / 2],
+                            "ticksuffix": grid.y_suffix,
+                            "scaleanchor": "x" + key.removeprefix("yaxis"),
+                            "scaleratio": grid.scaleratio}
+    fig.update_layout(updates)
 
 
 def cell_band_figure(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.ndarray]],
