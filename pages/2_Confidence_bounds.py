@@ -27,8 +27,9 @@ CWC_TEXT = (
     "rise by orders of magnitude. Smaller is better.")
 
 VERIFICATION_TEXT = {
-    "reliability_per_lead": "Coverage of each central interval against its nominal level, per "
-                            "lead; a calibrated model sits on the diagonal at every lead.",
+    "reliability_per_lead": "Coverage of each central interval minus its nominal level, per "
+                            "lead: a calibrated model stays on the zero line at every lead, "
+                            "above it is too wide, below too narrow.",
     "width_trade": "What the band's coverage costs: its mean width over the width of the "
                    "model's own central 68% interval, per lead (PICP in the hover).",
     "pit": "Where the truth falls in each model's predictive distribution: flat is calibrated, "
@@ -152,10 +153,12 @@ else:
 st.subheader("Downloads")
 table = summary_table(results, leads=tuple(int(k) for k in results["lead"].values))
 table.columns = [f"{metric} lead {lead}" for metric, lead in table.columns]
-buttons = st.columns(len(figures) + 1)
+PER_ROW = 4  # download buttons per row, so their names stay readable
+slots = [column for _ in range(-(-(len(figures) + 1) // PER_ROW)) for column in
+         st.columns(PER_ROW)]
 data_button("evaluation table (CSV)", lambda: downloads.csv_bytes(table),
-            "evaluation.csv", "text/csv", "bounds_table_csv", buttons[0])
-for column, (name, figure) in zip(buttons[1:], figures.items(), strict=True):
+            "evaluation.csv", "text/csv", "bounds_table_csv", slots[0])
+for column, (name, figure) in zip(slots[1:], figures.items(), strict=False):
     figure_button(figure, f"bounds-{name}", f"bounds_{name}_html", column)
 st.caption("Figures download as interactive HTML pages (PNG export would need the kaleido "
            "package, which is not installed).")
