@@ -118,6 +118,7 @@ def mission_figure(field: np.ndarray, band_probability: np.ndarray | None, tmin:
     for axis in ("yaxis", "yaxis2"):
         fig.layout[axis].scaleanchor = "x" + axis.removeprefix("yaxis")
         fig.layout[axis].scaleratio = grid.scaleratio
+    fig.layout.yaxis2.title.text = None  # the same latitudes; it would sit on the °C bar
     fig.update_layout(title=title or None, height=500, plot_bgcolor="white",
                       legend={"orientation": "h", "y": -0.15},
                       margin={"l": 10, "r": 10, "t": 60, "b": 10})
