@@ -78,7 +78,7 @@ def main() -> None:
     test = spec.splits(ocean)["test"]
     video_ids = spread_indices(len(test), args.videos)
     inits = evaluation_inits(test.length, spec.leads, args.stride, spec.first)
-    result = {"data": spec.describe() if hasattr(spec, "describe") else str(spec.path),
+    result = {"data": spec.describe(),
               "members": args.members, "epochs": args.epochs,
               "next_frame_epochs": args.next_frame_epochs, "threads": args.threads,
               "videos": video_ids, "inits": inits.tolist(), "heads": {}}

@@ -169,8 +169,8 @@ def lead_scores(err: np.ndarray, std: np.ndarray,
     if edges is None:
         inside = np.abs(err) <= std
     else:  # truth - mean = -err within [lo, hi] * std
-        lo, hi = np.asarray(edges, dtype=np.float64)[:, :1], np.asarray(edges)[:, 1:]
-        inside = (-err >= lo * std) & (-err <= hi * std)
+        edges = np.asarray(edges, dtype=np.float64)
+        inside = (-err >= edges[:, :1] * std) & (-err <= edges[:, 1:] * std)
     with np.errstate(invalid="ignore", divide="ignore"):
         def mean(values):
             return np.where(ok, values, 0.0).sum(1, dtype=np.float64) / count

@@ -113,12 +113,12 @@ def mission_figure(field: np.ndarray, band_probability: np.ndarray | None, tmin:
                      zeroline=False, constrain="domain", ticksuffix=grid.x_suffix,
                      title_text=grid.x_title)
     fig.update_yaxes(range=[grid.ys[0] - dy / 2, grid.ys[-1] + dy / 2], showgrid=False,
-                     zeroline=False, constrain="domain", ticksuffix=grid.y_suffix,
-                     title_text=grid.y_title)
+                     zeroline=False, constrain="domain", ticksuffix=grid.y_suffix)
+    # one y title: the right panel has the same latitudes, and its title would sit on the °C bar
+    fig.update_yaxes(title_text=grid.y_title, row=1, col=1)
     for axis in ("yaxis", "yaxis2"):
         fig.layout[axis].scaleanchor = "x" + axis.removeprefix("yaxis")
         fig.layout[axis].scaleratio = grid.scaleratio
-    fig.layout.yaxis2.title.text = None  # the same latitudes; it would sit on the °C bar
     fig.update_layout(title=title or None, height=500, plot_bgcolor="white",
                       legend={"orientation": "h", "y": -0.15},
                       margin={"l": 10, "r": 10, "t": 60, "b": 10})
