@@ -2,8 +2,12 @@
 head (``--head advect``), trained the same short way on the shipped bundle's data and split,
 scored on the same test inits; prints one JSON object.
 
-    .venv/bin/python benchmarks/bench_heads.py [--heads delta advect] [--epochs 60]
+    .venv/bin/python benchmarks/bench_heads.py [--heads delta advect delta:1,2,4] [--epochs 60]
         [--members 2] [--videos 8] [--stride 9] [--out [FILE]]
+
+A variant is a head, optionally with the gate convolutions' dilation per layer after a colon
+(``delta:1,2,4``: ``oceanlab train --dilations 1,2,4``, a wider receptive field at the same
+cost).
 
 Each variant is the ``cpu`` preset with ``--members`` members in one group and ``--epochs``
 member epochs (the first ``--next-frame-epochs`` on next-frame MSE, as the preset warms up),
@@ -24,8 +28,8 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 import torch
+from pilot_skill import raw_skill
 
 from oceanlab.data.spec import DataSpec
 from oceanlab.models import load_forecasters
@@ -33,37 +37,36 @@ from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.protocol.inputs import spread_indices
 from oceanlab.registry import load_bundle, read_manifest
 from oceanlab.reporting.stored import add_out_argument, write_benchmark
-from oceanlab.training import Run, evaluation_inits, forecast_errors, preset, train_ensemble
+from oceanlab.training import Run, evaluation_inits, preset, train_ensemble
 
 HEADS = ("delta", "advect")
 
 
-def pilot_config(head: str, members: int, epochs: int, next_frame_epochs: int):
-    """The cpu preset, shortened, with the members' ``head``."""
+def parse_variant(text: str) -> tuple[str, tuple[int, ...]]:
+    """``HEAD[:D1,D2,...]`` -> (head, dilations); no dilations: ()."""
+    head, _, dilations = text.partition(":")
+    if head not in HEADS:
+        raise argparse.ArgumentTypeError(f"unknown head {head!r}; choose from {HEADS}")
+    try:
+        return head, tuple(int(v) for v in dilations.split(",")) if dilations else ()
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"dilations must be integers: {text!r}") from None
+
+
+def pilot_config(variant: str, members: int, epochs: int, next_frame_epochs: int):
+    """The cpu preset, shortened, with the members' head and dilations of ``variant``."""
+    head, dilations = parse_variant(variant)
     return dataclasses.replace(
         preset("cpu"), members=members, member_groups=1, epochs=epochs,
         next_frame_epochs=next_frame_epochs, select_every=0, residual_epochs=2,
-        residual_steps_per_epoch=20, calib_videos=4, advect=head == "advect")
-
-
-def scores(model, test, video_ids, inits, leads: int) -> dict:
-    """RMSE (degC), persistence RMSE, their ratio and raw PICP per lead on the given inits."""
-    started = time.perf_counter()
-    errs = forecast_errors(model, test, video_ids, inits, leads)
-    seconds = time.perf_counter() - started
-    err, std, pers = (np.concatenate(errs[k], 1) for k in ("err", "std", "persistence"))
-    rmse = np.sqrt(np.mean(err.astype(np.float64) ** 2, 1))
-    pers_rmse = np.sqrt(np.mean(pers.astype(np.float64) ** 2, 1))
-    return {"rmse": [round(float(v), 4) for v in rmse],
-            "persistence_rmse": [round(float(v), 4) for v in pers_rmse],
-            "ratio_to_persistence": [round(float(v), 4) for v in rmse / pers_rmse],
-            "picp_raw": [round(float(v), 4) for v in np.mean(np.abs(err) <= std, 1)],
-            "forecast_s_per_init": round(seconds / (len(video_ids) * inits.size), 4)}
+        residual_steps_per_epoch=20, calib_videos=4, advect=head == "advect",
+        dilations=dilations)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--heads", nargs="+", choices=HEADS, default=list(HEADS))
+    parser.add_argument("--heads", nargs="+", default=list(HEADS),
+                        help="variants HEAD[:DILATIONS], e.g. delta advect delta:1,2,4")
     parser.add_argument("--epochs", type=int, default=60, help="member epochs per variant")
     parser.add_argument("--next-frame-epochs", type=int, default=5)
     parser.add_argument("--members", type=int, default=2)
@@ -72,6 +75,11 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     add_out_argument(parser, "heads")
     args = parser.parse_args()
+    for variant in args.heads:
+        try:
+            parse_variant(variant)
+        except argparse.ArgumentTypeError as err:
+            parser.error(str(err))
     torch.set_num_threads(args.threads)
     spec = DataSpec.from_manifest(read_manifest(DEFAULT_BUNDLE))
     ocean = spec.open()
@@ -85,14 +93,14 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for head in args.heads:
             config = pilot_config(head, args.members, args.epochs, args.next_frame_epochs)
-            out = Path(tmp) / head
+            out = Path(tmp) / head.replace(":", "-").replace(",", "_")
             started = time.perf_counter()
             train_ensemble(ocean, config, Run(out=out, threads=args.threads, progress=False),
                            spec, components=())
             trained = round(time.perf_counter() - started, 1)
             model = load_forecasters(load_bundle(out), ["ensemble-raw"])["ensemble-raw"]
             result["heads"][head] = {"training_s": trained,
-                                     **scores(model, test, video_ids, inits, spec.leads)}
+                                     **raw_skill(model, test, video_ids, inits, spec.leads)}
             print(f"{head}: lead 1 / 10 ratio "
                   f"{result['heads'][head]['ratio_to_persistence'][0]} / "
                   f"{result['heads'][head]['ratio_to_persistence'][-1]} ({trained} s)",

@@ -24,6 +24,7 @@ import time
 
 import numpy as np
 import torch
+from pilot_skill import raw_skill
 
 from oceanlab.data.spec import DataSpec
 from oceanlab.models import load_forecasters
@@ -36,7 +37,6 @@ from oceanlab.training import (
     SplitArrays,
     TrainConfig,
     evaluation_inits,
-    forecast_errors,
     initial_residual,
     warmup_of,
 )
@@ -58,17 +58,6 @@ def train_residual(members, config: TrainConfig, data: SplitArrays, n_videos: in
     train_epochs(stage, config, 0, config.residual_epochs, torch.device("cpu"), precision,
                  False, lambda *_: None)
     return residual.eval()
-
-
-def coverage(model, test, video_ids, inits, leads: int) -> dict:
-    """Raw PICP, RMSE and mean std per lead (degC) of ``model`` on the given inits."""
-    errs = forecast_errors(model, test, video_ids, inits, leads)
-    err, std = (np.concatenate(errs[k], 1).astype(np.float64) for k in ("err", "std"))
-    rmse, spread = np.sqrt(np.mean(err ** 2, 1)), np.mean(std, 1)
-    return {"picp_raw": [round(float(v), 4) for v in np.mean(np.abs(err) <= std, 1)],
-            "rmse": [round(float(v), 4) for v in rmse],
-            "mean_std": [round(float(v), 4) for v in spread],
-            "std_over_rmse": [round(float(v), 4) for v in spread / rmse]}
 
 
 def main() -> None:
@@ -95,7 +84,7 @@ def main() -> None:
     data = SplitArrays.of(splits["B"], normaliser)
     result = {"bundle": str(DEFAULT_BUNDLE), "epochs": args.epochs, "steps": args.steps,
               "videos": video_ids, "inits": inits.tolist(),
-              "shipped": coverage(shipped, test, video_ids, inits, spec.leads)}
+              "shipped": raw_skill(shipped, test, video_ids, inits, spec.leads)}
     for name, lead_aware in VARIANTS.items():
         variant = dataclasses.replace(config, lead_residual=lead_aware)
         started = time.perf_counter()
@@ -104,7 +93,7 @@ def main() -> None:
         model = EnsembleForecaster(members, residual, normaliser, None, name="ensemble-raw",
                                    context=warmup_of(variant))
         result[name] = {"training_s": trained,
-                        **coverage(model, test, video_ids, inits, spec.leads)}
+                        **raw_skill(model, test, video_ids, inits, spec.leads)}
         print(f"{name}: raw PICP lead 1 / 10 {result[name]['picp_raw'][0]} / "
               f"{result[name]['picp_raw'][-1]} ({trained} s)", flush=True)
     print(json.dumps(result, indent=2))

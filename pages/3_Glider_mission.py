@@ -9,7 +9,12 @@ from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN
 from oceanlab.planning import PLANNERS
 from oceanlab.planning.world import DEFAULT_DEPTH
 from oceanlab.viz.fields import map_grid
-from oceanlab.viz.mission import comparison_bars, mission_figure, score_trace_figure
+from oceanlab.viz.mission import (
+    benchmark_figure,
+    comparison_bars,
+    mission_figure,
+    score_trace_figure,
+)
 from pages import common
 from pages.downloads import data_button, figure_button
 
@@ -240,3 +245,27 @@ if problems:
     field_only()
 else:
     mission_page()
+
+benchmark = glider.stored_benchmark(common.manifest())
+st.subheader("This bundle's glider benchmark")
+if benchmark is None:
+    st.caption("No benchmark is stored with this bundle: `oceanlab mission --bundle DIR "
+               "--planner mcts greedy lawnmower random --store` records one.")
+else:
+    settings = benchmark.attrs
+    st.caption(f"Recorded by `oceanlab mission --store`: {settings.get('videos', '?')} test "
+               f"videos × {settings.get('runs', '?')} missions with seeded random starts, band "
+               f"{settings.get('tmin', '?')}–{settings.get('tmax', '?')} °C, frames "
+               f"{settings.get('first', '?')}–{settings.get('end', '?')}. Each bar: score / "
+               "perfect knowledge (the same planner on the true frames), mean ± SEM over "
+               "videos; the dashed lines are planners that ignore the forecast.")
+    chart = benchmark_figure(benchmark, glider.blind_planners(benchmark))
+    st.plotly_chart(chart, key="glider_benchmark_chart")
+    table = glider.benchmark_table(benchmark)
+    st.dataframe(table, hide_index=True, column_config={
+        name: st.column_config.NumberColumn(format="%.3f")
+        for name in ("share of perfect", "SEM", "best run", "pooled")})
+    buttons = st.columns(3)
+    data_button("benchmark (CSV)", lambda: downloads.csv_bytes(table, index=False),
+                "glider-benchmark.csv", "text/csv", "glider_benchmark_csv", buttons[0])
+    figure_button(chart, "glider-benchmark", "glider_benchmark_html", buttons[1])

@@ -337,6 +337,7 @@ def test_glider_waits_for_start_before_forecasting(app_env):
     assert metric(at, "Step").startswith("0 /")
     spec = chart(at, "glider_map")
     assert any("no forecast yet" in a["text"] for a in spec["layout"]["annotations"])
+    assert any("No benchmark is stored" in c.value for c in at.caption)  # the tiny bundle
     at.button(key="glider_step").click().run()
     assert metric(at, "Step").startswith("1 /")
     assert at.session_state["glider"].source.n_computed >= 24

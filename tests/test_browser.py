@@ -275,4 +275,8 @@ def test_glider_runs_live(page, app_data):
         assert int(metric_value(page, "Score")) > 0
     time.sleep(1.0)  # paused: no more ticks
     assert int(re.match(r"(\d+)", metric_value(page, "Step")).group(1)) == steps
+    benchmark = page.get_by_text("This bundle's glider benchmark")  # below the live mission
+    assert benchmark.count() == 1
+    if FOR_README:  # the shipped bundle has the paper's protocol stored
+        assert page.get_by_text("40 test videos × 5 missions").count() == 1
     check_clean(page, "glider_mission")

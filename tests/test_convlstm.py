@@ -1,6 +1,7 @@
 """ConvLSTM of eqs. 8-12: peepholes, causal head, any grid size, masked loss, vectorised members."""
 
 import numpy as np
+import pytest
 import torch
 
 from oceanlab.data.synthetic import advect
@@ -54,6 +55,22 @@ def test_prediction_for_t_plus_1_does_not_see_frame_t_plus_1():
     # prediction index t forecasts frame t + 1: indices 0..4 must not move, index 5 must
     assert torch.equal(before[:, :5], after[:, :5])
     assert not torch.allclose(before[:, 5], after[:, 5])
+
+
+def test_dilated_layers_see_further_in_one_step_at_the_same_cost():
+    """Gate dilations (1, 2, 4) and a 3 x 3 head reach 1 + 2 + 4 + 1 = 8 cells in one step;
+    undilated layers 4. The parameters are the same."""
+    plain, dilated = tiny_net(), tiny_net(dilations=(1, 2, 4))
+    assert [p.shape for p in plain.parameters()] == [p.shape for p in dilated.parameters()]
+    x = inputs(n=1, t=1, ny=24, nx=24)
+    moved = x.clone()
+    moved[0, 0, 0, 0, 12, 12 + 6] += 1.0  # 6 cells east of the watched cell (12, 12)
+    for net, sees in ((plain, False), (dilated, True)):
+        before, after = net(x)[0], net(moved)[0]
+        assert bool(before[0, 0, 0, 12, 12] != after[0, 0, 0, 12, 12]) is sees
+    assert ConvLSTMConfig.from_dict(dilated.config.to_dict()) == dilated.config
+    with pytest.raises(ValueError, match="one integer >= 1 per layer"):
+        ConvLSTMConfig(filters=(4, 4, 4), dilations=(1, 2))
 
 
 def test_stepwise_equals_sequence():

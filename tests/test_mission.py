@@ -12,7 +12,7 @@ from oceanlab.data.videos import Video
 from oceanlab.forecast import Forecast
 from oceanlab.planning import Mission, make_planner, perfect_forecast, run_mission
 from oceanlab.planning.reward import in_band
-from oceanlab.protocol.missions import run_benchmark, save_benchmark
+from oceanlab.protocol.missions import run_benchmark, save_benchmark, summary_dataset
 
 SIZE = 16
 INITS = np.arange(10, 180)
@@ -159,6 +159,10 @@ def test_benchmark_pairs_runs_and_reports_ratios(tmp_path):
         assert (back["score"].values == ds["score"].values).all()
     summary = json.loads(json_path.read_text())
     assert summary["summary"]["persistence"]["greedy"]["n_zero_perfect"] == 2
+    back = summary_dataset(summary)  # the stored summary reads back as the Dataset's
+    assert back.attrs["videos"] == 3 and back.attrs["runs"] == 2
+    for name in ("ratio_mean", "ratio_max5", "pooled_ratio", "n_zero_perfect", "perfect_mean"):
+        xr.testing.assert_allclose(back[name], ds[name].astype(float), check_dim_order=True)
 
 
 def test_perfect_knowledge_heads_for_a_band_out_of_reach():

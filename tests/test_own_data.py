@@ -14,7 +14,7 @@ from streamlit.testing.v1 import AppTest
 from oceanlab.cli import main
 from oceanlab.data.spec import DataSpec
 from oceanlab.protocol.results import load_results
-from oceanlab.registry import load_bundle
+from oceanlab.registry import load_bundle, read_manifest
 
 APP = str(Path(__file__).resolve().parent.parent / "app.py")
 # 54 monthly frames of one 16x16 tile: videos of 11 frames hold an init from frame 9 with 1
@@ -58,10 +58,11 @@ def test_a_monthly_file_goes_through_every_command(monthly, tmp_path, capsys, mo
 
     missions = tmp_path / "missions"
     assert main(["mission", "--bundle", str(bundle), "--videos", "1", "--runs", "1",
-                 "--planner", "greedy", "--horizon", "1", "--models", "persistence",
-                 "--out", str(missions)]) == 0
+                 "--planner", "greedy", "lawnmower", "--horizon", "1", "--models", "persistence",
+                 "--out", str(missions), "--store"]) == 0
     summary = json.loads((missions / "missions.json").read_text())
     assert summary["settings"]["first"] == 9 and summary["settings"]["end"] == 10
+    assert read_manifest(bundle)["missions"] == summary  # --store: the app shows it
     capsys.readouterr()
 
     report = tmp_path / "report.html"
@@ -86,6 +87,10 @@ def test_a_monthly_file_goes_through_every_command(monthly, tmp_path, capsys, mo
         at.switch_page(page).run()
         assert not at.exception, (page, [e.value for e in at.exception])
         assert not at.error, (page, [e.value for e in at.error])
+    benchmark = at.dataframe[-1].value  # the stored benchmark, blind planner once
+    assert list(benchmark["planner"]) == ["greedy", "lawnmower"]
+    assert list(benchmark["model"]) == ["persistence", "(no forecast)"]
+    assert any(c.key == "glider_benchmark_chart" for c in at.get("plotly_chart"))
 
 
 def markdown_of(at) -> list[str]:

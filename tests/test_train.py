@@ -55,12 +55,14 @@ def tiny_data(tmp_path):
 def test_cli_trains_an_advecting_lead_aware_ensemble_that_loads_and_forecasts(tiny_data, tmp_path):
     out = tmp_path / "advect"
     assert main(["train", "--out", str(out), *TINY, *tiny_data[1], "--head", "advect",
-                 "--lead-residual"]) == 0
+                 "--lead-residual", "--dilations", "1,2,2"]) == 0
     bundle = load_bundle(out)
     assert bundle.manifest["config"]["advect"] is True
+    assert bundle.manifest["config"]["dilations"] == [1, 2, 2]
     assert bundle.manifest["config"]["lead_residual"] is True
     model = load_forecasters(bundle, ["ensemble"])["ensemble"]
     assert model.members.config.advect and not model.residual.config.advect
+    assert model.members.config.dilations == model.residual.config.dilations == (1, 2, 2)
     assert model.residual.config.lead_channel == 10  # told the lead, over 10 leads
     assert model.members.head.out_channels == 2 * 3  # 2 members x (dy, dx, source)
     video = make_splits(tiny_data[0], SPLIT)["test"][0]
@@ -254,3 +256,10 @@ def test_training_calibrates_the_ensemble_and_the_baselines(tiny_data, tmp_path)
     assert after.component("calibration")[0] == bundle.component("calibration")[0]
     assert after.component("ensemble")[0]["errors"] == bundle.component("ensemble")[0]["errors"]
     assert all(a.dtype == np.float32 for a in after.component("ensemble")[1].values())
+
+
+def test_cli_refuses_dilations_that_do_not_fit_the_layers(tiny_data, tmp_path, capsys):
+    code = main(["train", "--out", str(tmp_path / "never"), *TINY, *tiny_data[1],
+                 "--dilations", "1,2"])
+    assert code == 2 and "one integer >= 1 per layer (3)" in capsys.readouterr().err
+    assert not (tmp_path / "never").exists()

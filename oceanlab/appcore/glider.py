@@ -331,3 +331,39 @@ def compare_missions(video: Video, forecasts: dict[str, Forecast], planners: lis
 def _with_planner(config: GliderConfig, planner: str) -> GliderConfig:
     return GliderConfig(config.video, config.model, planner, config.tmin, config.tmax,
                         config.simulations, config.start, config.seed)
+
+
+def stored_benchmark(manifest: dict | None) -> xr.Dataset | None:
+    """The bundle's glider benchmark recorded by ``oceanlab mission --store`` (manifest
+    ``missions``): summaries over (model, planner) with its settings as attrs; None when the
+    bundle has none."""
+    from oceanlab.protocol.missions import summary_dataset
+
+    recorded = (manifest or {}).get("missions")
+    return summary_dataset(recorded) if recorded else None
+
+
+def blind_planners(summary: xr.Dataset) -> tuple[str, ...]:
+    """The planners of a benchmark that ignore the forecast (the same score for every model)."""
+    from oceanlab.planning import make_planner
+
+    return tuple(str(p) for p in summary["planner"].values
+                 if not make_planner(str(p)).uses_forecast)
+
+
+def benchmark_table(summary: xr.Dataset) -> pd.DataFrame:
+    """One row per (model, planner) of a stored benchmark, forecast-blind planners once:
+    score / perfect knowledge as mean and SEM over videos, the mean of each video's best run
+    (the paper's best-of-runs figure) and the pooled ratio (total score / total perfect)."""
+    blind = blind_planners(summary)
+    rows = []
+    for planner in (str(p) for p in summary["planner"].values):
+        models = summary["model"].values[:1] if planner in blind else summary["model"].values
+        for model in models:
+            cell = summary.sel(model=model, planner=planner)
+            rows.append({"model": "(no forecast)" if planner in blind else str(model),
+                         "planner": planner, "share of perfect": float(cell["ratio_mean"]),
+                         "SEM": float(cell["ratio_sem"]),
+                         "best run": float(cell["ratio_max5"]),
+                         "pooled": float(cell["pooled_ratio"])})
+    return pd.DataFrame(rows)

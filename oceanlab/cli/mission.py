@@ -7,7 +7,8 @@ needs them). Each video gets ``--runs`` missions with seeded random starts. The 
 unit per (video, model) plus one per video for perfect knowledge, run in this process, on
 ``--workers`` local processes or on a dask cluster (``--executor dask --scheduler ADDRESS``),
 with the same results; finished units are kept in ``--out``/units, so a rerun resumes. Writes
-``missions.nc`` and ``missions.json`` into ``--out`` and prints the summary table.
+``missions.nc`` and ``missions.json`` into ``--out`` and prints the summary table; ``--store``
+also records the summary in the bundle manifest (``missions``), shown by the app.
 """
 
 from __future__ import annotations
@@ -52,6 +53,9 @@ def register(subparsers) -> None:
                         help="planning depth in steps (default %(default)s; at most the "
                              "bundle's leads)")
     parser.add_argument("--seed", type=int, default=0, help="seed of starts and planners (0)")
+    parser.add_argument("--store", action="store_true",
+                        help="also record the summary in the bundle manifest (missions), "
+                             "which the app's glider page shows")
     parser.add_argument("--u-from", choices=("forecast", "normal"), default="forecast",
                         help="the planners' band probability U from each forecast's own cdf "
                              "(default) or under N(mean, std), the paper's")
@@ -68,8 +72,8 @@ def run(args: argparse.Namespace) -> int:
     from oceanlab.executor import ProgressBar
     from oceanlab.planning.mission import make_planner
     from oceanlab.protocol.inputs import Inputs, spread_indices
-    from oceanlab.protocol.missions import run_benchmark_units, save_benchmark
-    from oceanlab.registry import load_bundle
+    from oceanlab.protocol.missions import benchmark_summary, run_benchmark_units, save_benchmark
+    from oceanlab.registry import load_bundle, update_manifest
 
     if args.videos < 1 or args.runs < 1:
         raise ValueError("--videos and --runs must be at least 1")
@@ -104,6 +108,8 @@ def run(args: argparse.Namespace) -> int:
                              u_from=args.u_from,
                              **run_options)
     nc_path, json_path = save_benchmark(ds, args.out)
+    if args.store:
+        update_manifest(inputs.bundle, missions=benchmark_summary(ds))
     print(format_table(ds))
     print(f"wrote {nc_path} and {json_path}")
     return 0

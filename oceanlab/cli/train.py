@@ -68,6 +68,10 @@ def register(subparsers) -> None:
                    help="the members' head: delta (the change from the last frame) or advect "
                         "(a displacement and a source per cell; the last frame moved "
                         "semi-Lagrangian); default: the preset's")
+    p.add_argument("--dilations", type=dilation_list,
+                   help="dilation of each layer's gate convolutions (members and residual "
+                        "net), e.g. 1,2,4: a wider receptive field at the same cost (default: "
+                        "the preset's, all 1)")
     p.add_argument("--lead-residual", action="store_true", default=None,
                    help="tell the residual net the lead of each forecast (one more input "
                         "channel), so its variance can grow with the lead")
@@ -87,6 +91,15 @@ def register(subparsers) -> None:
                         "with --recalibrate or --only-components, the bundle's own data")
     add_executor_args(p)
     p.set_defaults(func=run)
+
+
+def dilation_list(text: str) -> tuple[int, ...]:
+    """``1,2,4`` -> (1, 2, 4)."""
+    try:
+        return tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"dilations are integers like 1,2,4, got {text!r}") \
+            from None
 
 
 def parse_components(text: str) -> tuple[str, ...]:
@@ -134,7 +147,7 @@ def run(args) -> int:
                     select_every=args.select_every, select_starts=args.select_starts,
                     sst_gain=args.sst_gain, leads=spec.leads,
                     advect=None if args.head is None else args.head == "advect",
-                    lead_residual=args.lead_residual)
+                    lead_residual=args.lead_residual, dilations=args.dilations)
     run_ = Run(out=args.out, checkpoint_dir=args.checkpoint, resume=args.resume,
                device=args.device, threads=args.threads,
                max_epochs_this_run=args.max_epochs_this_run, progress=not args.quiet,

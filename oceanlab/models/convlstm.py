@@ -40,7 +40,10 @@ class ConvLSTMConfig:
     ``lead_channel``: 0, or the number of leads L: one more input channel holding, at every
     step, the lead its output forecasts over L (1 / L after a true frame, (k + 1) / L after
     the k-th fed forecast; ``with_lead``), so a residual net rolled out on forecasts knows how
-    far out it is."""
+    far out it is.
+    ``dilations``: one dilation per layer of the gate convolutions (empty: all 1); a dilated
+    layer sees further at the same cost, e.g. (1, 2, 4) widens a step's receptive field from 3
+    to 7 cells in each direction for 3 x 3 kernels."""
 
     clock: bool = False
     filters: tuple[int, ...] = (16, 16, 16)
@@ -52,6 +55,17 @@ class ConvLSTMConfig:
     sst_offset: float = 0.0
     advect: bool = False
     lead_channel: int = 0
+    dilations: tuple[int, ...] = ()
+
+    def __post_init__(self):
+        if self.dilations and (len(self.dilations) != len(self.filters)
+                               or min(self.dilations) < 1):
+            raise ValueError(f"dilations must be one integer >= 1 per layer "
+                             f"({len(self.filters)}), got {self.dilations}")
+
+    def layer_dilations(self) -> tuple[int, ...]:
+        """The dilation of each layer's gate convolution."""
+        return tuple(self.dilations) or (1,) * len(self.filters)
 
     @property
     def in_channels(self) -> int:  # SST (land 0), water mask, clock, lead
@@ -69,6 +83,7 @@ class ConvLSTMConfig:
     def from_dict(cls, d: dict) -> ConvLSTMConfig:
         d = dict(d)
         d["filters"] = tuple(int(f) for f in d["filters"])
+        d["dilations"] = tuple(int(v) for v in d.get("dilations", ()))
         return cls(**d)
 
 
@@ -80,11 +95,13 @@ class ConvLSTMCell(nn.Module):
     memory.
     """
 
-    def __init__(self, in_channels: int, filters: int, kernel: int, members: int):
+    def __init__(self, in_channels: int, filters: int, kernel: int, members: int,
+                 dilation: int = 1):
         super().__init__()
         self.filters, self.members = filters, members
         self.gates = nn.Conv2d(members * (in_channels + filters), members * 4 * filters,
-                               kernel, padding=kernel // 2, groups=members)
+                               kernel, padding=dilation * (kernel // 2), dilation=dilation,
+                               groups=members)
         self.w_ci = nn.Parameter(torch.zeros(members, filters, 1, 1))
         self.w_cf = nn.Parameter(torch.zeros(members, filters, 1, 1))
         self.w_co = nn.Parameter(torch.zeros(members, filters, 1, 1))
@@ -143,8 +160,8 @@ class ConvLSTMNet(nn.Module):
         self.config = config
         b, chans = config.members, (config.in_channels, *config.filters)
         self.cells = nn.ModuleList(
-            ConvLSTMCell(chans[k], chans[k + 1], config.kernel, b)
-            for k in range(len(config.filters))
+            ConvLSTMCell(chans[k], chans[k + 1], config.kernel, b, dilation)
+            for k, dilation in enumerate(config.layer_dilations())
         )
         self.head = nn.Conv3d(b * config.filters[-1], b * config.head_outputs,
                               (config.head_time, config.kernel, config.kernel),

@@ -311,7 +311,8 @@ def _benchmark_dataset(score, perfect, perfect_exh, starts, models, names, regio
 
 
 def benchmark_summary(ds: xr.Dataset) -> dict:
-    """{model: {planner: {summary name: value}}} plus the benchmark's settings."""
+    """{model: {planner: {summary name: value}}} plus the benchmark's settings (with its
+    number of videos) and each planner's mean perfect-knowledge score."""
     keys = [k for k in ds.data_vars if ds[k].dims == ("model", "planner")]
     table = {}
     for model in ds["model"].values:
@@ -322,10 +323,28 @@ def benchmark_summary(ds: xr.Dataset) -> dict:
                 k: (None if isinstance(v, float) and not np.isfinite(v) else
                     (int(v) if isinstance(v, (int, np.integer)) else float(v)))
                 for k, v in row.items()}
-    return {"settings": {k: (v.item() if hasattr(v, "item") else v) for k, v in ds.attrs.items()},
+    settings = {k: (v.item() if hasattr(v, "item") else v) for k, v in ds.attrs.items()}
+    return {"settings": {**settings, "videos": int(ds.sizes["video"])},
             "perfect_mean": {str(p): float(v) for p, v in
                              zip(ds["planner"].values, ds["perfect_mean"].values, strict=True)},
             "summary": table}
+
+
+def summary_dataset(data: dict) -> xr.Dataset:
+    """``benchmark_summary``'s dict back as a Dataset of its summaries over (model, planner),
+    with the settings as attrs and ``perfect_mean`` over (planner); None values become NaN."""
+    table = data["summary"]
+    models = list(table)
+    planners = list(table[models[0]])
+    keys = list(table[models[0]][planners[0]])
+    values = {k: (("model", "planner"), np.array(
+        [[np.nan if table[m][p].get(k) is None else table[m][p][k] for p in planners]
+         for m in models], dtype=float)) for k in keys}
+    perfect = data.get("perfect_mean", {})
+    values["perfect_mean"] = (("planner",), np.array([perfect.get(p, np.nan) for p in planners],
+                                                     dtype=float))
+    return xr.Dataset(values, coords={"model": models, "planner": planners},
+                      attrs=dict(data.get("settings", {})))
 
 
 def save_benchmark(ds: xr.Dataset, out_dir: str | Path) -> tuple[Path, Path]:

@@ -14,7 +14,8 @@ from pathlib import Path
 import xarray as xr
 
 from oceanlab import atomic
-from oceanlab.viz import skill, verification
+from oceanlab.protocol.missions import summary_dataset
+from oceanlab.viz import mission, skill, verification
 
 MISSION_FILES = ("missions.nc", "missions.json")
 
@@ -42,7 +43,8 @@ _METRICS_NOTE = (
 def load_missions(source: str | Path) -> xr.Dataset:
     """Mission results from a folder (``missions.nc`` or ``missions.json``) or a file.
 
-    JSON may be xarray's ``to_dict()`` layout, ``{model: {planner: {var: value}}}`` or
+    JSON may be ``oceanlab mission``'s summary, xarray's ``to_dict()`` layout,
+    ``{model: {planner: {var: value}}}`` or
     ``{model: {var: value}}``; the Dataset needs ``ratio_mean`` (``ratio_sem`` optional).
     """
     path = Path(source)
@@ -66,6 +68,8 @@ def load_missions(source: str | Path) -> xr.Dataset:
 def _missions_from_json(data: dict) -> xr.Dataset:
     if "data_vars" in data:
         return xr.Dataset.from_dict(data)
+    if "summary" in data:  # oceanlab mission's missions.json
+        return summary_dataset(data)
     models = list(data)
     first = data[models[0]]
     if isinstance(next(iter(first.values())), dict):  # {model: {planner: {var: value}}}
@@ -109,7 +113,9 @@ def build_report(results: xr.Dataset, missions: xr.Dataset | None = None,
     if "ranks" in results:
         figures.append(("Rank histogram", verification.rank_histogram(results)))
     if missions is not None:
-        figures.append(("Glider missions", skill.mission_scores(missions)))
+        figures.append(("Glider missions (paper fig. 6)",
+                        mission.benchmark_figure(missions) if "planner" in missions.dims
+                        else skill.mission_scores(missions)))
     attrs = results.attrs
     info = ", ".join(f"{k}: {html.escape(str(attrs[k]))}"
                      for k in ("data", "split", "n_videos", "n_inits") if attrs.get(k) not in

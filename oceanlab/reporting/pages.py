@@ -460,14 +460,20 @@ def results_page(results_dir: str | Path = RESULTS_DIR,
     return "\n".join(parts).rstrip() + "\n"
 
 
+FULL_PROTOCOL = "missions_full.json"  # the paper's fig. 6 protocol: 40 test videos x 5 runs
+HEADS = "heads"  # benchmark records of the member heads: heads.json, heads_<budget>.json
+
+
 def readme_block(results_dir: str | Path = RESULTS_DIR,
                  bundle_dir: str | Path = DEFAULT_BUNDLE) -> str:
     """The README's headline table: per model, RMSE and PICP at the first and last lead, CRPS
-    at the last, and the MCTS glider score (``missions_mcts.json``, when stored)."""
+    at the last, and the MCTS glider score of the full protocol (``FULL_PROTOCOL``, when
+    stored); then the glider's planners, the calibration targets and the member heads."""
     results = read_json(Path(results_dir) / TEST_RESULTS)
     manifest = read_manifest(bundle_dir)
     stored = load_missions(results_dir)
-    missions = stored.get("missions_mcts.json", {}).get("summary", {})
+    full = stored.get(FULL_PROTOCOL, {})
+    missions = full.get("summary", {})
     leads = len(next(iter(results.values()))["rmse"])
     persistence = results.get("persistence", {}).get("rmse")
     info = manifest.get("test_results_info", {})
@@ -485,22 +491,57 @@ def readme_block(results_dir: str | Path = RESULTS_DIR,
     parts = [
         md.table(header, rows), "",
         f"Data: {info.get('data', '?')}; {info.get('n_videos', '?')} {info.get('split', 'test')} "
-        f"videos, {info.get('n_inits', '?')} inits, leads of 6 hours. PICP: the 68% band. "
-        "Glider: score / perfect knowledge with MCTS (`missions_mcts.json`), mean ± SEM over "
-        "videos."]
-    u_runs = {key: stored.get(file, {}).get("summary", {}).get("ensemble", {}).get("mcts")
-              for key, file in U_FILES.items()}
-    if all(u_runs.values()):
-        cdf, normal = u_runs["forecast"], u_runs["normal"]
-        parts[-1] += (" The recalibrated ensemble on the same missions: "
-                      f"{cdf['ratio_mean']:.3f} ± {cdf['ratio_sem']:.3f} with the planner's U "
-                      f"from its calibrated cdf, {normal['ratio_mean']:.3f} ± "
-                      f"{normal['ratio_sem']:.3f} with U from N(mean, std).")
+        f"videos, {info.get('n_inits', '?')} inits, leads of 6 hours. PICP: the 68% band."]
+    if missions:
+        parts += ["", *planners_block(full)]
     if "coverage" in results.get("ensemble", {}):
         parts += ["", "Calibration targets on the same inits (the calibrated `ensemble`; "
                   "[docs/results.md](docs/results.md#calibration) has the rest):", "",
                   targets_table(results)]
+    heads = heads_block(load_benchmarks(Path(results_dir) / "benchmarks"))
+    if heads:
+        parts += ["", *heads]
     return "\n".join(parts)
+
+
+def planners_block(full: dict) -> list[str]:
+    """The glider at the full protocol: the ensemble with each planner, mean ± SEM over
+    videos, the mean of each video's best run (the paper's figure) and the pooled ratio."""
+    settings = full.get("settings", {})
+    ensemble = full["summary"].get("ensemble", {})
+    rows = [[md.code(planner), f"{s['ratio_mean']:.3f} ± {s['ratio_sem']:.3f}",
+             f"{s['ratio_max5']:.3f}", f"{s['pooled_ratio']:.3f}"]
+            for planner, s in ensemble.items()]
+    best = max(((model, planners["mcts"]["ratio_mean"]) for model, planners in
+                full["summary"].items() if "mcts" in planners), key=lambda item: item[1])
+    return [f"Glider (`{FULL_PROTOCOL}`): score / perfect knowledge (the same planner on the "
+            f"true frames), {settings.get('videos', '?')} test videos × {settings.get('runs', '?')}"
+            f" runs, mean ± SEM over videos; *best run*: each video's best run, then the mean "
+            f"(the paper's figure); *pooled*: total score / total perfect score. Highest with "
+            f"MCTS: {md.code(best[0])}. The `ensemble` with every planner (`lawnmower` and "
+            "`random` ignore the forecast):", "",
+            md.table(["planner", "ratio (mean ± SEM)", "best run", "pooled"], rows,
+                     numeric=False)]
+
+
+def heads_block(benchmarks: dict[str, dict]) -> list[str]:
+    """The member heads compared at equal cost: the longest-trained heads record."""
+    records = [r for name, r in benchmarks.items() if name.split("_")[0] == HEADS]
+    if not records:
+        return []
+    record = max(records, key=lambda r: r["result"]["epochs"])
+    result = record["result"]
+    rows = [[md.code(head), md.number(h["ratio_to_persistence"][0]),
+             md.number(h["ratio_to_persistence"][-1]), md.number(h["picp_raw"][0]),
+             md.number(h["picp_raw"][-1]), f"{h['training_s'] / 60:.1f} min",
+             f"{h['forecast_s_per_init'] * 1000:.0f} ms"] for head, h in result["heads"].items()]
+    leads = len(next(iter(result["heads"].values()))["rmse"])
+    return [f"Member heads at equal cost (`{record['command']}`: {result['members']} members, "
+            f"{result['epochs']} epochs, the same {len(result['videos'])} test videos × "
+            f"{len(result['inits'])} inits; `delta` is the paper's, `advect` warps the last "
+            "frame along a learned displacement; the shipped bundle has `delta`):", "",
+            md.table(["head", "RMSE / persistence, lead 1", f"lead {leads}", "raw PICP lead 1",
+                      f"lead {leads}", "training", "forecast per init"], rows, numeric=False)]
 
 
 def benchmark_section(name: str, record: dict, file: str) -> list[str]:

@@ -18,6 +18,7 @@ class TrainConfig:
     members: int = 8
     filters: tuple[int, ...] = (8, 8, 8)
     kernel: int = 3
+    dilations: tuple[int, ...] = ()  # per layer of every net's gate convolutions (empty: 1)
     head_time: int = 2
     delta: bool = True  # predict the change from the last frame
     advect: bool = False  # predict a displacement and a source; warp the last frame
@@ -55,6 +56,7 @@ class TrainConfig:
         if self.members < 2:
             raise ValueError("the bootstrap ensemble needs at least 2 members")
         group_bounds(self.members, self.member_groups)  # raises for a bad number of groups
+        self.member_net()  # raises for dilations that do not fit the layers
         if self.calib_videos < 1 or self.calib_stride < 1:
             raise ValueError(f"calib_videos and calib_stride must be >= 1, got "
                              f"{self.calib_videos}, {self.calib_stride}")
@@ -67,13 +69,14 @@ class TrainConfig:
         return ConvLSTMConfig(clock=self.clock, filters=tuple(self.filters), kernel=self.kernel,
                               head_time=self.head_time, delta=self.delta, members=self.members,
                               sst_gain=self.sst_gain, sst_offset=self.sst_offset,
-                              advect=self.advect)
+                              advect=self.advect, dilations=tuple(self.dilations))
 
     def residual_net(self) -> ConvLSTMConfig:
         return ConvLSTMConfig(clock=self.clock, filters=tuple(self.filters), kernel=self.kernel,
                               head_time=self.head_time, delta=False, members=1,
                               sst_gain=self.sst_gain, sst_offset=self.sst_offset,
-                              lead_channel=self.leads if self.lead_residual else 0)
+                              lead_channel=self.leads if self.lead_residual else 0,
+                              dilations=tuple(self.dilations))
 
     def groups(self) -> list[tuple[int, int]]:
         """Member ranges ``[b0, b1)`` of the member groups."""
@@ -86,6 +89,7 @@ class TrainConfig:
     def from_dict(cls, d: dict) -> TrainConfig:
         d = dict(d)
         d["filters"] = tuple(d["filters"])
+        d["dilations"] = tuple(d.get("dilations", ()))
         return cls(**d)
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import plotly.graph_objects as go
+import xarray as xr
 from plotly.subplots import make_subplots
 
 from oceanlab.viz.fields import TEMPERATURE_SCALE, MapGrid, land_layer, map_grid
@@ -155,4 +156,38 @@ def comparison_bars(labels: list[str], scores: list[float], yardstick: float,
     fig.update_layout(title=title or None, height=360,
                       yaxis_title="score / perfect knowledge's", yaxis_tickformat=".0%",
                       yaxis_range=[0, top * 1.2], margin={"l": 10, "r": 10, "t": 40, "b": 10})
+    return fig
+
+
+PLANNER_COLORS = {"mcts": "#1f77b4", "mcts-scenarios": "#17becf", "exhaustive": "#ff7f0e",
+                  "greedy": "#2ca02c", "lawnmower": "#7f7f7f", "random": "#bcbd22"}
+
+
+def benchmark_figure(summary: xr.Dataset, blind: tuple[str, ...] = ("lawnmower", "random"),
+                     title: str = "") -> go.Figure:
+    """The mission benchmark (paper fig. 6): per model, one bar per forecast-using planner,
+    score / perfect knowledge (``ratio_mean`` ± ``ratio_sem`` over videos, from
+    ``protocol.missions.summary_dataset``), and a dashed line per forecast-blind planner
+    (``blind``: the same score for every model)."""
+    models = [str(m) for m in summary["model"].values]
+    fig = go.Figure()
+    for planner in (str(p) for p in summary["planner"].values):
+        mean = summary["ratio_mean"].sel(planner=planner).values
+        sem = summary["ratio_sem"].sel(planner=planner).values
+        color = PLANNER_COLORS.get(planner, "black")
+        if planner in blind:
+            fig.add_hline(y=float(np.nanmean(mean)), line_dash="dash", line_color=color,
+                          annotation_text=f"{planner} (ignores the forecast)",
+                          annotation_position="bottom right")
+            continue
+        fig.add_trace(go.Bar(
+            x=models, y=mean, name=planner, marker_color=color,
+            error_y={"type": "data", "array": np.nan_to_num(sem), "visible": True},
+            hovertemplate="%{x}, " + planner + ": %{y:.3f}<extra></extra>"))
+    fig.add_hline(y=1.0, line_dash="dot", line_color="black",
+                  annotation_text="perfect knowledge", annotation_position="top left")
+    fig.update_layout(title=title or None, barmode="group", height=420,
+                      yaxis_title="score / perfect knowledge", yaxis_tickformat=".0%",
+                      yaxis_range=[0, 1.12], legend_title_text="planner",
+                      margin={"l": 10, "r": 10, "t": 40 if title else 20, "b": 10})
     return fig
