@@ -7,7 +7,8 @@
 - a 10-lead forecast from one init, and from every init of one test video, with the bundle, in
   float32 and with bf16 convolutions (``precision="bf16"``), and how far the two differ; and
   32 inits forecast in batches of 1, 4, 8, 16 and 32 inits (the forecaster's ``chunk``);
-- skill on the test split vs persistence: RMSE per lead, PICP of the calibrated and raw bands.
+- skill on the test split vs persistence: RMSE per lead, PICP of mean +/- std raw and with the
+  calibration's std factors, and of the calibrated ensemble's 68% band (``picp_band``).
 
     .venv/bin/python benchmarks/bench_ensemble.py [--bundle assets/bundle-cpu] [--videos 40]
         [--store] [--out [FILE]]   # --store: record the test skill in the bundle manifest as
@@ -24,7 +25,8 @@ import numpy as np
 import torch
 
 from oceanlab.data.videos import SplitConfig, make_splits
-from oceanlab.forecast import valid_inits
+from oceanlab.forecast import band_edges, forecaster_errors, valid_inits
+from oceanlab.metrics import lead_scores
 from oceanlab.models import load_forecasters
 from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, split_members, stack_inputs
 from oceanlab.paths import DEFAULT_BUNDLE
@@ -209,6 +211,9 @@ def main() -> None:
     err, std, pers = (np.concatenate(errs[k], 1) for k in ("err", "std", "persistence"))
     factors = model.lead_factors(leads)
     scores = skill(err, std, pers, factors)
+    edges = band_edges(forecaster_errors(model), leads)  # the shipped calibrated 68% band
+    scores["picp_band"] = [round(float(v), 6) for v in
+                           lead_scores(err, std * factors[:, None], edges)["picp"]]
     scores["rmse_ratio_to_persistence"] = [round(a / b, 4) for a, b in
                                            zip(scores["rmse"], scores["persistence_rmse"],
                                                strict=True)]

@@ -3,7 +3,7 @@ shipped bundle's data and split, scored by nested subsets of 1, 2, 4, ... member
 test inits; prints one JSON object.
 
     .venv/bin/python benchmarks/bench_members.py [--members 8] [--epochs 40] [--videos 4]
-        [--work runs/bench-members] [--out [FILE]]
+        [--mission-runs 3] [--work runs/bench-members] [--out [FILE]]
 
 The members are independent given the seed (each its own resample and initial weights), so
 the first k members of one ensemble are an ensemble of k. Each subset keeps the one residual
@@ -11,9 +11,12 @@ net and gets its own calibration (std factors and quantile map, fitted on the va
 split's calibration videos as ``oceanlab train`` does). ``oceanlab.protocol.evaluate`` then
 scores the raw and the calibrated subset on every init of ``--videos`` test videos: RMSE,
 CRPS, PICP of each forecast's own 68% band, the worst coverage deviation over the levels
-5-95%, and the forecast seconds per init. The trained ensemble is kept in ``--work`` and a
-rerun reuses it (then no ``training_s``). A pilot at a fraction of the preset's epochs (the
-members are weaker than the shipped ones): it measures what members add, not the bundle.
+5-95%, and the forecast seconds per init; and the calibrated subset flies the MCTS glider
+``--mission-runs`` times on each of those videos (the same seeded starts for every subset):
+score / perfect knowledge, mean +/- SEM over videos and pooled. The trained ensemble is kept
+in ``--work`` and a rerun reuses it (then no ``training_s``). A pilot at a fraction of the
+preset's epochs (the members are weaker than the shipped ones): it measures what members add,
+not the bundle.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from oceanlab.constants import END_FRAME
 from oceanlab.data.spec import DataSpec
 from oceanlab.forecast import valid_inits
 from oceanlab.models import load_forecasters
@@ -36,6 +40,7 @@ from oceanlab.models.member_groups import join_members
 from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.protocol.evaluation import evaluate
 from oceanlab.protocol.inputs import spread_indices
+from oceanlab.protocol.missions import run_benchmark
 from oceanlab.registry import load_bundle, read_manifest
 from oceanlab.reporting.stored import add_out_argument, write_benchmark
 from oceanlab.training import Run, preset, train_ensemble
@@ -60,12 +65,25 @@ def rounded(values) -> list[float]:
     return [round(float(v), 4) for v in values]
 
 
+def mission_scores(model, videos, spec, runs: int) -> dict:
+    """The MCTS glider on ``model``'s forecasts, ``runs`` seeded missions per video: score /
+    perfect knowledge, mean and SEM over videos, and pooled."""
+    mission_inits = np.arange(spec.first, END_FRAME)
+    forecasts = {"model": [model.forecast(video, mission_inits, spec.leads) for video in videos]}
+    ds = run_benchmark(videos, forecasts, planners=("mcts",), runs=runs, first=spec.first)
+    summary = ds.sel(model="model", planner="mcts")
+    return {key: round(float(summary[key]), 4) for key in ("ratio_mean", "ratio_sem",
+                                                           "pooled_ratio")}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--members", type=int, default=8)
     parser.add_argument("--epochs", type=int, default=40, help="member epochs")
     parser.add_argument("--next-frame-epochs", type=int, default=5)
     parser.add_argument("--videos", type=int, default=4, help="test videos scored")
+    parser.add_argument("--mission-runs", type=int, default=3,
+                        help="MCTS missions per test video and subset (0: none)")
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--work", type=Path, default=Path("runs/bench-members"),
                         help="where the trained ensemble is kept (reused when present)")
@@ -114,6 +132,9 @@ def main() -> None:
             entry[name] = {"rmse": rounded(r["rmse"].values), "crps": rounded(r["crps"].values),
                            "picp": rounded(r["picp"].values),
                            "worst_coverage_deviation": round(worst_deviation(results, name), 4)}
+        if args.mission_runs:
+            entry["mission"] = mission_scores(models["calibrated"], videos, spec,
+                                              args.mission_runs)
         result["subsets"][str(k)] = entry
         print(f"{k} members: RMSE lead 10 {entry['calibrated']['rmse'][-1]}, CRPS lead 10 "
               f"{entry['calibrated']['crps'][-1]}, {per_init:.3f} s per init", flush=True)

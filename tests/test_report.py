@@ -13,6 +13,7 @@ from oceanlab.protocol.evaluation import default_levels
 from oceanlab.protocol.results import save_results
 from oceanlab.reporting.html import build_report, load_missions
 from oceanlab.viz import skill
+from oceanlab.viz.mission import benchmark_figure
 
 MODELS = ["ensemble", "gp", "persistence", "my-new-model"]
 VOID = {"meta", "br", "hr", "img", "input", "link", "col", "area", "base", "source", "wbr"}
@@ -151,6 +152,22 @@ def test_mission_section():
     assert page.count("Plotly.newPlot") == 5 and "Glider missions" in page
 
 
+def test_benchmark_figure_bars_the_forecast_planners_and_lines_the_blind_ones():
+    missions = make_missions().reindex(planner=["mcts", "exhaustive", "lawnmower"])
+    missions["ratio_mean"].loc[{"planner": "lawnmower"}] = 0.25  # the same for every model
+    missions["ratio_sem"].loc[{"planner": "lawnmower"}] = 0.02
+    fig = benchmark_figure(missions)
+    assert [t.name for t in fig.data] == ["mcts", "exhaustive"]  # one bar per model each
+    assert list(fig.data[0].x) == MODELS
+    np.testing.assert_allclose(fig.data[1].y, missions["ratio_mean"].sel(planner="exhaustive"))
+    lines = {shape.y0 for shape in fig.layout.shapes}
+    assert lines == {0.25, 1.0}  # lawnmower and perfect knowledge
+    texts = [a.text for a in fig.layout.annotations]
+    assert "lawnmower (ignores the forecast)" in texts and "perfect knowledge" in texts
+    page = build_report(make_results(), missions)
+    assert "Glider missions (paper fig. 6)" in page
+
+
 def test_load_missions_json_layouts(tmp_path):
     nested = {"ensemble": {"mcts": {"ratio_mean": 0.8, "ratio_sem": 0.1}},
               "gp": {"mcts": {"ratio_mean": 0.5, "ratio_sem": 0.05}}}
@@ -163,6 +180,13 @@ def test_load_missions_json_layouts(tmp_path):
     assert list(load_missions(tmp_path)["ratio_mean"].values) == [0.8, 0.5]
     (tmp_path / "missions.json").write_text(json.dumps(make_missions().to_dict()))
     xr.testing.assert_allclose(load_missions(tmp_path), make_missions())
+    summary = {"settings": {"runs": 5, "videos": 40}, "perfect_mean": {"mcts": 110.0},
+               "summary": {"ensemble": {"mcts": {"ratio_mean": 0.9, "ratio_sem": None}}}}
+    (tmp_path / "missions.json").write_text(json.dumps(summary))  # oceanlab mission's
+    ds = load_missions(tmp_path)
+    assert ds.attrs["videos"] == 40 and float(ds["perfect_mean"].sel(planner="mcts")) == 110
+    assert float(ds["ratio_mean"].sel(model="ensemble", planner="mcts")) == 0.9
+    assert np.isnan(float(ds["ratio_sem"].sel(model="ensemble", planner="mcts")))
     (tmp_path / "missions.json").write_text(json.dumps({"a": {"score": 1}}))
     with pytest.raises(ValueError, match="ratio_mean"):
         load_missions(tmp_path)

@@ -370,7 +370,7 @@ def manifest_skill_section(manifest: dict) -> list[str]:
             continue
         rows = []
         for key in ("rmse", "persistence_rmse", "rmse_ratio_to_persistence", "picp_raw",
-                    "picp_calibrated", "calibration_factors"):
+                    "picp_calibrated", "picp_band", "calibration_factors"):
             if key in skill:
                 rows.append([md.code(key), *(md.number(v) for v in skill[key])])
         if "rmse_ratio_to_persistence" not in skill and "persistence_rmse" in skill:

@@ -171,14 +171,16 @@ def benchmark_figure(summary: xr.Dataset, blind: tuple[str, ...] = ("lawnmower",
     (``blind``: the same score for every model)."""
     models = [str(m) for m in summary["model"].values]
     fig = go.Figure()
+    lines = 0
     for planner in (str(p) for p in summary["planner"].values):
         mean = summary["ratio_mean"].sel(planner=planner).values
         sem = summary["ratio_sem"].sel(planner=planner).values
         color = PLANNER_COLORS.get(planner, "black")
-        if planner in blind:
+        if planner in blind:  # labels alternate sides, so two close lines stay readable
             fig.add_hline(y=float(np.nanmean(mean)), line_dash="dash", line_color=color,
                           annotation_text=f"{planner} (ignores the forecast)",
-                          annotation_position="bottom right")
+                          annotation_position=("top right", "bottom left")[lines % 2])
+            lines += 1
             continue
         fig.add_trace(go.Bar(
             x=models, y=mean, name=planner, marker_color=color,
