@@ -67,13 +67,13 @@ def rounded(values) -> list[float]:
 
 def mission_scores(model, videos, spec, runs: int) -> dict:
     """The MCTS glider on ``model``'s forecasts, ``runs`` seeded missions per video: score /
-    perfect knowledge, mean and SEM over videos, and pooled."""
+    perfect knowledge, mean and SEM over videos (None for one video), and pooled."""
     mission_inits = np.arange(spec.first, END_FRAME)
     forecasts = {"model": [model.forecast(video, mission_inits, spec.leads) for video in videos]}
     ds = run_benchmark(videos, forecasts, planners=("mcts",), runs=runs, first=spec.first)
     summary = ds.sel(model="model", planner="mcts")
-    return {key: round(float(summary[key]), 4) for key in ("ratio_mean", "ratio_sem",
-                                                           "pooled_ratio")}
+    values = {key: float(summary[key]) for key in ("ratio_mean", "ratio_sem", "pooled_ratio")}
+    return {key: round(v, 4) if np.isfinite(v) else None for key, v in values.items()}
 
 
 def main() -> None:
