@@ -256,15 +256,18 @@ else:
     st.caption(f"Recorded by `oceanlab mission --store`: {settings.get('videos', '?')} test "
                f"videos × {settings.get('runs', '?')} missions with seeded random starts, band "
                f"{settings.get('tmin', '?')}–{settings.get('tmax', '?')} °C, frames "
-               f"{settings.get('first', '?')}–{settings.get('end', '?')}. Each bar: score / "
-               "perfect knowledge (the same planner on the true frames), mean ± SEM over "
-               "videos; the dashed lines are planners that ignore the forecast.")
+               f"{settings.get('first', '?')}–{settings.get('end', '?')}. Each bar: total "
+               "score / total score of perfect knowledge (the same planner on the true "
+               "frames), ± SEM over videos; the dashed lines are planners that ignore the "
+               "forecast. A mission's own ratio can exceed 1 (a forecast's spread can lead "
+               "to a band beyond perfect knowledge's 10-step horizon), so the mean of the "
+               "ratios runs high.")
     chart = benchmark_figure(benchmark, glider.blind_planners(benchmark))
     st.plotly_chart(chart, key="glider_benchmark_chart")
     table = glider.benchmark_table(benchmark)
     st.dataframe(table, hide_index=True, column_config={
         name: st.column_config.NumberColumn(format="%.3f")
-        for name in ("share of perfect", "SEM", "best run", "pooled")})
+        for name in ("pooled", "pooled SEM", "mean", "mean SEM", "best run")})
     buttons = st.columns(3)
     data_button("benchmark (CSV)", lambda: downloads.csv_bytes(table, index=False),
                 "glider-benchmark.csv", "text/csv", "glider_benchmark_csv", buttons[0])

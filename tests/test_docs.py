@@ -31,7 +31,7 @@ def test_committed_docs_are_what_the_stored_results_generate(tmp_path):
 def test_generated_pages_show_sources_and_provenance():
     results = pages.results_page()
     assert "Synthetic data" in results and "`assets/results/test_results.json`" in results
-    assert "0.865 ± 0.026" in results  # the shipped MCTS ensemble score, missions_mcts.json
+    assert "0.819 ± 0.011" in results  # the shipped ensemble's pooled MCTS score, fig. 6
     benchmarks = pages.benchmarks_page()
     assert benchmarks.count("*Provenance:* transcribed from README.md at commit 80b210d") >= 7
     assert "| `mcts_speedup_vs_naive` | 77 | >= 10 |" in benchmarks

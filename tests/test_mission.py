@@ -12,7 +12,12 @@ from oceanlab.data.videos import Video
 from oceanlab.forecast import Forecast
 from oceanlab.planning import Mission, make_planner, perfect_forecast, run_mission
 from oceanlab.planning.reward import in_band
-from oceanlab.protocol.missions import run_benchmark, save_benchmark, summary_dataset
+from oceanlab.protocol.missions import (
+    pooled_sem,
+    run_benchmark,
+    save_benchmark,
+    summary_dataset,
+)
 
 SIZE = 16
 INITS = np.arange(10, 180)
@@ -163,6 +168,22 @@ def test_benchmark_pairs_runs_and_reports_ratios(tmp_path):
     assert back.attrs["videos"] == 3 and back.attrs["runs"] == 2
     for name in ("ratio_mean", "ratio_max5", "pooled_ratio", "n_zero_perfect", "perfect_mean"):
         xr.testing.assert_allclose(back[name], ds[name].astype(float), check_dim_order=True)
+
+
+def test_pooled_ratio_sem_is_the_ratio_estimators():
+    """With the same perfect total on every video it is the SEM of the per-video ratios; else
+    videos weigh by their perfect score; one video gives NaN."""
+    rng = np.random.default_rng(0)
+    score = rng.integers(0, 60, (2, 6, 3)).astype(float)  # (model, video, run)
+    perfect = np.full((2, 6, 3), 20.0)
+    pooled = score.sum((-2, -1)) / perfect.sum((-2, -1))
+    per_video = score.sum(-1) / perfect.sum(-1)
+    expected = per_video.std(-1, ddof=1) / np.sqrt(6)
+    np.testing.assert_allclose(pooled_sem(score, perfect, pooled), expected)
+    two = np.array([[20.0], [30.0]]), np.array([[20.0], [60.0]])  # (video, run): R = 50 / 80
+    # residuals 20 - 0.625 * 20 = 7.5 and -7.5: sqrt(112.5 / 2) / mean perfect 40
+    assert pooled_sem(*two, np.array(0.625)) == pytest.approx(7.5 / 40)
+    assert np.isnan(pooled_sem(score[:, :1], perfect[:, :1], pooled)).all()
 
 
 def test_perfect_knowledge_heads_for_a_band_out_of_reach():

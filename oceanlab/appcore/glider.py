@@ -353,8 +353,8 @@ def blind_planners(summary: xr.Dataset) -> tuple[str, ...]:
 
 def benchmark_table(summary: xr.Dataset) -> pd.DataFrame:
     """One row per (model, planner) of a stored benchmark, forecast-blind planners once:
-    score / perfect knowledge as mean and SEM over videos, the mean of each video's best run
-    (the paper's best-of-runs figure) and the pooled ratio (total score / total perfect)."""
+    score / perfect knowledge pooled (total score / total perfect) with its SEM, as the mean
+    over videos with its SEM, and the mean of each video's best run (the paper's figure)."""
     blind = blind_planners(summary)
     rows = []
     for planner in (str(p) for p in summary["planner"].values):
@@ -362,8 +362,8 @@ def benchmark_table(summary: xr.Dataset) -> pd.DataFrame:
         for model in models:
             cell = summary.sel(model=model, planner=planner)
             rows.append({"model": "(no forecast)" if planner in blind else str(model),
-                         "planner": planner, "share of perfect": float(cell["ratio_mean"]),
-                         "SEM": float(cell["ratio_sem"]),
-                         "best run": float(cell["ratio_max5"]),
-                         "pooled": float(cell["pooled_ratio"])})
+                         "planner": planner, "pooled": float(cell["pooled_ratio"]),
+                         "pooled SEM": float(cell.get("pooled_ratio_sem", np.nan)),
+                         "mean": float(cell["ratio_mean"]), "mean SEM": float(cell["ratio_sem"]),
+                         "best run": float(cell["ratio_max5"])})
     return pd.DataFrame(rows)

@@ -139,15 +139,16 @@ def mission_band(frames, tmin: float | None, tmax: float | None) -> tuple[float,
 
 def format_table(ds) -> str:
     """Plain-text table of the (model, planner) summaries."""
-    head = (f"{'model':<14} {'planner':<15} {'ratio':>14} {'max5':>6} {'pooled':>7} "
+    head = (f"{'model':<15} {'planner':<15} {'ratio':>14} {'max5':>6} {'pooled':>14} "
             f"{'vs exh':>7} {'zero':>5}")
     lines = [head, "-" * len(head)]
     for model in ds["model"].values:
         for planner in ds["planner"].values:
             row = ds.sel(model=model, planner=planner)
             lines.append(
-                f"{model!s:<14} {planner!s:<15} "
+                f"{model!s:<15} {planner!s:<15} "
                 f"{float(row['ratio_mean']):>7.3f}+-{float(row['ratio_sem']):<5.3f} "
-                f"{float(row['ratio_max5']):>6.3f} {float(row['pooled_ratio']):>7.3f} "
+                f"{float(row['ratio_max5']):>6.3f} "
+                f"{float(row['pooled_ratio']):>7.3f}+-{float(row['pooled_ratio_sem']):<5.3f} "
                 f"{float(row['ratio_exh_mean']):>7.3f} {int(row['n_zero_perfect']):>5d}")
     return "\n".join(lines)

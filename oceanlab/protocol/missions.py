@@ -56,7 +56,8 @@ def run_benchmark(videos: Sequence[Video], forecasts: dict[str, Sequence[Forecas
     ``perfect`` (planner, video, run), ``perfect_exhaustive`` (video, run) and summaries over
     (model, planner): ``ratio_mean``, ``ratio_sem`` (over videos, each the mean over its runs),
     ``ratio_max5`` (max over runs per video, then mean), ``pooled_ratio`` (total score / total
-    perfect), ``n_zero_perfect`` (missions with perfect score 0, left out of the ratios).
+    perfect) with ``pooled_ratio_sem`` (``pooled_sem``), ``n_zero_perfect`` (missions with
+    perfect score 0, left out of the per-mission ratios).
     """
     check_band(tmin, tmax)
     models = list(forecasts)
@@ -278,7 +279,24 @@ def _ratio_summary(score: np.ndarray, perfect: np.ndarray) -> dict[str, np.ndarr
     pooled = score.sum(axis=(-2, -1)) / np.maximum(total_perfect, 1)
     return {"ratio": ratio, "ratio_mean": mean, "ratio_sem": np.where(n_videos > 1, sem, np.nan),
             "ratio_max5": max5, "pooled_ratio": np.where(total_perfect > 0, pooled, np.nan),
+            "pooled_ratio_sem": pooled_sem(score, perfect, pooled),
             "n_zero_perfect": (~valid).sum(axis=(-2, -1)), "n_videos": n_videos}
+
+
+def pooled_sem(score: np.ndarray, perfect: np.ndarray, pooled: np.ndarray) -> np.ndarray:
+    """Standard error of the pooled ratio R = sum(score) / sum(perfect) over videos, the
+    ratio estimator's: sqrt(sum_v (S_v - R P_v)^2 / (n (n - 1))) / mean_v P_v, with S_v, P_v
+    each video's total score and perfect score. score, perfect (..., video, run); NaN for
+    fewer than 2 videos or no perfect score."""
+    per_video_score, per_video_perfect = score.sum(-1), perfect.sum(-1)
+    n = per_video_score.shape[-1]
+    if n < 2:
+        return np.full(pooled.shape, np.nan)
+    residual = per_video_score - pooled[..., None] * per_video_perfect
+    spread = np.sqrt(np.sum(residual ** 2, -1) / (n * (n - 1)))
+    mean_perfect = per_video_perfect.mean(-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(mean_perfect > 0, spread / mean_perfect, np.nan)
 
 
 def _benchmark_dataset(score, perfect, perfect_exh, starts, models, names, regions,
@@ -299,8 +317,8 @@ def _benchmark_dataset(score, perfect, perfect_exh, starts, models, names, regio
     }
     for suffix, summ in (("", own), ("_exh", exh)):
         data[f"ratio{suffix}"] = (run_dims, summ["ratio"])
-        for key in ("ratio_mean", "ratio_sem", "ratio_max5", "pooled_ratio", "n_zero_perfect",
-                    "n_videos"):
+        for key in ("ratio_mean", "ratio_sem", "ratio_max5", "pooled_ratio", "pooled_ratio_sem",
+                    "n_zero_perfect", "n_videos"):
             name = key.replace("ratio", f"ratio{suffix}", 1) if "ratio" in key else f"{key}{suffix}"
             data[name] = (summary_dims, summ[key])
     coords = {"model": list(models), "planner": list(names), "video": np.arange(len(regions)),

@@ -50,7 +50,7 @@ CONTENTS = ("Contents: [the bundle](#the-bundle) · [skill on the test split]"
 CALIBRATED = {"ensemble": "ensemble-raw", "gp-cal": "gp", "persistence-cal": "persistence"}
 TARGET_TOLERANCE = 0.02  # coverage within this of nominal at every level 5-95% and lead
 BAND_RANGE = (0.68, 0.72)  # the 68% band's PICP on the test split, at every lead
-MISSION_COLUMNS = ("model", "planner", "ratio (mean ± SEM)", "max of runs", "pooled",
+MISSION_COLUMNS = ("model", "planner", "ratio (mean ± SEM)", "max of runs", "pooled (± SEM)",
                    "vs exhaustive (mean ± SEM)", "no-band missions", "videos scored")
 
 
@@ -386,6 +386,13 @@ def manifest_skill_section(manifest: dict) -> list[str]:
     return ["## The ensemble in the manifest", "", *out] if out else []
 
 
+def pooled_text(summary: dict) -> str:
+    """The pooled ratio, with its SEM when the summary has one (files of earlier versions do
+    not)."""
+    sem = summary.get("pooled_ratio_sem")
+    return f"{summary['pooled_ratio']:.3f}" + (f" ± {sem:.3f}" if sem is not None else "")
+
+
 def mission_rows(summary: dict) -> list[list[str]]:
     rows = []
     for model, planners in summary.items():
@@ -393,7 +400,7 @@ def mission_rows(summary: dict) -> list[list[str]]:
             rows.append([
                 md.code(model), md.code(planner),
                 f"{s['ratio_mean']:.3f} ± {s['ratio_sem']:.3f}",
-                f"{s['ratio_max5']:.3f}", f"{s['pooled_ratio']:.3f}",
+                f"{s['ratio_max5']:.3f}", pooled_text(s),
                 f"{s['ratio_exh_mean']:.3f} ± {s['ratio_exh_sem']:.3f}",
                 str(s["n_zero_perfect"]), str(s["n_videos"])])
     return rows
@@ -405,7 +412,9 @@ def missions_section(missions: dict[str, dict], sources: dict, results_dir: str)
     out = ["## Glider missions", "",
            "Score / perfect knowledge with the same planner, mean ± SEM over videos (each "
            "video the mean of its runs); *max of runs*: the best run per video, then the mean "
-           "(the paper's best-of-runs figure); *pooled*: total score / total perfect score; "
+           "(the paper's best-of-runs figure); *pooled*: total score / total perfect score, ± "
+           "the ratio estimator's SEM over videos, the headline (a mission with a small perfect "
+           "score can give a ratio of several, which inflates the mean and the max of runs); "
            "*vs exhaustive*: score / the exhaustive planner on the truth, a yardstick common to "
            "all planners. Missions whose perfect score is 0 (no band) are counted and left out "
            "of the ratios.", ""]
@@ -479,15 +488,15 @@ def readme_block(results_dir: str | Path = RESULTS_DIR,
     info = manifest.get("test_results_info", {})
     rows = []
     for model, r in results.items():
-        glider = missions.get(model, {}).get("mcts")
+        glider = missions.get(model, {}).get("mcts")  # the pooled ratio: see planners_block
         rows.append([
             md.code(model), md.number(r["rmse"][0]), md.number(r["rmse"][-1]),
             md.number(r["rmse"][-1] / persistence[-1]) if persistence else "–",
             md.number(r["picp"][0]), md.number(r["picp"][-1]), md.number(r["crps"][-1]),
-            f"{glider['ratio_mean']:.3f} ± {glider['ratio_sem']:.3f}" if glider else "–"])
+            pooled_text(glider) if glider else "–"])
     header = ["model", "RMSE lead 1 (°C)", f"RMSE lead {leads} (°C)",
               f"lead {leads} / persistence", "PICP lead 1", f"PICP lead {leads}",
-              f"CRPS lead {leads} (°C)", "glider / perfect (MCTS)"]
+              f"CRPS lead {leads} (°C)", "glider / perfect (MCTS, pooled)"]
     parts = [
         md.table(header, rows), "",
         f"Data: {info.get('data', '?')}; {info.get('n_videos', '?')} {info.get('split', 'test')} "
@@ -509,19 +518,26 @@ def planners_block(full: dict) -> list[str]:
     videos, the mean of each video's best run (the paper's figure) and the pooled ratio."""
     settings = full.get("settings", {})
     ensemble = full["summary"].get("ensemble", {})
-    rows = [[md.code(planner), f"{s['ratio_mean']:.3f} ± {s['ratio_sem']:.3f}",
-             f"{s['ratio_max5']:.3f}", f"{s['pooled_ratio']:.3f}"]
+    rows = [[md.code(planner), pooled_text(s),
+             pooled_text({"pooled_ratio": s["pooled_ratio_exh"],
+                          "pooled_ratio_sem": s.get("pooled_ratio_exh_sem")}),
+             f"{s['ratio_mean']:.3f} ± {s['ratio_sem']:.3f}", f"{s['ratio_max5']:.3f}"]
             for planner, s in ensemble.items()]
-    best = max(((model, planners["mcts"]["ratio_mean"]) for model, planners in
+    best = max(((model, planners["mcts"]["pooled_ratio"]) for model, planners in
                 full["summary"].items() if "mcts" in planners), key=lambda item: item[1])
     return [f"Glider (`{FULL_PROTOCOL}`): score / perfect knowledge (the same planner on the "
             f"true frames), {settings.get('videos', '?')} test videos × {settings.get('runs', '?')}"
-            f" runs, mean ± SEM over videos; *best run*: each video's best run, then the mean "
-            f"(the paper's figure); *pooled*: total score / total perfect score. Highest with "
-            f"MCTS: {md.code(best[0])}. The `ensemble` with every planner (`lawnmower` and "
-            "`random` ignore the forecast):", "",
-            md.table(["planner", "ratio (mean ± SEM)", "best run", "pooled"], rows,
-                     numeric=False)]
+            " runs. *Pooled*: total score / total perfect score, ± its SEM over videos; "
+            "*mean*: of each video's mean ratio, ± SEM; *best run*: each video's best run, then "
+            "the mean (the paper's figure). A mission whose perfect score is small gives a "
+            "ratio far above 1 when the forecast's spread leads the glider to a band the "
+            "10-step horizon of perfect knowledge does not see, so the mean and best run are "
+            f"inflated; the pooled ratio is the headline. Highest pooled with MCTS: "
+            f"{md.code(best[0])}. The `ensemble` with every planner (`lawnmower` and `random` "
+            "ignore the forecast; their perfect knowledge is the exhaustive planner's), and "
+            "against one yardstick for all, the exhaustive planner on the truth:", "",
+            md.table(["planner", "pooled (± SEM)", "pooled vs exhaustive on the truth",
+                      "mean ± SEM", "best run"], rows, numeric=False)]
 
 
 def heads_block(benchmarks: dict[str, dict]) -> list[str]:

@@ -166,15 +166,18 @@ PLANNER_COLORS = {"mcts": "#1f77b4", "mcts-scenarios": "#17becf", "exhaustive": 
 def benchmark_figure(summary: xr.Dataset, blind: tuple[str, ...] = ("lawnmower", "random"),
                      title: str = "") -> go.Figure:
     """The mission benchmark (paper fig. 6): per model, one bar per forecast-using planner,
-    score / perfect knowledge (``ratio_mean`` ± ``ratio_sem`` over videos, from
+    score / perfect knowledge (the pooled ratio ± its SEM, ``pooled_ratio(_sem)``, where the
+    summaries have it, else ``ratio_mean`` ± ``ratio_sem``; from
     ``protocol.missions.summary_dataset``), and a dashed line per forecast-blind planner
     (``blind``: the same score for every model)."""
+    value, error = (("pooled_ratio", "pooled_ratio_sem") if "pooled_ratio_sem" in summary
+                    else ("ratio_mean", "ratio_sem"))
     models = [str(m) for m in summary["model"].values]
     fig = go.Figure()
     lines = 0
     for planner in (str(p) for p in summary["planner"].values):
-        mean = summary["ratio_mean"].sel(planner=planner).values
-        sem = summary["ratio_sem"].sel(planner=planner).values
+        mean = summary[value].sel(planner=planner).values
+        sem = summary[error].sel(planner=planner).values
         color = PLANNER_COLORS.get(planner, "black")
         if planner in blind:  # labels alternate sides, so two close lines stay readable
             fig.add_hline(y=float(np.nanmean(mean)), line_dash="dash", line_color=color,
