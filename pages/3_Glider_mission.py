@@ -260,8 +260,8 @@ else:
                "score / total score of perfect knowledge (the same planner on the true "
                "frames), ± SEM over videos; the dashed lines are planners that ignore the "
                "forecast. A mission's own ratio can exceed 1 (a forecast's spread can lead "
-               "to a band beyond perfect knowledge's 10-step horizon), so the mean of the "
-               "ratios runs high.")
+               f"to a band beyond perfect knowledge's {settings.get('depth', '?')}-step "
+               "horizon), so the mean of the ratios runs high.")
     chart = benchmark_figure(benchmark, glider.blind_planners(benchmark))
     st.plotly_chart(chart, key="glider_benchmark_chart")
     table = glider.benchmark_table(benchmark)
