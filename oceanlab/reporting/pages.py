@@ -541,11 +541,13 @@ def planners_block(full: dict) -> list[str]:
 
 
 def heads_block(benchmarks: dict[str, dict]) -> list[str]:
-    """The member heads compared at equal cost: the longest-trained heads record."""
+    """The member heads compared at equal cost: the longest-trained heads record (of those,
+    the one with the most variants, then the latest)."""
     records = [r for name, r in benchmarks.items() if name.split("_")[0] == HEADS]
     if not records:
         return []
-    record = max(records, key=lambda r: r["result"]["epochs"])
+    record = max(records, key=lambda r: (r["result"]["epochs"], len(r["result"]["heads"]),
+                                         r.get("recorded", "")))
     result = record["result"]
     rows = [[md.code(head), md.number(h["ratio_to_persistence"][0]),
              md.number(h["ratio_to_persistence"][-1]), md.number(h["picp_raw"][0]),
@@ -555,7 +557,8 @@ def heads_block(benchmarks: dict[str, dict]) -> list[str]:
     return [f"Member heads at equal cost (`{record['command']}`: {result['members']} members, "
             f"{result['epochs']} epochs, the same {len(result['videos'])} test videos × "
             f"{len(result['inits'])} inits; `delta` is the paper's, `advect` warps the last "
-            "frame along a learned displacement; the shipped bundle has `delta`):", "",
+            "frame along a learned displacement, `:1,2,4` dilates the three layers' gate "
+            "convolutions; the shipped bundle has `delta`):", "",
             md.table(["head", "RMSE / persistence, lead 1", f"lead {leads}", "raw PICP lead 1",
                       f"lead {leads}", "training", "forecast per init"], rows, numeric=False)]
 
