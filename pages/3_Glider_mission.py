@@ -257,9 +257,11 @@ else:
                f"videos × {settings.get('runs', '?')} missions with seeded random starts, band "
                f"{settings.get('tmin', '?')}–{settings.get('tmax', '?')} °C, frames "
                f"{settings.get('first', '?')}–{settings.get('end', '?')}. Each bar: total "
-               "score / total score of perfect knowledge (the same planner on the true "
-               "frames), ± SEM over videos; the dashed lines are planners that ignore the "
-               "forecast. A mission's own ratio can exceed 1 (a forecast's spread can lead "
+               "score / total score of one yardstick for every planner, the exhaustive "
+               "planner on the true frames, ± SEM over videos; the dashed lines are planners "
+               "that ignore the forecast. The table has each planner against its own perfect "
+               "knowledge (the same planner on the truth) too. A mission's own ratio can "
+               "exceed 1 (a forecast's spread can lead "
                f"to a band beyond perfect knowledge's {settings.get('depth', '?')}-step "
                "horizon), so the mean of the ratios runs high.")
     chart = benchmark_figure(benchmark, glider.blind_planners(benchmark))
@@ -267,7 +269,8 @@ else:
     table = glider.benchmark_table(benchmark)
     st.dataframe(table, hide_index=True, column_config={
         name: st.column_config.NumberColumn(format="%.3f")
-        for name in ("pooled", "pooled SEM", "mean", "mean SEM", "best run")})
+        for name in ("pooled", "pooled SEM", "pooled vs exhaustive", "mean", "mean SEM",
+                     "best run")})
     buttons = st.columns(3)
     data_button("benchmark (CSV)", lambda: downloads.csv_bytes(table, index=False),
                 "glider-benchmark.csv", "text/csv", "glider_benchmark_csv", buttons[0])

@@ -353,8 +353,9 @@ def blind_planners(summary: xr.Dataset) -> tuple[str, ...]:
 
 def benchmark_table(summary: xr.Dataset) -> pd.DataFrame:
     """One row per (model, planner) of a stored benchmark, forecast-blind planners once:
-    score / perfect knowledge pooled (total score / total perfect) with its SEM, as the mean
-    over videos with its SEM, and the mean of each video's best run (the paper's figure)."""
+    score / perfect knowledge pooled (total score / total perfect) with its SEM, pooled against
+    the exhaustive planner on the truth (one yardstick for all planners), as the mean over
+    videos with its SEM, and the mean of each video's best run (the paper's figure)."""
     blind = blind_planners(summary)
     rows = []
     for planner in (str(p) for p in summary["planner"].values):
@@ -364,6 +365,7 @@ def benchmark_table(summary: xr.Dataset) -> pd.DataFrame:
             rows.append({"model": "(no forecast)" if planner in blind else str(model),
                          "planner": planner, "pooled": float(cell["pooled_ratio"]),
                          "pooled SEM": float(cell.get("pooled_ratio_sem", np.nan)),
+                         "pooled vs exhaustive": float(cell["pooled_ratio_exh"]),
                          "mean": float(cell["ratio_mean"]), "mean SEM": float(cell["ratio_sem"]),
                          "best run": float(cell["ratio_max5"])})
     return pd.DataFrame(rows)

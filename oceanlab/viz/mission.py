@@ -165,25 +165,27 @@ PLANNER_COLORS = {"mcts": "#1f77b4", "mcts-scenarios": "#17becf", "exhaustive": 
 
 def benchmark_figure(summary: xr.Dataset, blind: tuple[str, ...] = ("lawnmower", "random"),
                      title: str = "") -> go.Figure:
-    """The mission benchmark (paper fig. 6): per model, one bar per forecast-using planner,
-    score / perfect knowledge (the pooled ratio ± its SEM, ``pooled_ratio(_sem)``, where the
-    summaries have it, else ``ratio_mean`` ± ``ratio_sem``; from
-    ``protocol.missions.summary_dataset``), and a dashed line per forecast-blind planner
-    (``blind``: the same score for every model)."""
-    value, error = (("pooled_ratio", "pooled_ratio_sem") if "pooled_ratio_sem" in summary
+    """The mission benchmark (paper fig. 6): per model, one bar per forecast-using planner and
+    a dashed line per forecast-blind planner (``blind``: the same score for every model), all
+    as score / one yardstick, the exhaustive planner on the true frames: the pooled ratio ±
+    its SEM (``pooled_ratio_exh(_sem)``) where the summaries have it, else the mean ratio to
+    each planner's own perfect knowledge ± SEM (``ratio_mean``, ``ratio_sem``). summary:
+    (model, planner) summaries, as ``protocol.missions.summary_dataset`` gives."""
+    common = "pooled_ratio_exh_sem" in summary
+    value, error = (("pooled_ratio_exh", "pooled_ratio_exh_sem") if common
                     else ("ratio_mean", "ratio_sem"))
     models = [str(m) for m in summary["model"].values]
     fig = go.Figure()
-    lines = 0
     for planner in (str(p) for p in summary["planner"].values):
         mean = summary[value].sel(planner=planner).values
         sem = summary[error].sel(planner=planner).values
         color = PLANNER_COLORS.get(planner, "black")
-        if planner in blind:  # labels alternate sides, so two close lines stay readable
-            fig.add_hline(y=float(np.nanmean(mean)), line_dash="dash", line_color=color,
-                          annotation_text=f"{planner} (ignores the forecast)",
-                          annotation_position=("top right", "bottom left")[lines % 2])
-            lines += 1
+        if planner in blind:  # a line across the models, named in the legend
+            fig.add_trace(go.Scatter(
+                x=models, y=np.full(len(models), np.nanmean(mean)), mode="lines",
+                name=f"{planner} (ignores the forecast)",
+                line={"color": color, "dash": "dash"},
+                hovertemplate=planner + ": %{y:.3f}<extra></extra>"))
             continue
         fig.add_trace(go.Bar(
             x=models, y=mean, name=planner, marker_color=color,
@@ -192,7 +194,9 @@ def benchmark_figure(summary: xr.Dataset, blind: tuple[str, ...] = ("lawnmower",
     fig.add_hline(y=1.0, line_dash="dot", line_color="black",
                   annotation_text="perfect knowledge", annotation_position="top left")
     fig.update_layout(title=title or None, barmode="group", height=420,
-                      yaxis_title="score / perfect knowledge", yaxis_tickformat=".0%",
-                      yaxis_range=[0, 1.12], legend_title_text="planner",
+                      yaxis_title=("score / exhaustive planner on the truth" if common
+                                   else "score / perfect knowledge"),
+                      yaxis_tickformat=".0%", yaxis_range=[0, 1.12],
+                      legend_title_text="planner",
                       margin={"l": 10, "r": 10, "t": 40 if title else 20, "b": 10})
     return fig
