@@ -10,7 +10,12 @@ import pytest
 from oceanlab.cli import main
 from oceanlab.reporting import markdown as md
 from oceanlab.reporting import pages
-from oceanlab.reporting.stored import add_out_argument, benchmark_path, write_benchmark
+from oceanlab.reporting.stored import (
+    add_out_argument,
+    benchmark_path,
+    load_benchmarks,
+    write_benchmark,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
@@ -33,7 +38,9 @@ def test_generated_pages_show_sources_and_provenance():
     assert "Synthetic data" in results and "`assets/results/test_results.json`" in results
     assert "0.819 ± 0.011" in results  # the shipped ensemble's pooled MCTS score, fig. 6
     benchmarks = pages.benchmarks_page()
-    assert benchmarks.count("*Provenance:* transcribed from README.md at commit 80b210d") >= 7
+    transcribed = [r for r in load_benchmarks().values() if r.get("provenance")]
+    assert transcribed  # every transcribed record says so on the page
+    assert benchmarks.count("*Provenance:* ") == len(transcribed)
     assert "| `mcts_speedup_vs_naive` | 77 | >= 10 |" in benchmarks
 
 
