@@ -53,6 +53,12 @@ def parse_variant(text: str) -> tuple[str, tuple[int, ...]]:
         raise argparse.ArgumentTypeError(f"dilations must be integers: {text!r}") from None
 
 
+def variant_argument(text: str) -> str:
+    """``--heads`` values: ``text`` itself once it parses (``parse_variant``)."""
+    parse_variant(text)
+    return text
+
+
 def pilot_config(variant: str, members: int, epochs: int, next_frame_epochs: int):
     """The cpu preset, shortened, with the members' head and dilations of ``variant``."""
     head, dilations = parse_variant(variant)
@@ -65,7 +71,7 @@ def pilot_config(variant: str, members: int, epochs: int, next_frame_epochs: int
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--heads", nargs="+", default=list(HEADS),
+    parser.add_argument("--heads", nargs="+", default=list(HEADS), type=variant_argument,
                         help="variants HEAD[:DILATIONS], e.g. delta advect delta:1,2,4")
     parser.add_argument("--epochs", type=int, default=60, help="member epochs per variant")
     parser.add_argument("--next-frame-epochs", type=int, default=5)
@@ -75,11 +81,6 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     add_out_argument(parser, "heads")
     args = parser.parse_args()
-    for variant in args.heads:
-        try:
-            parse_variant(variant)
-        except argparse.ArgumentTypeError as err:
-            parser.error(str(err))
     torch.set_num_threads(args.threads)
     spec = DataSpec.from_manifest(read_manifest(DEFAULT_BUNDLE))
     ocean = spec.open()

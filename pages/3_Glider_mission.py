@@ -6,7 +6,7 @@ import streamlit as st
 
 from oceanlab.appcore import data_source, downloads, glider
 from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN
-from oceanlab.planning import PLANNERS
+from oceanlab.planning import PLANNERS, forecast_blind
 from oceanlab.planning.world import DEFAULT_DEPTH
 from oceanlab.viz.fields import map_grid
 from oceanlab.viz.mission import (
@@ -264,7 +264,7 @@ else:
                "exceed 1 (a forecast's spread can lead "
                f"to a band beyond perfect knowledge's {settings.get('depth', '?')}-step "
                "horizon), so the mean of the ratios runs high.")
-    chart = benchmark_figure(benchmark, glider.blind_planners(benchmark))
+    chart = benchmark_figure(benchmark, forecast_blind(benchmark["planner"].values))
     st.plotly_chart(chart, key="glider_benchmark_chart")
     table = glider.benchmark_table(benchmark)
     st.dataframe(table, hide_index=True, column_config={

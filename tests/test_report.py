@@ -156,7 +156,7 @@ def test_benchmark_figure_bars_the_forecast_planners_and_lines_the_blind_ones():
     missions = make_missions().reindex(planner=["mcts", "exhaustive", "lawnmower"])
     missions["ratio_mean"].loc[{"planner": "lawnmower"}] = 0.25  # the same for every model
     missions["ratio_sem"].loc[{"planner": "lawnmower"}] = 0.02
-    fig = benchmark_figure(missions)  # no pooled SEM: each planner's own mean ratio
+    fig = benchmark_figure(missions, ("lawnmower",))  # no pooled SEM: each planner's own mean ratio
     assert [t.name for t in fig.data] == ["mcts", "exhaustive", "lawnmower (ignores the forecast)"]
     assert [t.type for t in fig.data] == ["bar", "bar", "scatter"]  # a line across the models
     assert list(fig.data[0].x) == MODELS and list(fig.data[2].y) == [0.25] * len(MODELS)
@@ -164,7 +164,7 @@ def test_benchmark_figure_bars_the_forecast_planners_and_lines_the_blind_ones():
     assert [a.text for a in fig.layout.annotations] == ["perfect knowledge"]
     pooled = missions.assign(pooled_ratio_exh=missions["ratio_mean"] / 2,
                              pooled_ratio_exh_sem=missions["ratio_sem"] / 2)
-    common = benchmark_figure(pooled)  # with it: the pooled ratio to one yardstick
+    common = benchmark_figure(pooled, ("lawnmower",))  # with it: the pooled ratio to one yardstick
     np.testing.assert_allclose(common.data[0].y, missions["ratio_mean"].sel(planner="mcts") / 2)
     assert common.layout.yaxis.title.text == "score / exhaustive planner on the truth"
     page = build_report(make_results(), missions)

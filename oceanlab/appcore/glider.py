@@ -343,20 +343,14 @@ def stored_benchmark(manifest: dict | None) -> xr.Dataset | None:
     return summary_dataset(recorded) if recorded else None
 
 
-def blind_planners(summary: xr.Dataset) -> tuple[str, ...]:
-    """The planners of a benchmark that ignore the forecast (the same score for every model)."""
-    from oceanlab.planning import make_planner
-
-    return tuple(str(p) for p in summary["planner"].values
-                 if not make_planner(str(p)).uses_forecast)
-
-
 def benchmark_table(summary: xr.Dataset) -> pd.DataFrame:
     """One row per (model, planner) of a stored benchmark, forecast-blind planners once:
     score / perfect knowledge pooled (total score / total perfect) with its SEM, pooled against
     the exhaustive planner on the truth (one yardstick for all planners), as the mean over
     videos with its SEM, and the mean of each video's best run (the paper's figure)."""
-    blind = blind_planners(summary)
+    from oceanlab.planning import forecast_blind
+
+    blind = forecast_blind(summary["planner"].values)
     rows = []
     for planner in (str(p) for p in summary["planner"].values):
         models = summary["model"].values[:1] if planner in blind else summary["model"].values

@@ -14,6 +14,7 @@ from oceanlab.planning.mission import (
     Mission,
     MissionRecord,
     StepResult,
+    forecast_blind,
     make_planner,
     perfect_forecast,
     run_mission,
@@ -24,6 +25,6 @@ from oceanlab.planning.world import ACTIONS, Plan, Planner
 __all__ = [
     "ACTIONS", "PLANNERS", "ExhaustivePlanner", "GreedyPlanner", "LawnmowerPlanner",
     "MCTSPlanner", "Mission", "MissionRecord", "Plan", "Planner", "RandomPlanner", "StepResult",
-    "band_probability", "make_planner", "path_return", "perfect_forecast", "run_mission",
-    "scenario_rewards",
+    "band_probability", "forecast_blind", "make_planner", "path_return", "perfect_forecast",
+    "run_mission", "scenario_rewards",
 ]

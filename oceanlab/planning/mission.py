@@ -67,6 +67,11 @@ def make_planner(name: str, simulations: int | None = None, **options) -> Planne
     return makers[name](**options)
 
 
+def forecast_blind(names) -> tuple[str, ...]:
+    """The planners among ``names`` (``PLANNERS``) that ignore the forecast, in order."""
+    return tuple(str(name) for name in names if not make_planner(str(name)).uses_forecast)
+
+
 def perfect_forecast(video: Video, inits: np.ndarray, leads: int) -> Forecast:
     """Perfect knowledge as a Forecast: mean = the true future frames, std = 0, and the truth
     as the single member of ``samples`` (so scenario planners see it too)."""

@@ -350,7 +350,8 @@ def benchmark_summary(ds: xr.Dataset) -> dict:
 
 def summary_dataset(data: dict) -> xr.Dataset:
     """``benchmark_summary``'s dict back as a Dataset of its summaries over (model, planner),
-    with the settings as attrs and ``perfect_mean`` over (planner); None values become NaN."""
+    with the settings as attrs and ``perfect_mean`` over (planner) when the dict has them; None
+    values become NaN."""
     table = data["summary"]
     models = list(table)
     planners = list(table[models[0]])
@@ -358,9 +359,9 @@ def summary_dataset(data: dict) -> xr.Dataset:
     values = {k: (("model", "planner"), np.array(
         [[np.nan if table[m][p].get(k) is None else table[m][p][k] for p in planners]
          for m in models], dtype=float)) for k in keys}
-    perfect = data.get("perfect_mean", {})
-    values["perfect_mean"] = (("planner",), np.array([perfect.get(p, np.nan) for p in planners],
-                                                     dtype=float))
+    if "perfect_mean" in data:
+        values["perfect_mean"] = (("planner",), np.array(
+            [data["perfect_mean"].get(p, np.nan) for p in planners], dtype=float))
     return xr.Dataset(values, coords={"model": models, "planner": planners},
                       attrs=dict(data.get("settings", {})))
 

@@ -14,6 +14,7 @@ from pathlib import Path
 import xarray as xr
 
 from oceanlab import atomic
+from oceanlab.planning import forecast_blind
 from oceanlab.protocol.missions import summary_dataset
 from oceanlab.viz import mission, skill, verification
 
@@ -73,12 +74,7 @@ def _missions_from_json(data: dict) -> xr.Dataset:
     models = list(data)
     first = data[models[0]]
     if isinstance(next(iter(first.values())), dict):  # {model: {planner: {var: value}}}
-        planners = list(first)
-        names = list(first[planners[0]])
-        return xr.Dataset(
-            {v: (("model", "planner"), [[data[m][p].get(v) for p in planners] for m in models])
-             for v in names},
-            coords={"model": models, "planner": planners})
+        return summary_dataset({"summary": data})
     names = list(first)
     return xr.Dataset({v: ("model", [data[m].get(v) for m in models]) for v in names},
                       coords={"model": models})
@@ -114,7 +110,9 @@ def build_report(results: xr.Dataset, missions: xr.Dataset | None = None,
         figures.append(("Rank histogram", verification.rank_histogram(results)))
     if missions is not None:
         figures.append(("Glider missions (paper fig. 6)",
-                        mission.benchmark_figure(missions) if "planner" in missions.dims
+                        mission.benchmark_figure(missions,
+                                                 forecast_blind(missions["planner"].values))
+                        if "planner" in missions.dims
                         else skill.mission_scores(missions)))
     attrs = results.attrs
     info = ", ".join(f"{k}: {html.escape(str(attrs[k]))}"

@@ -386,11 +386,12 @@ def manifest_skill_section(manifest: dict) -> list[str]:
     return ["## The ensemble in the manifest", "", *out] if out else []
 
 
-def pooled_text(summary: dict) -> str:
-    """The pooled ratio, with its SEM when the summary has one (files of earlier versions do
-    not)."""
-    sem = summary.get("pooled_ratio_sem")
-    return f"{summary['pooled_ratio']:.3f}" + (f" ± {sem:.3f}" if sem is not None else "")
+def pooled_text(summary: dict, yardstick: str = "") -> str:
+    """The pooled ratio (``pooled_ratio<yardstick>``, e.g. ``_exh``), with its SEM when the
+    summary has one (files of earlier versions do not)."""
+    sem = summary.get(f"pooled_ratio{yardstick}_sem")
+    return (f"{summary[f'pooled_ratio{yardstick}']:.3f}"
+            + (f" ± {sem:.3f}" if sem is not None else ""))
 
 
 def mission_rows(summary: dict) -> list[list[str]]:
@@ -518,9 +519,7 @@ def planners_block(full: dict) -> list[str]:
     videos, the mean of each video's best run (the paper's figure) and the pooled ratio."""
     settings = full.get("settings", {})
     ensemble = full["summary"].get("ensemble", {})
-    rows = [[md.code(planner), pooled_text(s),
-             pooled_text({"pooled_ratio": s["pooled_ratio_exh"],
-                          "pooled_ratio_sem": s.get("pooled_ratio_exh_sem")}),
+    rows = [[md.code(planner), pooled_text(s), pooled_text(s, "_exh"),
              f"{s['ratio_mean']:.3f} ± {s['ratio_sem']:.3f}", f"{s['ratio_max5']:.3f}"]
             for planner, s in ensemble.items()]
     best = max(((model, planners["mcts"]["pooled_ratio"]) for model, planners in
@@ -531,7 +530,8 @@ def planners_block(full: dict) -> list[str]:
             "*mean*: of each video's mean ratio, ± SEM; *best run*: each video's best run, then "
             "the mean (the paper's figure). A mission whose perfect score is small gives a "
             "ratio far above 1 when the forecast's spread leads the glider to a band the "
-            "10-step horizon of perfect knowledge does not see, so the mean and best run are "
+            f"{settings.get('depth', '?')}-step horizon of perfect knowledge does not see, so "
+            "the mean and best run are "
             f"inflated; the pooled ratio is the headline. Highest pooled with MCTS: "
             f"{md.code(best[0])}. The `ensemble` with every planner (`lawnmower` and `random` "
             "ignore the forecast; their perfect knowledge is the exhaustive planner's), and "

@@ -163,11 +163,11 @@ PLANNER_COLORS = {"mcts": "#1f77b4", "mcts-scenarios": "#17becf", "exhaustive": 
                   "greedy": "#2ca02c", "lawnmower": "#7f7f7f", "random": "#bcbd22"}
 
 
-def benchmark_figure(summary: xr.Dataset, blind: tuple[str, ...] = ("lawnmower", "random"),
-                     title: str = "") -> go.Figure:
+def benchmark_figure(summary: xr.Dataset, blind: tuple[str, ...], title: str = "") -> go.Figure:
     """The mission benchmark (paper fig. 6): per model, one bar per forecast-using planner and
-    a dashed line per forecast-blind planner (``blind``: the same score for every model), all
-    as score / one yardstick, the exhaustive planner on the true frames: the pooled ratio ±
+    a dashed line per forecast-blind planner (``blind``, from ``planning.forecast_blind``: the
+    same score for every model), all as score / one yardstick, the exhaustive planner on the
+    true frames: the pooled ratio ±
     its SEM (``pooled_ratio_exh(_sem)``) where the summaries have it, else the mean ratio to
     each planner's own perfect knowledge ± SEM (``ratio_mean``, ``ratio_sem``). summary:
     (model, planner) summaries, as ``protocol.missions.summary_dataset`` gives."""
