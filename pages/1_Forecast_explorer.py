@@ -14,6 +14,7 @@ from pages.downloads import data_button, figure_button
 DEFAULT_MODELS = ("ensemble", "gp", "gp-iv")
 PLAY_KEY = "explorer_playing"
 LEAD_KEY = "explorer_lead"
+SYNC_KEY = "explorer_sync_lead"  # set on Play and Pause: the next run sends the slider its lead
 PICK_KEY = "explorer_last_pick"
 PLAY_SECONDS = 0.8
 DEFER_SECONDS = 3.0  # background forecasting pauses this long after each run of the page
@@ -126,12 +127,17 @@ def explorer() -> None:
             if play and st.session_state[LEAD_KEY] >= N_LEADS:
                 st.session_state[LEAD_KEY] = 1
             st.session_state[PLAY_KEY] = bool(play)
+            st.session_state[SYNC_KEY] = True
             st.rerun(scope="app")
         if playing:  # one lead per tick, stopping at the last
             if st.session_state[LEAD_KEY] >= N_LEADS:
                 st.session_state[PLAY_KEY] = False
+                st.session_state[SYNC_KEY] = True
                 st.rerun(scope="app")
             st.session_state[LEAD_KEY] += 1
+        elif st.session_state.pop(SYNC_KEY, False):  # just paused: the slider is sent the
+            # lead drawn (a pause that lands during a tick can leave it a lead off the maps)
+            st.session_state[LEAD_KEY] = st.session_state[LEAD_KEY]
         if N_LEADS > 1:
             lead = controls[2].slider("Lead (frames after the init)", 1, N_LEADS, key=LEAD_KEY)
         else:  # a slider needs two values
