@@ -178,7 +178,7 @@ def data_fields(base: DataSpec, own: DataSpec) -> DataSpec | None:
     what the file holds), or None after an error."""
     changes = {}
     if not base.is_synthetic:
-        from oceanlab.data.io import KELVIN
+        from oceanlab.data.cf import KELVIN
 
         try:
             found = common.detect(base.path, base.stamp())

@@ -14,7 +14,7 @@ from pages.downloads import data_button, figure_button
 DEFAULT_MODELS = ("ensemble", "gp", "gp-iv")
 PLAY_KEY = "explorer_playing"
 LEAD_KEY = "explorer_lead"
-SYNC_KEY = "explorer_sync_lead"  # set on Play and Pause: the next run sends the slider its lead
+SYNC_KEY = "explorer_sync_lead"  # set on Pause: the next run sends the slider its lead
 PICK_KEY = "explorer_last_pick"
 PLAY_SECONDS = 0.8
 DEFER_SECONDS = 3.0  # background forecasting pauses this long after each run of the page
@@ -89,6 +89,15 @@ def background_status(names: list[str]) -> None:
                         text=f"{name}: {forecast.n_computed}/{forecast.inits.size} inits{when}")
 
 
+def set_playing(on: bool) -> None:
+    """Play (from lead 1 when at the last) or pause. A button's callback: it runs before the
+    next run of the page, so no tick can come between the click and the state it sets."""
+    if on and st.session_state[LEAD_KEY] >= N_LEADS:
+        st.session_state[LEAD_KEY] = 1
+    st.session_state[PLAY_KEY] = on
+    st.session_state[SYNC_KEY] = not on
+
+
 def explorer() -> None:
     # The background thread waits while this run and the browser's drawing of it go on.
     common.filler().defer(DEFER_SECONDS)
@@ -114,32 +123,31 @@ def explorer() -> None:
             for first in dict.fromkeys(shared.values())) + ". Only their bands differ.")
     temperature_range = (float(np.nanmin(video.frames)), float(np.nanmax(video.frames)))
 
-    playing = st.session_state.get(PLAY_KEY, False)
+    playing = st.session_state.setdefault(PLAY_KEY, False)
 
     @st.fragment(run_every=PLAY_SECONDS if playing else None)
     def maps() -> None:
         controls = st.columns([1, 1, 4], vertical_alignment="bottom")
-        play = controls[0].button("Play", key="explorer_play", icon=":material/play_arrow:",
-                                  disabled=playing)
-        pause = controls[1].button("Pause", key="explorer_pause", icon=":material/pause:",
-                                   disabled=not playing)
-        if pause or play:  # a new tick rate: rerun the page
-            if play and st.session_state[LEAD_KEY] >= N_LEADS:
-                st.session_state[LEAD_KEY] = 1
-            st.session_state[PLAY_KEY] = bool(play)
-            st.session_state[SYNC_KEY] = True
+        controls[0].button("Play", key="explorer_play", icon=":material/play_arrow:",
+                           disabled=playing, on_click=set_playing, args=(True,))
+        controls[1].button("Pause", key="explorer_pause", icon=":material/pause:",
+                           disabled=not playing, on_click=set_playing, args=(False,))
+        if st.session_state[PLAY_KEY] != playing:  # Play or Pause: a new tick rate
             st.rerun(scope="app")
         if playing:  # one lead per tick, stopping at the last
             if st.session_state[LEAD_KEY] >= N_LEADS:
-                st.session_state[PLAY_KEY] = False
-                st.session_state[SYNC_KEY] = True
+                set_playing(False)
                 st.rerun(scope="app")
             st.session_state[LEAD_KEY] += 1
         elif st.session_state.pop(SYNC_KEY, False):  # just paused: the slider is sent the
-            # lead drawn (a pause that lands during a tick can leave it a lead off the maps)
+            # lead drawn (a pause that lands during a tick can leave it a lead behind)
             st.session_state[LEAD_KEY] = st.session_state[LEAD_KEY]
         if N_LEADS > 1:
-            lead = controls[2].slider("Lead (frames after the init)", 1, N_LEADS, key=LEAD_KEY)
+            # While playing only the ticks move the lead: a drag racing a tick could leave the
+            # slider a lead off the maps.
+            lead = controls[2].slider("Lead (frames after the init)", 1, N_LEADS, key=LEAD_KEY,
+                                      disabled=playing, help="Pause to move it" if playing
+                                      else None)
         else:  # a slider needs two values
             lead = 1
             controls[2].caption("Lead 1, the bundle's only lead")

@@ -241,9 +241,14 @@ def test_explorer_steps_through_ten_leads_and_follows_the_init(app_env):
     assert std_range == [(moved["layout"][k]["cmin"], moved["layout"][k]["cmax"])
                          for k in moved["layout"] if k.startswith("coloraxis")
                          and k not in ("coloraxis", "coloraxis2")]
-    # Play steps the lead (one tick per fragment run) until lead 10, then stops.
+    # Play and Pause set the state in their callbacks, before the page runs.
     at.button(key="explorer_play").click().run()
-    assert at.session_state["explorer_playing"]
+    assert at.session_state["explorer_playing"] and not at.exception
+    assert at.button(key="explorer_play").disabled and not at.button(key="explorer_pause").disabled
+    lead = at.slider(key="explorer_lead").value
+    at.button(key="explorer_pause").click().run()
+    assert not at.session_state["explorer_playing"] and not at.exception
+    assert at.slider(key="explorer_lead").value == lead
 
 
 def test_explorer_models_and_cell(app_env, small_app_ocean):

@@ -146,34 +146,29 @@ def test_explorer_plays_pauses_and_drags_the_lead_without_errors(page):
     go(page, "Forecast explorer")
     assert lead_value(page) == 1
     slider = page.locator(".st-key-explorer_lead input[type=range]")
-    # A pause that lands during a tick once left the slider a lead off the maps: pause at
-    # a few moments within the tick (0.8 s).
-    for delay in (0.05, 0.4, 0.7):
-        click(page, "explorer_play")
-        page.wait_for_function(
-            "() => +document.querySelector('.st-key-explorer_lead input[type=range]')"
-            ".value >= 3", timeout=30_000)
-        page.wait_for_function(  # just after a tick
-            "v => +document.querySelector('.st-key-explorer_lead input[type=range]')"
-            ".value > v", arg=lead_value(page), timeout=30_000)
-        slider.focus()
-        slider.press("ArrowLeft")  # drag the lead while it plays
-        time.sleep(delay)
-        click(page, "explorer_pause")
-        wait_idle(page)
-        paused = lead_value(page)
-        time.sleep(2.0)
-        assert lead_value(page) == paused  # paused: the lead stays
-        page.wait_for_function(  # the maps show the lead the slider says
-            "t => [...document.querySelectorAll('.st-key-explorer_maps .js-plotly-plot')]"
-            ".every(gd => gd.layout.title.text.includes(t))", arg=f"lead {paused} ",
-            timeout=10_000)
-        assert page.locator(".st-key-explorer_maps .js-plotly-plot").count() == 1
-        slider.focus()
-        for _ in range(paused - 1):  # back to lead 1 for the next round
-            slider.press("ArrowLeft")
-        wait_idle(page)
-        assert lead_value(page) == 1
+    click(page, "explorer_play")
+    page.wait_for_function(  # 8 ticks to go before lead 10
+        "() => +document.querySelector('.st-key-explorer_lead input[type=range]')"
+        ".value >= 2", timeout=30_000)
+    assert slider.is_disabled()  # while playing, only the ticks move the lead
+    click(page, "explorer_pause")
+    wait_idle(page)
+    paused = lead_value(page)
+    time.sleep(2.0)
+    assert lead_value(page) == paused  # paused: the lead stays
+    page.wait_for_function(  # the maps show the lead the slider says
+        "t => [...document.querySelectorAll('.st-key-explorer_maps .js-plotly-plot')]"
+        ".every(gd => gd.layout.title.text.includes(t))", arg=f"lead {paused} ",
+        timeout=10_000)
+    assert page.locator(".st-key-explorer_maps .js-plotly-plot").count() == 1
+    slider.focus()
+    for _ in range(paused - 1):  # paused, the slider drags: back to lead 1
+        slider.press("ArrowLeft")
+    wait_idle(page)
+    assert lead_value(page) == 1
+    page.wait_for_function(
+        "() => [...document.querySelectorAll('.st-key-explorer_maps .js-plotly-plot')]"
+        ".every(gd => gd.layout.title.text.includes('lead 1 '))", timeout=10_000)
     check_clean(page, "explorer_play")
 
 

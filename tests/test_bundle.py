@@ -49,9 +49,13 @@ def test_shipped_bundle_reproduces_its_check(bundle):
     torch.set_num_threads(1)
     check = bundle.manifest["check"]
     videos = check_videos(bundle.manifest)
-    assert frames_digest(videos) == check["frames_sha256"], \
-        "the synthetic generator changed since the bundle was trained: retrain the bundle"
+    # The frames' bytes match on a CPU like the training machine's; another CPU's BLAS and
+    # SIMD kernels may round the synthetic ocean's last float32 bit differently, so the RMSE
+    # decides, and the digest says which case a failure is.
+    frames = "the same" if frames_digest(videos) == check["frames_sha256"] else "not bit-equal"
     model = load_forecasters(bundle, [check["model"]])[check["model"]]
     rmse = slice_rmse(model, videos, np.array(check["inits"]), check["leads"])
-    np.testing.assert_allclose([rmse[0], rmse[-1]],
-                               [check["rmse_lead_1"], check["rmse_lead_last"]], rtol=1e-4)
+    np.testing.assert_allclose(
+        [rmse[0], rmse[-1]], [check["rmse_lead_1"], check["rmse_lead_last"]], rtol=1e-4,
+        err_msg=f"the bundle's check does not reproduce (frames {frames}): the synthetic "
+                "generator or the model code changed since the bundle was trained: retrain it")

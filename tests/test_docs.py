@@ -9,7 +9,10 @@ import pytest
 
 from oceanlab.cli import main
 from oceanlab.reporting import markdown as md
-from oceanlab.reporting import pages
+from oceanlab.reporting.benchmarks_page import benchmarks_page
+from oceanlab.reporting.generated import GENERATE_COMMAND
+from oceanlab.reporting.readme import README_BEGIN, README_END
+from oceanlab.reporting.results_page import results_page
 from oceanlab.reporting.stored import (
     add_out_argument,
     benchmark_path,
@@ -19,7 +22,7 @@ from oceanlab.reporting.stored import (
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-STALE = f"is out of date: run `{pages.GENERATE_COMMAND}` and commit the result"
+STALE = f"is out of date: run `{GENERATE_COMMAND}` and commit the result"
 
 
 def test_committed_docs_are_what_the_stored_results_generate(tmp_path):
@@ -34,10 +37,10 @@ def test_committed_docs_are_what_the_stored_results_generate(tmp_path):
 
 
 def test_generated_pages_show_sources_and_provenance():
-    results = pages.results_page()
+    results = results_page()
     assert "Synthetic data" in results and "`assets/results/test_results.json`" in results
     assert "0.819 ± 0.011" in results  # the shipped ensemble's pooled MCTS score, fig. 6
-    benchmarks = pages.benchmarks_page()
+    benchmarks = benchmarks_page()
     transcribed = [r for r in load_benchmarks().values() if r.get("provenance")]
     assert transcribed  # every transcribed record says so on the page
     assert benchmarks.count("*Provenance:* ") == len(transcribed)
@@ -46,10 +49,10 @@ def test_generated_pages_show_sources_and_provenance():
 
 def test_readme_block_needs_its_markers(tmp_path):
     with pytest.raises(ValueError, match="results:begin"):
-        md.replace_block("no markers here", "x", pages.README_BEGIN, pages.README_END)
-    text = f"a\n{pages.README_BEGIN}\nold\n{pages.README_END}\nb\n"
-    assert md.replace_block(text, "new", pages.README_BEGIN, pages.README_END) == (
-        f"a\n{pages.README_BEGIN}\nnew\n{pages.README_END}\nb\n")
+        md.replace_block("no markers here", "x", README_BEGIN, README_END)
+    text = f"a\n{README_BEGIN}\nold\n{README_END}\nb\n"
+    assert md.replace_block(text, "new", README_BEGIN, README_END) == (
+        f"a\n{README_BEGIN}\nnew\n{README_END}\nb\n")
     (tmp_path / "README.md").write_text("nothing to replace")
     assert main(["report", "--readme", str(tmp_path / "README.md")]) == 2
 
@@ -78,7 +81,7 @@ def test_benchmark_records(tmp_path):
     record = json.loads(path.read_text())
     assert record["command"] == "python benchmarks/bench_planning.py --videos 2"
     assert record["result"]["speedup"] == 2.5 and record["recorded"].endswith("Z")
-    page = pages.benchmarks_page(tmp_path / "benchmarks")
+    page = benchmarks_page(tmp_path / "benchmarks")
     assert "| `speedup` | 2.5 | >= 2 |" in page and "recorded" in page
 
 

@@ -99,7 +99,9 @@ def test_region_selection_is_consistent():
     some = generate(regions=2, n_frames=40)
     named = generate(regions=["San Diego"], n_frames=40)
     assert list(some["region"].values) == ["Ensenada", "San Diego"]
-    np.testing.assert_array_equal(named["sst"].values[0], some["sst"].values[1])
+    # Equal up to float32 rounding: BLAS may sum a product of 1 region and of 2 in other orders.
+    np.testing.assert_allclose(named["sst"].values[0], some["sst"].values[1], rtol=0, atol=1e-4)
+    assert np.nanmax(np.abs(named["sst"].values[0] - some["sst"].values[0])) > 1.0  # not region 0
     with pytest.raises(ValueError):
         generate(regions=["Atlantis"], n_frames=10)
     with pytest.raises(ValueError):

@@ -261,7 +261,7 @@ class Detected:
 
 def detect(path: str | Path, name: str) -> Detected:
     """What ``open_ocean`` would read from a file, found on its first ``PROBE_FRAMES`` frames."""
-    from oceanlab.data import io
+    from oceanlab.data import cf, io
     from oceanlab.data.calendars import is_cftime
 
     try:
@@ -293,10 +293,10 @@ def detect(path: str | Path, name: str) -> Detected:
         dims = set(ds[var].dims) if var else set()
         on_field = [t for t in times if ds[t].dims[0] in dims]
         depths = tuple(str(n) for n, v in ds.variables.items() if v.ndim == 1
-                       and v.dims[0] in dims and str(n).lower() in io.DEPTH_NAMES)
+                       and v.dims[0] in dims and str(n).lower() in cf.DEPTH_NAMES)
         masks = tuple(str(n) for n, v in ds.variables.items()
                       if 0 < v.ndim and set(v.dims) <= dims and str(n) != var
-                      and (str(n).lower() in io.WATER_IS_ONE + io.LAND_IS_ONE
+                      and (str(n).lower() in cf.WATER_IS_ONE + cf.LAND_IS_ONE
                            or v.attrs.get("standard_name") in ("land_binary_mask",
                                                                "sea_binary_mask")))
         units = found.attrs.get("source_units") if found is not None else (

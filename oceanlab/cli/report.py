@@ -1,5 +1,5 @@
 """``oceanlab report``: an HTML skill report of ``oceanlab evaluate`` results (paper figs. 3-5),
-and the generated Markdown docs built from the stored results (``oceanlab.reporting.pages``).
+and the generated Markdown docs built from the stored results (``oceanlab.reporting.generated``).
 
 - ``oceanlab report --results DIR [--out FILE] [--missions DIR]``: one self-contained HTML page.
 - ``oceanlab report --markdown docs/results.md --benchmarks docs/benchmarks.md --readme
@@ -79,14 +79,16 @@ def write_html(args: argparse.Namespace) -> None:
 
 def write_markdown(args: argparse.Namespace) -> None:
     from oceanlab import atomic
-    from oceanlab.reporting import pages
+    from oceanlab.reporting.benchmarks_page import benchmarks_page
+    from oceanlab.reporting.readme import write_readme_block
+    from oceanlab.reporting.results_page import results_page
 
     if args.markdown:
-        atomic.write_text(args.markdown, pages.results_page(args.stored, args.bundle))
+        atomic.write_text(args.markdown, results_page(args.stored, args.bundle))
         print(f"wrote {args.markdown}")
     if args.benchmarks:
-        atomic.write_text(args.benchmarks, pages.benchmarks_page(args.stored / "benchmarks"))
+        atomic.write_text(args.benchmarks, benchmarks_page(args.stored / "benchmarks"))
         print(f"wrote {args.benchmarks}")
     if args.readme:
-        pages.write_readme_block(args.readme, args.stored, args.bundle)
+        write_readme_block(args.readme, args.stored, args.bundle)
         print(f"rewrote the results block of {args.readme}")

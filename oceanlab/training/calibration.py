@@ -111,7 +111,8 @@ def slice_rmse(forecaster, videos: list, inits: np.ndarray, leads: int) -> np.nd
 
 
 def frames_digest(videos: list) -> str:
-    """SHA-256 of the videos' frames: proves a check runs on the same data."""
+    """SHA-256 of the videos' frames: proves a check runs on the same data (on the same kind
+    of CPU: another may round the synthetic ocean's last float32 bit differently)."""
     digest = hashlib.sha256()
     for video in videos:
         digest.update(np.ascontiguousarray(video.frames, dtype=np.float32).tobytes())

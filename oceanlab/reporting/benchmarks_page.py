@@ -1,0 +1,48 @@
+"""``docs/benchmarks.md``: every stored benchmark record, its command, provenance and
+figures against their targets."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from oceanlab.reporting import markdown as md
+from oceanlab.reporting.generated import generated_note, shown
+from oceanlab.reporting.stored import BENCHMARKS_DIR, load_benchmarks
+
+
+def benchmark_section(name: str, record: dict, file: str) -> list[str]:
+    """One record: its command and provenance, its figures against their targets, its notes."""
+    result = record.get("result", {})
+    targets = md.flatten(result.get("targets", {}))
+    figures = md.flatten({k: v for k, v in result.items() if k != "targets"})
+    out = [f"## {name}", "", f"{md.code(file)}: {md.code(record.get('command', '?'))}"]
+    if record.get("provenance"):
+        out[-1] += f". *Provenance:* {record['provenance']}"
+    if record.get("recorded"):
+        out[-1] += f", recorded {record['recorded']}"
+    out.append("")
+    if targets:
+        rows = [[md.code(k), md.plain(figures.get(k)), md.cell(str(t))]
+                for k, t in targets.items()]
+        out += [md.table(["figure", "measured", "target"], rows, numeric=False), ""]
+    out += [md.table(["figure", "value"],
+                     [[md.code(k), md.plain(v)] for k, v in figures.items()], numeric=False), ""]
+    out += [f"- {md.cell(note)}" for note in record.get("notes", [])]
+    return out + ([""] if record.get("notes") else [])
+
+
+def benchmarks_page(benchmarks_dir: str | Path = BENCHMARKS_DIR) -> str:
+    """``docs/benchmarks.md``: every stored benchmark record, its command and provenance."""
+    records = load_benchmarks(benchmarks_dir)
+    files = {name: shown(Path(benchmarks_dir) / f"{name}.json") for name in records}
+    parts = ["# Benchmarks", "", generated_note([shown(benchmarks_dir) + "/*.json"]), "",
+             "Each benchmark in `benchmarks/` prints one JSON object; with `--out` it also "
+             "stores it in `assets/results/benchmarks/<name>.json`, which this page shows. "
+             "Timings depend on the machine and on what else runs on it: compare the ratios "
+             "within one record rather than seconds across records.", ""]
+    parts += [f"- [{name}](#{name}): {md.code(r.get('command', '?'))}"
+              for name, r in records.items()]
+    parts.append("")
+    for name, record in records.items():
+        parts += benchmark_section(name, record, files[name])
+    return "\n".join(parts).rstrip() + "\n"

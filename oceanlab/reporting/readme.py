@@ -1,0 +1,123 @@
+"""The README's results block: the headline table per model, the glider's planners, the
+calibration targets and the member heads."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from oceanlab import atomic
+from oceanlab.paths import DEFAULT_BUNDLE
+from oceanlab.registry import read_manifest
+from oceanlab.reporting import markdown as md
+from oceanlab.reporting.results_page import pooled_text, targets_table
+from oceanlab.reporting.stored import (
+    RESULTS_DIR,
+    TEST_RESULTS,
+    load_benchmarks,
+    load_missions,
+    read_json,
+)
+
+README_BEGIN = "<!-- results:begin -->"
+README_END = "<!-- results:end -->"
+FULL_PROTOCOL = "missions_full.json"  # the paper's fig. 6 protocol: 40 test videos x 5 runs
+HEADS = "heads"  # benchmark records of the member heads: heads.json, heads_<budget>.json
+
+
+def readme_block(results_dir: str | Path = RESULTS_DIR,
+                 bundle_dir: str | Path = DEFAULT_BUNDLE) -> str:
+    """The README's headline table: per model, RMSE and PICP at the first and last lead, CRPS
+    at the last, and the MCTS glider score of the full protocol (``FULL_PROTOCOL``, when
+    stored); then the glider's planners, the calibration targets and the member heads."""
+    results = read_json(Path(results_dir) / TEST_RESULTS)
+    manifest = read_manifest(bundle_dir)
+    stored = load_missions(results_dir)
+    full = stored.get(FULL_PROTOCOL, {})
+    missions = full.get("summary", {})
+    leads = len(next(iter(results.values()))["rmse"])
+    persistence = results.get("persistence", {}).get("rmse")
+    info = manifest.get("test_results_info", {})
+    rows = []
+    for model, r in results.items():
+        glider = missions.get(model, {}).get("mcts")  # the pooled ratio: see planners_block
+        rows.append([
+            md.code(model), md.number(r["rmse"][0]), md.number(r["rmse"][-1]),
+            md.number(r["rmse"][-1] / persistence[-1]) if persistence else "–",
+            md.number(r["picp"][0]), md.number(r["picp"][-1]), md.number(r["crps"][-1]),
+            pooled_text(glider) if glider else "–"])
+    header = ["model", "RMSE lead 1 (°C)", f"RMSE lead {leads} (°C)",
+              f"lead {leads} / persistence", "PICP lead 1", f"PICP lead {leads}",
+              f"CRPS lead {leads} (°C)", "glider / perfect (MCTS, pooled)"]
+    parts = [
+        md.table(header, rows), "",
+        f"Data: {info.get('data', '?')}; {info.get('n_videos', '?')} {info.get('split', 'test')} "
+        f"videos, {info.get('n_inits', '?')} inits, leads of 6 hours. PICP: the 68% band."]
+    if missions:
+        parts += ["", *planners_block(full)]
+    if "coverage" in results.get("ensemble", {}):
+        parts += ["", "Calibration targets on the same inits (the calibrated `ensemble`; "
+                  "[docs/results.md](docs/results.md#calibration) has the rest):", "",
+                  targets_table(results)]
+    heads = heads_block(load_benchmarks(Path(results_dir) / "benchmarks"))
+    if heads:
+        parts += ["", *heads]
+    return "\n".join(parts)
+
+
+def planners_block(full: dict) -> list[str]:
+    """The glider at the full protocol: the ensemble with each planner, mean ± SEM over
+    videos, the mean of each video's best run (the paper's figure) and the pooled ratio."""
+    settings = full.get("settings", {})
+    ensemble = full["summary"].get("ensemble", {})
+    rows = [[md.code(planner), pooled_text(s), pooled_text(s, "_exh"),
+             f"{s['ratio_mean']:.3f} ± {s['ratio_sem']:.3f}", f"{s['ratio_max5']:.3f}"]
+            for planner, s in ensemble.items()]
+    best = max(((model, planners["mcts"]["pooled_ratio"]) for model, planners in
+                full["summary"].items() if "mcts" in planners), key=lambda item: item[1])
+    return [f"Glider (`{FULL_PROTOCOL}`): score / perfect knowledge (the same planner on the "
+            f"true frames), {settings.get('videos', '?')} test videos × {settings.get('runs', '?')}"
+            " runs. *Pooled*: total score / total perfect score, ± its SEM over videos; "
+            "*mean*: of each video's mean ratio, ± SEM; *best run*: each video's best run, then "
+            "the mean (the paper's figure). A mission whose perfect score is small gives a "
+            "ratio far above 1 when the forecast's spread leads the glider to a band the "
+            f"{settings.get('depth', '?')}-step horizon of perfect knowledge does not see, so "
+            "the mean and best run are "
+            f"inflated; the pooled ratio is the headline. Highest pooled with MCTS: "
+            f"{md.code(best[0])}. The `ensemble` with every planner (`lawnmower` and `random` "
+            "ignore the forecast; their perfect knowledge is the exhaustive planner's), and "
+            "against one yardstick for all, the exhaustive planner on the truth:", "",
+            md.table(["planner", "pooled (± SEM)", "pooled vs exhaustive on the truth",
+                      "mean ± SEM", "best run"], rows, numeric=False)]
+
+
+def heads_block(benchmarks: dict[str, dict]) -> list[str]:
+    """The member heads compared at equal cost: the longest-trained heads record (of those,
+    the one with the most variants, then the latest)."""
+    records = [r for name, r in benchmarks.items() if name.split("_")[0] == HEADS]
+    if not records:
+        return []
+    record = max(records, key=lambda r: (r["result"]["epochs"], len(r["result"]["heads"]),
+                                         r.get("recorded", "")))
+    result = record["result"]
+    rows = [[md.code(head), md.number(h["ratio_to_persistence"][0]),
+             md.number(h["ratio_to_persistence"][-1]), md.number(h["picp_raw"][0]),
+             md.number(h["picp_raw"][-1]), f"{h['training_s'] / 60:.1f} min",
+             f"{h['forecast_s_per_init'] * 1000:.0f} ms"] for head, h in result["heads"].items()]
+    leads = len(next(iter(result["heads"].values()))["rmse"])
+    return [f"Member heads at equal cost (`{record['command']}`: {result['members']} members, "
+            f"{result['epochs']} epochs, the same {len(result['videos'])} test videos × "
+            f"{len(result['inits'])} inits; `delta` is the paper's, `advect` warps the last "
+            "frame along a learned displacement, `:1,2,4` dilates the three layers' gate "
+            "convolutions; the shipped bundle has `delta`):", "",
+            md.table(["head", "RMSE / persistence, lead 1", f"lead {leads}", "raw PICP lead 1",
+                      f"lead {leads}", "training", "forecast per init"], rows, numeric=False)]
+
+
+def write_readme_block(readme: str | Path, results_dir: str | Path = RESULTS_DIR,
+                       bundle_dir: str | Path = DEFAULT_BUNDLE) -> Path:
+    """Replace the README's ``README_BEGIN`` ... ``README_END`` block by ``readme_block``."""
+    readme = Path(readme)
+    text = md.replace_block(readme.read_text(), readme_block(results_dir, bundle_dir),
+                            README_BEGIN, README_END)
+    atomic.write_text(readme, text)
+    return readme
