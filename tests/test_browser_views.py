@@ -142,6 +142,13 @@ def lead_value(page) -> int:
     return int(page.locator(".st-key-explorer_lead input[type=range]").input_value())
 
 
+def wait_maps_at(page, lead: int) -> None:
+    """Wait until every explorer map's title names ``lead``."""
+    page.wait_for_function(
+        "t => [...document.querySelectorAll('.st-key-explorer_maps .js-plotly-plot')]"
+        ".every(gd => gd.layout.title.text.includes(t))", arg=f"lead {lead} ", timeout=10_000)
+
+
 def test_explorer_plays_pauses_and_drags_the_lead_without_errors(page):
     go(page, "Forecast explorer")
     assert lead_value(page) == 1
@@ -156,19 +163,14 @@ def test_explorer_plays_pauses_and_drags_the_lead_without_errors(page):
     paused = lead_value(page)
     time.sleep(2.0)
     assert lead_value(page) == paused  # paused: the lead stays
-    page.wait_for_function(  # the maps show the lead the slider says
-        "t => [...document.querySelectorAll('.st-key-explorer_maps .js-plotly-plot')]"
-        ".every(gd => gd.layout.title.text.includes(t))", arg=f"lead {paused} ",
-        timeout=10_000)
+    wait_maps_at(page, paused)  # the maps show the lead the slider says
     assert page.locator(".st-key-explorer_maps .js-plotly-plot").count() == 1
     slider.focus()
     for _ in range(paused - 1):  # paused, the slider drags: back to lead 1
         slider.press("ArrowLeft")
     wait_idle(page)
     assert lead_value(page) == 1
-    page.wait_for_function(
-        "() => [...document.querySelectorAll('.st-key-explorer_maps .js-plotly-plot')]"
-        ".every(gd => gd.layout.title.text.includes('lead 1 '))", timeout=10_000)
+    wait_maps_at(page, 1)
     check_clean(page, "explorer_play")
 
 

@@ -294,11 +294,7 @@ def detect(path: str | Path, name: str) -> Detected:
         on_field = [t for t in times if ds[t].dims[0] in dims]
         depths = tuple(str(n) for n, v in ds.variables.items() if v.ndim == 1
                        and v.dims[0] in dims and str(n).lower() in cf.DEPTH_NAMES)
-        masks = tuple(str(n) for n, v in ds.variables.items()
-                      if 0 < v.ndim and set(v.dims) <= dims and str(n) != var
-                      and (str(n).lower() in cf.WATER_IS_ONE + cf.LAND_IS_ONE
-                           or v.attrs.get("standard_name") in ("land_binary_mask",
-                                                               "sea_binary_mask")))
+        masks = tuple(cf.mask_variables(ds, ds[var])) if var else ()
         units = found.attrs.get("source_units") if found is not None else (
             ds[var].attrs.get("units") if var else None)
         return Detected(

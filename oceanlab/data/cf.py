@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import re
 
+import cf_xarray  # noqa: F401  (registers the ``.cf`` accessor that find_coord reads)
 import numpy as np
 import xarray as xr
 
@@ -283,15 +284,20 @@ def horizontal_dims(ds: xr.Dataset, lat: str, lon: str, field: xr.DataArray) -> 
 # ---- mask, level, units ----------------------------------------------------------------------
 
 
-def find_mask(ds: xr.Dataset, field: xr.DataArray) -> str | None:
-    """A land/sea mask variable on the field's grid, by standard_name or name."""
+def mask_variables(ds: xr.Dataset, field: xr.DataArray) -> list[str]:
+    """The land/sea mask variables on the field's grid, by standard_name or name, in file
+    order."""
     names = WATER_IS_ONE + LAND_IS_ONE
-    for n, v in ds.variables.items():
-        fits = 0 < v.ndim <= field.ndim and set(v.dims) <= set(field.dims) and n != field.name
-        if fits and (str(n).lower() in names or v.attrs.get("standard_name") in
-                     ("land_binary_mask", "sea_binary_mask")):
-            return str(n)
-    return None
+    return [str(n) for n, v in ds.variables.items()
+            if 0 < v.ndim <= field.ndim and set(v.dims) <= set(field.dims) and n != field.name
+            and (str(n).lower() in names
+                 or v.attrs.get("standard_name") in ("land_binary_mask", "sea_binary_mask"))]
+
+
+def find_mask(ds: xr.Dataset, field: xr.DataArray) -> str | None:
+    """The first of ``mask_variables``, or None when the file has none."""
+    masks = mask_variables(ds, field)
+    return masks[0] if masks else None
 
 
 def water_mask(ds: xr.Dataset, name: str | None, field: xr.DataArray) -> xr.DataArray | None:
