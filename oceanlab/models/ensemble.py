@@ -31,6 +31,7 @@ are the init time plus multiples of the frame spacing).
 from __future__ import annotations
 
 import hashlib
+import threading
 
 import numpy as np
 import torch
@@ -214,22 +215,34 @@ class JointNet:
 
 class LastRollout:
     """Remembers the last rollout, so forecasters sharing one network (``ensemble`` and
-    ``ensemble-raw``) compute it once for the same video, inits and leads."""
+    ``ensemble-raw``) compute it once for the same video, inits and leads. Thread-safe: one
+    rollout is computed at a time, so a thread asking for the rollout another is computing
+    waits for it instead of computing it again, and no thread gets another's."""
 
     def __init__(self):
-        self.key, self.value = None, None
+        self._lock = threading.Lock()
+        self._last = (None, None)  # (key, value), replaced as one
+
+    def __getstate__(self) -> dict:
+        return {}  # a copy (another process's forecaster) starts empty, with its own lock
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__()
 
     def get(self, forecaster: EnsembleForecaster, video: Video, inits: np.ndarray, leads: int):
         """(mean, member rollouts, residual variance) in the order of ``inits``."""
         digest = hashlib.sha1(np.ascontiguousarray(video.frames).view(np.uint8)).hexdigest()
         key = (digest, video.times[0], inits.tobytes(), leads)
-        if key != self.key:
-            order = np.argsort(inits, kind="stable")
-            mean, member_preds, resid_var = forecaster.rollout_normalised(video, inits[order],
-                                                                          leads)
-            back = np.argsort(order, kind="stable")
-            self.key, self.value = key, (mean[back], member_preds[back], resid_var[back])
-        return self.value
+        with self._lock:
+            last_key, value = self._last
+            if key != last_key:
+                order = np.argsort(inits, kind="stable")
+                mean, member_preds, resid_var = forecaster.rollout_normalised(
+                    video, inits[order], leads)
+                back = np.argsort(order, kind="stable")
+                value = (mean[back], member_preds[back], resid_var[back])
+                self._last = (key, value)
+            return value
 
 
 def spread_var(member_preds: np.ndarray) -> np.ndarray:
