@@ -1,13 +1,22 @@
-"""Whole-video forecasts that fill in chunk by chunk (on demand or from one background
-thread), and the files a complete one is kept in, so a page never waits for a whole video."""
+"""Whole-video forecasts that fill in chunk by chunk (on demand, or in the background in a
+process of their own), and the files a complete one is kept in, so a page never waits for a
+whole video."""
 
 from __future__ import annotations
 
 import atexit
 import hashlib
 import json
+import os
+import pickle
+import socket
+import subprocess
+import sys
 import threading
 import time
+from collections import OrderedDict
+from collections.abc import Callable
+from multiprocessing.connection import Connection
 from pathlib import Path
 
 import numpy as np
@@ -98,6 +107,22 @@ class VideoForecast:
             self._store(k, self._predict(k))
             return True
 
+    def fill_chunk(self, k: int, predict: Callable[..., tuple[Forecast, float]]) -> bool:
+        """Compute chunk ``k`` with ``predict(forecaster, video, inits, leads) -> (Forecast,
+        seconds)`` (another process's forecaster) and store it unless it was computed here
+        meanwhile; True when it stored. The lock is not held while ``predict`` runs, so the
+        page's own ``ensure`` of another chunk never waits for it."""
+        if self.computed[k]:
+            return False
+        fc, seconds = predict(self.forecaster, self.video, self._part(k), self.leads)
+        with self._lock:
+            if self.computed[k]:
+                return False
+            self._timed[0] += seconds
+            self._timed[1] += fc.inits.size
+            self._store(k, fc)
+            return True
+
     def next_chunk(self) -> int | None:
         """The first chunk not computed yet (None when complete)."""
         left = np.flatnonzero(~self.computed)
@@ -112,8 +137,11 @@ class VideoForecast:
                          f"{self.forecaster.name}: {self.n_computed}/{self.inits.size} inits")
         return self.forecast
 
+    def _part(self, k: int) -> np.ndarray:
+        return self.inits[k * self.chunk:(k + 1) * self.chunk]
+
     def _predict(self, k: int) -> Forecast:
-        part = self.inits[k * self.chunk:(k + 1) * self.chunk]
+        part = self._part(k)
         began = time.perf_counter()
         fc = self.forecaster.forecast(self.video, part, self.leads)
         self._timed[0] += time.perf_counter() - began
@@ -132,10 +160,121 @@ class VideoForecast:
         self.computed[k] = True  # after the cache file: complete means cached
 
 
+WORKER_THREADS = 1  # torch threads of the forecasting process: the other core stays the page's
+WORKER_KEEP = 8  # forecasters and videos the forecasting process keeps between chunks
+
+
+class ForecastWorker:
+    """A process of its own that forecasts for the background filler, so that work
+    never holds the server's interpreter. ``predict`` sends a forecaster and a video the first
+    time (by identity: they are held here while the process keeps them, ``WORKER_KEEP`` of
+    each at most), then only the inits, and waits for ``(Forecast, seconds)``. A process that
+    died is started again at the next call; ``stop`` ends it."""
+
+    def __init__(self, threads: int = WORKER_THREADS):
+        self.threads = threads
+        self._process = None
+        self._conn = None
+        self._held: OrderedDict[int, object] = OrderedDict()  # id -> object the process has
+        self._lock = threading.Lock()
+
+    def predict(self, forecaster: Forecaster, video: Video, inits: np.ndarray,
+                leads: int) -> tuple[Forecast, float]:
+        with self._lock:
+            if self._process is None or self._process.poll() is not None:
+                self._start()
+            message = {"forecaster": id(forecaster), "video": id(video), "inits": inits,
+                       "leads": leads, "objects": {}, "drop": []}
+            for thing in (forecaster, video):
+                if id(thing) in self._held:
+                    self._held.move_to_end(id(thing))
+                else:
+                    self._held[id(thing)] = message["objects"][id(thing)] = thing
+            while len(self._held) > 2 * WORKER_KEEP:
+                message["drop"].append(self._held.popitem(last=False)[0])
+            try:
+                self._conn.send_bytes(pickle.dumps(message))  # plain pickle: tensors
+                reply = pickle.loads(self._conn.recv_bytes())  # inline, not shared memory
+            except (EOFError, OSError) as err:
+                self._end()
+                raise RuntimeError(f"the forecasting process stopped: {err}") from err
+        if "error" in reply:
+            raise RuntimeError(reply["error"])
+        return reply["forecast"], reply["seconds"]
+
+    def _start(self) -> None:
+        """A fresh ``python`` running ``forecast_worker`` on one end of a socket pair. Not
+        multiprocessing's spawn: it would import the parent's ``__main__``, which in a
+        Streamlit server is the page script."""
+        self._end()
+        ours, theirs = socket.socketpair()
+        path = os.pathsep.join(p for p in sys.path if p and Path(p).is_dir())
+        env = {**os.environ, "PYTHONPATH": path}  # the same modules as here, tests' included
+        command = [sys.executable, "-c", "import sys; from oceanlab.appcore.forecast_cache "
+                   "import forecast_worker; forecast_worker(int(sys.argv[1]), int(sys.argv[2]))",
+                   str(theirs.fileno()), str(self.threads)]
+        self._process = subprocess.Popen(command, pass_fds=[theirs.fileno()], env=env,
+                                         stdin=subprocess.DEVNULL)
+        theirs.close()
+        self._conn = Connection(ours.detach())
+
+    def _end(self) -> None:
+        if self._conn is not None:
+            self._conn.close()
+        if self._process is not None:
+            try:
+                self._process.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self._process.kill()
+                self._process.wait()
+        self._process, self._conn = None, None
+        self._held.clear()
+
+    def stop(self) -> None:
+        """End the process after the chunk it is computing."""
+        with self._lock:
+            if self._conn is not None:
+                try:
+                    self._conn.send_bytes(pickle.dumps(None))
+                except OSError:
+                    pass
+            self._end()
+
+
+def forecast_worker(fd: int, threads: int) -> None:  # pragma: no cover (its own process)
+    """The forecasting process, on socket ``fd``: forecast each request, send back
+    ``{"forecast", "seconds"}`` or ``{"error"}``, until the socket closes or a None arrives."""
+    import torch
+
+    torch.set_num_threads(threads)
+    conn = Connection(fd)
+    objects: dict[int, object] = {}
+    while True:
+        try:
+            message = pickle.loads(conn.recv_bytes())
+        except EOFError:
+            return
+        if message is None:
+            return
+        for key in message["drop"]:
+            objects.pop(key, None)
+        objects.update(message["objects"])
+        try:
+            began = time.perf_counter()
+            fc = objects[message["forecaster"]].forecast(objects[message["video"]],
+                                                         message["inits"], message["leads"])
+            reply = {"forecast": fc, "seconds": time.perf_counter() - began}
+        except Exception as err:  # the page shows it; the process goes on
+            reply = {"error": f"{type(err).__name__}: {err}"}
+        conn.send_bytes(pickle.dumps(reply))
+
+
 class BackgroundFiller:
     """One daemon thread that completes VideoForecasts a chunk at a time, the most recently
-    requested first (so the video a user looks at now comes next). ``hold`` makes it wait
-    after its current chunk (a live mission needs the CPU, and the interpreter lock, more);
+    requested first (so the video a user looks at now comes next), each chunk computed by a
+    ``ForecastWorker`` process (the thread only waits for it and stores the arrays, so the
+    page keeps the interpreter). ``hold`` makes it wait after its current chunk (a live
+    mission needs the CPU more);
     ``request`` or ``release`` let it go on; ``defer`` makes it wait a few seconds after its
     current chunk (a page the user is working on renders first). At interpreter exit it stops
     after its current chunk (a thread killed inside torch would abort the process)."""
@@ -148,6 +287,7 @@ class BackgroundFiller:
         self._held = False
         self._resume_at = 0.0  # time.monotonic() before which no chunk starts (``defer``)
         self.errors: list[str] = []
+        self.worker = ForecastWorker()
         atexit.register(self.stop)
 
     def request(self, forecast: VideoForecast) -> None:
@@ -192,12 +332,13 @@ class BackgroundFiller:
             self._wake.notify()
 
     def stop(self) -> None:
-        """Finish the current chunk, then end the thread."""
+        """Finish the current chunk, then end the thread and the forecasting process."""
         with self._wake:
             self._stopping = True
             self._wake.notify()
         if self._thread is not None:
             self._thread.join()
+        self.worker.stop()
 
     def _run(self) -> None:
         while True:
@@ -214,7 +355,7 @@ class BackgroundFiller:
             k = forecast.next_chunk()
             if k is not None:
                 try:
-                    forecast.ensure_chunk(k)
+                    forecast.fill_chunk(k, self.worker.predict)
                 except Exception as err:  # a failing model must not kill the thread
                     self.errors.append(f"{forecast.forecaster.name}: {err}")
                     k = None
