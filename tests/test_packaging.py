@@ -1,5 +1,5 @@
-"""oceanlab installs like a package: the declared dependencies agree with requirements.txt, the
-wheel carries every module plus the shipped bundle and stored results, and ``oceanlab.paths``
+"""oceanlab installs like a package: the declared dependencies agree with the requirements files,
+the wheel carries every module plus the shipped bundle and stored results, and ``oceanlab.paths``
 finds the bundle from any working folder, installed from the wheel or run from the checkout.
 
 The wheel is built with setuptools' build backend from a copy of the build inputs (about a
@@ -39,14 +39,13 @@ print(json.dumps({"package": oceanlab.__file__, "bundle": str(DEFAULT_BUNDLE),
 
 
 def requirements(lines) -> dict[str, Requirement]:
-    reqs = [Requirement(line) for line in (raw.split("#")[0].strip() for raw in lines) if line]
+    """The requirements of a requirements file's lines (comments and ``-r`` includes left out)."""
+    stripped = (raw.split("#")[0].strip() for raw in lines)
+    reqs = [Requirement(line) for line in stripped if line and not line.startswith("-")]
     return {canonicalize_name(r.name): r for r in reqs}
 
 
-def test_requirements_txt_agrees_with_pyproject():
-    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
-    declared = requirements(project["dependencies"] + project["optional-dependencies"]["test"])
-    pinned = requirements((ROOT / "requirements.txt").read_text().splitlines())
+def assert_pins_agree(pinned: dict[str, Requirement], declared: dict[str, Requirement]) -> None:
     assert sorted(pinned) == sorted(declared)
     for name, pin in pinned.items():
         want = declared[name]
@@ -54,6 +53,18 @@ def test_requirements_txt_agrees_with_pyproject():
         if pin.specifier != want.specifier:  # an exact pin inside the declared range
             (only,) = pin.specifier
             assert only.operator == "==" and want.specifier.contains(only.version), (pin, want)
+
+
+def test_requirements_files_agree_with_pyproject():
+    """requirements.txt is what the app needs (the dependencies), requirements-test.txt adds
+    the `test` extra to it, and neither pulls in the other's packages."""
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    app = (ROOT / "requirements.txt").read_text().splitlines()
+    test = (ROOT / "requirements-test.txt").read_text().splitlines()
+    assert_pins_agree(requirements(app), requirements(project["dependencies"]))
+    assert_pins_agree(requirements(test),
+                      requirements(project["optional-dependencies"]["test"]))
+    assert "-r requirements.txt" in (line.strip() for line in test)
 
 
 @pytest.fixture(scope="module")
