@@ -13,6 +13,8 @@ from streamlit.testing.v1 import AppTest
 
 from oceanlab.cli import main
 from oceanlab.data.spec import DataSpec
+from oceanlab.protocol import stored
+from oceanlab.protocol.inputs import Inputs
 from oceanlab.protocol.results import load_results
 from oceanlab.registry import load_bundle, read_manifest
 
@@ -49,12 +51,18 @@ def test_a_monthly_file_goes_through_every_command(monthly, tmp_path, capsys, mo
     assert load_bundle(bundle).component("baselines")[0]["leads"] == 1
 
     results = tmp_path / "eval"  # no --data: the bundle's own file, split and leads
-    assert main(["evaluate", "--bundle", str(bundle), "--out", str(results)]) == 0
+    assert main(["evaluate", "--bundle", str(bundle), "--out", str(results), "--store"]) == 0
     out, err = capsys.readouterr()
     assert "note:" not in err and "persistence" in out
     ds = load_results(results)
     assert list(ds["lead"].values) == [1] and ds.attrs["data"] == spec["path"]
     assert set(ds["model"].values) >= {"ensemble", "ensemble-raw", "persistence"}
+    check = read_manifest(bundle)["test_slice"]  # --store: a slice that recomputes
+    inputs = Inputs.resolve(bundle, "test", DataSpec.from_manifest(read_manifest(bundle)))
+    _, videos = stored.slice_videos(inputs.videos(), 1, 9)
+    assert check["inits"] == [9] and sorted(check["results"]) == sorted(ds["model"].values)
+    assert stored.slice_results(inputs.forecasters(list(check["results"])), videos, 1, 9,
+                                check["scale"], check["tmin"], check["tmax"]) == check["results"]
 
     missions = tmp_path / "missions"
     assert main(["mission", "--bundle", str(bundle), "--videos", "1", "--runs", "1",

@@ -8,6 +8,7 @@ results; finished units are kept in ``--out``/units, so a rerun resumes.
 from __future__ import annotations
 
 import argparse
+import shlex
 from pathlib import Path
 
 from oceanlab.cli.data_options import add_data_options, notice_if_other, spec_from_args
@@ -53,7 +54,8 @@ def run(args: argparse.Namespace) -> int:
         save_results,
         verification_to_json,
     )
-    from oceanlab.registry import load_bundle, update_manifest
+    from oceanlab.protocol.stored import evaluation_slice, store
+    from oceanlab.registry import load_bundle
     from oceanlab.viz.skill import summary_table
 
     run_options = executor_from_args(args)
@@ -75,9 +77,24 @@ def run(args: argparse.Namespace) -> int:
     ds.attrs["bundle"] = str(args.bundle)
     save_results(ds, args.out)
     if args.store:
-        update_manifest(inputs.bundle, test_results=results_to_json(ds),
-                        test_results_info=results_info(ds),
-                        test_verification=verification_to_json(ds))
+        if args.set != "test":
+            raise ValueError(f"--store records test results; these are of --set {args.set}")
+        check = evaluation_slice(inputs.forecasters(models), inputs.videos(),
+                                 inputs.spec.leads, inputs.spec.first, scale,
+                                 ds.attrs["tmin"], ds.attrs["tmax"])
+        command = shlex.join(["oceanlab", *args.argv])
+        for path in store(inputs.bundle, command, store_note(ds, indices),
+                          test_results=results_to_json(ds), test_results_info=results_info(ds),
+                          test_verification=verification_to_json(ds), test_slice=check):
+            print(f"stored {path}")
     print(summary_table(ds).to_string(float_format=lambda x: f"{x:.4g}"))
     print(f"wrote {args.out / 'results.nc'} and {args.out / 'results.json'}")
     return 0
+
+
+def store_note(ds, indices: list[int]) -> str:
+    """What a stored evaluation covers, for ``sources.json``."""
+    return (f"{len(indices)} {ds.attrs.get('split', 'test')} videos, "
+            f"{int(ds.attrs.get('n_inits', 0))} inits from frame {ds.attrs.get('first_init')}, "
+            f"leads 1-{ds.sizes['lead']}, models {', '.join(map(str, ds['model'].values))}; "
+            f"data: {ds.attrs.get('data', '')}")

@@ -14,6 +14,7 @@ also records the summary in the bundle manifest (``missions``), shown by the app
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 from pathlib import Path
 
@@ -73,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
     from oceanlab.planning.mission import make_planner
     from oceanlab.protocol.inputs import Inputs, spread_indices
     from oceanlab.protocol.missions import benchmark_summary, run_benchmark_units, save_benchmark
-    from oceanlab.registry import load_bundle, update_manifest
+    from oceanlab.protocol.stored import store
+    from oceanlab.registry import load_bundle
 
     if args.videos < 1 or args.runs < 1:
         raise ValueError("--videos and --runs must be at least 1")
@@ -109,7 +111,12 @@ def run(args: argparse.Namespace) -> int:
                              **run_options)
     nc_path, json_path = save_benchmark(ds, args.out)
     if args.store:
-        update_manifest(inputs.bundle, missions=benchmark_summary(ds))
+        note = (f"{len(indices)} test videos x {args.runs} runs, frames {first}..{end}, band "
+                f"{tmin:g}..{tmax:g} degC, models {', '.join(models)}, planners "
+                f"{', '.join(args.planner)}")
+        for path in store(inputs.bundle, shlex.join(["oceanlab", *args.argv]), note,
+                          missions=benchmark_summary(ds)):
+            print(f"stored {path}")
     print(format_table(ds))
     print(f"wrote {nc_path} and {json_path}")
     return 0

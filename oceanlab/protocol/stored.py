@@ -1,0 +1,113 @@
+"""What ``--store`` records, in one place: a bundle's test results, verification and glider
+benchmark go into its manifest and, for the shipped bundle, into the same JSON files under
+``assets/results/`` that the docs are generated from (so the two never differ and nothing is
+copied by hand); and a small slice of the test evaluation that a test recomputes.
+
+The slice: two test videos of the first test region (its first and last), cut to the first
+``SLICE_INITS`` inits (fewer where the videos hold fewer), scored by ``evaluate`` exactly as the
+whole split was (every model, the same leads, band and normaliser scale). The cut drops only
+frames after those inits' last lead, which no forecast of them sees.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+
+from oceanlab import atomic
+from oceanlab.data.videos import Video, VideoSet
+from oceanlab.forecast import Forecaster
+from oceanlab.paths import ASSETS, DEFAULT_BUNDLE
+from oceanlab.protocol.evaluation import evaluate
+from oceanlab.protocol.results import results_to_json
+from oceanlab.registry import update_manifest
+
+SLICE_INITS = 3
+# manifest field -> its file under assets/results/ for the shipped bundle
+SHIPPED_FILES = {"test_results": "test_results.json",
+                 "test_verification": "test_verification.json",
+                 "missions": "missions_full.json"}
+SOURCES = "sources.json"
+
+
+def results_folder(bundle: str | Path) -> Path | None:
+    """Where the stored results of ``bundle`` are kept beside its manifest:
+    ``assets/results/`` for the shipped bundle, None for any other."""
+    return ASSETS / "results" if Path(bundle).resolve() == DEFAULT_BUNDLE.resolve() else None
+
+
+def store(bundle: str | Path, command: str, note: str, **fields) -> list[Path]:
+    """Record ``fields`` (manifest field -> JSON) in the bundle's manifest and, for the shipped
+    bundle, each one of ``SHIPPED_FILES`` in its file, with ``command`` and ``note`` as its
+    entry in ``sources.json``. Returns the files written besides the manifest."""
+    update_manifest(bundle, **fields)
+    folder = results_folder(bundle)
+    if folder is None:
+        return []
+    sources_file = folder / SOURCES
+    sources = json.loads(sources_file.read_text()) if sources_file.is_file() else {}
+    written = []
+    for field, value in fields.items():
+        if field not in SHIPPED_FILES:
+            continue
+        path = folder / SHIPPED_FILES[field]
+        atomic.write_text(path, json.dumps(value, indent=2) + "\n")
+        sources[path.name] = {"command": command, "note": note,
+                              "stored": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")}
+        written.append(path)
+    if written:
+        atomic.write_text(sources_file, json.dumps(sources, indent=2) + "\n")
+    return written
+
+
+def slice_videos(videos: VideoSet, leads: int, first: int) -> tuple[list[int], list[Video]]:
+    """The slice's videos: indices into the split and the videos cut to ``SLICE_INITS``
+    inits from ``first`` (the first and last video of the split's first region)."""
+    same_region = np.flatnonzero(videos.region_index == videos.region_index[0])
+    indices = [int(i) for i in np.unique(same_region[[0, -1]])]
+    inits = min(SLICE_INITS, videos.length - leads - first)
+    if inits < 1:
+        raise ValueError(f"videos of {videos.length} frames hold no init from frame {first} "
+                         f"with {leads} leads")
+    return indices, [cut(videos[i], first + inits + leads) for i in indices]
+
+
+def cut(video: Video, frames: int) -> Video:
+    """The first ``frames`` frames of ``video``."""
+    return Video(video.frames[:frames], video.times[:frames], video.mask, video.lat,
+                 video.lon, video.region, video.start)
+
+
+def frames_sha256(videos: list[Video]) -> str:
+    digest = hashlib.sha256()
+    for video in videos:
+        digest.update(np.ascontiguousarray(video.frames, dtype=np.float32).tobytes())
+    return digest.hexdigest()
+
+
+def slice_results(forecasters: dict[str, Forecaster], videos: list[Video], leads: int,
+                  first: int, scale: float | None, tmin: float, tmax: float) -> dict:
+    """``results_to_json`` of ``evaluate`` on the slice's videos."""
+    return results_to_json(evaluate(forecasters, videos, leads, first, scale, tmin=tmin,
+                                    tmax=tmax))
+
+
+def evaluation_slice(forecasters: dict[str, Forecaster], videos: VideoSet, leads: int, first: int,
+               scale: float | None, tmin: float, tmax: float) -> dict:
+    """The slice of a test evaluation, with what recomputing it needs: the videos (region,
+    starts, frames), leads, first init, scale, band, and the frames' digest (whether a
+    recomputation read the same bytes; another CPU may round the synthetic ocean's last
+    float32 bit differently)."""
+    indices, cut_videos = slice_videos(videos, leads, first)
+    return {"videos": indices, "region": cut_videos[0].region,
+            "region_index": int(videos.region_index[indices[0]]),
+            "starts": [int(v.start) for v in cut_videos], "frames": cut_videos[0].n_frames,
+            "inits": list(range(first, cut_videos[0].n_frames - leads)), "leads": leads,
+            "first": first,
+            "scale": scale, "tmin": tmin, "tmax": tmax,
+            "frames_sha256": frames_sha256(cut_videos),
+            "results": slice_results(forecasters, cut_videos, leads, first, scale, tmin, tmax)}
