@@ -1,5 +1,5 @@
 """``docs/benchmarks.md``: every stored benchmark record, its command, provenance and
-figures against their targets."""
+figures against their targets, each target met or missed (``reporting.targets``)."""
 
 from __future__ import annotations
 
@@ -8,6 +8,12 @@ from pathlib import Path
 from oceanlab.reporting import markdown as md
 from oceanlab.reporting.generated import generated_note, shown
 from oceanlab.reporting.stored import BENCHMARKS_DIR, load_benchmarks
+from oceanlab.reporting.targets import judge
+
+
+def transcribed(record: dict) -> bool:
+    """A record whose figures were copied by hand (a ``provenance``), not stored by ``--out``."""
+    return bool(record.get("provenance")) and not record.get("recorded")
 
 
 def benchmark_section(name: str, record: dict, file: str) -> list[str]:
@@ -16,15 +22,16 @@ def benchmark_section(name: str, record: dict, file: str) -> list[str]:
     targets = md.flatten(result.get("targets", {}))
     figures = md.flatten({k: v for k, v in result.items() if k != "targets"})
     out = [f"## {name}", "", f"{md.code(file)}: {md.code(record.get('command', '?'))}"]
-    if record.get("provenance"):
-        out[-1] += f". *Provenance:* {record['provenance']}"
     if record.get("recorded"):
         out[-1] += f", recorded {record['recorded']}"
     out.append("")
+    if transcribed(record):
+        out += [f"**Transcribed, not measured by this code's `--out`:** {record['provenance']}",
+                ""]
     if targets:
-        rows = [[md.code(k), md.plain(figures.get(k)), md.cell(str(t))]
-                for k, t in targets.items()]
-        out += [md.table(["figure", "measured", "target"], rows, numeric=False), ""]
+        rows = [[md.code(k), md.plain(figures.get(k)), md.cell(str(t)),
+                 judge(figures.get(k), t)] for k, t in targets.items()]
+        out += [md.table(["figure", "measured", "target", "met"], rows, numeric=False), ""]
     out += [md.table(["figure", "value"],
                      [[md.code(k), md.plain(v)] for k, v in figures.items()], numeric=False), ""]
     out += [f"- {md.cell(note)}" for note in record.get("notes", [])]
@@ -41,7 +48,7 @@ def benchmarks_page(benchmarks_dir: str | Path = BENCHMARKS_DIR) -> str:
              "Timings depend on the machine and on what else runs on it: compare the ratios "
              "within one record rather than seconds across records.", ""]
     parts += [f"- [{name}](#{name}): {md.code(r.get('command', '?'))}"
-              for name, r in records.items()]
+              + (" (transcribed)" if transcribed(r) else "") for name, r in records.items()]
     parts.append("")
     for name, record in records.items():
         parts += benchmark_section(name, record, files[name])

@@ -25,6 +25,7 @@ from pathlib import Path
 
 from oceanlab import atomic
 from oceanlab.paths import ASSETS
+from oceanlab.registry import bundle_identity, read_manifest
 
 ROOT = ASSETS.parent
 RESULTS_DIR = ASSETS / "results"
@@ -58,9 +59,20 @@ def command_line(argv: list[str] | None = None) -> str:
     return shlex.join(["python", *argv])
 
 
+def bundle_reference(bundle: str | Path) -> dict:
+    """A bundle as a record names it: its folder relative to the repository (the name alone
+    when outside it) and its ``bundle_identity``, never a machine's path."""
+    path = Path(bundle).resolve()
+    shown = path.relative_to(ROOT) if path.is_relative_to(ROOT) else Path(path.name)
+    return {"folder": shown.as_posix(), "identity": bundle_identity(read_manifest(path))}
+
+
 def write_benchmark(name: str, result: dict, path: str | Path,
                     argv: list[str] | None = None) -> Path:
-    """Store ``result`` (the benchmark's printed JSON) in ``path`` with its command and time."""
+    """Store ``result`` (the benchmark's printed JSON) in ``path`` with its command and time;
+    a ``bundle`` path in it is stored as its ``bundle_reference``."""
+    if isinstance(result.get("bundle"), str | Path):
+        result = {**result, "bundle": bundle_reference(result["bundle"])}
     record = {"benchmark": name, "command": command_line(argv),
               "recorded": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"), "result": result}
     path = Path(path)
