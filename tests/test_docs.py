@@ -43,8 +43,8 @@ def test_generated_pages_show_sources_and_provenance():
     benchmarks = benchmarks_page()
     transcribed = [r for r in load_benchmarks().values() if r.get("provenance")]
     assert transcribed  # every transcribed record says so on the page
-    assert benchmarks.count("*Provenance:* ") == len(transcribed)
-    assert "| `mcts_speedup_vs_naive` | 77 | >= 10 |" in benchmarks
+    assert benchmarks.count("**Transcribed, not measured by this code's") == len(transcribed)
+    assert "| `mcts_speedup_vs_naive` | 77 | >= 10 | met |" in benchmarks
 
 
 def test_readme_block_needs_its_markers(tmp_path):
