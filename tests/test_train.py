@@ -228,7 +228,7 @@ def test_rollout_objective_can_start_with_next_frame_epochs():
 
 def test_training_calibrates_the_ensemble_and_the_baselines(tiny_data, tmp_path):
     """The ensemble's forecasts carry its calibrated distribution; with the baselines, the
-    bundle holds persistence-cal too, and --recalibrate refits both."""
+    bundle holds the calibrated baselines too, and --recalibrate refits both."""
     out = tmp_path / "bundle"
     tiny = [a if a != "ensemble" else "ensemble,baselines" for a in TINY]
     assert main(["train", "--out", str(out), *tiny, *tiny_data[1]]) == 0
@@ -237,7 +237,8 @@ def test_training_calibrates_the_ensemble_and_the_baselines(tiny_data, tmp_path)
     validation = bundle.manifest["validation"]
     assert validation["ensemble"]["band_level"] == pytest.approx(
         0.68 + validation["ensemble"]["band_margin"], abs=1e-6)
-    assert set(validation["calibration"]) == {"persistence-cal"}
+    assert set(validation["calibration"]) == {"persistence-cal", "climatology-cal",
+                                              "damped-persistence-cal"}
     models = load_forecasters(bundle, ["ensemble", "ensemble-raw", "persistence",
                                        "persistence-cal"])
     assert "gp-cal" not in load_forecasters(bundle)  # no gp component: no gp-cal

@@ -1,16 +1,25 @@
-"""Reference baselines: persistence and climatology forecasters.
+"""Reference baselines: persistence, climatology and damped anomaly persistence forecasters.
 
 - ``persistence``: mean = the last observed frame for every lead; std per lead = the RMS of
   persistence errors on the validation split (one number per lead).
 - ``climatology``: mean = a per-region, per-cell climatology fitted by least squares on the
-  training sets (A and B by default, see ``fit_component``): a mean, annual and semi-annual
-  harmonics of the time of year, and the mean diurnal cycle as one offset per hour of day
-  (when the data has more than one hour; fitted jointly, centred over the hours); std per
-  lead = the RMS of its errors on the validation split. For a region it was not fitted on
-  (or a grid of another shape), it falls back to the video's own per-cell mean of frames
-  ``0..init``.
+  training sets (A and B by default, see ``fit_component``), of one of two kinds chosen by the
+  time step. ``harmonic`` (sub-monthly data): a mean, annual and semi-annual harmonics of the
+  time of year, and the mean diurnal cycle as one offset per hour of day (when the data has
+  more than one hour; fitted jointly, centred over the hours). ``monthly`` (a median step of
+  27-32 days): one mean per calendar month (12 per cell), leads stepping by calendar months.
+  Std per lead = the RMS of its errors on the validation split. For a region it was not
+  fitted on (or a grid of another shape), it falls back to the video's own per-cell mean of
+  frames ``0..init``.
+- ``damped-persistence``: per cell, the anomaly from that climatology decays as an AR(1):
+  ``mean(t + k) = clim(t + k) + rho^k (x_t - clim(t))``, ``rho`` the lag-1 autocorrelation of
+  the training anomalies (the least-squares AR(1) coefficient over lag pairs inside each
+  video, clipped to [0, ``RHO_MAX``]); std per lead = the RMS of its validation errors. For an
+  unseen region, anomalies from the video's own mean of frames ``0..init``, damped by their
+  own lag-1 autocorrelation over those frames.
 
-Both are stored in one bundle component, ``"baselines"``.
+All are stored in one bundle component, ``"baselines"``; a bundle made before damped
+persistence existed simply does not offer it.
 """
 
 from __future__ import annotations
@@ -24,8 +33,11 @@ from oceanlab.constants import DEFAULT_LEADS, FIRST_INIT
 from oceanlab.data.videos import Video, VideoSet
 from oceanlab.forecast import Forecast, valid_inits
 from oceanlab.models import register
+from oceanlab.registry import BundleError
 
 YEAR_DAYS = 365.2425
+MONTHLY_STEP_DAYS = (27.0, 32.0)  # a median time step in this range (days) is monthly data
+RHO_MAX = 0.999  # damped persistence's largest lag-1 autocorrelation (a stationary AR(1))
 _DAY = np.timedelta64(1, "D")
 
 
@@ -40,11 +52,29 @@ def _check_inits(video: Video, inits: np.ndarray, leads: int) -> np.ndarray:
     return inits
 
 
-def _lead_times(video: Video, inits: np.ndarray, leads: int) -> np.ndarray:
-    """(init, lead) times of the forecast frames, extrapolated by the video's time step
-    (so a forecast never needs the video to contain its future frames)."""
-    step = np.median(np.diff(video.times)) if video.n_frames > 1 else np.timedelta64(6, "h")
-    return video.times[inits][:, None] + step * np.arange(1, leads + 1)[None, :]
+def is_monthly(times: np.ndarray) -> bool:
+    """Whether ``times`` (datetime64) are monthly: a median step of 27-32 days."""
+    if len(times) < 2:
+        return False
+    step = np.median(np.diff(times)) / _DAY
+    return MONTHLY_STEP_DAYS[0] <= step <= MONTHLY_STEP_DAYS[1]
+
+
+def lead_times(times: np.ndarray, inits: np.ndarray, leads: int) -> np.ndarray:
+    """(init, lead) times of the forecast frames of a series at ``times`` (datetime64[ns]),
+    so a forecast never needs the video to contain its future frames. Monthly series step by
+    calendar months (the same offset into the month, kept inside it); others by their median
+    step (6 hours for a single frame)."""
+    start = times[inits]
+    ahead = np.arange(1, leads + 1)[None, :]
+    if is_monthly(times):
+        month = start.astype("datetime64[M]")[:, None]
+        offset = start[:, None] - month.astype("datetime64[ns]")
+        target = (month + ahead).astype("datetime64[ns]")
+        last = (month + ahead + 1).astype("datetime64[ns]") - np.timedelta64(1, "h")
+        return np.minimum(target + offset, last)
+    step = np.median(np.diff(times)) if len(times) > 1 else np.timedelta64(6, "h")
+    return start[:, None] + step * ahead
 
 
 def _validation_rms(forecaster, videos: VideoSet | list[Video], leads: int,
@@ -94,7 +124,7 @@ def fit_persistence(videos: VideoSet | list[Video], leads: int = DEFAULT_LEADS,
 
 
 def harmonic_design(times: np.ndarray) -> np.ndarray:
-    """Least-squares design of the seasonal climatology: (time, 5) =
+    """Least-squares design of the harmonic climatology: (time, 5) =
     [1, cos, sin of the annual phase, cos, sin of the semi-annual phase]."""
     days = (times - np.datetime64("2000-01-01")) / _DAY
     phase = 2 * np.pi * days / YEAR_DAYS
@@ -102,27 +132,76 @@ def harmonic_design(times: np.ndarray) -> np.ndarray:
                             np.cos(2 * phase), np.sin(2 * phase)])
 
 
+def calendar_months(times: np.ndarray) -> np.ndarray:
+    """The calendar month of each of ``times`` (datetime64): 0 (January) .. 11, int."""
+    return (times.astype("datetime64[M]").astype(np.int64) % 12).astype(int)
+
+
+def monthly_design(times: np.ndarray) -> np.ndarray:
+    """Least-squares design of the monthly climatology: (time, 12), one column per calendar
+    month (1 in the month of each time, 0 elsewhere)."""
+    return (calendar_months(times)[:, None] == np.arange(12)[None, :]).astype(np.float64)
+
+
+SEASONAL_DESIGNS = {"harmonic": harmonic_design, "monthly": monthly_design}
+
+
+def design_terms(kind: str) -> int:
+    """The number of columns of the seasonal design of ``kind`` (5 harmonic, 12 monthly)."""
+    return SEASONAL_DESIGNS[kind](np.array([np.datetime64("2000-01-01", "ns")])).shape[1]
+
+
 def _hours(times: np.ndarray) -> np.ndarray:
     return ((times - times.astype("datetime64[D]")) // np.timedelta64(1, "h")).astype(int)
 
 
-class ClimatologyForecaster:
-    """Per-region, per-cell seasonal harmonics plus a mean diurnal cycle by hour.
+def _lead_spread(rms_per_lead: np.ndarray | None, n_inits: int, leads: int,
+                 mask: np.ndarray, name: str) -> np.ndarray:
+    """(init, lead, y, x) float32: each lead's validation RMS (0 when not fitted), NaN on
+    land; a ValueError when more leads are asked than were fitted."""
+    if rms_per_lead is not None and leads > len(rms_per_lead):
+        raise ValueError(f"{name} spread was fitted for {len(rms_per_lead)} leads, "
+                         f"{leads} asked")
+    spread = np.zeros(leads) if rms_per_lead is None else rms_per_lead[:leads]
+    std = np.broadcast_to(spread.astype(np.float32)[None, :, None, None],
+                          (n_inits, leads, *mask.shape)).copy()
+    std[:, :, ~mask] = np.nan
+    return std
 
-    coef: (region, 5, y, x) degC on ``harmonic_design``; diurnal: (region, hour, y, x) degC
-    added at the hours listed in ``hours`` (0 elsewhere); regions: names; rms_per_lead: (lead,).
-    Unknown regions fall back to the video's own per-cell mean of frames 0..init.
+
+def _running_mean(frames: np.ndarray, inits: np.ndarray) -> np.ndarray:
+    """Per-cell mean of frames ``0..init`` for each init: (init, y, x) float64."""
+    running = np.cumsum(np.nan_to_num(frames, nan=0.0), axis=0, dtype=np.float64)
+    return running[inits] / (inits + 1)[:, None, None]
+
+
+class ClimatologyForecaster:
+    """Per-region, per-cell seasonal climatology plus a mean diurnal cycle by hour.
+
+    kind: ``"harmonic"`` or ``"monthly"`` (``SEASONAL_DESIGNS``); coef: (region, design, y, x)
+    degC on that design (5 harmonic terms or 12 calendar months); diurnal: (region, hour, y,
+    x) degC added at the hours listed in ``hours`` (0 elsewhere); regions: names;
+    rms_per_lead: (lead,). Unknown regions fall back to the video's own per-cell mean of
+    frames 0..init.
     """
 
     name = "climatology"
 
     def __init__(self, regions: list[str], coef: np.ndarray, diurnal: np.ndarray,
-                 hours: list[int], rms_per_lead: np.ndarray | None = None):
+                 hours: list[int], rms_per_lead: np.ndarray | None = None,
+                 kind: str = "harmonic"):
+        if kind not in SEASONAL_DESIGNS:
+            raise ValueError(f"unknown climatology kind {kind!r}; use {sorted(SEASONAL_DESIGNS)}")
+        terms = design_terms(kind)
+        if np.ndim(coef) != 4 or np.shape(coef)[1] != terms:
+            raise ValueError(f"a {kind} climatology needs coef (region, {terms}, y, x), got "
+                             f"shape {np.shape(coef)}")
         self.regions = list(regions)
         self.coef = np.asarray(coef, dtype=np.float64)
         self.diurnal = np.asarray(diurnal, dtype=np.float64)
         self.hours = list(hours)
         self.rms_per_lead = None if rms_per_lead is None else np.asarray(rms_per_lead)
+        self.kind = kind
 
     def knows(self, video: Video) -> bool:
         """Whether this climatology was fitted on the video's region and grid."""
@@ -133,37 +212,27 @@ class ClimatologyForecaster:
         r = self.regions.index(video.region)
         hour_of = _hours(times.ravel())
         one_hot = (hour_of[:, None] == np.asarray(self.hours, dtype=int)[None, :])
-        design = np.hstack([harmonic_design(times.ravel()), one_hot.astype(np.float64)])
+        design = np.hstack([SEASONAL_DESIGNS[self.kind](times.ravel()),
+                            one_hot.astype(np.float64)])
         weights = np.concatenate([self.coef[r], self.diurnal[r]]).reshape(design.shape[1], -1)
         return (design @ weights).reshape(*times.shape, *self.coef.shape[2:])
 
     def forecast(self, video: Video, inits: np.ndarray, leads: int = DEFAULT_LEADS) -> Forecast:
         inits = _check_inits(video, inits, leads)
         if self.knows(video):
-            mean = self.climatology(video, _lead_times(video, inits, leads)).astype(np.float32)
+            mean = self.climatology(video, lead_times(video.times, inits, leads))
         else:  # unseen region: the video's own mean of frames 0..init, per cell
-            running = np.cumsum(np.nan_to_num(video.frames, nan=0.0), axis=0, dtype=np.float64)
-            own_mean = (running[inits] / (inits + 1)[:, None, None]).astype(np.float32)
-            mean = np.repeat(own_mean[:, None], leads, axis=1)
-        if self.rms_per_lead is not None and leads > len(self.rms_per_lead):
-            raise ValueError(f"climatology spread was fitted for {len(self.rms_per_lead)} "
-                             f"leads, {leads} asked")
-        spread = np.zeros(leads) if self.rms_per_lead is None else self.rms_per_lead[:leads]
-        std = np.repeat(spread.astype(np.float32), video.mask.size).reshape(leads,
-                                                                             *video.mask.shape)
-        std = np.repeat(std[None], len(inits), axis=0)
+            mean = np.repeat(_running_mean(video.frames, inits)[:, None], leads, axis=1)
+        std = _lead_spread(self.rms_per_lead, len(inits), leads, video.mask, self.name)
+        mean = mean.astype(np.float32)
         mean[:, :, ~video.mask] = np.nan
-        std[:, :, ~video.mask] = np.nan
         return Forecast(mean, std, inits, self.name, times=video.times, lat=video.lat,
                         lon=video.lon, attrs={"fallback": str(not self.knows(video))})
 
 
-def fit_climatology(videos: Iterable[Video], leads: int = DEFAULT_LEADS,
-                    validation: VideoSet | list[Video] | None = None,
-                    first: int = FIRST_INIT) -> ClimatologyForecaster:
-    """Least-squares climatology per region and cell on ``videos`` (the training videos, any
-    iterable); frames shared by overlapping videos count once. Its std per lead comes from
-    ``validation``, inits from ``first`` (zero when no validation is given)."""
+def _unique_frames(videos: Iterable[Video]) -> tuple[dict, tuple[int, int]]:
+    """Each region's frames, once each: {region: {frame index in its series: (frame (y, x),
+    time)}}, and the grid shape; a ValueError for grids that differ or no videos."""
     by_region: dict[str, dict[int, tuple[np.ndarray, np.datetime64]]] = {}
     shape = None
     for video in videos:
@@ -176,33 +245,49 @@ def fit_climatology(videos: Iterable[Video], leads: int = DEFAULT_LEADS,
                 frames[video.start + i] = (video.frames[i].copy(), video.times[i])
     if not by_region:
         raise ValueError("cannot fit a climatology on an empty set of videos")
-    all_hours = sorted({int(h) for region in by_region.values()
-                        for h in _hours(np.array([t for _, t in region.values()]))})
-    hours = all_hours if len(all_hours) > 1 else []
-    regions = sorted(by_region)
-    coef = np.full((len(regions), 5, *shape), np.nan)
+    return by_region, shape
+
+
+def fit_climatology(videos: Iterable[Video], leads: int = DEFAULT_LEADS,
+                    validation: VideoSet | list[Video] | None = None,
+                    first: int = FIRST_INIT, kind: str | None = None) -> ClimatologyForecaster:
+    """Least-squares climatology per region and cell on ``videos`` (the training videos, any
+    iterable); frames shared by overlapping videos count once. ``kind`` None: ``monthly`` when
+    the training frames are monthly (``is_monthly``), else ``harmonic`` (with hour-of-day
+    offsets when they have several hours). Its std per lead comes from ``validation``, inits
+    from ``first`` (zero when no validation is given)."""
+    by_region, shape = _unique_frames(videos)
+    series = {name: [frames[k] for k in sorted(frames)] for name, frames in by_region.items()}
+    if kind is None:
+        monthly = all(is_monthly(np.array([t for _, t in items])) for items in series.values())
+        kind = "monthly" if monthly else "harmonic"
+    all_hours = sorted({int(h) for items in series.values()
+                        for h in _hours(np.array([t for _, t in items]))})
+    hours = all_hours if len(all_hours) > 1 and kind == "harmonic" else []
+    regions = sorted(series)
+    coef = np.full((len(regions), design_terms(kind), *shape), np.nan)
     diurnal = np.zeros((len(regions), len(hours), *shape))
     for r, name in enumerate(regions):
-        items = [by_region[name][k] for k in sorted(by_region[name])]
+        items = series[name]
         values = np.stack([f for f, _ in items]).astype(np.float64).reshape(len(items), -1)
         times = np.array([t for _, t in items])
-        coef[r], diurnal[r] = _fit_cells(values, times, hours, shape)
-    clim = ClimatologyForecaster(regions, coef, diurnal, hours)
+        coef[r], diurnal[r] = _fit_cells(values, SEASONAL_DESIGNS[kind](times), _hours(times),
+                                         hours, shape)
+    clim = ClimatologyForecaster(regions, coef, diurnal, hours, kind=kind)
     if validation is not None:
         clim.rms_per_lead = _validation_rms(clim, validation, leads, first)
     return clim
 
 
-def _fit_cells(values: np.ndarray, times: np.ndarray, hours: list[int],
+def _fit_cells(values: np.ndarray, seasonal: np.ndarray, hour_of: np.ndarray, hours: list[int],
                shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """Per-cell joint least squares of values (time, cell) on the harmonics and one offset per
-    hour of day; the hourly offsets are returned centred (their mean moved into the constant).
-    NaN samples are left out cell by cell; cells without enough samples give NaN."""
-    harmonics = harmonic_design(times)
-    hour_of = _hours(times)
+    """Per-cell joint least squares of values (time, cell) on the seasonal design (time,
+    terms; its first column constant for the harmonics) and one offset per hour of day; the
+    hourly offsets are returned centred (their mean moved into the constant). NaN samples are
+    left out cell by cell; cells without enough samples give NaN."""
     dummies = np.stack([hour_of == h for h in hours[1:]], axis=1).astype(np.float64) \
-        if len(hours) > 1 else np.zeros((len(times), 0))
-    design = np.hstack([harmonics, dummies])
+        if len(hours) > 1 else np.zeros((len(hour_of), 0))
+    design = np.hstack([seasonal, dummies])
     present = np.isfinite(values)
     k = design.shape[1]
     outer = (design[:, :, None] * design[:, None, :]).reshape(len(design), k * k)
@@ -211,10 +296,10 @@ def _fit_cells(values: np.ndarray, times: np.ndarray, hours: list[int],
     solvable = np.linalg.matrix_rank(normal) == design.shape[1]
     solution = np.full((values.shape[1], design.shape[1]), np.nan)
     solution[solvable] = np.linalg.solve(normal[solvable], rhs[solvable][..., None])[..., 0]
-    n_harmonic = harmonics.shape[1]
+    n_seasonal = seasonal.shape[1]
     diurnal = np.zeros((values.shape[1], len(hours)))
-    diurnal[:, 1:] = solution[:, n_harmonic:]
-    coef = solution[:, :n_harmonic].copy()
+    diurnal[:, 1:] = solution[:, n_seasonal:]
+    coef = solution[:, :n_seasonal].copy()
     if hours:
         level = diurnal.mean(axis=1)
         diurnal -= level[:, None]
@@ -222,24 +307,134 @@ def _fit_cells(values: np.ndarray, times: np.ndarray, hours: list[int],
     return coef.T.reshape(-1, *shape), diurnal.T.reshape(-1, *shape)
 
 
+class DampedPersistenceForecaster:
+    """Damped anomaly persistence: ``clim(t + k) + rho^k (x_t - clim(t))`` per cell.
+
+    climatology: the ``ClimatologyForecaster`` the anomalies are taken from; rho: (region, y,
+    x) lag-1 autocorrelation of its training anomalies in [0, ``RHO_MAX``], regions as the
+    climatology's; rms_per_lead: (lead,) degC, the std per lead (0 when not fitted). An unseen
+    region uses its own mean and lag-1 autocorrelation of frames 0..init (``own_ar1``).
+    """
+
+    name = "damped-persistence"
+
+    def __init__(self, climatology: ClimatologyForecaster, rho: np.ndarray,
+                 rms_per_lead: np.ndarray | None = None):
+        self.climatology = climatology
+        self.rho = np.asarray(rho, dtype=np.float64)
+        self.rms_per_lead = None if rms_per_lead is None else np.asarray(rms_per_lead)
+
+    def forecast(self, video: Video, inits: np.ndarray, leads: int = DEFAULT_LEADS) -> Forecast:
+        inits = _check_inits(video, inits, leads)
+        known = self.climatology.knows(video)
+        if known:
+            now = self.climatology.climatology(video, video.times[inits])  # (init, y, x)
+            ahead = self.climatology.climatology(video, lead_times(video.times, inits, leads))
+            rho = self.rho[self.climatology.regions.index(video.region)]  # (y, x)
+        else:
+            now, rho = own_ar1(video.frames, inits)  # (init, y, x) each
+            ahead = now[:, None]
+        k = np.arange(1, leads + 1, dtype=np.float64)[:, None, None]
+        anomaly = video.frames[inits].astype(np.float64) - now
+        mean = (ahead + rho[..., None, :, :] ** k * anomaly[:, None]).astype(np.float32)
+        mean[:, :, ~video.mask] = np.nan
+        std = _lead_spread(self.rms_per_lead, len(inits), leads, video.mask, self.name)
+        return Forecast(mean, std, inits, self.name, times=video.times, lat=video.lat,
+                        lon=video.lon, attrs={"fallback": str(not known)})
+
+
+def _ar1(lagged: np.ndarray, squares: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """The least-squares AR(1) coefficient ``sum a_s a_{s+1} / sum a_s^2`` from its two sums,
+    clipped to [0, RHO_MAX]; 0 where the anomalies vanish (``squares`` below 1e-10 of
+    ``scale``, the sum of the squared values they came from)."""
+    rho = np.divide(lagged, squares, out=np.zeros_like(lagged),
+                    where=squares > 1e-10 * np.maximum(scale, 1e-300))
+    return np.clip(rho, 0.0, RHO_MAX)
+
+
+def own_ar1(frames: np.ndarray, inits: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A video's own per-cell mean of frames ``0..init`` and the lag-1 autocorrelation of the
+    anomalies from it over those frames (pairs ``(s, s + 1)``, ``s < init``), per init: both
+    (init, y, x) float64. frames: (time, y, x) degC."""
+    x = np.nan_to_num(frames.astype(np.float64), nan=0.0)
+    total = np.cumsum(x, axis=0)  # total[t] = sum_{s <= t} x_s
+    squares = np.cumsum(x * x, axis=0)
+    lagged = np.concatenate([np.zeros((1, *x.shape[1:])), np.cumsum(x[:-1] * x[1:], axis=0)])
+    pairs = inits[:, None, None].astype(np.float64)  # the number of pairs up to each init
+    mean = total[inits] / (pairs + 1)
+    heads = total[inits] - x[inits]  # sum of x_s over the pairs' first frames
+    tails = total[inits] - x[0]  # sum of x_{s+1} over the pairs' second frames
+    cross = lagged[inits] - mean * (heads + tails) + pairs * mean ** 2
+    spread = squares[inits] - x[inits] ** 2 - 2 * mean * heads + pairs * mean ** 2
+    return mean, _ar1(cross, spread, squares[inits])
+
+
+def fit_rho(climatology: ClimatologyForecaster, videos: Iterable[Video]) -> np.ndarray:
+    """Per region and cell, the lag-1 autocorrelation of ``videos``' anomalies from
+    ``climatology`` (the training videos): the least-squares AR(1) coefficient over the lag
+    pairs inside each video, a pair shared by overlapping videos counted once, clipped to
+    [0, RHO_MAX]: (region, y, x) float64, regions as the climatology's (0 for a region with no
+    pairs)."""
+    shape = climatology.coef.shape
+    lagged, squares, scale = (np.zeros((shape[0], *shape[2:])) for _ in range(3))
+    seen: dict[str, set[int]] = {}
+    for video in videos:
+        if not climatology.knows(video) or video.n_frames < 2:
+            continue
+        done = seen.setdefault(video.region, set())
+        new = np.array([video.start + i not in done for i in range(video.n_frames - 1)])
+        done.update(video.start + np.flatnonzero(new))
+        anomaly = video.frames.astype(np.float64) - climatology.climatology(video, video.times)
+        heads, tails = anomaly[:-1][new], anomaly[1:][new]
+        valid = np.isfinite(heads) & np.isfinite(tails)
+        heads, tails = np.where(valid, heads, 0.0), np.where(valid, tails, 0.0)
+        r = climatology.regions.index(video.region)
+        lagged[r] += (heads * tails).sum(axis=0)
+        squares[r] += (heads ** 2).sum(axis=0)
+        scale[r] += np.where(valid, video.frames[:-1][new].astype(np.float64) ** 2,
+                             0.0).sum(axis=0)
+    return _ar1(lagged, squares, scale)
+
+
+def fit_damped_persistence(climatology: ClimatologyForecaster, videos: Iterable[Video],
+                           leads: int = DEFAULT_LEADS,
+                           validation: VideoSet | list[Video] | None = None,
+                           first: int = FIRST_INIT) -> DampedPersistenceForecaster:
+    """Damped persistence on ``climatology``, its rho fitted on ``videos`` (the training
+    videos, ``fit_rho``) and its std per lead on ``validation``, inits from ``first`` (zero
+    when no validation is given)."""
+    damped = DampedPersistenceForecaster(climatology, fit_rho(climatology, videos))
+    if validation is not None:
+        damped.rms_per_lead = _validation_rms(damped, validation, leads, first)
+    return damped
+
+
 def fit_component(splits: dict[str, VideoSet], leads: int = DEFAULT_LEADS,
                   climatology_splits: tuple[str, ...] = ("A", "B"), first: int = FIRST_INIT
                   ) -> tuple[dict, dict[str, np.ndarray]]:
-    """The bundle component ``"baselines"``: both spreads on the validation split (inits from
-    ``first``); the climatology fitted on ``climatology_splits``. Returns (config, arrays).
+    """The bundle component ``"baselines"``: every spread on the validation split (inits from
+    ``first``); the climatology and damped persistence's rho fitted on ``climatology_splits``.
+    Returns (config, arrays).
 
-    The default fits the climatology on both training sets, not A alone: with the default
-    interleaved blocks, Training Set A sees only part of the year, and harmonics fitted on
-    part of a year extrapolate badly into the rest.
+    The default fits on both training sets, not A alone: with the default interleaved blocks,
+    Training Set A sees only part of the year, and harmonics fitted on part of a year
+    extrapolate badly into the rest.
     """
+    def training() -> Iterable[Video]:
+        return itertools.chain.from_iterable(splits[s] for s in climatology_splits)
+
     persistence = fit_persistence(splits["val"], leads, first)
-    clim = fit_climatology(itertools.chain.from_iterable(splits[s] for s in climatology_splits),
-                           leads, validation=splits["val"], first=first)
+    clim = fit_climatology(training(), leads, validation=splits["val"], first=first)
+    damped = fit_damped_persistence(clim, training(), leads, validation=splits["val"],
+                                    first=first)
     config = {"leads": leads, "first": first, "persistence_rms": persistence.rms_per_lead.tolist(),
               "climatology_rms": clim.rms_per_lead.tolist(), "regions": clim.regions,
-              "hours": clim.hours, "climatology_splits": list(climatology_splits)}
+              "hours": clim.hours, "climatology_splits": list(climatology_splits),
+              "climatology_kind": clim.kind,
+              "damped_persistence_rms": damped.rms_per_lead.tolist()}
     arrays = {"climatology_coef": clim.coef.astype(np.float32),
-              "climatology_diurnal": clim.diurnal.astype(np.float32)}
+              "climatology_diurnal": clim.diurnal.astype(np.float32),
+              "damped_rho": damped.rho.astype(np.float32)}
     return config, arrays
 
 
@@ -254,4 +449,17 @@ def load_climatology(bundle) -> ClimatologyForecaster:
     config, arrays = bundle.component("baselines")
     return ClimatologyForecaster(config["regions"], arrays["climatology_coef"],
                                  arrays["climatology_diurnal"], config["hours"],
-                                 np.array(config["climatology_rms"]))
+                                 np.array(config["climatology_rms"]),
+                                 config.get("climatology_kind", "harmonic"))
+
+
+@register("damped-persistence")
+def load_damped_persistence(bundle) -> DampedPersistenceForecaster:
+    """Damped persistence; ``BundleError`` for a bundle whose baselines predate it."""
+    config, arrays = bundle.component("baselines")
+    if "damped_rho" not in arrays:
+        raise BundleError(f"bundle {bundle.path}'s baselines have no damped persistence (add "
+                          f"it with `oceanlab train --only-components baselines --out "
+                          f"{bundle.path}`)")
+    return DampedPersistenceForecaster(load_climatology(bundle), arrays["damped_rho"],
+                                       np.array(config["damped_persistence_rms"]))

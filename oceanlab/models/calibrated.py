@@ -1,8 +1,9 @@
 """Calibrated baselines: a baseline's mean and std with the bundle's calibrated distribution of
 its standardised errors (``oceanlab.distribution.QuantileMap``), as a model of its own.
 
-``gp-cal`` and ``persistence-cal`` get the treatment the calibrated ensemble gets (whose map
-lives in the ensemble component), so a comparison can tell calibration from forecast skill.
+``gp-cal``, ``gp-iv-cal``, ``persistence-cal``, ``climatology-cal`` and
+``damped-persistence-cal`` get the treatment the calibrated ensemble gets (whose map lives in the
+ensemble component), so a comparison can tell calibration from forecast skill.
 The bundle component ``calibration`` holds their quantile maps in its config (``{"videos",
 "inits", "models": {name: {"base": base model, **QuantileMap.to_config()}}}``, no arrays),
 fitted on the ensemble's calibration cells of the validation split by
@@ -23,7 +24,9 @@ from oceanlab.models import load_forecasters, register
 from oceanlab.registry import Bundle, BundleError
 
 COMPONENT = "calibration"
-CALIBRATED_BASELINES = {"gp-cal": "gp", "persistence-cal": "persistence"}
+CALIBRATED_BASELINES = {"gp-cal": "gp", "gp-iv-cal": "gp-iv", "persistence-cal": "persistence",
+                        "climatology-cal": "climatology",
+                        "damped-persistence-cal": "damped-persistence"}
 
 
 def bundle_errors(bundle: Bundle, name: str) -> QuantileMap | None:
@@ -68,7 +71,25 @@ def load_gp_cal(bundle: Bundle) -> CalibratedForecaster:
     return load_calibrated_baseline(bundle, "gp-cal")
 
 
+@register("gp-iv-cal")
+def load_gp_iv_cal(bundle: Bundle) -> CalibratedForecaster:
+    """The GP's mean and interpolation variance with its calibrated distribution."""
+    return load_calibrated_baseline(bundle, "gp-iv-cal")
+
+
 @register("persistence-cal")
 def load_persistence_cal(bundle: Bundle) -> CalibratedForecaster:
     """Persistence with its calibrated distribution."""
     return load_calibrated_baseline(bundle, "persistence-cal")
+
+
+@register("climatology-cal")
+def load_climatology_cal(bundle: Bundle) -> CalibratedForecaster:
+    """The climatology with its calibrated distribution."""
+    return load_calibrated_baseline(bundle, "climatology-cal")
+
+
+@register("damped-persistence-cal")
+def load_damped_persistence_cal(bundle: Bundle) -> CalibratedForecaster:
+    """Damped anomaly persistence with its calibrated distribution."""
+    return load_calibrated_baseline(bundle, "damped-persistence-cal")
