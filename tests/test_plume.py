@@ -9,6 +9,7 @@ from oceanlab.distribution import fit_quantile_map
 from oceanlab.forecast import Forecast
 from oceanlab.models import baselines
 from oceanlab.protocol import nino, plume
+from oceanlab.viz import plume as plume_figures
 
 LAT = np.array([-7.5, -5.0, -2.5, 0.0, 2.5, 5.0, 7.5])  # rows 1..5 inside 5S-5N
 LON = np.arange(-175.0, -110.0, 5.0)  # columns 1..11 are -170..-120
@@ -183,3 +184,44 @@ def test_the_plume_writes_netcdf_and_csv(ocean, tmp_path):
     scores = plume.plume_scores(ds)
     assert set(scores.columns) == {"model", "lead", "rmse", "acc", "coverage"}
     assert len(scores) == ds.sizes["model"] * LEADS
+
+
+def test_the_plume_figure_draws_one_init_against_the_observed_index(ocean):
+    _, _, splits = ocean
+    ds = plume.nino34_plume({"members": Members()}, splits, LEADS, FIRST)
+    fig = plume_figures.plume(ds, np.datetime64("2008-07-15"))
+    assert plume_figures.init_position(ds, np.datetime64("2008-07")) == 4
+    assert fig.layout.title.text == "Nino-3.4 plume from 2008-07"
+    one = ds.sel(init=np.datetime64("2008-07-15", "ns"))
+    by_name = {}
+    for trace in fig.data:
+        by_name.setdefault(trace.name, []).append(trace)
+    np.testing.assert_allclose(by_name["observed"][0].y, ds["index"].values)
+    mean = by_name["members"][0]
+    np.testing.assert_allclose(mean.y, [float(one["at_init"]), *one["mean"].sel(
+        model="members").values])
+    members = by_name["members members"]
+    assert len(members) == 2 and [t.showlegend for t in members] == [True, False]
+    np.testing.assert_allclose(members[1].y[1:], one["members"].sel(model="members").values[1])
+    band = by_name["index-persistence 68% band"][0]
+    persistence = one.sel(model="index-persistence")
+    np.testing.assert_allclose(band.y, [*persistence["high"].values,
+                                        *persistence["low"].values[::-1]])
+    assert "index-persistence members" not in by_name  # no members, none drawn
+    assert len(plume_figures.plume(ds, 0, ["members"]).data) == 1 + 1 + 2 + 1
+    with pytest.raises(ValueError, match="no init at 2030-01-01; its inits run 2008-03..2009-09"):
+        plume_figures.plume(ds, np.datetime64("2030-01-01"))
+    with pytest.raises(ValueError, match="no models"):
+        plume_figures.plume(ds, 0, ["ensemble"])
+
+
+def test_the_plume_skill_figure_shows_each_metric_per_lead(ocean):
+    _, _, splits = ocean
+    ds = plume.nino34_plume({"members": Members()}, splits, LEADS, FIRST)
+    fig = plume_figures.plume_skill(ds)
+    assert [a.text for a in fig.layout.annotations] == ["RMSE (°C)", "anomaly correlation",
+                                                         "68% band coverage"]
+    assert len(fig.data) == 3 * ds.sizes["model"]
+    for trace, (metric, model) in zip(fig.data, [(m, n) for m in ("rmse", "acc", "coverage")
+                                                 for n in ds["model"].values], strict=True):
+        np.testing.assert_allclose(trace.y, ds[metric].sel(model=model).values)
