@@ -33,7 +33,7 @@ from oceanlab.distribution import fit_quantile_map
 from oceanlab.metrics import RELIABILITY_LEVELS, crps_gaussian_array
 from oceanlab.models import load_forecasters
 from oceanlab.paths import DEFAULT_BUNDLE
-from oceanlab.protocol.inputs import bundle_split_config, spread_indices
+from oceanlab.protocol.inputs import bundle_split_config
 from oceanlab.registry import load_bundle
 from oceanlab.reporting.stored import add_out_argument, write_benchmark
 from oceanlab.training.calibration import evaluation_inits, forecast_errors
@@ -111,7 +111,7 @@ def main() -> None:
     splits = make_splits(load_synthetic(bundle.manifest["data"].get("seed", 0)),
                          bundle_split_config(bundle.manifest))
     val = splits["val"]
-    calib = spread_indices(len(val), config["calib_videos"])
+    calib = bundle.manifest["validation"]["ensemble"]["videos"]  # none of selection's
     held = [v for v in range(len(val)) if v not in calib]
     inits = evaluation_inits(val.length, config["leads"], config["calib_stride"])
     factors = np.asarray(bundle.component("ensemble")[0]["calibration"])[:, None]

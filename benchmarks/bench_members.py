@@ -44,6 +44,7 @@ from oceanlab.protocol.missions import run_benchmark
 from oceanlab.registry import load_bundle, read_manifest
 from oceanlab.reporting.stored import add_out_argument, write_benchmark
 from oceanlab.training import Run, preset, train_ensemble
+from oceanlab.training.bundle import selection_of
 from oceanlab.training.calibration import calibrated_component
 
 
@@ -108,13 +109,14 @@ def main() -> None:
         train_ensemble(ocean, config, Run(out=out, threads=args.threads, progress=False), spec,
                        components=())
         result["training_s"] = round(time.perf_counter() - started, 1)
-    full = load_forecasters(load_bundle(out), ["ensemble-raw"])["ensemble-raw"]
+    trained = load_bundle(out)
+    full = load_forecasters(trained, ["ensemble-raw"])["ensemble-raw"]
     singles = split_members(full.members)
     for k in subset_sizes(args.members):
         members = join_members(singles[:k]).eval()
         (component_config, arrays), _, _ = calibrated_component(  # the config: calibration
             members, full.residual, full.normaliser, splits["val"], config, len(test),
-            spec.first)
+            spec.first, selection_of(trained.manifest))
         models = {"raw": from_component(component_config, arrays, calibrated=False,
                                         name="raw"),
                   "calibrated": from_component(component_config, arrays, name="calibrated")}

@@ -51,8 +51,10 @@ def test_a_monthly_file_goes_through_every_command(monthly, tmp_path, capsys, mo
     results = tmp_path / "eval"  # no --data: the bundle's own file, split and leads
     assert main(["evaluate", "--bundle", str(bundle), "--out", str(results)]) == 0
     out, err = capsys.readouterr()
-    assert "note:" not in err and "persistence" in out
+    assert "not the bundle's own data" not in err and "persistence" in out
     ds = load_results(results)
+    # its test videos never reach 17-17.5 degC: the Brier score's band is the data's
+    assert "never reach the default band" in err and ds.attrs["tmax"] < 17.0
     assert list(ds["lead"].values) == [1] and ds.attrs["data"] == spec["path"]
     assert set(ds["model"].values) >= {"ensemble", "ensemble-raw", "persistence"}
 

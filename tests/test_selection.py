@@ -12,12 +12,16 @@ from tiny_training import train as train_tiny
 from oceanlab.data.videos import Normaliser, make_splits
 from oceanlab.models import load_forecasters
 from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet
+from oceanlab.protocol.inputs import spread_indices
 from oceanlab.registry import load_bundle
 from oceanlab.training import (
     Precision,
     Selection,
     SplitArrays,
     Stopped,
+    add_components,
+    calibration_videos,
+    recalibrate,
     rollout_scores,
     selection_videos,
     selection_windows,
@@ -51,12 +55,21 @@ def selected(ocean, tmp_path_factory):
     return train(ocean, tmp_path_factory.mktemp("selected"))
 
 
-def test_selection_videos_avoid_the_calibration_videos():
-    chosen = selection_videos(80, 8, [0, 10, 20])
-    assert len(chosen) == 8 and chosen[0] == 1 and chosen[-1] == 79
-    assert not set(chosen) & {0, 10, 20} and np.all(np.diff(chosen) >= 9)
-    assert not set(selection_videos(80, 8, list(range(0, 80, 2)))) & set(range(0, 80, 2))
-    assert selection_videos(3, 8, [0, 1, 2]) == [0, 1, 2]  # nothing left: all of them
+def test_selection_and_calibration_videos_never_meet():
+    chosen = selection_videos(80, 8, 12)  # the cpu preset trained the shipped bundle so
+    assert chosen == [1, 12, 23, 34, 45, 56, 67, 78]
+    assert calibration_videos(80, 12, chosen) == spread_indices(80, 12)  # its spread kept
+    assert not set(selection_videos(80, 8, 40)) & set(spread_indices(80, 40))
+    # the shipped bundle recalibrated on 40 videos: spread over the 72 selection left
+    forty = calibration_videos(80, 40, chosen)
+    assert len(forty) == 40 and not set(forty) & set(chosen) and np.all(np.diff(forty) >= 1)
+    assert calibration_videos(80, 99, chosen) == [v for v in range(80) if v not in chosen]
+    # a split of 2: calibration leaves selection one video
+    assert selection_videos(2, 8, 2) == [1] and calibration_videos(2, 2, [1]) == [0]
+    with pytest.raises(ValueError, match="--select-every 0"):
+        selection_videos(1, 8, 1)
+    with pytest.raises(ValueError, match="none is left"):
+        calibration_videos(2, 1, [0, 1])
 
 
 def test_selection_windows_are_whole_frames_of_context_and_leads(val):
@@ -122,7 +135,7 @@ def test_the_bundle_holds_the_selected_members(selected, ocean):
     assert all(epoch in (1, 2) for epoch in summary["epoch"])  # checks after epochs 2 and 3
     splits = make_splits(ocean, SPLIT)
     calib = bundle.manifest["validation"]["ensemble"]["videos"]
-    assert summary["videos"] == selection_videos(len(splits["val"]), 2, calib)
+    assert summary["videos"] == selection_videos(len(splits["val"]), 2, TINY.calib_videos)
     assert not set(summary["videos"]) & set(calib)
     val = SplitArrays.of(splits["val"].take(summary["videos"]),
                          Normaliser.fit(splits["A"].frames()))
@@ -157,3 +170,22 @@ def test_a_resumed_run_keeps_its_selection(selected, ocean, tmp_path):
     wa, wb = a.component("ensemble")[1], b.component("ensemble")[1]
     for key in wa:
         np.testing.assert_array_equal(wa[key], wb[key], err_msg=key)
+
+
+def test_calibration_never_takes_a_selection_video(ocean, tmp_path):
+    """Trained (interrupted and resumed) and recalibrated, each asking for every validation
+    video: calibration takes those member selection left, the ensemble's and the baselines'."""
+    config = dataclasses.replace(TINY, calib_videos=99)
+    with pytest.raises(Stopped):
+        train(ocean, tmp_path, config, max_epochs_this_run=2)
+    path = train(ocean, tmp_path, config, resume=True)
+    manifest = load_bundle(path).manifest
+    chosen = manifest["selection"]["videos"]
+    assert chosen and not set(chosen) & set(manifest["validation"]["ensemble"]["videos"])
+    add_components(path, ocean, ["baselines"])
+    recalibrate(path, ocean, calib_videos=99)
+    bundle = load_bundle(path)
+    calib = bundle.manifest["validation"]["ensemble"]["videos"]
+    assert bundle.manifest["selection"]["videos"] == chosen
+    assert calib == [v for v in range(len(make_splits(ocean, SPLIT)["val"])) if v not in chosen]
+    assert bundle.component("calibration")[0]["videos"] == calib  # the baselines' too

@@ -10,7 +10,7 @@ true future frames, from the same start, band and seed.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
@@ -297,9 +297,9 @@ def compare_missions(video: Video, forecasts: dict[str, Forecast], planners: lis
 
     runs = [(None, None)]  # the yardstick first
     for name in planners:
-        uses_forecast = make_mission_planner(_with_planner(config, name)).uses_forecast
+        uses_forecast = make_mission_planner(replace(config, planner=name)).uses_forecast
         runs += [(name, model) for model in (forecasts if uses_forecast else [None])]
-    depth = make_mission_planner(config).depth
+    depth = config.depth
     first, end = mission_span(video, depth, config.first)
     options = {"tmin": config.tmin, "tmax": config.tmax, "first": first, "end": end,
                "seed": config.seed}
@@ -311,8 +311,9 @@ def compare_missions(video: Video, forecasts: dict[str, Forecast], planners: lis
                               perfect_planner(depth), start, **options)
             label = ("exhaustive", "perfect knowledge")
         else:
-            mission = Mission(video, forecasts[model] if model else next(iter(forecasts.values())),
-                              make_mission_planner(_with_planner(config, name)), start, **options)
+            planner = make_mission_planner(replace(config, planner=name))
+            forecast = forecasts[model] if model else next(iter(forecasts.values()))
+            mission = Mission(video, forecast, planner, start, **options)
             label = (name, model or "(no forecast)")
         while not mission.done:
             mission.step()
@@ -326,11 +327,6 @@ def compare_missions(video: Video, forecasts: dict[str, Forecast], planners: lis
     yardstick = table["score"].iloc[0]
     table["share"] = table["score"] / yardstick if yardstick > 0 else np.nan
     return table
-
-
-def _with_planner(config: GliderConfig, planner: str) -> GliderConfig:
-    return GliderConfig(config.video, config.model, planner, config.tmin, config.tmax,
-                        config.simulations, config.start, config.seed)
 
 
 def stored_benchmark(manifest: dict | None) -> xr.Dataset | None:

@@ -2,16 +2,20 @@
 
 The work is one unit per video (every model on it), run in this process, on ``--workers``
 local processes or on a dask cluster (``--executor dask --scheduler ADDRESS``), with the same
-results; finished units are kept in ``--out``/units, so a rerun resumes.
+results; finished units are kept in ``--out``/units, so a rerun resumes. The band event of the
+Brier score is 17.0-17.5 degC, or, when the split's videos never reach it, the band
+``oceanlab mission`` takes from the data (``protocol.missions.split_band``).
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from oceanlab.cli.data_options import add_data_options, notice_if_other, spec_from_args
 from oceanlab.cli.executor_options import add_executor_args, executor_from_args
+from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN
 from oceanlab.data.spec import DataSpec
 from oceanlab.data.videos import SPLITS
 from oceanlab.paths import DEFAULT_BUNDLE
@@ -47,6 +51,7 @@ def run(args: argparse.Namespace) -> int:
     from oceanlab.executor import ProgressBar
     from oceanlab.protocol.evaluation import evaluate_units
     from oceanlab.protocol.inputs import Inputs, spread_indices
+    from oceanlab.protocol.missions import split_band
     from oceanlab.protocol.results import (
         results_info,
         results_to_json,
@@ -65,11 +70,18 @@ def run(args: argparse.Namespace) -> int:
     models = inputs.model_names(names)
     if not models:
         raise ValueError(f"bundle {args.bundle} provides no model")
-    indices = spread_indices(len(inputs.videos()), args.videos)
+    videos = inputs.videos()
+    indices = spread_indices(len(videos), args.videos)
     normaliser = inputs.manifest().get("normaliser")
     scale = float(normaliser["hi"]) - float(normaliser["lo"]) if normaliser else None
+    tmin, tmax, from_data = split_band(videos, inputs.spec.first)
+    if from_data:
+        print(f"note: the {args.set} videos never reach the default band {DEFAULT_TMIN:g}.."
+              f"{DEFAULT_TMAX:g} degC; the band event's Brier score takes {tmin:.2f}..{tmax:.2f}"
+              " degC, the 40th to 60th percentile of their water temperatures (the band "
+              "`oceanlab mission` uses)", file=sys.stderr)
     ds = evaluate_units(inputs, models, indices, leads=inputs.spec.leads,
-                        first_init=inputs.spec.first, scale=scale,
+                        first_init=inputs.spec.first, scale=scale, tmin=tmin, tmax=tmax,
                         use_cache=not args.no_cache, store=args.out / "units",
                         progress=ProgressBar("evaluate"), **run_options)
     ds.attrs["bundle"] = str(args.bundle)

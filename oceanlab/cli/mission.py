@@ -43,15 +43,15 @@ def register(subparsers) -> None:
                         help="MCTS simulations per step (default 2000)")
     parser.add_argument("--tmin", type=float,
                         help=f"band low edge, degC (default {DEFAULT_TMIN}, or from the data "
-                             "when the videos never reach the default band)")
+                             "when the test videos never reach the default band)")
     parser.add_argument("--tmax", type=float,
                         help=f"band high edge, degC (default {DEFAULT_TMAX}, or from the data)")
     parser.add_argument("--end", type=int,
                         help=f"the glider's last frame (default {END_FRAME}, or the last the "
                              "videos allow with the planning horizon)")
-    parser.add_argument("--horizon", type=int, default=DEFAULT_DEPTH,
-                        help="planning depth in steps (default %(default)s; at most the "
-                             "bundle's leads)")
+    parser.add_argument("--horizon", type=int,
+                        help=f"planning depth in steps (default: the bundle's leads, at most "
+                             f"{DEFAULT_DEPTH})")
     parser.add_argument("--seed", type=int, default=0, help="seed of starts and planners (0)")
     parser.add_argument("--store", action="store_true",
                         help="also record the summary in the bundle manifest (missions), "
@@ -72,15 +72,23 @@ def run(args: argparse.Namespace) -> int:
     from oceanlab.executor import ProgressBar
     from oceanlab.planning.mission import make_planner
     from oceanlab.protocol.inputs import Inputs, spread_indices
-    from oceanlab.protocol.missions import benchmark_summary, run_benchmark_units, save_benchmark
+    from oceanlab.protocol.missions import (
+        benchmark_summary,
+        default_horizon,
+        mission_window,
+        run_benchmark_units,
+        save_benchmark,
+    )
     from oceanlab.registry import load_bundle, update_manifest
 
     if args.videos < 1 or args.runs < 1:
         raise ValueError("--videos and --runs must be at least 1")
     if (args.tmin is None) != (args.tmax is None):
         raise ValueError("give both --tmin and --tmax, or neither")
+    if args.horizon is not None and args.horizon < 1:
+        raise ValueError(f"--horizon must be at least 1, got {args.horizon}")
     for name in args.planner:
-        make_planner(name, args.simulations, depth=args.horizon)
+        make_planner(name, args.simulations)
     run_options = executor_from_args(args)
     trained_on = DataSpec.from_manifest(load_bundle(args.bundle).manifest)
     spec = spec_from_args(args, trained_on)
@@ -93,17 +101,14 @@ def run(args: argparse.Namespace) -> int:
     if args.videos > len(videos):
         raise ValueError(f"--videos {args.videos}: the test split has {len(videos)} videos")
     indices = spread_indices(len(videos), args.videos)
-    first = inputs.spec.first
-    end = min(END_FRAME, videos.length - args.horizon) if args.end is None else args.end
-    if not first < end <= videos.length - args.horizon:
-        raise ValueError(f"a mission from frame {first} to {end} with a {args.horizon}-step "
-                         f"horizon does not fit videos of {videos.length} frames: choose --end "
-                         f"in {first + 1}..{videos.length - args.horizon}")
+    first, leads = inputs.spec.first, inputs.spec.leads
+    horizon = default_horizon(leads) if args.horizon is None else args.horizon
+    end = mission_window(videos.length, first, horizon, leads, args.end)
     frames = np.stack([videos[i].frames[first:end + 1] for i in indices])
-    tmin, tmax = mission_band(frames, args.tmin, args.tmax)
+    tmin, tmax = mission_band(videos, frames, first, args.tmin, args.tmax)
     ds = run_benchmark_units(inputs, models, indices, args.planner, runs=args.runs,
                              seed=args.seed, tmin=tmin, tmax=tmax, first=first, end=end,
-                             simulations=args.simulations, depth=args.horizon,
+                             simulations=args.simulations, depth=horizon,
                              store=args.out / "units", progress=ProgressBar("missions"),
                              u_from=args.u_from,
                              **run_options)
@@ -111,44 +116,66 @@ def run(args: argparse.Namespace) -> int:
     if args.store:
         update_manifest(inputs.bundle, missions=benchmark_summary(ds))
     print(format_table(ds))
+    if not ds["perfect"].any() and not ds["perfect_exhaustive"].any():
+        print(f"perfect knowledge scored 0 in every mission: no cell in {tmin:g}..{tmax:g} degC "
+              f"was in reach in the {end - first} step(s) from frame {first} to {end}, so no "
+              "score has a ratio; choose a band the glider can reach (--tmin/--tmax)")
     print(f"wrote {nc_path} and {json_path}")
     return 0
 
 
-def mission_band(frames, tmin: float | None, tmax: float | None) -> tuple[float, float]:
-    """The band of a mission over ``frames`` (video, time, y, x) degC: the one given, which
-    some frame must reach; else the default band, or one chosen from the data (its 40th-60th
-    percentile) when the frames never reach the default, said on stderr."""
-    from oceanlab.planning.reward import band_share, check_band, default_band
+def mission_band(videos, frames, first: int, tmin: float | None, tmax: float | None
+                 ) -> tuple[float, float]:
+    """The band of missions on the split ``videos`` from frame ``first``, whose chosen videos'
+    mission frames are ``frames`` (video, time, y, x) degC: the one given, which some of those
+    frames must reach; else ``split_band`` of the split (the default band, or one from the
+    data when it never reaches the default, said on stderr), the band ``evaluate`` scores."""
+    from oceanlab.planning.reward import band_share, check_band
+    from oceanlab.protocol.missions import split_band
 
-    low, high = float(np.nanmin(frames)), float(np.nanmax(frames))
     if tmin is not None:
         check_band(tmin, tmax)
         if band_share(frames, tmin, tmax) == 0:
             raise ValueError(f"no frame of the chosen videos reaches {tmin:g}..{tmax:g} degC: "
-                             f"their water lies in {low:.2f}..{high:.2f} degC")
+                             f"their water lies in {np.nanmin(frames):.2f}.."
+                             f"{np.nanmax(frames):.2f} degC")
         return tmin, tmax
-    tmin, tmax, from_data = default_band(frames)
-    if not from_data:
-        return tmin, tmax
-    print(f"note: the videos ({low:.2f}..{high:.2f} degC) never reach the default band "
-          f"{DEFAULT_TMIN:g}..{DEFAULT_TMAX:g} degC; using {tmin:.2f}..{tmax:.2f} degC, the 40th "
-          "to 60th percentile of their water temperatures", file=sys.stderr)
+    tmin, tmax, from_data = split_band(videos, first)
+    if from_data:
+        print(f"note: the test videos never reach the default band {DEFAULT_TMIN:g}.."
+              f"{DEFAULT_TMAX:g} degC; using {tmin:.2f}..{tmax:.2f} degC, the 40th to 60th "
+              "percentile of their water temperatures", file=sys.stderr)
     return tmin, tmax
 
 
+def plus_minus(value: float, sem: float) -> str:
+    """``value+-sem`` in 14 characters; ``-`` for no value (NaN), the value alone for no SEM."""
+    if not np.isfinite(value):
+        return f"{'-':>14}"
+    if not np.isfinite(sem):
+        return f"{value:>7.3f}{'':7}"
+    return f"{value:>7.3f}+-{sem:<5.3f}"
+
+
+def number(value: float, width: int) -> str:
+    """``value`` to 3 decimals in ``width`` characters; ``-`` for NaN."""
+    return f"{value:>{width}.3f}" if np.isfinite(value) else f"{'-':>{width}}"
+
+
 def format_table(ds) -> str:
-    """Plain-text table of the (model, planner) summaries."""
+    """Plain-text table of the (model, planner) summaries; ``-`` where a ratio has no value
+    (every mission's perfect score 0) and no ``+-`` where its SEM has none (one video)."""
     head = (f"{'model':<15} {'planner':<15} {'ratio':>14} {'max5':>6} {'pooled':>14} "
             f"{'vs exh':>7} {'zero':>5}")
     lines = [head, "-" * len(head)]
     for model in ds["model"].values:
         for planner in ds["planner"].values:
-            row = ds.sel(model=model, planner=planner)
+            row = {k: float(v) for k, v in ds.sel(model=model, planner=planner).items()
+                   if v.ndim == 0}
             lines.append(
                 f"{model!s:<15} {planner!s:<15} "
-                f"{float(row['ratio_mean']):>7.3f}+-{float(row['ratio_sem']):<5.3f} "
-                f"{float(row['ratio_max5']):>6.3f} "
-                f"{float(row['pooled_ratio']):>7.3f}+-{float(row['pooled_ratio_sem']):<5.3f} "
-                f"{float(row['ratio_exh_mean']):>7.3f} {int(row['n_zero_perfect']):>5d}")
+                f"{plus_minus(row['ratio_mean'], row['ratio_sem'])} "
+                f"{number(row['ratio_max5'], 6)} "
+                f"{plus_minus(row['pooled_ratio'], row['pooled_ratio_sem'])} "
+                f"{number(row['ratio_exh_mean'], 7)} {int(row['n_zero_perfect']):>5d}")
     return "\n".join(lines)

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import datetime as dt
 import shlex
 import sys
 from pathlib import Path
 
 from oceanlab.cli.data_options import add_data_options, spec_from_args
 from oceanlab.cli.executor_options import add_executor_args, executor_from_args
-from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.training import (
     OBJECTIVES,
     PRECISIONS,
@@ -31,9 +31,16 @@ def register(subparsers) -> None:
                               description=__doc__)
     p.add_argument("--preset", choices=sorted(PRESETS), default="cpu",
                    help="cpu: the shipped bundle on 2 cores; paper: the paper's schedule (GPU)")
-    p.add_argument("--out", type=Path, default=DEFAULT_BUNDLE, help="bundle folder to write")
+    p.add_argument("--out", type=Path,
+                   help="bundle folder to write; it must not exist unless --resume or --force "
+                        "(default: a new folder runs/bundle-PRESET-YYYYMMDD-HHMMSS, named on "
+                        "stderr); with --recalibrate or --only-components, the bundle to "
+                        "change (required)")
     p.add_argument("--checkpoint", type=Path, help="checkpoint folder (default OUT.partial)")
-    p.add_argument("--resume", action="store_true", help="continue from the checkpoint")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the interrupted run of --out from its checkpoint")
+    p.add_argument("--force", action="store_true",
+                   help="replace an existing bundle at --out (by default training refuses)")
     p.add_argument("--device", default="auto", help="auto (cuda if available), cpu, cuda")
     p.add_argument("--precision", choices=PRECISIONS, default="auto",
                    help="autocast of the convolutions in training; auto: bf16 (or fp16 with "
@@ -115,8 +122,42 @@ def command_line(args) -> str:
     return shlex.join(["oceanlab", *args.argv])
 
 
+def default_out(preset_name: str, now: dt.datetime | None = None) -> Path:
+    """A new bundle folder under ``runs/`` named by the preset and the UTC time, numbered
+    (``-2``, ``-3``, ...) when that name is taken."""
+    stamp = (now or dt.datetime.now(dt.UTC)).strftime("%Y%m%d-%H%M%S")
+    base = Path("runs") / f"bundle-{preset_name}-{stamp}"
+    out, n = base, 1
+    while out.exists() or out.with_name(out.name + ".partial").exists():
+        n += 1
+        out = base.with_name(f"{base.name}-{n}")
+    return out
+
+
+def output_folder(args) -> Path:
+    """The bundle folder this command writes: ``--out``, or a new one (``default_out``) for a
+    fresh training; ValueError when an option that works on an existing bundle lacks it."""
+    if args.out is not None:
+        return args.out
+    for option, given in (("--recalibrate", args.recalibrate),
+                          ("--only-components", args.only_components),
+                          ("--resume", args.resume)):
+        if given:
+            raise ValueError(f"{option} works on an existing bundle: name it with --out BUNDLE")
+    out = default_out(args.preset)
+    print(f"oceanlab train: writing a new bundle {out} (--out names another)", file=sys.stderr)
+    return out
+
+
 def run(args) -> int:
     executor = executor_from_args(args)  # a bad option or an unreachable scheduler fails fast
+    args.out = output_folder(args)
+    run_ = Run(out=args.out, checkpoint_dir=args.checkpoint, resume=args.resume,
+               device=args.device, threads=args.threads,
+               max_epochs_this_run=args.max_epochs_this_run, progress=not args.quiet,
+               executor=executor, precision=args.precision, force=args.force)
+    if not (args.recalibrate or args.only_components):
+        run_.check_output()  # before reading the data
     spec = spec_from_args(args)
     if args.recalibrate or args.only_components:
         # the bundle's own data unless a source is named
@@ -148,16 +189,13 @@ def run(args) -> int:
                     sst_gain=args.sst_gain, leads=spec.leads,
                     advect=None if args.head is None else args.head == "advect",
                     lead_residual=args.lead_residual, dilations=args.dilations)
-    run_ = Run(out=args.out, checkpoint_dir=args.checkpoint, resume=args.resume,
-               device=args.device, threads=args.threads,
-               max_epochs_this_run=args.max_epochs_this_run, progress=not args.quiet,
-               executor=executor, precision=args.precision)
     components = tuple(c for c in parse_components(args.components) if c != "ensemble")
     try:
         path = train_ensemble(ocean, config, run_, spec, components,
                               command=command_line(args))
     except Stopped as stop:
-        print(f"oceanlab train: {stop} (checkpoint {run_.checkpoint})", file=sys.stderr)
+        print(f"oceanlab train: {stop} --out {run_.out} (checkpoint {run_.checkpoint})",
+              file=sys.stderr)
         return 3
     print(f"wrote {path}")
     return 0

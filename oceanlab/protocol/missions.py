@@ -23,13 +23,13 @@ import xarray as xr
 
 from oceanlab import atomic
 from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN, END_FRAME, FIRST_INIT
-from oceanlab.data.videos import Video
+from oceanlab.data.videos import Video, VideoSet
 from oceanlab.executor import Unit, run_units
 from oceanlab.forecast import Forecast
 from oceanlab.planning.exhaustive import ExhaustivePlanner
 from oceanlab.planning.mcts import MCTSPlanner
 from oceanlab.planning.mission import make_planner, perfect_forecast, run_mission
-from oceanlab.planning.reward import check_band
+from oceanlab.planning.reward import band_share, check_band, data_band
 from oceanlab.planning.world import DEFAULT_DEPTH, Planner, random_water_start
 from oceanlab.protocol.inputs import Inputs
 
@@ -114,6 +114,54 @@ def run_benchmark(videos: Sequence[Video], forecasts: dict[str, Sequence[Forecas
                                "runs": runs, "seed": seed, "depth": exhaustive.depth,
                                "simulations": simulations or MCTSPlanner().simulations,
                                "u_from": u_from})
+
+
+# The mission window and band a benchmark on a bundle's videos defaults to.
+
+def default_horizon(leads: int) -> int:
+    """The planning depth a mission defaults to: the forecast's ``leads``, at most the paper's
+    10 steps (``DEFAULT_DEPTH``)."""
+    return min(DEFAULT_DEPTH, leads)
+
+
+def mission_window(length: int, first: int, horizon: int, leads: int,
+                   end: int | None = None) -> int:
+    """The last frame of missions from frame ``first`` on videos of ``length`` frames, planned
+    ``horizon`` steps ahead on forecasts of ``leads`` leads: ``end``, or the paper's 180
+    shortened to what the videos allow (``end + horizon`` frames). ValueError naming a remedy
+    that works, or saying how many frames the videos lack."""
+    longest = length - first - 1  # the deepest horizon that leaves one step
+    if longest < 1:
+        raise ValueError(f"videos of {length} frames are too short for a mission from frame "
+                         f"{first}: one step planned one lead ahead needs {first + 2} frames, "
+                         f"{first + 2 - length} more than they have")
+    deepest = min(longest, leads)
+    if not 1 <= horizon <= deepest:
+        raise ValueError(f"a {horizon}-step horizon does not fit missions from frame {first} on "
+                         f"videos of {length} frames with forecasts of {leads} leads: choose "
+                         f"--horizon in 1..{deepest}")
+    last = length - horizon
+    if end is None:
+        return min(END_FRAME, last)
+    if not first < end <= last:
+        raise ValueError(f"a mission from frame {first} to {end} with a {horizon}-step horizon "
+                         f"does not fit videos of {length} frames: choose --end in "
+                         f"{first + 1}..{last}")
+    return end
+
+
+def split_band(videos: VideoSet, first: int) -> tuple[float, float, bool]:
+    """The band missions and the band event's Brier score use on ``videos`` when none is
+    given: (tmin, tmax, from_data). The default 17.0-17.5 C when some frame from ``first``
+    reaches it, else ``reward.data_band`` of all their water from ``first``."""
+    water = []
+    for index in range(len(videos)):
+        video = videos[index]
+        frames = video.frames[first:][:, video.mask]
+        if band_share(frames, DEFAULT_TMIN, DEFAULT_TMAX) > 0:
+            return DEFAULT_TMIN, DEFAULT_TMAX, False
+        water.append(frames.ravel())
+    return (*data_band(np.concatenate(water)), True)
 
 
 # The benchmark as units of work (oceanlab.executor): one per (video, model) and one per video

@@ -35,6 +35,7 @@ components, recalibration) and ``pipeline`` (``train_ensemble``).
 
 from oceanlab.training.bundle import add_components, recalibrate
 from oceanlab.training.calibration import (
+    calibration_videos,
     evaluation_inits,
     forecast_errors,
     frames_digest,
@@ -57,8 +58,9 @@ from oceanlab.training.windows import SplitArrays, sample_windows, warmup_of, wi
 
 __all__ = [
     "OBJECTIVES", "PRECISIONS", "PRESETS", "Precision", "Run", "Selection", "SplitArrays",
-    "Stopped", "TrainConfig", "add_components", "evaluation_inits", "forecast_errors",
-    "frames_digest", "initial_members", "initial_residual", "member_mse", "preset",
+    "Stopped", "TrainConfig", "add_components", "calibration_videos", "evaluation_inits",
+    "forecast_errors", "frames_digest", "initial_members", "initial_residual", "member_mse",
+    "preset",
     "recalibrate", "resamples", "rollout_scores", "sample_windows", "selection_videos",
     "selection_windows", "skill", "slice_rmse", "train_ensemble", "train_group", "warmup_of",
     "window_streams",

@@ -21,12 +21,12 @@ from oceanlab.models import load_forecasters
 from oceanlab.models.calibrated import CALIBRATED_BASELINES
 from oceanlab.models.calibrated import COMPONENT as CALIBRATION
 from oceanlab.models.ensemble import from_component
-from oceanlab.protocol.inputs import spread_indices
 from oceanlab.registry import Bundle, BundleError, load_bundle, save_bundle
 from oceanlab.training.calibration import (
     baseline_errors,
     calibrated_component,
     calibration_component,
+    calibration_videos,
     evaluation_inits,
 )
 from oceanlab.training.config import TrainConfig
@@ -128,16 +128,21 @@ def baseline_forecasters(bundle: Bundle) -> dict[str, Forecaster]:
     return out
 
 
+def selection_of(manifest: dict) -> list[int]:
+    """The validation videos a bundle's members were selected on (empty: no selection)."""
+    return list((manifest.get("selection") or {}).get("videos", []))
+
+
 def fit_calibration(bundle: Bundle, splits: dict[str, VideoSet], config: TrainConfig,
                     first: int = FIRST_INIT) -> tuple[tuple[dict, dict], dict] | None:
     """The ``calibration`` component of the baselines the bundle has (fitted on the ensemble's
-    calibration videos and inits from ``first``) and its summary for the manifest's
-    ``validation``; None when the bundle has none of them."""
+    calibration videos, none of its member-selection videos, and inits from ``first``) and its
+    summary for the manifest's ``validation``; None when the bundle has none of them."""
     bases = baseline_forecasters(bundle)
     if not bases:
         return None
     val = splits["val"]
-    videos = spread_indices(len(val), config.calib_videos)
+    videos = calibration_videos(len(val), config.calib_videos, selection_of(bundle.manifest))
     inits = evaluation_inits(val.length, config.leads, config.calib_stride, first)
     errors = baseline_errors(bases, val, videos, inits, config.leads, len(splits["test"]))
     summary = {name: {"band_level": e.band_level, "band_margin": e.band_margin,
@@ -168,7 +173,8 @@ def recalibrate(out: Path, ocean, command: str | None = None, calib_videos: int 
     """Refit an existing bundle's calibration (the ensemble's std factors and the
     ``calibration`` component of the ensemble and the baselines), validation metrics and check
     slice with this version's forecaster (the weights stay as trained), on ``ocean`` (None: the
-    data its manifest names); the manifest records it under ``recalibrated``.
+    data its manifest names), on calibration videos apart from its member-selection videos;
+    the manifest records it under ``recalibrated``.
     ``calib_videos`` and ``calib_stride`` (None: the bundle's) replace those fields of the
     bundle's config and are written to it."""
     changed = {k: v for k, v in (("calib_videos", calib_videos), ("calib_stride", calib_stride))
@@ -185,7 +191,7 @@ def recalibrate(out: Path, ocean, command: str | None = None, calib_videos: int 
     started = time.perf_counter()
     component, validation, check = calibrated_component(
         forecaster.members, forecaster.residual, forecaster.normaliser, splits["val"], config,
-        len(splits["test"]), spec.first)
+        len(splits["test"]), spec.first, selection_of(manifest))
     calibration = fit_calibration(bundle, splits, config, spec.first)
     manifest["validation"] = {"ensemble": validation}
     if calibration is not None:

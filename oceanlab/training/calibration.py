@@ -6,6 +6,7 @@ bundle's ``calibration`` component (``oceanlab.models.calibrated``)."""
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -26,6 +27,22 @@ def evaluation_inits(n_frames: int, leads: int, stride: int, first: int = FIRST_
                      ) -> np.ndarray:
     """Every ``stride``-th valid init from ``first`` of a video of ``n_frames`` frames."""
     return valid_inits(n_frames, leads, first)[::stride]
+
+
+def calibration_videos(n_videos: int, n: int, selection: Sequence[int] = ()) -> list[int]:
+    """The calibration videos among a validation split of ``n_videos``: ``n`` spread evenly over
+    it, or, when that spread meets a video of member ``selection``, ``n`` spread over the videos
+    selection left (all of them when fewer), so no selection video is ever a calibration video
+    (the members' kept weights were chosen on those)."""
+    spread = spread_indices(n_videos, n)
+    used = set(selection)
+    if used.isdisjoint(spread):
+        return spread
+    free = [i for i in range(n_videos) if i not in used]
+    if not free:
+        raise ValueError(f"all {n_videos} validation videos are member-selection videos: "
+                         "none is left to calibrate on")
+    return [free[i] for i in spread_indices(len(free), n)]
 
 
 def water_cells(cube: np.ndarray, water: np.ndarray) -> np.ndarray:
@@ -137,12 +154,13 @@ def check_slice(forecaster: EnsembleForecaster, videos: VideoSet, leads: int,
 
 def calibrated_component(members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normaliser,
                          val: VideoSet, config: TrainConfig, unseen_videos: int,
-                         first: int = FIRST_INIT) -> tuple[tuple[dict, dict], dict, dict]:
-    """Fit the per-lead calibration on the validation split's calibration videos, inits from
-    ``first``: the bundle component (with the calibrated distribution of the ensemble's
-    standardised errors, its band margin for ``unseen_videos`` test videos), the validation
-    metrics and the check slice."""
-    calib_videos = spread_indices(len(val), config.calib_videos)
+                         first: int = FIRST_INIT, selection: Sequence[int] = ()
+                         ) -> tuple[tuple[dict, dict], dict, dict]:
+    """Fit the per-lead calibration on the validation split's calibration videos (none of the
+    member ``selection`` videos), inits from ``first``: the bundle component (with the
+    calibrated distribution of the ensemble's standardised errors, its band margin for
+    ``unseen_videos`` test videos), the validation metrics and the check slice."""
+    calib_videos = calibration_videos(len(val), config.calib_videos, selection)
     context = warmup_of(config)  # what the bundle's forecaster will use
     raw = EnsembleForecaster(members, residual, normaliser, None, name="ensemble-raw",
                              context=context)

@@ -13,7 +13,6 @@ import torch
 
 from oceanlab.data.spec import DataSpec
 from oceanlab.data.videos import Normaliser, make_splits
-from oceanlab.protocol.inputs import spread_indices
 from oceanlab.registry import save_bundle
 from oceanlab.training.bundle import add_calibration, add_each_component, training_manifest
 from oceanlab.training.calibration import calibrated_component
@@ -38,7 +37,10 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, spec: DataSpec,
     """Train (or resume) on ``ocean`` (the frames ``spec`` names, cut by its split) and write
     the bundle to ``run.out``; then add the teammates' ``components`` (one that fails is
     reported and skipped). Returns the bundle path. Every check that the data, split and
-    config fit runs before any training (``check_training``)."""
+    config fit runs before any training (``check_training``), as does the check that
+    ``run.out`` may be written (``Run.check_output``: never an existing folder unless resuming
+    its run or forced)."""
+    run.check_output()
     spec = check_training(ocean, config, spec)
     torch.set_num_threads(run.threads)
     device = pick_device(run.device)
@@ -51,8 +53,8 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, spec: DataSpec,
     opt_r = torch.optim.Adam(residual.parameters(), lr=config.lr)
     scalers = {"members": precision.scaler(), "residual": precision.scaler()}
     val = splits["val"]
-    calib_videos = spread_indices(len(val), config.calib_videos)
-    select_videos = selection_videos(len(val), config.select_videos, calib_videos)
+    select_videos = (selection_videos(len(val), config.select_videos, config.calib_videos)
+                     if config.select_every else [])
     select_data = (SplitArrays.of(val.take(select_videos), normaliser) if config.select_every
                    else None)
     selection = (None if run.groups_as_units(config) else
@@ -144,7 +146,8 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, spec: DataSpec,
     residual = residual.eval().to("cpu", torch.float32)
     started = time.perf_counter()
     component, validation, check = calibrated_component(
-        members, residual, normaliser, val, config, len(splits["test"]), spec.first)
+        members, residual, normaliser, val, config, len(splits["test"]), spec.first,
+        select_videos)
     seconds["calibration"] = time.perf_counter() - started
     manifest = training_manifest(
         command=command, config=config, spec=spec, ocean=ocean, splits=splits,

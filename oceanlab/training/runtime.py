@@ -24,7 +24,9 @@ class Run:
     """Where and how a run reads, writes and computes. ``max_epochs_this_run`` stops early
     (tests, budgets). ``executor``: ``run_units`` options for the member groups (``{}``: this
     process). ``precision``: autocast of the nets' forward passes in training, one of
-    ``PRECISIONS`` ("auto": bf16 on CUDA where supported, else fp16; fp32 on CPU)."""
+    ``PRECISIONS`` ("auto": bf16 on CUDA where supported, else fp16; fp32 on CPU).
+    ``out`` must not exist unless ``resume`` continues its own run (its checkpoint is there)
+    or ``force`` replaces it (``check_output``)."""
 
     out: Path
     checkpoint_dir: Path | None = None
@@ -36,6 +38,22 @@ class Run:
     on_epoch: Callable[[str, int, float], None] | None = None
     executor: dict = field(default_factory=dict)
     precision: str = "auto"
+    force: bool = False
+
+    def check_output(self) -> None:
+        """ValueError unless this run may write ``out``: a new folder, the bundle of the
+        interrupted run ``resume`` continues (its checkpoint exists), or any with ``force``."""
+        out = Path(self.out)
+        if self.force or not out.exists():
+            return
+        if self.resume and self.checkpoint.is_file():
+            return
+        if self.resume:
+            raise ValueError(f"{out} exists and there is no checkpoint {self.checkpoint} to "
+                             "resume: its run finished; --force retrains over it, or choose "
+                             "another --out")
+        raise ValueError(f"{out} exists and training never overwrites it: choose another "
+                         "--out, or --force to replace it")
 
     @property
     def checkpoint(self) -> Path:

@@ -10,16 +10,25 @@ import torch
 
 from oceanlab.models.convlstm import ConvLSTMNet
 from oceanlab.protocol.inputs import spread_indices
+from oceanlab.training.calibration import calibration_videos
 from oceanlab.training.config import TrainConfig
 from oceanlab.training.losses import member_mse
 from oceanlab.training.runtime import Precision
 from oceanlab.training.windows import SplitArrays, Windows, unroll, warmup_of
 
 
-def selection_videos(n_videos: int, n: int, calibration: list[int]) -> list[int]:
-    """``n`` videos spread over those of ``n_videos`` not in ``calibration``."""
-    used = set(calibration)
-    free = [i for i in range(n_videos) if i not in used] or list(range(n_videos))
+def selection_videos(n_videos: int, n: int, calib_videos: int) -> list[int]:
+    """The member-selection videos among a validation split of ``n_videos``: ``n`` spread over
+    the videos outside the even spread of ``calib_videos`` calibration videos
+    (``calibration_videos`` with no selection yet), which leaves selection at least one, so
+    calibration keeps that spread wherever it fits and selection and calibration never share
+    a video."""
+    if n_videos < 2:
+        raise ValueError(f"member selection needs a validation video apart from calibration's, "
+                         f"and the split has {n_videos}: train with --select-every 0, or cut "
+                         "more videos (--split)")
+    reserved = set(calibration_videos(n_videos, min(calib_videos, n_videos - 1)))
+    free = [i for i in range(n_videos) if i not in reserved]
     return [free[i] for i in spread_indices(len(free), n)]
 
 
