@@ -214,12 +214,13 @@ def data_fields(base: DataSpec, own: DataSpec) -> DataSpec | None:
             kinds = ["temperatures", "temperature anomalies"]
             kind = row[1].radio("Values", kinds, index=int(base.anomaly or found.anomaly),
                                 key="data_kind")
-            tile = row[2].number_input("Tile (cells)", 16, 2000, base.tile, key="data_tile",
-                                       help="the grid is cut into square regions of this size")
+            tile = row[2].text_input("Tile (cells)", base.tile, key="data_tile",
+                                     help="regions cut from the grid: auto (the whole grid "
+                                          "when small, else 50x50), whole, N or NxM cells")
             changes = {"var": None if var == NONE else var, "time": None if time == NONE else time,
                        "depth": None if depth == NONE else depth,
                        "mask": None if mask == NONE else mask, "no_mask": mask == NONE,
-                       "units": units, "anomaly": kind == kinds[1], "tile": int(tile)}
+                       "units": units, "anomaly": kind == kinds[1], "tile": tile}
     row = st.columns(4)
     text = row[0].text_input("Split", split_text(base.split), key="data_split",
                              help="how videos are cut: auto (the longest that give every split "

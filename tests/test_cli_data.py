@@ -246,7 +246,8 @@ def test_info_text_names_the_calendar_and_the_anomaly(tmp_path, capsys):
     (flavours.write_nemo, [], "pass time='time_centered' (CLI --time time_centered)"),
     (flavours.write_anomaly, [], "pass anomaly=True (CLI --anomaly)"),
     (flavours.write_monthly_analysis, ["--anomaly"], "name the anomaly variable with var="),
-    (flavours.write_monthly_analysis, ["--tile", "50"], "use a tile of 16 to 18 cells"),
+    (flavours.write_monthly_analysis, ["--tile", "50"], "use a tile of at most 18x20 cells"),
+    (flavours.write_monthly_analysis, ["--tile", "3"], "at least 4 cells on a side"),
     (flavours.write_monthly_analysis, ["--min-water", "0.99"], "min_water=0.96"),
     (flavours.write_monthly_analysis, ["--var", "time_bnds"], "'time_bnds' is a bounds variable"),
     (flavours.write_roms, ["--depth", "eta_rho"], "its other axes are ['s_rho']"),
@@ -258,8 +259,9 @@ def test_misfits_exit_2_with_one_line_that_says_what_fits(tmp_path, capsys, writ
     out = ["--out", str(tmp_path / "ocean.nc")] if action == "tile" else []
     argv = ["data", action, str(path), "--tile", "16", *argv_tail, *out]
     assert main(argv) == 2
-    err = capsys.readouterr().err
-    assert words in err and err.count("\n") == 1 and "Traceback" not in err
+    lines = capsys.readouterr().err.splitlines()
+    errors = [line for line in lines if not line.startswith("note: ")]  # monthly: leads said
+    assert len(errors) == 1 and words in errors[0] and "Traceback" not in "".join(lines)
     assert not (tmp_path / "ocean.nc").exists()
 
 

@@ -368,10 +368,59 @@ def test_to_ocean_drops_tiles_with_little_water_and_refuses_all_land():
         to_ocean(temperature(celsius), tile=16, min_water=0.2)
 
 
-@pytest.mark.parametrize("tile, match", [(8, "at least 16"), (33, "larger than the grid .32x32")])
+@pytest.mark.parametrize("tile, match", [
+    (3, "at least 4 cells on a side; use --tile whole"),
+    ("2x20", "at least 4 cells on a side"),
+    (33, r"larger than the grid \(32x32 cells\); use a tile of at most 32x32"),
+    ("16x40", r"tile 16x40 is larger than the grid"),
+    ("big", "use auto, whole, N .N x N cells. or NxM"),
+])
 def test_to_ocean_refuses_bad_tile_sizes(tile, match):
     with pytest.raises(ValueError, match=match):
         to_ocean(temperature(celsius_field(ny=32, nx=32)), tile=tile)
+
+
+@pytest.mark.parametrize("given, canonical", [
+    (16, "16x16"), ("16", "16x16"), ("13x19", "13x19"), (" 13 X 19 ", "13x19"), ([13, 19], "13x19"),
+    (0, "whole"), ("0", "whole"), ("Whole", "whole"), ("auto", "auto")])
+def test_tiles_have_one_spelling(given, canonical):
+    from oceanlab.data.tiles import parse_tile
+
+    assert parse_tile(given) == canonical
+
+
+@pytest.mark.parametrize("ny, nx, tile", [
+    (13, 57, (13, 57)),      # HadISST's 5-degree grid: small, one region
+    (32, 32, (32, 32)),      # an upload the old 50-cell default refused
+    (64, 64, (64, 64)),
+    (18, 432, (18, 50)),     # a long narrow strip: its full short side by 50
+    (120, 300, (50, 50)),    # a large grid: the paper's tiles
+])
+def test_auto_tile_fits_the_grid(ny, nx, tile):
+    from oceanlab.data.tiles import choose_tile
+
+    assert choose_tile(ny, nx) == tile
+    ocean = to_ocean(temperature(celsius_field(n_time=3, ny=ny, nx=nx)))
+    assert (ocean.sizes["y"], ocean.sizes["x"]) == tile
+    assert ocean.sizes["region"] == (ny // tile[0]) * (nx // tile[1])
+    assert ocean.attrs["tile"] == f"{tile[0]}x{tile[1]}" and ocean.attrs["tile_asked"] == "auto"
+
+
+def test_non_square_tiles_and_the_whole_grid():
+    celsius = celsius_field(ny=13, nx=57)
+    celsius[:, :, 38:] = np.nan  # the last tile column is land
+    ocean = to_ocean(temperature(celsius), tile="13x19", name="f")
+    assert list(ocean["region"].values) == ["f-r0-c0", "f-r0-c1"]
+    assert ocean["sst"].shape == (2, N_TIME, 13, 19)
+    np.testing.assert_array_equal(ocean["sst"].values[1], celsius[:, :, 19:38].astype(np.float32))
+    np.testing.assert_allclose(ocean["lon"].values[1, 0], -120.0 + 0.03 * np.arange(19, 38))
+    whole = to_ocean(temperature(celsius), tile="whole", name="f")
+    assert list(whole["region"].values) == ["f"] and whole["sst"].shape == (1, N_TIME, 13, 57)
+    assert whole.attrs["tile"] == whole.attrs["grid"] == "13x57"
+    small = to_ocean(temperature(celsius_field(ny=5, nx=7)), tile=0)  # under 16 cells a side
+    assert small["sst"].shape == (1, N_TIME, 5, 7)
+    with pytest.raises(ValueError, match="grid of 3x7 cells is too small"):
+        to_ocean(temperature(celsius_field(ny=3, nx=7)))
 
 
 def test_open_ocean_feeds_make_splits(tmp_path):
@@ -647,9 +696,8 @@ def test_misfits_say_what_would_fit_in_one_line(nemo, options, words):
 
 
 def test_tiles_that_do_not_fit_say_what_would(analysis):
-    with pytest.raises(ValueError, match="use a tile of 16 to 18 cells"):
-        open_ocean(analysis.path)
+    with pytest.raises(ValueError, match=r"use a tile of at most 18x20 cells, or --tile whole"):
+        open_ocean(analysis.path, tile=50)
     with pytest.raises(ValueError, match=r"the wettest has 96%, so min_water=0.96"):
         open_ocean(analysis.path, tile=16, min_water=0.99)
-    with pytest.raises(ValueError, match="this grid is too small to tile"):
-        to_ocean(temperature(celsius_field(ny=12, nx=14)), tile=16)
+    assert open_ocean(analysis.path).sizes == {"region": 1, "time": 54, "y": 18, "x": 20}

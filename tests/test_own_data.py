@@ -40,10 +40,13 @@ def test_a_monthly_file_goes_through_every_command(monthly, tmp_path, capsys, mo
     bundle = tmp_path / "bundle"
     assert main(["train", "--data", path, *DATA, *TINY, "--out", str(bundle),
                  "--components", "ensemble,baselines"]) == 0
-    assert "data: file ts_Amon_analysis.nc; videos of" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "data: file ts_Amon_analysis.nc; tiles of 16x16 cells from the 18x20 grid" in err
+    assert "monthly frames, but the climate split needs at least 14 calendar years" in err
+    assert "videos of 11 frames" in err
     manifest = load_bundle(bundle).manifest
     spec = manifest["data_spec"]
-    assert spec["path"] == str(monthly.path.resolve()) and spec["tile"] == 16
+    assert spec["path"] == str(monthly.path.resolve()) and spec["tile"] == "16x16"
     assert spec["leads"] == 1 and spec["first"] == 9 and spec["split"]["length"] >= 11
     assert manifest["config"]["leads"] == 1
     assert load_bundle(bundle).component("baselines")[0]["leads"] == 1

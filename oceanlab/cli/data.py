@@ -2,15 +2,17 @@
 
 - ``oceanlab data synth [--seed N] [--force]`` generates and caches the default synthetic ocean.
 - ``oceanlab data info [FILE] [reading options] [--tmin T --tmax T] [--json]`` prints shape,
-  time span (and a model calendar's mapping), land share, temperature (or anomaly) range, the
-  share of water in a temperature band, and how many videos each split gets (FILE: a NetCDF
-  temperature file or an ocean file; none: the synthetic ocean).
+  how the grid was cut into regions, time span (and a model calendar's mapping), land share,
+  temperature (or anomaly) range, the share of water in a temperature band, the split chosen
+  (and why) and how many videos each split gets (FILE, or ``--data FILE``: a NetCDF
+  temperature file, an ocean file or a named source such as ``hadisst``; none: the synthetic
+  ocean).
 - ``oceanlab data tile FILE --out OCEAN.nc [reading options]`` writes FILE's tiles as an ocean
   file, which every command then reads as it is.
 
 Reading options: ``--var``, ``--time``/``--lat``/``--lon``/``--depth`` (names in the file),
 ``--mask NAME`` or ``--no-mask``, ``--units``, ``--anomaly`` (the variable is a temperature
-anomaly), ``--tile N``, ``--min-water F``.
+anomaly), ``--tile auto|whole|N|NxM``, ``--min-water F``.
 """
 
 from __future__ import annotations
@@ -23,10 +25,15 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from oceanlab.cli.data_options import add_data_options, add_reading_options, spec_from_args
+from oceanlab.cli.data_options import (
+    DATA_HELP,
+    add_data_options,
+    add_reading_options,
+    spec_from_args,
+)
 from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN
 from oceanlab.data.spec import DataSpec, split_text
-from oceanlab.data.videos import split_sizes
+from oceanlab.data.videos import SplitConfig, split_sizes
 
 
 def register(subparsers) -> None:
@@ -40,8 +47,9 @@ def register(subparsers) -> None:
     synth.set_defaults(func=run_synth)
 
     info = sub.add_parser("info", help="describe a NetCDF file or the synthetic ocean")
-    info.add_argument("file", nargs="?", type=Path,
-                      help="NetCDF temperature or ocean file (default: the synthetic ocean)")
+    info.add_argument("file", nargs="?", metavar="FILE", help=f"{DATA_HELP} (default: the "
+                                                               "synthetic ocean)")
+    info.add_argument("--data", metavar="FILE.nc|NAME", help="the same as FILE")
     info.add_argument("--seed", type=int, default=0, help="synthetic ocean seed (no FILE)")
     add_data_options(info, "FILE, else the synthetic ocean", file=False)
     info.add_argument("--tmin", type=float, default=DEFAULT_TMIN,
@@ -53,16 +61,19 @@ def register(subparsers) -> None:
 
     tile = sub.add_parser("tile", help="cut a NetCDF temperature file into tiles; write them as "
                                        "an ocean file")
-    tile.add_argument("file", type=Path, help="NetCDF temperature file")
+    tile.add_argument("file", help="NetCDF temperature file, or a named source (hadisst)")
     tile.add_argument("--out", type=Path, required=True, help="the ocean file to write (.nc)")
     add_reading_options(tile)
     tile.set_defaults(func=run_tile)
 
 
-def file_spec(args: argparse.Namespace) -> DataSpec:
-    """The spec of ``args.file`` (None: the synthetic ocean of ``args.seed``) and the options."""
-    spec = spec_from_args(args)
-    return spec if args.file is not None else dataclasses.replace(spec, seed=args.seed)
+def file_spec(args: argparse.Namespace, base: DataSpec | None = None) -> DataSpec:
+    """The spec of ``args.file`` or ``args.data`` (neither: the synthetic ocean of
+    ``args.seed``) and the options, on top of ``base`` (see ``spec_from_args``)."""
+    if getattr(args, "data", None) is not None and args.file is not None:
+        raise ValueError(f"give the data once: FILE {args.file} or --data {args.data}")
+    spec = spec_from_args(args, base)
+    return spec if not spec.is_synthetic else dataclasses.replace(spec, seed=args.seed)
 
 
 def run_synth(args: argparse.Namespace) -> int:
@@ -83,7 +94,11 @@ def run_info(args: argparse.Namespace) -> int:
         raise ValueError(f"--tmax {args.tmax} is below --tmin {args.tmin}")
     spec = file_spec(args)
     ocean = spec.open(progress=True)
-    source = f"synthetic ocean (seed {args.seed})" if args.file is None else str(args.file)
+    if spec.is_synthetic:
+        source = f"synthetic ocean (seed {args.seed})"
+    else:  # a named source also says which file it is
+        given = str(args.file or args.data)
+        source = given if Path(given).exists() else f"{given}: {spec.path}"
     summary = {"source": source, **summarise(ocean, spec, args.tmin, args.tmax)}
     print(json.dumps(summary, indent=2) if args.json else format_summary(summary))
     return 0
@@ -94,7 +109,7 @@ def run_tile(args: argparse.Namespace) -> int:
 
     if args.out.suffix != ".nc":
         raise ValueError(f"--out {args.out} should name a NetCDF file ending .nc")
-    ocean = file_spec(args).open()
+    ocean = file_spec(args, DataSpec()).open()  # the forecast window does not apply
     write_ocean(ocean, args.out)
     sizes = {d: int(ocean.sizes[d]) for d in ("region", "time", "y", "x")}
     kind = "temperature anomalies" if is_anomaly(ocean) else "degC"
@@ -117,8 +132,9 @@ def summarise(ocean: xr.Dataset, spec: DataSpec | None = None, tmin: float = DEF
     try:
         config = spec.resolved(ocean).split
         splits, note = split_sizes(ocean.sizes["time"], ocean.sizes["region"], config), None
+        why = spec.choose_split(ocean)[1]
     except ValueError as err:
-        config, splits, note = spec.split, None, str(err)
+        config, splits, note, why = spec.split, None, str(err), None
     return {
         "shape": {d: int(ocean.sizes[d]) for d in ("region", "time", "y", "x")},
         "regions": [str(r) for r in ocean["region"].values],
@@ -133,11 +149,18 @@ def summarise(ocean: xr.Dataset, spec: DataSpec | None = None, tmin: float = DEF
                         "max": float(water.max())},
         "band": {"tmin": tmin, "tmax": tmax,
                  "water_fraction": float(((water >= tmin) & (water <= tmax)).mean())},
+        "tiles": None if spec.is_synthetic else {
+            "tile": str(ocean.attrs.get("tile")), "asked": spec.tile,
+            "text": spec.tiles_summary(ocean)},
         "splits": splits,
         "split": split_text(spec.split),
-        "split_config": None if config is None else {
+        "split_chosen": why,
+        "split_config": None if not isinstance(config, SplitConfig) else {
             "length": config.length, "overlap": config.overlap, "blocks": config.blocks,
-            "pattern": list(config.pattern)},
+            "pattern": list(config.pattern), "edges": list(config.edges),
+            "spans": [{"split": name, "from": str(times[a])[:7], "to": str(times[b - 1])[:7]}
+                       for name, (a, b) in zip(config.pattern, config.spans(len(times)),
+                                               strict=True)] if config.edges else None},
         "leads": spec.leads, "first": spec.first,
         "note": note,
     }
@@ -152,7 +175,9 @@ def shape_text(sizes: dict) -> str:
 def format_summary(s: dict) -> str:
     """The summary as aligned text lines."""
     shape, t, temp, band = s["shape"], s["time"], s["temperature"], s["band"]
-    step = "n/a" if t["step_hours"] is None else f"{t['step_hours']:g} h"
+    hours = t["step_hours"]
+    step = ("n/a" if hours is None else f"{hours:g} h" if hours < 48 else
+            f"{hours / 24:.4g} days")
     calendar = (f", {t['calendar']} calendar mapped by {t['calendar_conversion']}"
                 if t.get("calendar") else "")
     values = "anomaly    " if s["anomaly"] else "temperature"
@@ -160,6 +185,7 @@ def format_summary(s: dict) -> str:
     lines = [
         f"source       {s['source']}",
         f"shape        {shape_text(shape)}",
+        *([f"regions      {s['tiles']['text']}"] if s.get("tiles") else []),
         f"time         {t['start']} .. {t['end']}, step {step}"
         f"{'' if t['regular'] else ' (irregular)'}{calendar}",
         f"land         {s['land_fraction']:.1%} of cells",
@@ -170,9 +196,16 @@ def format_summary(s: dict) -> str:
     ]
     if s["splits"] is not None:
         counts = ", ".join(f"{k} {n}" for k, n in s["splits"].items())
+        if s.get("split_chosen") and s["split_chosen"] != "as given":
+            lines.append(f"split        --split {s['split']} chose {s['split_chosen']}")
+        blocks = (f"blocks at frames {','.join(map(str, cfg['edges']))}" if cfg["edges"] else
+                  f"{cfg['blocks']} blocks")
         lines.append(f"videos       {counts} (--split {s['split']}: length {cfg['length']}, "
-                     f"overlap {cfg['overlap']}, {cfg['blocks']} blocks "
+                     f"overlap {cfg['overlap']}, {blocks} "
                      f"{','.join(cfg['pattern'])}; leads {s['leads']} from init {s['first']})")
+        if cfg["spans"]:
+            lines.append("blocks       " + ", ".join(f"{b['split']} {b['from']}..{b['to']}"
+                                                     for b in cfg["spans"]))
     else:
         lines.append(f"note         no videos with --split {s['split']}: {s['note']}")
     return "\n".join(lines)

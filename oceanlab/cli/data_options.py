@@ -1,10 +1,11 @@
 """The data options every command that reads data shares, and the ``DataSpec`` they give.
 
-``--data FILE`` (or the synthetic ocean's ``--synthetic-seed``), the reading options of
-``open_ocean`` (``--var --time --lat --lon --depth --mask/--no-mask --units --anomaly --tile
---min-water``), ``--split`` and the forecast window ``--leads`` / ``--first``. Options left out
-keep the base spec's value: the bundle's own data for ``evaluate`` and ``mission``, the defaults
-for ``train``.
+``--data FILE`` or a named source (``--data hadisst``; or the synthetic ocean's
+``--synthetic-seed``), the reading options of ``open_ocean`` (``--var --time --lat --lon --depth
+--mask/--no-mask --units --anomaly --tile --min-water``), ``--split`` and the forecast window
+``--leads`` / ``--first``. Options left out keep the base spec's value: the bundle's own data
+for ``evaluate`` and ``mission``, the defaults for ``train`` and ``data info`` (on a file of
+monthly frames, 6 leads from init 12, said on stderr).
 """
 
 from __future__ import annotations
@@ -12,8 +13,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
-from pathlib import Path
 
+from oceanlab.data.climate import monthly_window
+from oceanlab.data.sources import NAMED_SOURCES, data_path
 from oceanlab.data.spec import DataSpec, parse_split, split_text
 
 SPEC_OPTIONS = ("var", "time", "lat", "lon", "depth", "mask", "units", "tile", "min_water",
@@ -31,7 +33,11 @@ def add_reading_options(parser: argparse.ArgumentParser | argparse._ArgumentGrou
     parser.add_argument("--units", help="temperature units, overriding the file (degC or K)")
     parser.add_argument("--anomaly", action="store_true", default=None,
                         help="the variable is a temperature anomaly, not a temperature")
-    parser.add_argument("--tile", type=int, help="tile size in cells (default 50)")
+    parser.add_argument("--tile", metavar="auto|whole|N|NxM",
+                        help="regions cut from the grid: auto (default: the whole grid when it "
+                             "has at most 64x64 cells, else 50x50 tiles where the grid holds "
+                             "them), whole (one region; 0 says the same), N (N x N cells) or "
+                             "NxM (N cells north-south by M east-west)")
     parser.add_argument("--min-water", type=float,
                         help="drop tiles with a smaller water share (default 0.2)")
 
@@ -42,24 +48,33 @@ def add_data_options(parser: argparse.ArgumentParser, default: str, file: bool =
     themselves)."""
     group = parser.add_argument_group("data", f"what is read (default: {default})")
     if file:
-        group.add_argument("--data", metavar="FILE.nc",
-                           help="a NetCDF temperature file, or an ocean file from `data tile`")
+        group.add_argument("--data", metavar="FILE.nc|NAME", help=DATA_HELP)
         group.add_argument("--synthetic-seed", type=int,
                            help="the embedded synthetic ocean of this seed")
     add_reading_options(group)
-    group.add_argument("--split", metavar="auto|paper|L:O[:PATTERN]",
-                       help="how videos are cut: auto (the longest that give every split "
-                            "videos), paper (200 frames, 150 shared, 8 blocks) or LENGTH:OVERLAP"
-                            "[:A,val,test,B]")
-    group.add_argument("--leads", type=int, help="frames ahead of each forecast (default 10)")
+    group.add_argument("--split", metavar="auto|climate|paper|L:O[:PATTERN[:EDGES]]",
+                       help="how videos are cut: auto (on monthly data the climate split, "
+                            "else the longest videos that give every split 2), climate "
+                            "(contiguous calendar years, the last 5 or more tested), paper "
+                            "(200 frames, 150 shared, 8 blocks) or LENGTH:OVERLAP"
+                            "[:A,val,test,B[:BLOCK EDGES]]")
+    group.add_argument("--leads", type=int,
+                       help="frames ahead of each forecast (default 10; 6 on monthly data)")
     group.add_argument("--first", type=int,
-                       help="the first init, the last observed frame (default 10)")
+                       help="the first init, the last observed frame (default 10; 12 on "
+                            "monthly data)")
+
+
+DATA_HELP = ("a NetCDF temperature file, an ocean file from `data tile`, or a named source: "
+             + "; ".join(f"{s.name}: {s.title}" for s in NAMED_SOURCES.values()))
 
 
 def spec_from_args(args: argparse.Namespace, base: DataSpec | None = None) -> DataSpec:
     """The spec the options give on top of ``base`` (default ``DataSpec()``). A new source
     (``--data`` or ``--synthetic-seed``) starts from the defaults of how to read it and keeps
-    only the base's split and forecast window."""
+    only the base's split and forecast window. Without a ``base``, a file of monthly frames
+    forecasts 6 leads from init 12 unless ``--leads`` / ``--first`` say otherwise."""
+    defaults = base is None
     base = base or DataSpec()
     given = {name: getattr(args, name) for name in (*SPEC_OPTIONS, "no_mask", "anomaly")
              if getattr(args, name, None) is not None}
@@ -69,11 +84,29 @@ def spec_from_args(args: argparse.Namespace, base: DataSpec | None = None) -> Da
     seed = getattr(args, "synthetic_seed", None)
     if path is not None or seed is not None:
         base = DataSpec(split=base.split, leads=base.leads, first=base.first)
-        if path is not None:
-            given["path"] = str(Path(path).resolve())  # a bundle's manifest outlives the cwd
+        if path is not None:  # a bundle's manifest outlives the cwd: an absolute path
+            given["path"] = str(data_path(path).resolve())
         else:
             given["seed"] = seed
-    return dataclasses.replace(base, **given)
+    spec = dataclasses.replace(base, **given)
+    if defaults and not spec.is_synthetic and "leads" not in given and "first" not in given:
+        spec = monthly_defaults(spec)
+    return spec
+
+
+def monthly_defaults(spec: DataSpec) -> DataSpec:
+    """``spec`` forecasting 6 leads from init 12 when its file holds monthly frames (said on
+    stderr); else as it is."""
+    from oceanlab.data.io import file_times
+
+    window = monthly_window(file_times(spec.path, var=spec.var, time=spec.time,
+                                       anomaly=spec.anomaly))
+    if window is None:
+        return spec
+    leads, first = window
+    print(f"note: monthly frames: forecasting {leads} leads (months) from init {first} (a year "
+          "of history); --leads / --first to change", file=sys.stderr)
+    return dataclasses.replace(spec, leads=leads, first=first)
 
 
 def notice_if_other(spec: DataSpec, trained_on: DataSpec) -> None:

@@ -361,13 +361,35 @@ def surface(ds: xr.Dataset, guessed: xr.Dataset, field: xr.DataArray, depth: str
     return field
 
 
-def to_celsius(values: np.ndarray, units: str | None, var: str, anomaly: bool) -> np.ndarray:
+def _unit_key(units: str) -> str:
+    """Units text compared by its spelling only: 'Deg_C' -> 'deg c', '°C' -> 'degc'."""
+    return re.sub(r"[\s_\-]+", " ", units.strip().lower().replace("°", "deg")).strip()
+
+
+def units_of(ds: xr.Dataset, field: xr.DataArray, given: str | None) -> tuple[str | None, str]:
+    """The temperature units to read ``field`` in and where they come from: ``given`` (the
+    caller's), else the variable's ``units``, else a global ``units`` attribute that names a
+    temperature unit (a hint: ``to_celsius`` then checks the values look like sea
+    temperatures in it). (None, ...) when there are none."""
+    if given:
+        return given, "units=..."
+    if field.attrs.get("units"):
+        return str(field.attrs["units"]), f"the units attribute of {field.name!r}"
+    hint = str(ds.attrs.get("units", ""))
+    if hint and _unit_key(hint) in CELSIUS | KELVIN:
+        return hint, "the file's global units attribute (the variable has none)"
+    return None, "nowhere"
+
+
+def to_celsius(values: np.ndarray, units: str | None, var: str, anomaly: bool,
+               where: str = "the variable's units attribute") -> np.ndarray:
     """Values in degC from degC or Kelvin (an anomaly in K is the same in degC); checks that
-    they look like sea temperatures (or anomalies)."""
+    they look like sea temperatures (or anomalies). ``where``: where ``units`` were found,
+    for messages."""
     if not units:
-        raise ValueError(f"{var!r} has no units attribute; set it in the file (units='degC' or "
-                         "'K') or pass units=... (CLI --units)")
-    key = re.sub(r"[\s_\-]+", " ", units.strip().lower().replace("°", "deg")).strip()
+        raise ValueError(f"{var!r} has no units attribute (nor does the file, globally); set "
+                         "it in the file (units='degC' or 'K') or pass units=... (CLI --units)")
+    key = _unit_key(units)
     if key in CELSIUS or (anomaly and key in KELVIN):
         celsius = values
     elif key in KELVIN:
@@ -382,9 +404,9 @@ def to_celsius(values: np.ndarray, units: str | None, var: str, anomaly: bool) -
     low, high = ANOMALY_RANGE if anomaly else SEA_TEMPERATURE_RANGE
     if lo < low or hi > high:
         what = "temperature anomalies" if anomaly else "sea temperatures"
-        raise ValueError(f"{var!r} ranges {lo:.2f}..{hi:.2f} degC with units {units!r}, not "
-                         f"{what} ({low:g}..{high:g} degC); check the units (units=...) and the "
-                         "fill value")
+        raise ValueError(f"{var!r} ranges {lo:.2f}..{hi:.2f} degC with units {units!r} (from "
+                         f"{where}), not {what} ({low:g}..{high:g} degC); check the units "
+                         "(units=...) and the fill value")
     return celsius
 
 

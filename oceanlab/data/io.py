@@ -16,7 +16,9 @@ also guesses from common names), then by the names below; any of them can be nam
   become datetime64[ns] by the rules of ``oceanlab.data.calendars``, the calendar and the rule
   kept in the time coordinate's attrs. A time axis without CF units is refused with the names
   of the coordinates on the field's axes that have them (e.g. NEMO's ``time_centered``).
-- Units: degC or Kelvin (converted); packing and fill values decoded by xarray; a land mask
+- Units: degC (``C``, ``Celsius``, ...) or Kelvin (converted), from the variable's ``units``,
+  else from a global ``units`` attribute (a hint the values must confirm: they must look like
+  sea temperatures in it); packing and fill values decoded by xarray; a land mask
   variable applied. The surface is the vertical level whose coordinate is nearest 0 (depth
   0 m, or the last ``s_rho`` level of native ROMS).
 - Attributes: the file's variable attributes are kept, except those describing the stored
@@ -31,9 +33,10 @@ anomalies, NEMO output (``time_counter``/``time_centered``, ``nav_lat``/``nav_lo
 a depth axis) and native ROMS (``ocean_time``, ``lat_rho``/``lon_rho``, ``mask_rho``,
 ``s_rho``).
 
-``to_ocean`` (from ``oceanlab.data.tiles``) cuts that array into non-overlapping ``tile x tile``
-regions; ``write_ocean`` stores the result, and ``open_ocean`` reads such an ocean file back as
-it is. The finding itself is in ``oceanlab.data.cf``.
+``to_ocean`` (from ``oceanlab.data.tiles``) cuts that array into non-overlapping tiles (``auto``:
+the whole grid when it is small, ``whole``, ``N`` or ``NxM`` cells); ``write_ocean`` stores the
+result, and ``open_ocean`` reads such an ocean file back as it is; ``file_times`` reads only
+the times. The finding itself is in ``oceanlab.data.cf``.
 """
 
 from __future__ import annotations
@@ -60,6 +63,7 @@ from oceanlab.data.cf import (
     surface,
     time_axis_dim,
     to_celsius,
+    units_of,
     water_mask,
 )
 from oceanlab.data.tiles import to_ocean
@@ -119,8 +123,9 @@ def select_temperature(ds: xr.Dataset, var: str | None = None, time: str | None 
     field = surface(ds, guessed, field, depth, keep=(time_dim, y_dim, x_dim))
     field = field.transpose(time_dim, y_dim, x_dim)
 
-    file_units = units or field.attrs.get("units")
-    celsius = to_celsius(field.values.astype(np.float32, copy=False), file_units, var, anomaly)
+    file_units, where = units_of(ds, field, units)
+    celsius = to_celsius(field.values.astype(np.float32, copy=False), file_units, var, anomaly,
+                         where)
     lat2d, lon2d = lat_lon_2d(ds[lat].values, ds[lon].values, ds[lat].ndim)
     if ds[lat].ndim == 1 and len(lat2d) > 1 and (np.diff(lat2d[:, 0]) < 0).all():
         celsius = np.ascontiguousarray(celsius[:, ::-1])  # north-up file: y grows northwards
@@ -138,7 +143,7 @@ def select_temperature(ds: xr.Dataset, var: str | None = None, time: str | None 
     )
 
 
-def open_ocean(path, tile: int = 50, min_water: float = 0.2, var: str | None = None,
+def open_ocean(path, tile="auto", min_water: float = 0.2, var: str | None = None,
                time: str | None = None, lat: str | None = None, lon: str | None = None,
                depth: str | None = None, min_frames: int = 20, units: str | None = None,
                mask: str | bool | None = None, anomaly: bool = False) -> xr.Dataset:
@@ -147,7 +152,8 @@ def open_ocean(path, tile: int = 50, min_water: float = 0.2, var: str | None = N
     An ocean file (``write_ocean``'s output, the synthetic cache) comes back as stored: the
     other arguments describe how to read a temperature file and do not apply (anomaly=True
     on an ocean file of absolute temperatures is refused). Any other file is
-    ``to_ocean(open_temperature(path, ...), tile, min_water)``, regions named after the file.
+    ``to_ocean(open_temperature(path, ...), tile, min_water)``, regions named after the file
+    (tile: ``auto``, ``whole``, ``N`` or ``NxM``, see ``oceanlab.data.tiles``).
     """
     with _open_dataset(path) as ds:
         if is_ocean(ds):
@@ -160,6 +166,22 @@ def open_ocean(path, tile: int = 50, min_water: float = 0.2, var: str | None = N
                    min_frames=min_frames, units=units, mask=mask, anomaly=anomaly)
     da.attrs["source_file"] = str(path)
     return to_ocean(da, tile=tile, min_water=min_water, name=Path(path).stem)
+
+
+def file_times(path, var: str | None = None, time: str | None = None,
+               anomaly: bool = False) -> np.ndarray:
+    """The (time,) datetime64[ns] times of a temperature or ocean file, reading no field data
+    (the variable and its time axis found as ``open_temperature`` finds them)."""
+    with _open_dataset(path) as ds:
+        if is_ocean(ds):
+            return ds["time"].values.astype("datetime64[ns]")
+        guessed = ds.cf.guess_coord_axis()
+        var = check_variable(ds, var, anomaly) if var else find_variable(ds, anomaly)
+        time = time or find_coord(guessed, ds[var], "time", "T", TIME_NAMES, ndim=(1,))
+        if time is None:
+            raise ValueError(f"no time axis found for {var!r}; name it with time=... "
+                             "(CLI --time)")
+        return read_times(ds, time, ds[var], min_frames=1)[0]
 
 
 def write_ocean(ocean: xr.Dataset, path) -> Path:

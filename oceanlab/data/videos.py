@@ -6,7 +6,9 @@ On the default data a block is about 97 days, so one region's blocks cannot give
 every season; shifting the pattern across regions does (the test split holds a different
 season in each region). ``rotate=False`` gives every region the same pattern. Inside a block,
 videos of ``length`` frames start every ``length - overlap`` frames. Videos never cross a
-block edge, so no frame is in two splits.
+block edge, so no frame is in two splits. A split may instead name its blocks' frame
+``edges`` (unequal blocks, the same in every region): the climate split
+(``oceanlab.data.climate``) cuts contiguous blocks of whole years that way.
 """
 
 from __future__ import annotations
@@ -69,13 +71,19 @@ class Video:
 
 @dataclass(frozen=True)
 class SplitConfig:
-    """How to cut videos and splits. Frames are the data set's own time steps."""
+    """How to cut videos and splits. Frames are the data set's own time steps.
+
+    edges: () for ``blocks`` equal blocks of the series; else ``blocks + 1`` increasing frame
+    indices, block ``i`` being frames ``edges[i]..edges[i+1] - 1`` (then ``rotate`` is False:
+    every region has the same blocks).
+    """
 
     length: int = 200
     overlap: int = 150
     blocks: int = 8
     pattern: tuple[str, ...] = DEFAULT_PATTERN
     rotate: bool = True
+    edges: tuple[int, ...] = ()
 
     def __post_init__(self):
         if self.length < 2 or not 0 <= self.overlap < self.length:
@@ -85,10 +93,27 @@ class SplitConfig:
         unknown = set(self.pattern) - set(SPLITS)
         if unknown:
             raise ValueError(f"unknown split names {sorted(unknown)}; use {SPLITS}")
+        if self.edges:
+            edges = np.asarray(self.edges)
+            if len(edges) != self.blocks + 1 or edges[0] < 0 or (np.diff(edges) <= 0).any():
+                raise ValueError(f"block edges {list(self.edges)} must be {self.blocks + 1} "
+                                 "increasing frame indices from 0 up")
+            if self.rotate:
+                raise ValueError("block edges give every region the same blocks: rotate=False")
 
     @property
     def stride(self) -> int:
         return self.length - self.overlap
+
+    def spans(self, n_time: int) -> list[tuple[int, int]]:
+        """(first frame, end frame) of each block on a series of ``n_time`` frames."""
+        if self.edges:
+            if self.edges[-1] > n_time:
+                raise ValueError(f"the split's blocks end at frame {self.edges[-1]}, after the "
+                                 f"{n_time} frames of the data; use --split auto or climate")
+            return list(zip(self.edges[:-1], self.edges[1:], strict=True))
+        block_len = n_time // self.blocks
+        return [(b * block_len, (b + 1) * block_len) for b in range(self.blocks)]
 
     def videos_per_block(self, block_len: int) -> int:
         return 0 if block_len < self.length else (block_len - self.length) // self.stride + 1
@@ -150,24 +175,25 @@ def video_index(n_time: int, n_regions: int, config: SplitConfig
     """Every video of ``config`` on a series of ``n_time`` frames in ``n_regions`` regions:
     (region, first frame, split name), each (video,). Empty when a block is shorter than a
     video."""
-    block_len = n_time // config.blocks
-    per_block = config.videos_per_block(block_len)
+    spans = config.spans(n_time)
     regions, starts, names = [], [], []
     for r in range(n_regions):
         shift = r if config.rotate else 0
-        for b in range(config.blocks):
+        for b, (start, end) in enumerate(spans):
             split = config.pattern[(b + shift) % config.blocks]
-            for k in range(per_block):
+            for k in range(config.videos_per_block(end - start)):
                 regions.append(r)
-                starts.append(b * block_len + k * config.stride)
+                starts.append(start + k * config.stride)
                 names.append(split)
     return np.array(regions, int), np.array(starts, int), np.array(names, dtype=object)
 
 
 def split_sizes(n_time: int, n_regions: int, config: SplitConfig) -> dict[str, int]:
     """Videos per split that ``config`` cuts from ``n_time`` frames in ``n_regions`` regions."""
-    per_block = config.videos_per_block(n_time // config.blocks)
-    return {split: per_block * n_regions * config.pattern.count(split) for split in SPLITS}
+    sizes = dict.fromkeys(SPLITS, 0)
+    for split, (start, end) in zip(config.pattern, config.spans(n_time), strict=True):
+        sizes[split] += config.videos_per_block(end - start) * n_regions
+    return sizes
 
 
 def auto_split(n_time: int, n_regions: int, min_frames: int,
@@ -201,18 +227,36 @@ def _frames_needed(n_regions: int, min_frames: int, min_videos: int) -> int:
         n_time += 1
 
 
-def describe_split(config: SplitConfig, sizes: dict[str, int]) -> str:
-    """One line: the videos and how many each split holds."""
+def describe_split(config: SplitConfig, sizes: dict[str, int],
+                   times: np.ndarray | None = None) -> str:
+    """One line: the videos and how many each split holds (with ``times``, the (time,)
+    datetime64 of the series, a split with block edges names each block's months)."""
     counts = ", ".join(f"{split} {sizes[split]}" for split in SPLITS)
+    if config.edges and times is not None:
+        spans = "; ".join(f"{split} {str(times[a])[:7]}..{str(times[b - 1])[:7]}"
+                          for split, (a, b) in zip(config.pattern, config.spans(len(times)),
+                                                   strict=True))
+        blocks = f"blocks {spans}"
+    elif config.edges:
+        blocks = f"blocks at frames {','.join(map(str, config.edges))} ({','.join(config.pattern)})"
+    else:
+        blocks = f"{config.blocks} time blocks ({','.join(config.pattern)})"
     return (f"videos of {config.length} frames, {config.overlap} shared by neighbours, "
-            f"{config.blocks} time blocks ({','.join(config.pattern)}): {counts} videos")
+            f"{blocks}: {counts} videos")
 
 
 def make_splits(ocean: xr.Dataset, config: SplitConfig = SplitConfig()) -> dict[str, VideoSet]:
     """Cut ``ocean`` into videos and assign them to the splits A, B, val, test."""
     n_time = ocean.sizes["time"]
     block_len = n_time // config.blocks
-    if config.videos_per_block(block_len) == 0:
+    if config.edges:
+        short = [f"{name} ({end - start} frames)" for name, (start, end) in
+                 zip(config.pattern, config.spans(n_time), strict=True)
+                 if config.videos_per_block(end - start) == 0]
+        if short:
+            raise ValueError(f"blocks {', '.join(short)} are too short for videos of "
+                             f"{config.length} frames; use --split auto or shorter videos")
+    elif config.videos_per_block(block_len) == 0:
         raise ValueError(
             f"{n_time} frames make {config.blocks} blocks of {block_len} frames, too short for "
             f"videos of {config.length} frames; use videos of at most {block_len} frames, "
