@@ -306,6 +306,33 @@ def test_unknown_or_missing_units(tmp_path, units, match):
         open_temperature(write(ds, tmp_path / "units.nc"))
 
 
+@pytest.mark.parametrize("hint", ["C", "Celsius", "degrees_C", "K"])
+def test_a_global_units_attribute_is_a_hint_the_values_confirm(tmp_path, hint):
+    ds = sst_product(celsius_field())  # Kelvin values
+    ds["analysed_sst"].attrs.pop("units")
+    if hint != "K":
+        ds["analysed_sst"] = ds["analysed_sst"] - 273.15
+    ds.attrs["units"] = hint
+    path = write(ds, tmp_path / "global_units.nc")
+    da = open_temperature(path)
+    assert da.attrs["source_units"] == hint and da.attrs["units"] == "degC"
+    np.testing.assert_allclose(da.values[:, ~land()], celsius_field()[:, ~land()], atol=1e-4)
+
+
+def test_a_global_units_hint_the_values_refute_is_refused(tmp_path):
+    ds = sst_product(celsius_field())  # Kelvin values, a global attribute saying C
+    ds["analysed_sst"].attrs.pop("units")
+    ds.attrs["units"] = "C"
+    with pytest.raises(ValueError, match=r"with units 'C' \(from the file's global units "
+                                         r"attribute \(the variable has none\)\), not sea"):
+        open_temperature(write(ds, tmp_path / "refuted.nc"))
+    ds.attrs["units"] = "m"  # not a temperature: no hint
+    with pytest.raises(ValueError, match=r"no units attribute \(nor does the file"):
+        open_temperature(write(ds, tmp_path / "metres.nc"))
+    ds.attrs["units"] = "C"  # the caller's units win over the hint
+    assert open_temperature(tmp_path / "refuted.nc", units="K").attrs["source_units"] == "K"
+
+
 def test_kelvin_labelled_celsius_is_refused(tmp_path):
     ds = sst_product(celsius_field())
     ds["analysed_sst"].attrs["units"] = "degC"

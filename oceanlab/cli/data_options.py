@@ -89,24 +89,27 @@ def spec_from_args(args: argparse.Namespace, base: DataSpec | None = None) -> Da
         else:
             given["seed"] = seed
     spec = dataclasses.replace(base, **given)
-    if defaults and not spec.is_synthetic and "leads" not in given and "first" not in given:
-        spec = monthly_defaults(spec)
+    if defaults and not spec.is_synthetic and not {"leads", "first"} <= set(given):
+        spec = monthly_defaults(spec, keep={"leads", "first"} & set(given))
     return spec
 
 
-def monthly_defaults(spec: DataSpec) -> DataSpec:
-    """``spec`` forecasting 6 leads from init 12 when its file holds monthly frames (said on
-    stderr); else as it is."""
+def monthly_defaults(spec: DataSpec, keep: set[str]) -> DataSpec:
+    """``spec`` forecasting 6 leads from init 12 when its file holds monthly frames, but for
+    the fields in ``keep`` (given), said on stderr; else as it is."""
     from oceanlab.data.io import file_times
 
     window = monthly_window(file_times(spec.path, var=spec.var, time=spec.time,
                                        anomaly=spec.anomaly))
     if window is None:
         return spec
-    leads, first = window
-    print(f"note: monthly frames: forecasting {leads} leads (months) from init {first} (a year "
-          "of history); --leads / --first to change", file=sys.stderr)
-    return dataclasses.replace(spec, leads=leads, first=first)
+    chosen = {name: value for name, value in zip(("leads", "first"), window, strict=True)
+              if name not in keep}
+    spec = dataclasses.replace(spec, **chosen)
+    print(f"note: monthly frames: forecasting {spec.leads} leads (months) from init "
+          f"{spec.first}{' (a year of history)' if spec.first == 12 else ''}; --leads / "
+          "--first to change", file=sys.stderr)
+    return spec
 
 
 def notice_if_other(spec: DataSpec, trained_on: DataSpec) -> None:

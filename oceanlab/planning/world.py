@@ -161,9 +161,11 @@ def check_path(path: np.ndarray, water: np.ndarray) -> None:
 
 def random_water_start(water: np.ndarray, rng: np.random.Generator,
                        margin: int = START_MARGIN) -> tuple[int, int]:
-    """A uniformly random water cell at least ``margin`` cells from every edge."""
+    """A uniformly random water cell at least ``margin`` cells from every edge (on a grid too
+    small for that margin, the largest that leaves a row and a column inside it)."""
     inner = np.zeros_like(water, dtype=bool)
     ny, nx = water.shape
+    margin = min(margin, (min(ny, nx) - 1) // 2)
     inner[margin:ny - margin, margin:nx - margin] = True
     cells = np.argwhere(inner & water)
     if len(cells) == 0:
