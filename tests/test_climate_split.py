@@ -130,6 +130,9 @@ def test_climate_splits_round_trip_through_manifests_and_text():
                                                    if k != "edges"}}
     assert DataSpec.from_dict(old).tile == "50x50"  # an old manifest's int tile
     assert DataSpec.from_dict(old).split.edges == ()
+    older = {"data": {"source": "file", "path": "/x/sst.nc"}}  # before data_spec: 50x50 tiles
+    assert DataSpec.from_manifest(older).tile == "50x50"
+    assert DataSpec.from_manifest({"data": {"source": "synthetic", "seed": 0}}) == DataSpec()
 
 
 @pytest.mark.parametrize("fields, match", [

@@ -35,6 +35,7 @@ from oceanlab.data.videos import (
     split_sizes,
 )
 
+OLD_TILE = 50  # the tile every file was cut into before the tile was recorded
 READING_FIELDS = ("var", "time", "lat", "lon", "depth", "mask", "no_mask", "units", "anomaly",
                   "tile", "min_water")
 
@@ -237,12 +238,13 @@ class DataSpec:
     @classmethod
     def from_manifest(cls, manifest: dict) -> DataSpec:
         """The spec a bundle was trained on: ``data_spec``, else (older bundles) the data
-        source, split and leads its manifest records."""
+        source, split and leads its manifest records (a file cut, as then, in 50x50 tiles)."""
         if "data_spec" in manifest:
             return cls.from_dict(manifest["data_spec"])
         data = manifest.get("data", {})
         split = manifest.get("split", {}).get("config")
-        return cls(path=data.get("path") if data.get("source") == "file" else None,
+        path = data.get("path") if data.get("source") == "file" else None
+        return cls(path=path, tile="auto" if path is None else OLD_TILE,
                    seed=int(data.get("seed", 0)), split=split_from_dict(split or None),
                    leads=int(manifest.get("config", {}).get("leads", DEFAULT_LEADS)))
 
