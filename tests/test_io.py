@@ -442,7 +442,8 @@ def test_non_square_tiles_and_the_whole_grid():
     np.testing.assert_array_equal(ocean["sst"].values[1], celsius[:, :, 19:38].astype(np.float32))
     np.testing.assert_allclose(ocean["lon"].values[1, 0], -120.0 + 0.03 * np.arange(19, 38))
     whole = to_ocean(temperature(celsius), tile="whole", name="f")
-    assert list(whole["region"].values) == ["f"] and whole["sst"].shape == (1, N_TIME, 13, 57)
+    assert list(whole["region"].values) == ["f-r0-c0"]
+    assert whole["sst"].shape == (1, N_TIME, 13, 57)
     assert whole.attrs["tile"] == whole.attrs["grid"] == "13x57"
     small = to_ocean(temperature(celsius_field(ny=5, nx=7)), tile=0)  # under 16 cells a side
     assert small["sst"].shape == (1, N_TIME, 5, 7)

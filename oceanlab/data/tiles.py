@@ -96,7 +96,7 @@ def to_ocean(da: xr.DataArray, tile="auto", min_water: float = 0.2,
     A cell is water when finite in at least 90% of frames; the remaining gaps on water are
     filled by linear interpolation in time (nearest frame at the ends). Tiles with less than
     ``min_water`` water are dropped. Returns an ocean Dataset with regions ``{name}-r{i}-c{j}``
-    (``{name}`` alone for the whole grid); ``sst`` keeps the DataArray's attrs and ``time``
+    (``{name}-r0-c0`` for the whole grid); ``sst`` keeps the DataArray's attrs and ``time``
     its coordinate's; the attrs ``tile`` (the "NxM" cut), ``tile_asked`` and ``grid`` ("NxM"
     of the whole field) say how it was cut.
     """
@@ -110,7 +110,6 @@ def to_ocean(da: xr.DataArray, tile="auto", min_water: float = 0.2,
     filled = _fill_gaps(values, water, da["time"].values)
     lat, lon = da["lat"].values, da["lon"].values
 
-    whole = (ty, tx) == (ny, nx)
     cells = {(i, j): (slice(i * ty, (i + 1) * ty), slice(j * tx, (j + 1) * tx))
              for i in range(ny // ty) for j in range(nx // tx)}
     shares = {key: float(water[c].mean()) for key, c in cells.items()}
@@ -122,7 +121,7 @@ def to_ocean(da: xr.DataArray, tile="auto", min_water: float = 0.2,
             f"{min_water:.0%} water (cells finite in {WATER_FINITE_FRACTION:.0%} of frames); "
             f"the wettest has {best:.0%}" + (f", so min_water={np.floor(best * 100) / 100:g} "
                                              "(CLI --min-water) would keep it" if best > 0 else ""))
-    names = [name if whole else f"{name}-r{i}-c{j}" for i, j in kept]
+    names = [f"{name}-r{i}-c{j}" for i, j in kept]
     tiles = [cells[key] for key in kept]
     base = {} if da.attrs.get("anomaly") else {"standard_name": "sea_surface_temperature"}
     sst_attrs = base | {k: v for k, v in da.attrs.items() if k != "source_file"}
