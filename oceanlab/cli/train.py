@@ -9,6 +9,7 @@ from pathlib import Path
 
 from oceanlab.cli.data_options import add_data_options, spec_from_args
 from oceanlab.cli.executor_options import add_executor_args, executor_from_args
+from oceanlab.models.archs import ARCHS
 from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.training import (
     OBJECTIVES,
@@ -40,6 +41,10 @@ def register(subparsers) -> None:
                         "loss scaling) on CUDA, fp32 on CPU")
     p.add_argument("--threads", type=int, default=2, help="torch CPU threads")
     p.add_argument("--seed", type=int, help="training seed (default: the preset's)")
+    p.add_argument("--arch", choices=sorted(ARCHS),
+                   help="member family of the members and the residual net: convlstm (the "
+                        "paper's, rolled out frame by frame; the default), simvp or unet "
+                        "(read the warm-up frames, write all leads at once)")
     p.add_argument("--members", type=int, help="ensemble members B")
     p.add_argument("--member-groups", type=int,
                    help="train the members in this many groups, each one unit of work for "
@@ -135,7 +140,7 @@ def run(args) -> int:
                               command=command_line(args))
         print(f"added {args.only_components} to {path}")
         return 0
-    config = preset(args.preset, seed=args.seed, members=args.members,
+    config = preset(args.preset, arch=args.arch, seed=args.seed, members=args.members,
                     member_groups=args.member_groups,
                     filters=None if args.filters is None else (args.filters,) * 3,
                     objective=args.objective, epochs=args.epochs,

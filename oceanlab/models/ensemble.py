@@ -1,6 +1,10 @@
-"""Bootstrapped ConvLSTM ensemble with residual-variance net and per-lead calibration (eqs. 13-17).
+"""Bootstrapped ensemble with residual-variance net and per-lead calibration (eqs. 13-17).
 
-The B members are one vectorised ``ConvLSTMNet`` (grouped convolutions). A forecast:
+The B members are one vectorised net of a member family (``oceanlab.models.archs``: the
+paper's ConvLSTM by default, grouped convolutions), the residual net one net of the same
+family. A direct multi-lead family (``DirectNet``) reads the ``context`` true frames up to
+each init and writes all leads at once (``DirectForecast``; its residual net also reads the
+ensemble-mean forecasts), then step 4 below. A ConvLSTM forecast:
 
 1. runs the members and the residual net (as one grouped net, ``JointNet``) from a zero state
    over the ``context`` true frames up to and including each init (teacher forcing), all
@@ -35,20 +39,23 @@ import threading
 
 import numpy as np
 import torch
+from torch import nn
 
 from oceanlab.constants import DEFAULT_LEADS
 from oceanlab.data.videos import Normaliser, Video
 from oceanlab.distribution import QuantileMap
 from oceanlab.forecast import Forecast
 from oceanlab.models import register
+from oceanlab.models.archs import DEFAULT_ARCH, arch_of, build_net, config_from_dict
 from oceanlab.models.convlstm import (
-    ConvLSTMConfig,
     ConvLSTMNet,
     clock_features,
     float32_arrays,
     stack_inputs,
     with_lead,
 )
+from oceanlab.models.direct import DirectNet
+from oceanlab.models.direct_forecast import DirectForecast
 from oceanlab.models.member_groups import join_members
 from oceanlab.registry import Bundle, BundleError
 
@@ -73,21 +80,24 @@ def spread(preds: torch.Tensor, dim: int) -> tuple[torch.Tensor, torch.Tensor]:
 class EnsembleForecaster:
     """``Forecaster`` of the bootstrap ensemble. ``calibration`` (per-lead std factors) is
     ``None`` for raw bands; ``errors`` (None: Gaussian) is the distribution of standardised
-    errors its forecasts carry."""
+    errors its forecasts carry. ``members`` and ``residual`` are nets of one member family;
+    a direct family reads its own ``config.context`` frames (``context`` applies to the
+    ConvLSTM)."""
 
-    def __init__(self, members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normaliser,
+    def __init__(self, members: nn.Module, residual: nn.Module, normaliser: Normaliser,
                  calibration: np.ndarray | None, name: str = "ensemble", chunk: int = 8,
                  context: int | None = DEFAULT_CONTEXT, precision: str = "fp32",
                  errors: QuantileMap | None = None):
         if precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
         self.members, self.residual = members.eval(), residual.eval()
-        JointNet(members, residual)  # fails now, not at the first forecast, if they cannot join
+        self.core()  # fails now, not at the first forecast, if the nets do not fit together
         self.normaliser = normaliser
         self.calibration = None if calibration is None else np.asarray(calibration, np.float32)
         self.name = name
         self.chunk = chunk  # inits per batch (32 ran slowest on 2 CPU cores: bench_ensemble)
-        self.context = context  # true frames up to each init it starts from (None: all)
+        # true frames up to each init it starts from (None: all)
+        self.context = members.config.context if isinstance(members, DirectNet) else context
         self.precision = precision
         self.errors = errors
         self.rollout = LastRollout()
@@ -132,49 +142,76 @@ class EnsembleForecaster:
         device = next(self.members.parameters()).device
         return torch.as_tensor(clock_features(times), device=device)[None, :, None]
 
+    def core(self) -> RecurrentForecast | DirectForecast:
+        """The family's ``forecast_normalised`` over these members and residual net."""
+        if isinstance(self.members, DirectNet):
+            return DirectForecast(self.members, self.residual)
+        return RecurrentForecast(JointNet(self.members, self.residual))
+
     def rollout_normalised(self, video: Video, inits: np.ndarray, leads: int):
         """Sorted ``inits`` -> member rollouts (init, member, lead, y, x), ensemble mean
         (init, lead, y, x) and residual variance (init, lead, y, x), normalised units."""
         device = next(self.members.parameters()).device
         with torch.no_grad(), torch.autocast(device.type, dtype=torch.bfloat16,
                                              enabled=self.precision == "bf16"):
-            return self._rollout(JointNet(self.members, self.residual), video, inits, leads,
-                                 device)
+            return self._rollout(self.core(), video, inits, leads, device)
 
-    def _rollout(self, joint: JointNet, video: Video, inits: np.ndarray, leads: int,
-                 device: torch.device):
-        water = torch.as_tensor(video.mask, dtype=torch.float32, device=device)[None]
+    def _rollout(self, core: RecurrentForecast | DirectForecast, video: Video,
+                 inits: np.ndarray, leads: int, device: torch.device):
+        water = torch.as_tensor(video.mask, dtype=torch.float32, device=device)
         context = int(inits.max()) + 1 if self.context is None else self.context
         starts = np.maximum(inits - context + 1, 0)  # each init's first true frame
         used = slice(int(starts.min()), int(inits.max()) + 1)  # the frames the nets read
         frames = torch.as_tensor(self.normaliser.transform(video.frames[used]), device=device)
-        clock = self.clock(video.times[used])
-        x = stack_inputs(frames[None, :, None], water[:, None], clock)[0]  # (T, 1, C, Y, X)
-        b = self.n_members
+        clock = self.clock(video.times[used])  # (1, T, 1, 4) or None
         step = frame_step(video.times)
         rollouts = []
         for first in range(0, inits.size, self.chunk):
             chunk, chunk_starts = inits[first:first + self.chunk], starts[first:first + self.chunk]
             future = video.times[chunk][:, None] + step * np.arange(1, leads)
             clock_f = self.clock(future.reshape(-1))
-            clock_f = (None if clock_f is None else  # (init, lead - 1, 1, 4); empty for 1 lead
-                       clock_f.reshape(chunk.size, leads - 1, 1, clock_f.shape[-1]))
+            clock_f = (None if clock_f is None else  # (init, lead - 1, 4); empty for 1 lead
+                       clock_f.reshape(chunk.size, leads - 1, clock_f.shape[-1]))
             lengths = chunk + 1 - chunk_starts  # true frames per init
             for length in np.unique(lengths):  # inits with as many true frames, in one batch
                 rows = np.flatnonzero(lengths == length)
-                frame_ids = chunk_starts[rows, None] - used.start + np.arange(length)
-                windows = x[torch.as_tensor(frame_ids, device=device)]  # (N, T, 1, C, Y, X)
-                pred_m, pred_r, state = joint(windows.expand(-1, -1, b + 1, -1, -1, -1), None)
-                member_preds, log_var = roll_out(
-                    joint, state, pred_m[:, -1], pred_r[:, -1], water, leads,
-                    None if clock_f is None else clock_f[torch.as_tensor(rows, device=device)])
-                rollouts.append((first + rows, member_preds.float().cpu().numpy(),
+                frame_ids = torch.as_tensor(chunk_starts[rows, None] - used.start
+                                            + np.arange(length), device=device)
+                window_clock = None if clock is None else torch.cat(
+                    [clock[0, frame_ids, 0], clock_f[torch.as_tensor(rows, device=device)]], 1)
+                member_preds, log_var = core.forecast_normalised(frames[frame_ids], water,
+                                                                 window_clock, leads)
+                rollouts.append((first + rows,
+                                 member_preds.float().transpose(1, 2).cpu().numpy(),
                                  residual_variance(log_var).cpu().numpy()))
         order = np.argsort(np.concatenate([rows for rows, _, _ in rollouts]), kind="stable")
-        member_preds = np.concatenate([preds for _, preds, _ in rollouts])[order]
-        member_preds = np.ascontiguousarray(member_preds.transpose(0, 2, 1, 3, 4))
+        member_preds = np.ascontiguousarray(np.concatenate([p for _, p, _ in rollouts])[order])
         resid = np.concatenate([var for _, _, var in rollouts])[order]
         return member_preds.mean(1), member_preds, resid
+
+
+class RecurrentForecast:
+    """``forecast_normalised`` of ConvLSTM members and residual net (``JointNet``): warm up
+    from a zero state on the true frames, then roll out autoregressively (``roll_out``)."""
+
+    def __init__(self, joint: JointNet):
+        self.joint = joint
+
+    def forecast_normalised(self, frames: torch.Tensor, water: torch.Tensor,
+                            clock: torch.Tensor | None, leads: int):
+        """Member forecasts (N, leads, B, Y, X) and the residual net's ln s^2 (N, leads, Y, X).
+
+        frames: (N, T, Y, X) the true frames up to and including each init, normalised, land
+        0; water: (Y, X) float 0/1; clock: None or (N, T + leads - 1, 4), the clock of those
+        frames and of leads 1..leads-1.
+        """
+        t, b = frames.shape[1], self.joint.b
+        water = water[None]
+        x = stack_inputs(frames[:, :, None], water[:, None],
+                         None if clock is None else clock[:, :t, None])  # (N, T, 1, C, Y, X)
+        pred_m, pred_r, state = self.joint(x.expand(-1, -1, b + 1, -1, -1, -1), None)
+        return roll_out(self.joint, state, pred_m[:, -1], pred_r[:, -1], water, leads,
+                        None if clock is None else clock[:, t:, None])
 
 
 class JointNet:
@@ -282,15 +319,16 @@ def roll_out(joint: JointNet, state, first_m: torch.Tensor, first_r: torch.Tenso
 
 # --- bundle component -------------------------------------------------------------------------
 
-def to_component(members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normaliser,
+def to_component(members: nn.Module, residual: nn.Module, normaliser: Normaliser,
                  calibration: np.ndarray, extra: dict | None = None,
                  errors: QuantileMap | None = None) -> tuple[dict, dict]:
     """(config, arrays) for ``save_bundle``: weights as float32 CPU arrays whatever the nets'
-    device and dtype; architecture and, when given, the calibrated distribution (``errors``)
-    in config."""
+    device and dtype; the family (``arch``), architecture and, when given, the calibrated
+    distribution (``errors``) in config."""
     arrays = {f"members.{k}": v for k, v in float32_arrays(members).items()}
     arrays.update({f"residual.{k}": v for k, v in float32_arrays(residual).items()})
-    config = {"members_net": members.config.to_dict(), "residual_net": residual.config.to_dict(),
+    config = {"arch": arch_of(members.config),
+              "members_net": members.config.to_dict(), "residual_net": residual.config.to_dict(),
               "normaliser": normaliser.to_dict(),
               "calibration": [float(c) for c in np.asarray(calibration)],
               "var_floor": VAR_FLOOR, **(extra or {})}
@@ -299,9 +337,9 @@ def to_component(members: ConvLSTMNet, residual: ConvLSTMNet, normaliser: Normal
     return config, arrays
 
 
-def _load_net(config: dict, arrays: dict, prefix: str) -> ConvLSTMNet:
+def _load_net(arch: str, config: dict, arrays: dict, prefix: str) -> nn.Module:
     try:
-        net = ConvLSTMNet(ConvLSTMConfig.from_dict(config))
+        net = build_net(config_from_dict(arch, config))
     except (TypeError, KeyError, ValueError) as err:
         raise BundleError(f"ensemble component: bad {prefix} architecture {config}: "
                           f"{err}") from None
@@ -338,8 +376,9 @@ def from_component(config: dict, arrays: dict, calibrated: bool = True,
     for key in ("members_net", "residual_net", "normaliser", "calibration"):
         if key not in config:
             raise BundleError(f"ensemble component config lacks {key!r}")
-    members = _load_net(config["members_net"], arrays, "members")
-    residual = _load_net(config["residual_net"], arrays, "residual")
+    arch = config.get("arch", DEFAULT_ARCH)  # bundles from before the families: ConvLSTM
+    members = _load_net(arch, config["members_net"], arrays, "members")
+    residual = _load_net(arch, config["residual_net"], arrays, "residual")
     if residual.config.members != 1:
         raise BundleError("ensemble component: the residual net must have 1 member")
     calibration = np.asarray(config["calibration"], dtype=np.float32)

@@ -1,8 +1,9 @@
 """Ensemble members in contiguous groups: the groups' bounds, and joining group nets into one.
 
-A vectorised ``ConvLSTMNet`` holds its members side by side: every parameter's first axis is
-member-major (grouped convolutions), so the nets of consecutive member groups concatenate, axis
-0 of every parameter, into the net of all their members (the inverse of ``split_members``).
+A vectorised net of any member family (``oceanlab.models.archs``) holds its members side by
+side: every parameter's first axis is member-major (grouped convolutions, per-member norms), so
+the nets of consecutive member groups concatenate, axis 0 of every parameter, into the net of
+all their members (the inverse of ``convlstm.split_members``).
 """
 
 from __future__ import annotations
@@ -11,8 +12,7 @@ import dataclasses
 
 import numpy as np
 import torch
-
-from oceanlab.models.convlstm import ConvLSTMNet
+from torch import nn
 
 
 def group_bounds(members: int, groups: int) -> list[tuple[int, int]]:
@@ -25,8 +25,8 @@ def group_bounds(members: int, groups: int) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
 
 
-def join_members(nets: list[ConvLSTMNet], delta: bool | None = None) -> ConvLSTMNet:
-    """One net with the members of ``nets`` in order (same architecture apart from
+def join_members(nets: list[nn.Module], delta: bool | None = None) -> nn.Module:
+    """One net with the members of ``nets`` in order (same family and architecture apart from
     ``members``, and from ``delta`` when it is given: the joined net's ``delta``); its weights
     are copies, on the CPU, in the first net's dtype. The global torch random state is left as
     it was."""
@@ -42,7 +42,7 @@ def join_members(nets: list[ConvLSTMNet], delta: bool | None = None) -> ConvLSTM
                              f"{net.config}")
     config = dataclasses.replace(first, members=sum(net.config.members for net in nets))
     with torch.random.fork_rng(devices=[]):  # its initial weights are replaced at once
-        joined = ConvLSTMNet(config)
+        joined = type(nets[0])(config)
     states = [net.state_dict() for net in nets]
     joined.load_state_dict({key: torch.cat([state[key].detach().cpu() for state in states])
                             for key in states[0]})

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import asdict, dataclass
 
+from oceanlab.models.archs import DEFAULT_ARCH, family, is_direct
 from oceanlab.models.convlstm import ConvLSTMConfig
 from oceanlab.models.member_groups import group_bounds
 
@@ -13,8 +14,16 @@ OBJECTIVES = ("next-frame", "rollout")
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """Everything that defines a training run (architecture, data sampling, schedule)."""
+    """Everything that defines a training run (architecture, data sampling, schedule).
 
+    ``arch`` names the member family (``oceanlab.models.archs.ARCHS``) of the members and the
+    residual net. ``filters``, ``kernel``, ``dilations``, ``head_time`` and ``lead_residual``
+    shape the ConvLSTM; ``hidden`` and ``blocks`` the direct families, which read ``warmup``
+    true frames and write all ``leads`` at once: they train that objective from the first
+    epoch (``objective`` must be ``rollout``; ``next_frame_epochs`` does not apply), on every
+    init of a window with ``warmup`` frames up to it and ``leads`` after."""
+
+    arch: str = DEFAULT_ARCH
     members: int = 8
     filters: tuple[int, ...] = (8, 8, 8)
     kernel: int = 3
@@ -46,12 +55,22 @@ class TrainConfig:
     select_starts: int = 2  # evenly spaced rollout windows per selection video
     sst_gain: float = 1.0  # the nets see (sst - sst_offset) * sst_gain (normalised units)
     sst_offset: float = 0.0
+    hidden: int = 32  # direct families: channels per member of the body
+    blocks: int = 4  # direct families: translator (simvp) or bottleneck (unet) blocks
 
     def __post_init__(self):
         if self.objective not in OBJECTIVES:
             raise ValueError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
         if self.objective == "rollout" and not 1 <= self.warmup < self.window - 1:
             raise ValueError(f"rollout needs 1 <= warmup < window - 1, got {self.warmup}, "
+                             f"{self.window}")
+        if is_direct(self.arch) and self.objective != "rollout":
+            raise ValueError(f"the {self.arch} family writes all leads at once after warmup "
+                             f"true frames: train it with objective rollout, not "
+                             f"{self.objective}")
+        if is_direct(self.arch) and self.window < self.warmup + self.leads:
+            raise ValueError(f"the {self.arch} family trains on windows of warmup + leads = "
+                             f"{self.warmup + self.leads} frames or more, got window "
                              f"{self.window}")
         if self.members < 2:
             raise ValueError("the bootstrap ensemble needs at least 2 members")
@@ -65,13 +84,24 @@ class TrainConfig:
                              f"got {self.select_every}, {self.select_videos}, "
                              f"{self.select_starts}")
 
-    def member_net(self) -> ConvLSTMConfig:
+    def member_net(self):
+        """The members' net config, of the family ``arch``."""
+        if is_direct(self.arch):
+            return family(self.arch).config(
+                clock=self.clock, delta=self.delta, advect=self.advect, members=self.members,
+                sst_gain=self.sst_gain, sst_offset=self.sst_offset, context=self.warmup,
+                leads=self.leads, hidden=self.hidden, blocks=self.blocks)
         return ConvLSTMConfig(clock=self.clock, filters=tuple(self.filters), kernel=self.kernel,
                               head_time=self.head_time, delta=self.delta, members=self.members,
                               sst_gain=self.sst_gain, sst_offset=self.sst_offset,
                               advect=self.advect, dilations=tuple(self.dilations))
 
-    def residual_net(self) -> ConvLSTMConfig:
+    def residual_net(self):
+        """The residual net's config: one member of the family ``arch`` writing ln s^2 (a
+        direct one also reads the ensemble-mean forecasts)."""
+        if is_direct(self.arch):
+            return dataclasses.replace(self.member_net(), members=1, delta=False, advect=False,
+                                       fed=True)
         return ConvLSTMConfig(clock=self.clock, filters=tuple(self.filters), kernel=self.kernel,
                               head_time=self.head_time, delta=False, members=1,
                               sst_gain=self.sst_gain, sst_offset=self.sst_offset,

@@ -9,9 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from torch import nn
 
 from oceanlab.executor import ProgressBar, Unit, run_units
-from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, float32_arrays
+from oceanlab.models.archs import build_net
+from oceanlab.models.convlstm import float32_arrays
 from oceanlab.models.member_groups import join_members
 from oceanlab.training.checkpoints import load_checkpoint, load_scaler, save_checkpoint
 from oceanlab.training.config import TrainConfig
@@ -80,16 +82,16 @@ def train_group(config: TrainConfig, data: SplitArrays, choices: np.ndarray, fir
             "selection": None if selection is None else selection.summary()}
 
 
-def net_of(config: ConvLSTMConfig, arrays: dict) -> ConvLSTMNet:
-    """A float32 CPU net of ``config`` with the weights ``arrays``."""
-    net = ConvLSTMNet(config)
+def net_of(config, arrays: dict) -> nn.Module:
+    """A float32 CPU net of ``config`` (any family's) with the weights ``arrays``."""
+    net = build_net(config)
     net.load_state_dict({k: torch.tensor(np.asarray(v, np.float32)) for k, v in arrays.items()})
     return net
 
 
 def train_member_groups(config: TrainConfig, data: SplitArrays, choices: np.ndarray,
                         run: Run, select_data: SplitArrays | None = None
-                        ) -> tuple[ConvLSTMNet, int, dict | None]:
+                        ) -> tuple[nn.Module, int, dict | None]:
     """All member groups as units on ``run.executor``, joined into one B-member float32 CPU
     net; also returns the most epochs a group trained in this call and the members' selection
     summary (None when not selecting). Raises ``Stopped`` when ``run.max_epochs_this_run`` left

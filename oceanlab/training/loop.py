@@ -11,9 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from torch import nn
 from tqdm import tqdm
 
-from oceanlab.models.convlstm import ConvLSTMNet
 from oceanlab.training.config import TrainConfig
 from oceanlab.training.runtime import Precision
 from oceanlab.training.selection import Selection
@@ -33,7 +33,7 @@ class Stage:
 
     name: str
     index: int  # 0 members, 1 residual: names the windows' random streams
-    net: ConvLSTMNet
+    net: nn.Module  # the members' or the residual net, of any family
     opt: torch.optim.Optimizer
     scaler: torch.amp.GradScaler
     epochs: int

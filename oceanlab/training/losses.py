@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import torch
+from torch import nn
 
-from oceanlab.models.convlstm import ConvLSTMNet
 from oceanlab.models.ensemble import residual_variance, spread
 from oceanlab.training.config import TrainConfig
-from oceanlab.training.windows import Windows, unroll, warmup_of
+from oceanlab.training.windows import Windows, warmup_of, window_forecasts
 
 
 def member_mse(preds: torch.Tensor, target: torch.Tensor, water: torch.Tensor) -> torch.Tensor:
@@ -18,24 +18,26 @@ def member_mse(preds: torch.Tensor, target: torch.Tensor, water: torch.Tensor) -
     return ((preds - target) ** 2 * water).sum(dims) / water.sum(dims).clamp_min(1.0)
 
 
-def member_loss(net: ConvLSTMNet, win: Windows, config: TrainConfig,
+def member_loss(net: nn.Module, win: Windows, config: TrainConfig,
                 epoch: int | None = None) -> torch.Tensor:
-    """Per member (B,): MSE over water cells of every prediction in its windows (the objective
-    of ``oceanlab.training``). Training minimises their sum, so each member's updates are those
-    it would get alone."""
-    preds = unroll(net, win, warmup_of(config, epoch))
-    return member_mse(preds, win.frames[:, 1:], win.water[:, None])
+    """Per member (B,): MSE over water cells of every forecast in its windows
+    (``window_forecasts``: the objective of ``oceanlab.training``). Training minimises their
+    sum, so each member's updates are those it would get alone."""
+    preds, targets = window_forecasts(net, win, warmup_of(config, epoch))
+    return member_mse(preds, targets, win.water[:, None])
 
 
-def residual_loss(residual: ConvLSTMNet, members: ConvLSTMNet, win: Windows,
+def residual_loss(residual: nn.Module, members: nn.Module, win: Windows,
                   config: TrainConfig) -> torch.Tensor:
-    """The paper's eq. 17 on one batch of one-member windows (frames (N, T, 1, Y, X))."""
+    """The paper's eq. 17 on one batch of one-member windows (frames (N, T, 1, Y, X)); the
+    residual net is fed the ensemble mean, as at forecast time."""
     warmup = warmup_of(config)
     with torch.no_grad():
-        member_preds = unroll(members, win.members(members.config.members), warmup)
+        member_preds, targets = window_forecasts(members, win.members(members.config.members),
+                                                 warmup)
         mean, model_var = spread(member_preds, dim=2)
-        r2 = ((win.frames[:, 1:, 0] - mean) ** 2 - model_var).clamp_min(0.0)
-    log_var = unroll(residual, win, warmup, feed=mean[:, :, None])[:, :, 0]
+        r2 = ((targets[:, :, 0] - mean) ** 2 - model_var).clamp_min(0.0)
+    log_var = window_forecasts(residual, win, warmup, feed=mean[:, :, None])[0][:, :, 0]
     s2 = residual_variance(log_var)
     per_cell = 0.5 * (torch.log(s2) + r2 / s2)
     weight = win.water.expand_as(per_cell)

@@ -7,13 +7,13 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from torch import nn
 
-from oceanlab.models.convlstm import ConvLSTMNet
 from oceanlab.protocol.inputs import spread_indices
 from oceanlab.training.config import TrainConfig
 from oceanlab.training.losses import member_mse
 from oceanlab.training.runtime import Precision
-from oceanlab.training.windows import SplitArrays, Windows, unroll, warmup_of
+from oceanlab.training.windows import SplitArrays, Windows, lead_forecasts, warmup_of
 
 
 def selection_videos(n_videos: int, n: int, calibration: list[int]) -> list[int]:
@@ -41,15 +41,14 @@ def selection_windows(data: SplitArrays, context: int, leads: int, clock: bool,
                    torch.from_numpy(clocks) if clock else None)
 
 
-def rollout_scores(net: ConvLSTMNet, win: Windows, context: int,
+def rollout_scores(net: nn.Module, win: Windows, context: int,
                    precision: Precision) -> np.ndarray:
     """Per member (B,): MSE over water (normalised units^2) of leads 1..L of rollouts after
     the first ``context`` true frames of the one-member windows ``win``."""
     many = win.members(net.config.members)
     with torch.no_grad(), precision.autocast():
-        preds = unroll(net, many, context)[:, context - 1:]
-    return member_mse(preds, many.frames[:, context:],
-                      many.water[:, None]).cpu().numpy().astype(np.float64)
+        preds, targets = lead_forecasts(net, many, context)
+    return member_mse(preds, targets, many.water[:, None]).cpu().numpy().astype(np.float64)
 
 
 @dataclass
@@ -67,7 +66,7 @@ class Selection:
     best: dict[str, torch.Tensor]  # a state dict of the net holding each member's best weights
 
     @classmethod
-    def start(cls, net: ConvLSTMNet, windows: Windows, context: int, every: int) -> Selection:
+    def start(cls, net: nn.Module, windows: Windows, context: int, every: int) -> Selection:
         b = net.config.members
         return cls(windows, context, every, np.full(b, np.inf), np.full(b, -1, np.int64),
                    {k: v.detach().clone() for k, v in net.state_dict().items()})
@@ -75,7 +74,7 @@ class Selection:
     def due(self, epoch: int, epochs: int) -> bool:
         return (epoch + 1) % self.every == 0 or epoch + 1 == epochs
 
-    def check(self, net: ConvLSTMNet, epoch: int, precision: Precision) -> np.ndarray:
+    def check(self, net: nn.Module, epoch: int, precision: Precision) -> np.ndarray:
         """Score the members now; keep the weights of those that improved. Returns the scores."""
         scores = rollout_scores(net, self.windows, self.context, precision)
         better = scores < self.score  # a NaN (diverged) score never wins
@@ -103,7 +102,7 @@ class Selection:
                 "rollout_mse": [round(float(x), 9) for x in self.score]}
 
 
-def member_selection(config: TrainConfig, net: ConvLSTMNet, select_data: SplitArrays | None,
+def member_selection(config: TrainConfig, net: nn.Module, select_data: SplitArrays | None,
                      device: torch.device) -> Selection | None:
     """The ``Selection`` of ``net``'s members on ``select_data`` (None when not selecting)."""
     if not config.select_every:

@@ -1,5 +1,5 @@
-"""Training windows: a split as arrays, random windows drawn from it, and nets unrolled over
-windows (normalised units throughout)."""
+"""Training windows: a split as arrays, random windows drawn from it, and the forecasts of any
+member family over windows (normalised units throughout)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from torch import nn
 
 from oceanlab.data.videos import Normaliser, VideoSet
 from oceanlab.models.convlstm import ConvLSTMNet, clock_features, stack_inputs, with_lead
+from oceanlab.models.direct import DirectNet
 from oceanlab.models.ensemble import trained_context
 from oceanlab.training.config import TrainConfig
 
@@ -98,6 +100,48 @@ def unroll(net: ConvLSTMNet, win: Windows, warmup: int,
                                    s - warmup + 2), state)
         outs.append(out.float())
     return torch.cat(outs, 1)
+
+
+def direct_forecasts(net: DirectNet, win: Windows, feed: torch.Tensor | None = None
+                     ) -> tuple[torch.Tensor, torch.Tensor]:
+    """Forecasts and targets (N, I * L, B, Y, X), float32, of every init of the windows with
+    the net's K frames up to it and its L leads after (I of them, init-major: init ``i``'s
+    lead ``k`` at ``i * L + k - 1``). ``feed`` (N, I * L, B, Y, X), in the same order, is the
+    fed net's forecast input."""
+    k, leads = net.config.context, net.config.leads
+    n, t, b, ny, nx = win.frames.shape
+    inits = range(k - 1, t - leads)  # the last true frame of each forecast
+    if not inits:
+        raise ValueError(f"windows of {t} frames hold no forecast of {k} frames in and "
+                         f"{leads} leads out")
+    frames = torch.cat([win.frames[:, i - k + 1:i + 1] for i in inits])  # (I * N, K, B, Y, X)
+    clock = None if win.clock is None else torch.cat([win.clock[:, i] for i in inits])
+    fed = None if feed is None else (feed.reshape(n, len(inits), leads, *feed.shape[2:])
+                                     .transpose(0, 1).reshape(-1, leads, *feed.shape[2:]))
+    out = net(frames, win.water.repeat(len(inits), 1, 1, 1), clock, fed).float()
+    preds = out.reshape(len(inits), n, leads, b, ny, nx).transpose(0, 1)
+    targets = torch.stack([win.frames[:, i + 1:i + 1 + leads] for i in inits], 1)
+    return preds.reshape(n, -1, b, ny, nx), targets.reshape(n, -1, b, ny, nx)
+
+
+def window_forecasts(net: nn.Module, win: Windows, warmup: int,
+                     feed: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """The training forecasts of any family and their targets, (N, S, B, Y, X) each: a
+    ConvLSTM's predictions of frames 1..T-1 (``unroll`` after ``warmup`` true frames), a
+    direct net's ``direct_forecasts``. ``feed`` matches the forecasts (None: none)."""
+    if isinstance(net, DirectNet):
+        return direct_forecasts(net, win, feed)
+    return unroll(net, win, warmup, feed), win.frames[:, 1:]
+
+
+def lead_forecasts(net: nn.Module, win: Windows, context: int
+                   ) -> tuple[torch.Tensor, torch.Tensor]:
+    """Forecasts and targets (N, S, B, Y, X) of the frames after the first ``context`` true
+    frames of the windows, as a forecast from that init makes them: a ConvLSTM rolled out, a
+    direct net's ``direct_forecasts`` (one init for windows of ``context`` + L frames)."""
+    if isinstance(net, DirectNet):
+        return direct_forecasts(net, win)
+    return unroll(net, win, context)[:, context - 1:], win.frames[:, context:]
 
 
 def warmup_of(config: TrainConfig, epoch: int | None = None) -> int:
