@@ -123,9 +123,9 @@ class DirectNet(nn.Module):
         self.config = config
         b, outputs = config.members, config.leads * config.head_outputs
         self.head = nn.Conv2d(b * width, b * outputs, 1, groups=b)
-        if config.delta or config.advect:  # start from persistence: no change, no motion
-            with torch.no_grad():
-                self.head.weight.mul_(0.1)
+        if config.delta or config.advect:  # start at persistence: no change, no motion
+            with torch.no_grad():  # (the head's weights still learn: its inputs are not 0)
+                self.head.weight.zero_()
                 self.head.bias.zero_()
 
     def body(self, x: torch.Tensor) -> torch.Tensor:

@@ -2,12 +2,13 @@
 blocks (after SimVPv2's gSTA and TAU) and a decoder writing all L leads, vectorised over
 members (``oceanlab.models.direct``).
 
-Per member, at ``hidden`` channels: encoder conv 3x3 -> conv 3x3 stride 2 (half resolution);
-``blocks`` translator blocks, each ``x + W(f * sigmoid(g))`` with ``(f, g)`` a 1x1 conv of a
-depthwise 5x5 then a depthwise 7x7 dilated 3 (a 23-cell reach) of the normalised input, then
-``x + MLP(norm(x))`` (1x1 convs, ratio 2); decoder conv 3x3 to 4x channels and a pixel
-shuffle back to full resolution, joined with the encoder's full-resolution features by a conv
-3x3. GELU activations, per-member group norms.
+Per member: encoder conv 3x3 at full resolution (``hidden // 2`` channels) -> conv 3x3
+stride 2 (half resolution, ``hidden`` channels); ``blocks`` translator blocks, each
+``x + W(f * sigmoid(g))`` with ``(f, g)`` a 1x1 conv of a depthwise 5x5 then a depthwise 7x7
+dilated 3 (a 23-cell reach) of the normalised input, then ``x + MLP(norm(x))`` (1x1 convs,
+ratio 2); decoder 1x1 conv and a pixel shuffle back to full resolution, joined with the
+encoder's full-resolution features by a conv 3x3. GELU activations, per-member group norms.
+The full-resolution layers are kept narrow: they cost four times the half-resolution ones.
 """
 
 from __future__ import annotations
@@ -30,8 +31,8 @@ from oceanlab.models.direct import (
 
 @dataclass(frozen=True)
 class SimVPConfig(DirectConfig):
-    """A ``DirectConfig`` for ``SimVPNet``: ``hidden`` channels throughout, ``blocks``
-    translator blocks at half resolution."""
+    """A ``DirectConfig`` for ``SimVPNet``: ``hidden`` channels at half resolution (``hidden
+    // 2`` at full), ``blocks`` translator blocks."""
 
 
 class GatedBlock(nn.Module):
@@ -58,25 +59,27 @@ class GatedBlock(nn.Module):
 
 
 class SimVPNet(DirectNet):
-    """Encoder, translator and decoder at ``config.hidden`` channels per member."""
+    """Encoder, translator and decoder at ``config.hidden`` channels per member at half
+    resolution, ``hidden // 2`` at full."""
 
     stride = 2
 
     def __init__(self, config: SimVPConfig):
         b, h = config.members, config.hidden
-        super().__init__(config, h)
-        self.enc_full = grouped_conv(b, config.in_channels, h)
-        self.norm_full = member_norm(b, h)
-        self.enc_half = grouped_conv(b, h, h, stride=2)
+        top = max(1, h // 2)
+        super().__init__(config, top)
+        self.enc_full = grouped_conv(b, config.in_channels, top)
+        self.norm_full = member_norm(b, top)
+        self.enc_half = grouped_conv(b, top, h, stride=2)
         self.norm_half = member_norm(b, h)
         self.translator = nn.Sequential(*(GatedBlock(b, h) for _ in range(config.blocks)))
-        self.up = grouped_conv(b, h, 4 * h)
-        self.norm_up = member_norm(b, h)
-        self.merge = grouped_conv(b, 2 * h, h)
-        self.norm_merge = member_norm(b, h)
+        self.up = grouped_conv(b, h, 4 * top, 1)
+        self.norm_up = member_norm(b, top)
+        self.merge = grouped_conv(b, 2 * top, top)
+        self.norm_merge = member_norm(b, top)
 
     def body(self, x: torch.Tensor) -> torch.Tensor:
-        """x (N, B * Cin, Y, X), Y and X even -> (N, B * hidden, Y, X)."""
+        """x (N, B * Cin, Y, X), Y and X even -> (N, B * (hidden // 2), Y, X)."""
         b = self.config.members
         full = F.gelu(self.norm_full(self.enc_full(x)))
         half = self.translator(F.gelu(self.norm_half(self.enc_half(full))))
