@@ -11,6 +11,7 @@ from test_ensemble import blob_video
 from tiny_training import SPLIT, blob_ocean, tiny_config
 from tiny_training import train as train_tiny
 
+from oceanlab.appcore.model_bundle import load_models
 from oceanlab.cli import main
 from oceanlab.data.io import write_ocean
 from oceanlab.data.videos import Normaliser, make_splits
@@ -281,8 +282,8 @@ def test_a_tiny_training_of_each_family_beats_persistence_at_lead_1_and_L(arch, 
 
 
 def test_cli_trains_a_direct_family(tmp_path, capsys):
-    """``oceanlab train --arch unet`` with tiny options writes a unet bundle that forecasts;
-    a bad family is a one-line error."""
+    """``oceanlab train --arch unet`` with tiny options writes a unet bundle that forecasts
+    and that the app loads; a bad family is a one-line error."""
     path = write_ocean(blob_ocean(), tmp_path / "blob.nc")
     out = tmp_path / "unet"
     assert main(["train", "--arch", "unet", "--out", str(out), "--data", str(path),
@@ -298,6 +299,7 @@ def test_cli_trains_a_direct_family(tmp_path, capsys):
     video = make_splits(blob_ocean(), SPLIT)["test"][0]
     fc = model.forecast(video, np.array([12, 20]), 10)
     assert np.isfinite(fc.mean[:, :, video.mask]).all() and (fc.std[:, :, video.mask] > 0).all()
+    assert {"ensemble", "ensemble-raw"} <= set(load_models(out).forecasters)
     with pytest.raises(SystemExit):
         main(["train", "--arch", "resnet", "--out", str(tmp_path / "never")])
     assert "invalid choice: 'resnet'" in capsys.readouterr().err

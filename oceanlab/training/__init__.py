@@ -2,19 +2,22 @@
 
 Stages (each resumable from a checkpoint written after every epoch):
 
-1. members: B ConvLSTMs in ``member_groups`` contiguous groups, each group one vectorised
-   (grouped) net; groups are independent units of work (``oceanlab.executor``), joined into
-   one B-member net afterwards. Member ``b``'s training depends only on ``(seed, b)``: its
-   initial weights, its resample (without replacement) of Training Set A, its own random
-   stream of windows, and its own masked MSE (the loss is the sum over members), so results do
-   not depend on the grouping nor on the executor. Objective ``"next-frame"`` (the paper: MSE
-   of one-step predictions, all inputs true frames) or ``"rollout"`` (``warmup`` true frames,
-   then the rest of the window fed with the member's own predictions; MSE over all; optionally
-   after ``next_frame_epochs`` of next-frame training as a warm start). With ``select_every``,
-   each member's rollouts on fixed validation windows are scored every few epochs and the
-   member keeps the weights of its best check (``Selection``).
-2. residual: one ConvLSTM on Training Set B predicting ln s^2 with the paper's loss
-   0.5 * mean(ln s^2 + r^2 / s^2), r^2 = max((t - y)^2 - s_model^2, 0) from the frozen members
+1. members: B nets of the config's family (``arch``: ConvLSTMs by default, or a direct
+   multi-lead family, ``oceanlab.models.archs``) in ``member_groups`` contiguous groups, each
+   group one vectorised (grouped) net; groups are independent units of work
+   (``oceanlab.executor``), joined into one B-member net afterwards. Member ``b``'s training
+   depends only on ``(seed, b)``: its initial weights, its resample (without replacement) of
+   Training Set A, its own random stream of windows, and its own masked MSE (the loss is the
+   sum over members), so results do not depend on the grouping nor on the executor. Objective
+   ``"next-frame"`` (the paper: MSE of one-step predictions, all inputs true frames) or
+   ``"rollout"`` (``warmup`` true frames, then the rest of the window fed with the member's
+   own predictions; MSE over all; optionally after ``next_frame_epochs`` of next-frame
+   training as a warm start; a direct family: all leads from every init of a window with
+   ``warmup`` frames up to it). With ``select_every``, each member's rollouts on fixed
+   validation windows are scored every few epochs and the member keeps the weights of its
+   best check (``Selection``).
+2. residual: one net of the same family on Training Set B predicting ln s^2 with the paper's
+   loss 0.5 * mean(ln s^2 + r^2 / s^2), r^2 = max((t - y)^2 - s_model^2, 0) from the frozen members
    over the same windows (with ``"rollout"`` the residual net is fed the ensemble mean past the
    warm-up, exactly as at forecast time).
 3. calibration: per-lead factor c_k = the 68.27% quantile of |error| / std over validation cells,
