@@ -100,7 +100,7 @@ def cat_members(tensors: list[torch.Tensor], members: int) -> torch.Tensor:
     return torch.cat(parts, 2).reshape(n, -1, ny, nx)
 
 
-def split_members(x: torch.Tensor, members: int, parts: int) -> tuple[torch.Tensor, ...]:
+def split_channels(x: torch.Tensor, members: int, parts: int) -> tuple[torch.Tensor, ...]:
     """Split each member's channels of x (N, B * C, Y, X) into ``parts`` equal chunks, each
     (N, B * C / parts, Y, X) member-major."""
     n, _, ny, nx = x.shape

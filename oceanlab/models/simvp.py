@@ -25,7 +25,7 @@ from oceanlab.models.direct import (
     cat_members,
     grouped_conv,
     member_norm,
-    split_members,
+    split_channels,
 )
 
 
@@ -52,7 +52,7 @@ class GatedBlock(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """x (N, B * C, Y, X) -> the same shape."""
-        f, g = split_members(self.gates(self.wide(self.local(self.norm_mix(x)))),
+        f, g = split_channels(self.gates(self.wide(self.local(self.norm_mix(x)))),
                              self.members, 2)
         x = x + self.mix(f * torch.sigmoid(g))
         return x + self.reduce(F.gelu(self.expand(self.norm_mlp(x))))
