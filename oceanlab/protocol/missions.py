@@ -5,6 +5,12 @@ Each (video, run) has one start and seed shared by every model and planner (a pa
 comparison); each model's forecast of a video is computed once for every run and planner. The
 missions themselves are ``oceanlab.planning.mission``'s.
 
+Two perfect-knowledge yardsticks: the paper's, the same planner replanning ``depth`` (10) steps
+ahead on the true frames at every step (for the forecast-blind planners the exhaustive
+planner's), and the whole mission planned on the truth (``planning.whole_mission``, seeded with
+every perfect-knowledge path of the run, so it never scores below them), which a forecast
+glider cannot outscore by seeing further.
+
 ``run_benchmark`` takes forecasts already made; ``run_benchmark_units`` runs the same benchmark
 as units of work (``oceanlab.executor``: in this process, on local worker processes or on a
 dask cluster), each loading its video and forecaster from plain values (``Inputs``), with
@@ -13,6 +19,7 @@ equal results.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import warnings
 from collections.abc import Callable, Sequence
@@ -30,8 +37,11 @@ from oceanlab.planning.exhaustive import ExhaustivePlanner
 from oceanlab.planning.mcts import MCTSPlanner
 from oceanlab.planning.mission import make_planner, perfect_forecast, run_mission
 from oceanlab.planning.reward import check_band
+from oceanlab.planning.whole_mission import WholeMissionPlanner, mission_hits
 from oceanlab.planning.world import DEFAULT_DEPTH, Planner, random_water_start
 from oceanlab.protocol.inputs import Inputs
+
+WHOLE_MISSION = WholeMissionPlanner()  # the strong yardstick (its seed: each run's)
 
 
 def run_benchmark(videos: Sequence[Video], forecasts: dict[str, Sequence[Forecast]],
@@ -48,12 +58,14 @@ def run_benchmark(videos: Sequence[Video], forecasts: dict[str, Sequence[Forecas
     seed shared by every model and planner (paired comparison). Perfect knowledge is the same
     planner on the true frames; for the forecast-blind planners (lawnmower, random) it is the
     exhaustive planner on the true frames, which is also reported for all as
-    ``perfect_exhaustive`` and the ``*_exh`` summaries.
+    ``perfect_exhaustive`` and the ``*_exh`` summaries; the whole mission planned on the truth
+    (``WHOLE_MISSION``) is ``perfect_whole`` and the ``*_whole`` summaries.
     progress(done, total) is called after each mission. u_from: the planners' band probability
     from each forecast's own cdf ("forecast") or under N(mean, std) ("normal").
 
     Returns a Dataset with per-run ``score``/``ratio`` (model, planner, video, run),
-    ``perfect`` (planner, video, run), ``perfect_exhaustive`` (video, run) and summaries over
+    ``perfect`` (planner, video, run), ``perfect_exhaustive`` and ``perfect_whole`` (video,
+    run) and summaries over
     (model, planner): ``ratio_mean``, ``ratio_sem`` (over videos, each the mean over its runs),
     ``ratio_max5`` (max over runs per video, then mean), ``pooled_ratio`` (total score / total
     perfect) with ``pooled_ratio_sem`` (``pooled_sem``), ``n_zero_perfect`` (missions with
@@ -76,9 +88,10 @@ def run_benchmark(videos: Sequence[Video], forecasts: dict[str, Sequence[Forecas
     score = np.zeros((n_m, n_p, n_v, runs), dtype=np.int64)
     perfect = np.zeros((n_p, n_v, runs), dtype=np.int64)
     perfect_exh = np.zeros((n_v, runs), dtype=np.int64)
+    perfect_whole = np.zeros((n_v, runs), dtype=np.int64)
     starts = np.zeros((n_v, runs, 2), dtype=np.int64)
     blind = sum(not p.uses_forecast for p in chosen)
-    per_run = 1 + sum(p.uses_forecast for p in chosen) * (1 + n_m) + blind
+    per_run = 2 + sum(p.uses_forecast for p in chosen) * (1 + n_m) + blind
     total, done = n_v * runs * per_run, 0
 
     def tick():
@@ -93,11 +106,13 @@ def run_benchmark(videos: Sequence[Video], forecasts: dict[str, Sequence[Forecas
             common = _run_options(video, seed, v, r, tmin, tmax, first, end)
             starts[v, r] = common["start"]
             steered = {**common, "u_from": u_from}
-            perfect_exh[v, r] = run_mission(video, truth, exhaustive, **common).total_score
+            truths = [run_mission(video, truth, exhaustive, **common)]
+            perfect_exh[v, r] = truths[0].total_score
             tick()
             for p, planner in enumerate(chosen):
                 if planner.uses_forecast:
-                    perfect[p, v, r] = run_mission(video, truth, planner, **common).total_score
+                    truths.append(run_mission(video, truth, planner, **common))
+                    perfect[p, v, r] = truths[-1].total_score
                     tick()
                     for m, model in enumerate(models):
                         record = run_mission(video, forecasts[model][v], planner, **steered)
@@ -108,12 +123,32 @@ def run_benchmark(videos: Sequence[Video], forecasts: dict[str, Sequence[Forecas
                     score[:, p, v, r] = run_mission(video, forecasts[models[0]][v], planner,
                                                     **common).total_score
                     tick()
-    return _benchmark_dataset(score, perfect, perfect_exh, starts, models, names,
+            perfect_whole[v, r] = whole_mission_score(video, truths, common)
+            tick()
+    return _benchmark_dataset(score, perfect, perfect_exh, perfect_whole, starts, models, names,
                               [v.region for v in videos], [v.start for v in videos],
                               {"tmin": tmin, "tmax": tmax, "first": first, "end": end,
                                "runs": runs, "seed": seed, "depth": exhaustive.depth,
                                "simulations": simulations or MCTSPlanner().simulations,
-                               "u_from": u_from})
+                               "u_from": u_from, **whole_settings()})
+
+
+def whole_mission_score(video: Video, truths: Sequence, common: dict,
+                        whole: WholeMissionPlanner = WHOLE_MISSION) -> int:
+    """The score of the whole mission planned on the truth (``whole`` with the run's seed)
+    from the run's start, improving the perfect-knowledge records ``truths`` as well.
+    common: the run's ``run_mission`` options (start, seed, band, first, end)."""
+    hits = mission_hits(video.frames, video.mask, common["tmin"], common["tmax"],
+                        common["first"], common["end"])
+    planner = dataclasses.replace(whole, seed=common["seed"])
+    return planner.plan(hits, video.mask, common["start"],
+                        seeds=[record.positions for record in truths]).total_score
+
+
+def whole_settings() -> dict:
+    """The strong yardstick's settings, as the benchmark's attrs (``whole_width``, ...)."""
+    return {f"whole_{key}": value for key, value in dataclasses.asdict(WHOLE_MISSION).items()
+            if key != "seed"}
 
 
 # The benchmark as units of work (oceanlab.executor): one per (video, model) and one per video
@@ -150,12 +185,14 @@ def mission_model_unit(inputs: Inputs, model: str, index: int, position: int,
 
 def mission_perfect_unit(inputs: Inputs, index: int, position: int, planners: tuple[str, ...],
                          runs: int, seed: int, tmin: float, tmax: float, first: int, end: int,
-                         simulations: int | None, depth: int = DEFAULT_DEPTH) -> dict:
+                         simulations: int | None, depth: int = DEFAULT_DEPTH,
+                         whole: WholeMissionPlanner = WHOLE_MISSION) -> dict:
     """Perfect knowledge on video ``index``, and the forecast-blind planners (whose score does
-    not depend on the forecast), for every run, as in ``run_benchmark``.
+    not depend on the forecast), for every run, as in ``run_benchmark``; ``whole``: the strong
+    yardstick (a unit argument, so a store made with other settings is not reused).
 
-    Returns ``{"perfect": (planner, run), "perfect_exhaustive": (run,), "blind": (blind
-    planner, run), "start": (run, 2)}``, all int64.
+    Returns ``{"perfect": (planner, run), "perfect_exhaustive": (run,), "perfect_whole":
+    (run,), "blind": (blind planner, run), "start": (run, 2)}``, all int64.
     """
     video = inputs.videos()[index]
     chosen = [make_planner(name, simulations, depth=depth) for name in planners]
@@ -164,15 +201,21 @@ def mission_perfect_unit(inputs: Inputs, index: int, position: int, planners: tu
     blind = [planner for planner in chosen if not planner.uses_forecast]
     out = {"perfect": np.zeros((len(chosen), runs), dtype=np.int64),
            "perfect_exhaustive": np.zeros(runs, dtype=np.int64),
+           "perfect_whole": np.zeros(runs, dtype=np.int64),
            "blind": np.zeros((len(blind), runs), dtype=np.int64),
            "start": np.zeros((runs, 2), dtype=np.int64)}
     for r in range(runs):
         common = _run_options(video, seed, position, r, tmin, tmax, first, end)
         out["start"][r] = common["start"]
-        out["perfect_exhaustive"][r] = run_mission(video, truth, exhaustive, **common).total_score
+        truths = [run_mission(video, truth, exhaustive, **common)]
+        out["perfect_exhaustive"][r] = truths[0].total_score
         for p, planner in enumerate(chosen):
-            out["perfect"][p, r] = (run_mission(video, truth, planner, **common).total_score
-                                    if planner.uses_forecast else out["perfect_exhaustive"][r])
+            if planner.uses_forecast:
+                truths.append(run_mission(video, truth, planner, **common))
+                out["perfect"][p, r] = truths[-1].total_score
+            else:
+                out["perfect"][p, r] = out["perfect_exhaustive"][r]
+        out["perfect_whole"][r] = whole_mission_score(video, truths, common, whole)
         for b, planner in enumerate(blind):
             out["blind"][b, r] = run_mission(video, truth, planner, **common).total_score
     return out
@@ -229,7 +272,8 @@ def run_benchmark_units(inputs: Inputs, models: Sequence[str], indices: Sequence
         where = {"index": int(index), "position": v}
         name = f"video{v:03d}-{inputs.split}{int(index):04d}"
         keys[v, None] = f"{name}-perfect"
-        units.append(Unit(keys[v, None], mission_perfect_unit, {**options, **where}))
+        units.append(Unit(keys[v, None], mission_perfect_unit,
+                          {**options, **where, "whole": WHOLE_MISSION}))
         for model in models:
             keys[v, model] = f"{name}-model-{model}"
             units.append(Unit(keys[v, model], mission_model_unit,
@@ -242,23 +286,25 @@ def run_benchmark_units(inputs: Inputs, models: Sequence[str], indices: Sequence
     score = np.zeros((len(models), len(chosen), n_v, runs), dtype=np.int64)
     perfect = np.zeros((len(chosen), n_v, runs), dtype=np.int64)
     perfect_exh = np.zeros((n_v, runs), dtype=np.int64)
+    perfect_whole = np.zeros((n_v, runs), dtype=np.int64)
     starts = np.zeros((n_v, runs, 2), dtype=np.int64)
     for v in range(n_v):
         truth = results[keys[v, None]]
         perfect[:, v], perfect_exh[v], starts[v] = (truth["perfect"], truth["perfect_exhaustive"],
                                                     truth["start"])
+        perfect_whole[v] = truth["perfect_whole"]
         score[:, blind, v] = truth["blind"][None]
         for m, model in enumerate(models):
             score[m, steering, v] = results[keys[v, model]]["score"]
     videos = inputs.videos()
     regions = [str(videos.ocean["region"].values[videos.region_index[i]]) for i in indices]
     video_starts = [int(videos.start[i]) for i in indices]
-    return _benchmark_dataset(score, perfect, perfect_exh, starts, models,
+    return _benchmark_dataset(score, perfect, perfect_exh, perfect_whole, starts, models,
                               [planner.name for planner in chosen], regions, video_starts,
                               {"tmin": tmin, "tmax": tmax, "first": first, "end": end,
                                "runs": runs, "seed": seed, "depth": max(p.depth for p in chosen),
                                "simulations": simulations or MCTSPlanner().simulations,
-                               "u_from": u_from})
+                               "u_from": u_from, **whole_settings()})
 
 
 # Summaries over (video, run), and the benchmark's files.
@@ -299,10 +345,11 @@ def pooled_sem(score: np.ndarray, perfect: np.ndarray, pooled: np.ndarray) -> np
         return np.where(mean_perfect > 0, spread / mean_perfect, np.nan)
 
 
-def _benchmark_dataset(score, perfect, perfect_exh, starts, models, names, regions,
-                       video_starts, attrs) -> xr.Dataset:
+def _benchmark_dataset(score, perfect, perfect_exh, perfect_whole, starts, models, names,
+                       regions, video_starts, attrs) -> xr.Dataset:
     own = _ratio_summary(score, np.broadcast_to(perfect[None], score.shape))
     exh = _ratio_summary(score, np.broadcast_to(perfect_exh[None, None], score.shape))
+    whole = _ratio_summary(score, np.broadcast_to(perfect_whole[None, None], score.shape))
     run_dims = ("model", "planner", "video", "run")
     summary_dims = ("model", "planner")
     data = {
@@ -311,11 +358,14 @@ def _benchmark_dataset(score, perfect, perfect_exh, starts, models, names, regio
                     {"long_name": "perfect-knowledge score, same planner on the truth"}),
         "perfect_exhaustive": (("video", "run"), perfect_exh,
                                {"long_name": "perfect-knowledge score, exhaustive planner"}),
+        "perfect_whole": (("video", "run"), perfect_whole,
+                          {"long_name": "perfect-knowledge score, the whole mission planned "
+                                        "on the truth"}),
         "start": (("video", "run", "cell"), starts),
         "score_mean": (summary_dims, score.mean(axis=(-2, -1))),
         "perfect_mean": (("planner",), perfect.mean(axis=(-2, -1))),
     }
-    for suffix, summ in (("", own), ("_exh", exh)):
+    for suffix, summ in (("", own), ("_exh", exh), ("_whole", whole)):
         data[f"ratio{suffix}"] = (run_dims, summ["ratio"])
         for key in ("ratio_mean", "ratio_sem", "ratio_max5", "pooled_ratio", "pooled_ratio_sem",
                     "n_zero_perfect", "n_videos"):
