@@ -67,10 +67,13 @@ def bound_table(reward, visited, depth, gamma):  # pragma: no cover (numba)
 
 
 @numba.njit(cache=True)
-def _best_path(reward, water, visited, sy, sx, depth, gamma, moves, order,
-               prune):  # pragma: no cover (numba)
+def _best_path(reward, water, visited, sy, sx, depth, gamma, moves, order, prune,
+               incumbent=-1.0, max_nodes=0):  # pragma: no cover (numba)
     """Exact branch and bound over all paths. reward (lead, y, x) float32; order (depth, 4)
-    the move order tried at each depth. Returns (best value, path, leaves scored)."""
+    the move order tried at each depth; only paths worth more than ``incumbent`` are kept (the
+    default -1 keeps the best of all); ``max_nodes`` > 0 stops after that many moves tried.
+    Returns (best value, path, leaves scored, complete): ``best value`` is ``incumbent`` and
+    ``path`` undefined when no path beats it; ``complete`` False when stopped early."""
     ny, nx = water.shape
     if prune:
         bound = bound_table(reward, visited, depth, gamma)
@@ -85,11 +88,12 @@ def _best_path(reward, water, visited, sy, sx, depth, gamma, moves, order,
     discount = np.empty(depth, np.float64)
     for k in range(depth):
         discount[k] = gamma ** k
-    best = -1.0
-    best_path = np.empty((depth + 1, 2), np.int64)
+    best = incumbent
+    best_path = np.zeros((depth + 1, 2), np.int64)
     ys[0], xs[0] = sy, sx
     count[sy, sx] = 1
     leaves = 0
+    nodes = 0
     d = 0
     while True:
         if d == depth:
@@ -116,6 +120,9 @@ def _best_path(reward, water, visited, sy, sx, depth, gamma, moves, order,
             d -= 1
             continue
         next_action[d] = i + 1
+        nodes += 1
+        if max_nodes > 0 and nodes > max_nodes:
+            return best, best_path, leaves, False
         a = order[d, i]
         y = ys[d] + moves[a, 0]
         x = xs[d] + moves[a, 1]
@@ -134,7 +141,7 @@ def _best_path(reward, water, visited, sy, sx, depth, gamma, moves, order,
         count[y, x] += 1
         next_action[d] = 0
         moved[d] = False
-    return best, best_path, leaves
+    return best, best_path, leaves, True
 
 
 @dataclass
@@ -155,7 +162,7 @@ class ExhaustivePlanner:
         order = np.tile(np.arange(4), (self.depth, 1))
         if rng is not None:
             order = rng.permuted(order, axis=1)
-        best, path, leaves = _best_path(mean, water, visited, sy, sx, self.depth,
+        best, path, leaves, _ = _best_path(mean, water, visited, sy, sx, self.depth,
                                         float(self.gamma), MOVES, order, bool(self.prune))
         return Plan(path=path, actions=actions_of(path), expected_return=float(best),
                     info={"leaves": int(leaves)})

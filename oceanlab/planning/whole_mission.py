@@ -68,16 +68,24 @@ def path_scores(hits: np.ndarray, path: np.ndarray) -> np.ndarray:
     return out
 
 
-def mission_optimum(hits: np.ndarray, water: np.ndarray, start) -> tuple[int, np.ndarray]:
-    """The exact optimum of a (short) mission: (score, path (steps + 1, 2)), by branch and
-    bound over every path of ``len(hits)`` moves (``exhaustive``; up to ``4**steps`` paths:
-    small missions only)."""
+def mission_optimum(hits: np.ndarray, water: np.ndarray, start, incumbent: int = -1,
+                    max_nodes: int = 0) -> tuple[int, np.ndarray | None, bool]:
+    """The exact optimum of a mission by branch and bound over every path of ``len(hits)``
+    moves (``exhaustive``'s search, undiscounted): (score, path (steps + 1, 2), proven).
+
+    incumbent: a score already reached (e.g. the yardstick's); only better paths are searched,
+    and path is None when none beats it. max_nodes > 0 stops the search after that many moves
+    tried: proven is then False and the score only a lower bound. Up to ``4**steps`` paths:
+    exact on short missions, and on long ones where the bound prunes well.
+    """
     hits, water, (sy, sx) = _check(hits, water, start)
     steps = len(hits)
     order = np.tile(np.arange(4), (steps, 1))
-    best, path, _ = _best_path(hits.astype(np.float32), water, np.zeros_like(water), sy, sx,
-                               steps, 1.0, MOVES, order, True)
-    return int(round(best)), path
+    best, path, _, proven = _best_path(hits.astype(np.float32), water, np.zeros_like(water),
+                                       sy, sx, steps, 1.0, MOVES, order, True,
+                                       float(incumbent), int(max_nodes))
+    score = int(round(best))
+    return max(score, incumbent), (path if score > incumbent else None), bool(proven)
 
 
 @dataclass
