@@ -8,11 +8,13 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from oceanlab.cli.mission import format_table
 from oceanlab.data.videos import Video
 from oceanlab.forecast import Forecast
 from oceanlab.planning import Mission, make_planner, perfect_forecast, run_mission
 from oceanlab.planning.reward import in_band
 from oceanlab.protocol.missions import (
+    WHOLE_MISSION,
     pooled_sem,
     run_benchmark,
     save_benchmark,
@@ -150,6 +152,12 @@ def test_benchmark_pairs_runs_and_reports_ratios(tmp_path):
     lawn = ds["score"].sel(planner="lawnmower")
     assert (lawn.sel(model="noisy") == lawn.sel(model="persistence")).all()
     assert (ds["perfect"].sel(planner="lawnmower") == ds["perfect_exhaustive"]).all()
+    # the whole mission planned on the truth never scores below either perfect knowledge
+    assert (ds["perfect_whole"] >= ds["perfect"]).all()
+    assert (ds["perfect_whole"] >= ds["perfect_exhaustive"]).all()
+    assert (ds["perfect_whole"].sel(video=[0, 1]) > ds["perfect_exhaustive"].sel(video=[0, 1])
+            ).any()
+    assert ds.attrs["whole_width"] == WHOLE_MISSION.width
     greedy = ds.sel(model="persistence", planner="greedy")
     ratio = greedy["score"] / greedy["perfect"]
     assert np.allclose(greedy["ratio"].sel(video=[0, 1]), ratio.sel(video=[0, 1]))
@@ -159,6 +167,14 @@ def test_benchmark_pairs_runs_and_reports_ratios(tmp_path):
                                                               .max("run").mean()))
     pooled = greedy["score"].sum() / greedy["perfect"].sum()
     assert float(greedy["pooled_ratio"]) == pytest.approx(float(pooled))
+    whole = greedy["score"].sum() / greedy["perfect_whole"].sum()
+    assert float(greedy["pooled_ratio_whole"]) == pytest.approx(float(whole))
+    assert float(greedy["ratio_whole_max5"]) == pytest.approx(float(
+        (greedy["score"] / greedy["perfect_whole"]).sel(video=[0, 1]).max("run").mean()))
+    table = format_table(ds).splitlines()
+    assert "vs whole" in table[0]
+    row = next(line for line in table if line.startswith("persistence") and "greedy" in line)
+    assert f"{float(greedy['pooled_ratio_whole']):.3f}" in row.split()
     nc_path, json_path = save_benchmark(ds, tmp_path)
     with xr.open_dataset(nc_path) as back:
         assert (back["score"].values == ds["score"].values).all()
@@ -166,7 +182,8 @@ def test_benchmark_pairs_runs_and_reports_ratios(tmp_path):
     assert summary["summary"]["persistence"]["greedy"]["n_zero_perfect"] == 2
     back = summary_dataset(summary)  # the stored summary reads back as the Dataset's
     assert back.attrs["videos"] == 3 and back.attrs["runs"] == 2
-    for name in ("ratio_mean", "ratio_max5", "pooled_ratio", "n_zero_perfect", "perfect_mean"):
+    for name in ("ratio_mean", "ratio_max5", "pooled_ratio", "n_zero_perfect", "perfect_mean",
+                 "pooled_ratio_whole", "ratio_whole_max5"):
         xr.testing.assert_allclose(back[name], ds[name].astype(float), check_dim_order=True)
 
 

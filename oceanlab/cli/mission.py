@@ -138,9 +138,11 @@ def mission_band(frames, tmin: float | None, tmax: float | None) -> tuple[float,
 
 
 def format_table(ds) -> str:
-    """Plain-text table of the (model, planner) summaries."""
+    """Plain-text table of the (model, planner) summaries: ratios to the same planner's perfect
+    knowledge, the mean ratio to the exhaustive planner's (``vs exh``) and the pooled ratio to
+    the whole mission planned on the truth (``vs whole``)."""
     head = (f"{'model':<15} {'planner':<15} {'ratio':>14} {'max5':>6} {'pooled':>14} "
-            f"{'vs exh':>7} {'zero':>5}")
+            f"{'vs exh':>7} {'vs whole':>8} {'zero':>5}")
     lines = [head, "-" * len(head)]
     for model in ds["model"].values:
         for planner in ds["planner"].values:
@@ -150,5 +152,6 @@ def format_table(ds) -> str:
                 f"{float(row['ratio_mean']):>7.3f}+-{float(row['ratio_sem']):<5.3f} "
                 f"{float(row['ratio_max5']):>6.3f} "
                 f"{float(row['pooled_ratio']):>7.3f}+-{float(row['pooled_ratio_sem']):<5.3f} "
-                f"{float(row['ratio_exh_mean']):>7.3f} {int(row['n_zero_perfect']):>5d}")
+                f"{float(row['ratio_exh_mean']):>7.3f} {float(row['pooled_ratio_whole']):>8.3f} "
+                f"{int(row['n_zero_perfect']):>5d}")
     return "\n".join(lines)
