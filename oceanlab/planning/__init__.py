@@ -1,8 +1,9 @@
 """Glider mission planning on arrays and Forecasts; it never loads bundles or builds models.
 
 ``world`` (grid, moves, ``Plan``, ``Planner``), ``reward`` (band probability, scenarios,
-path returns), planners ``mcts``, ``exhaustive`` and ``baselines``, and ``mission``
-(receding-horizon missions: stepwise ``Mission``, ``run_mission``, ``perfect_forecast``).
+path returns), planners ``mcts``, ``exhaustive`` and ``baselines``, ``mission``
+(receding-horizon missions: stepwise ``Mission``, ``run_mission``, ``perfect_forecast``) and
+``whole_mission`` (the whole mission planned at once on the truth: the strong yardstick).
 The mission benchmark over a bundle's models is ``oceanlab.protocol.missions``.
 """
 

@@ -9,7 +9,7 @@ from oceanlab import atomic
 from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.registry import read_manifest
 from oceanlab.reporting import markdown as md
-from oceanlab.reporting.results_page import pooled_text, targets_table
+from oceanlab.reporting.results_page import WHOLE, pooled_text, ratio_text, targets_table
 from oceanlab.reporting.stored import (
     RESULTS_DIR,
     TEST_RESULTS,
@@ -44,10 +44,12 @@ def readme_block(results_dir: str | Path = RESULTS_DIR,
             md.code(model), md.number(r["rmse"][0]), md.number(r["rmse"][-1]),
             md.number(r["rmse"][-1] / persistence[-1]) if persistence else "–",
             md.number(r["picp"][0]), md.number(r["picp"][-1]), md.number(r["crps"][-1]),
-            pooled_text(glider) if glider else "–"])
+            pooled_text(glider) if glider else "–",
+            pooled_text(glider, WHOLE) if glider else "–"])
     header = ["model", "RMSE lead 1 (°C)", f"RMSE lead {leads} (°C)",
               f"lead {leads} / persistence", "PICP lead 1", f"PICP lead {leads}",
-              f"CRPS lead {leads} (°C)", "glider / perfect (MCTS, pooled)"]
+              f"CRPS lead {leads} (°C)", "glider / perfect (MCTS, pooled)",
+              "glider / whole mission (MCTS, pooled)"]
     parts = [
         md.table(header, rows), "",
         f"Data: {info.get('data', '?')}; {info.get('n_videos', '?')} {info.get('split', 'test')} "
@@ -66,11 +68,14 @@ def readme_block(results_dir: str | Path = RESULTS_DIR,
 
 def planners_block(full: dict) -> list[str]:
     """The glider at the full protocol: the ensemble with each planner, mean ± SEM over
-    videos, the mean of each video's best run (the paper's figure) and the pooled ratio."""
+    videos, the mean of each video's best run (the paper's figure) and the pooled ratio,
+    against the paper's perfect knowledge and against the whole mission planned on the truth
+    ("–" in a file made before that yardstick)."""
     settings = full.get("settings", {})
     ensemble = full["summary"].get("ensemble", {})
-    rows = [[md.code(planner), pooled_text(s), pooled_text(s, "_exh"),
-             f"{s['ratio_mean']:.3f} ± {s['ratio_sem']:.3f}", f"{s['ratio_max5']:.3f}"]
+    rows = [[md.code(planner), pooled_text(s), pooled_text(s, "_exh"), pooled_text(s, WHOLE),
+             f"{s['ratio_mean']:.3f} ± {s['ratio_sem']:.3f}", f"{s['ratio_max5']:.3f}",
+             ratio_text(s, f"ratio{WHOLE}_max5")]
             for planner, s in ensemble.items()]
     best = max(((model, planners["mcts"]["pooled_ratio"]) for model, planners in
                 full["summary"].items() if "mcts" in planners), key=lambda item: item[1])
@@ -84,10 +89,22 @@ def planners_block(full: dict) -> list[str]:
             "the mean and best run are "
             f"inflated; the pooled ratio is the headline. Highest pooled with MCTS: "
             f"{md.code(best[0])}. The `ensemble` with every planner (`lawnmower` and `random` "
-            "ignore the forecast; their perfect knowledge is the exhaustive planner's), and "
-            "against one yardstick for all, the exhaustive planner on the truth:", "",
+            "ignore the forecast; their perfect knowledge is the exhaustive planner's), against "
+            "one yardstick for all, the exhaustive planner on the truth, and against the strong "
+            "one, the whole mission planned at once on the truth (`planning.whole_mission`: "
+            "it sees past the horizon, so a glider's ratio to it is not inflated by the "
+            f"horizon){whole_note(ensemble)}:", "",
             md.table(["planner", "pooled (± SEM)", "pooled vs exhaustive on the truth",
-                      "mean ± SEM", "best run"], rows, numeric=False)]
+                      "pooled vs the whole mission on the truth", "mean ± SEM", "best run",
+                      "best run vs the whole mission"], rows, numeric=False)]
+
+
+def whole_note(summary: dict[str, dict]) -> str:
+    """A note for a file of (planner) summaries made before the whole-mission yardstick."""
+    if any(f"pooled_ratio{WHOLE}" in s for s in summary.values()):
+        return ""
+    return (f"; `{FULL_PROTOCOL}` was made before that yardstick, so its columns are – until "
+            "the protocol is rerun")
 
 
 def heads_block(benchmarks: dict[str, dict]) -> list[str]:

@@ -38,7 +38,9 @@ CALIBRATED = {"ensemble": "ensemble-raw", "gp-cal": "gp", "persistence-cal": "pe
 TARGET_TOLERANCE = 0.02  # coverage within this of nominal at every level 5-95% and lead
 BAND_RANGE = (0.68, 0.72)  # the 68% band's PICP on the test split, at every lead
 MISSION_COLUMNS = ("model", "planner", "ratio (mean ± SEM)", "max of runs", "pooled (± SEM)",
-                   "vs exhaustive (mean ± SEM)", "no-band missions", "videos scored")
+                   "vs exhaustive (mean ± SEM)", "vs whole mission: pooled (± SEM)",
+                   "vs whole mission: max of runs", "no-band missions", "videos scored")
+WHOLE = "_whole"  # the summaries against the whole mission planned on the truth
 U_FILES = {"forecast": "missions_u_forecast.json", "normal": "missions_u_normal.json"}
 
 
@@ -360,10 +362,19 @@ def manifest_skill_section(manifest: dict) -> list[str]:
 
 def pooled_text(summary: dict, yardstick: str = "") -> str:
     """The pooled ratio (``pooled_ratio<yardstick>``, e.g. ``_exh``), with its SEM when the
-    summary has one (files of earlier versions do not)."""
+    summary has one (files of earlier versions do not); "–" when it has no such ratio (files
+    made before the ``_whole`` yardstick, or no perfect score at all)."""
+    value = summary.get(f"pooled_ratio{yardstick}")
+    if value is None:
+        return "–"
     sem = summary.get(f"pooled_ratio{yardstick}_sem")
-    return (f"{summary[f'pooled_ratio{yardstick}']:.3f}"
-            + (f" ± {sem:.3f}" if sem is not None else ""))
+    return f"{value:.3f}" + (f" ± {sem:.3f}" if sem is not None else "")
+
+
+def ratio_text(summary: dict, key: str) -> str:
+    """``summary[key]`` to 3 decimals, "–" where the summary lacks it or it is None."""
+    value = summary.get(key)
+    return "–" if value is None else f"{value:.3f}"
 
 
 def mission_rows(summary: dict) -> list[list[str]]:
@@ -375,6 +386,7 @@ def mission_rows(summary: dict) -> list[list[str]]:
                 f"{s['ratio_mean']:.3f} ± {s['ratio_sem']:.3f}",
                 f"{s['ratio_max5']:.3f}", pooled_text(s),
                 f"{s['ratio_exh_mean']:.3f} ± {s['ratio_exh_sem']:.3f}",
+                pooled_text(s, WHOLE), ratio_text(s, f"ratio{WHOLE}_max5"),
                 str(s["n_zero_perfect"]), str(s["n_videos"])])
     return rows
 
@@ -389,8 +401,12 @@ def missions_section(missions: dict[str, dict], sources: dict, results_dir: str)
            "the ratio estimator's SEM over videos, the headline (a mission with a small perfect "
            "score can give a ratio of several, which inflates the mean and the max of runs); "
            "*vs exhaustive*: score / the exhaustive planner on the truth, a yardstick common to "
-           "all planners. Missions whose perfect score is 0 (no band) are counted and left out "
-           "of the ratios.", ""]
+           "all planners; *vs whole mission*: score / the whole mission planned at once on the "
+           "truth (`oceanlab.planning.whole_mission`: a beam search over whole-mission paths, "
+           "then exact re-optimisation of 10-step windows, never below the 10-step perfect "
+           "knowledge), the yardstick a forecast glider cannot outscore by seeing further than "
+           "10 steps (– in files made before it). Missions whose perfect score is 0 (no band) "
+           "are counted and left out of the ratios.", ""]
     paper = sources.get("paper_glider_ratio")
     if paper:
         out += ["The reference paper reports " + ", ".join(
