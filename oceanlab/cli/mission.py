@@ -170,10 +170,12 @@ def number(value: float, width: int) -> str:
 
 
 def format_table(ds) -> str:
-    """Plain-text table of the (model, planner) summaries; ``-`` where a ratio has no value
+    """Plain-text table of the (model, planner) summaries: ratios to the same planner's perfect
+    knowledge, the mean ratio to the exhaustive planner's (``vs exh``) and the pooled ratio to
+    the whole mission planned on the truth (``vs whole``); ``-`` where a ratio has no value
     (every mission's perfect score 0) and no ``+-`` where its SEM has none (one video)."""
     head = (f"{'model':<15} {'planner':<15} {'ratio':>14} {'max5':>6} {'pooled':>14} "
-            f"{'vs exh':>7} {'zero':>5}")
+            f"{'vs exh':>7} {'vs whole':>8} {'zero':>5}")
     lines = [head, "-" * len(head)]
     for model in ds["model"].values:
         for planner in ds["planner"].values:
@@ -184,5 +186,6 @@ def format_table(ds) -> str:
                 f"{plus_minus(row['ratio_mean'], row['ratio_sem'])} "
                 f"{number(row['ratio_max5'], 6)} "
                 f"{plus_minus(row['pooled_ratio'], row['pooled_ratio_sem'])} "
-                f"{number(row['ratio_exh_mean'], 7)} {int(row['n_zero_perfect']):>5d}")
+                f"{number(row['ratio_exh_mean'], 7)} {number(row['pooled_ratio_whole'], 8)} "
+                f"{int(row['n_zero_perfect']):>5d}")
     return "\n".join(lines)
