@@ -19,7 +19,7 @@ from oceanlab.cli import main
 
 N_MONTHS = 54
 NY, NX = 16, 32  # two 16x16 tiles
-LEADS_DATA = {1: ["--leads", "1", "--first", "9"], 2: ["--leads", "2"]}
+LEADS_DATA = {1: ["--leads", "1", "--first", "9"], 2: ["--leads", "2", "--first", "10"]}
 TINY = ["--tile", "16", "--split", "auto", "--members", "2", "--filters", "4", "--epochs", "1",
         "--steps-per-epoch", "2", "--next-frame-epochs", "0", "--residual-epochs", "1",
         "--residual-steps-per-epoch", "1", "--batch", "2", "--window", "8", "--warmup", "4",

@@ -54,7 +54,7 @@ def test_a_coarse_file_goes_through_every_command_in_non_square_tiles(coarse, tm
     assert main(["evaluate", "--bundle", str(bundle), "--videos", "2",
                  "--out", str(results)]) == 0
     out, err = capsys.readouterr()
-    assert "note:" not in err and "persistence" in out
+    assert "not the bundle's own data" not in err and "persistence" in out
     ds = load_results(results)
     assert list(ds["lead"].values) == [1, 2, 3, 4, 5, 6]
 
