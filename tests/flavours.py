@@ -19,8 +19,8 @@ import cftime
 import numpy as np
 import xarray as xr
 
-NY, NX = 18, 20
-DAY = np.timedelta64(1, "D")
+from oceanlab.data.sample import DAY, NX, NY, surface_field, water_mask, write_monthly_sample
+from oceanlab.data.sample import days_of_year as _days_of_year
 
 
 @dataclass(frozen=True)
@@ -46,63 +46,12 @@ class Flavour:
         return ~self.water
 
 
-def water_mask(ny: int = NY, nx: int = NX) -> np.ndarray:
-    """(y, x) True on water: land is a 3x3 island inside the tile and the 3 easternmost columns."""
-    water = np.ones((ny, nx), bool)
-    water[5:8, 3:6] = False
-    water[:, -3:] = False
-    return water
-
-
-def surface_field(days: np.ndarray, ny: int = NY, nx: int = NX, seed: int = 0) -> np.ndarray:
-    """(time, y, x) degC at ``days`` (days since Jan 1): a seasonal cycle peaking late August,
-    a north-south gradient, a wave drifting east and 0.05 degC noise; NaN on land."""
-    rng = np.random.default_rng(seed)
-    t = np.asarray(days, dtype=np.float64)[:, None, None]
-    y, x = np.mgrid[0:ny, 0:nx]
-    noise = 0.05 * rng.normal(size=(len(t), ny, nx))
-    field = (16.0 - 0.15 * y + 2.5 * np.cos(2 * np.pi * (t - 235.0) / 365.25)
-             + 0.6 * np.sin(0.5 * x + 0.3 * y - 0.2 * t) + noise)
-    return np.where(water_mask(ny, nx), field, np.nan)
-
-
-def _days_of_year(times: np.ndarray) -> np.ndarray:
-    return (times - times.astype("datetime64[Y]")) / DAY
-
-
 def write_monthly_analysis(folder: Path, n_time: int = 54) -> Flavour:
     """A monthly CF analysis (CMIP ``ts`` style): ``standard_name = surface_temperature``, Kelvin
     packed in int16 (scale_factor, add_offset, _FillValue on land), latitudes north to south,
-    0..360 longitudes crossing the dateline, mid-month times with ``time_bnds``."""
-    starts = np.datetime64("2010-01", "M") + np.arange(n_time + 1)
-    edges = starts.astype("datetime64[ns]")
-    times = edges[:-1] + (edges[1:] - edges[:-1]) // 2
-    celsius = surface_field(_days_of_year(times))
-    lat = -10.0 + 0.5 * np.arange(NY)
-    lon = 175.25 + 0.5 * np.arange(NX)
-    kelvin = (celsius + 273.15)[:, ::-1]  # stored north to south
-    ds = xr.Dataset(
-        {"ts": (("time", "lat", "lon"), kelvin,
-                {"standard_name": "surface_temperature", "long_name": "Surface Temperature",
-                 "units": "K", "cell_methods": "area: mean where sea time: mean",
-                 "comment": "skin temperature over the ocean"}),
-         "time_bnds": (("time", "bnds"), np.stack([edges[:-1], edges[1:]], axis=1)),
-         "lat_bnds": (("lat", "bnds"), np.stack([lat - 0.25, lat + 0.25], axis=1)[::-1]),
-         "lon_bnds": (("lon", "bnds"), np.stack([lon - 0.25, lon + 0.25], axis=1))},
-        coords={"time": ("time", times, {"bounds": "time_bnds", "standard_name": "time",
-                                         "axis": "T"}),
-                "lat": ("lat", lat[::-1], {"units": "degrees_north", "standard_name": "latitude",
-                                           "bounds": "lat_bnds", "axis": "Y"}),
-                "lon": ("lon", lon, {"units": "degrees_east", "standard_name": "longitude",
-                                     "bounds": "lon_bnds", "axis": "X"})},
-        attrs={"Conventions": "CF-1.7", "title": "monthly surface temperature analysis"},
-    )
-    time_units = {"units": "days since 1850-01-01", "calendar": "standard", "dtype": "float64"}
-    path = Path(folder) / "ts_Amon_analysis.nc"
-    ds.to_netcdf(path, engine="h5netcdf", encoding={
-        "ts": {"dtype": "int16", "scale_factor": 0.01, "add_offset": 273.15,
-               "_FillValue": np.int16(-32767)},
-        "time": time_units, "time_bnds": time_units})
+    0..360 longitudes crossing the dateline, mid-month times with ``time_bnds``: the file
+    ``oceanlab data sample`` writes."""
+    path, celsius, times = write_monthly_sample(Path(folder) / "ts_Amon_analysis.nc", n_time)
     return Flavour(path, "ts", celsius, water_mask(), times, tolerance=0.006)
 
 

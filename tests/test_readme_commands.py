@@ -41,3 +41,24 @@ def test_a_command_the_docs_show_parses(command):
         build_parser().parse_args(shlex.split(command))
     except SystemExit as exit_:
         pytest.fail(f"oceanlab {command}: the parser refused it (exit {exit_.code})")
+
+
+def test_the_own_data_example_runs_on_the_sample_as_shown(tmp_path, monkeypatch, capsys):
+    """``oceanlab data sample`` writes the file the README's own-data example reads, and
+    ``data info`` on it prints the lines the README shows (each up to its ``(...)``, if any)."""
+    from oceanlab.cli import main
+
+    readme = (ROOT / "README.md").read_text()
+    section = readme[readme.index("## Your own data"):readme.index("## The command line")]
+    commands = shown_commands(section)
+    assert commands[0] == "data sample sst_monthly.nc" and commands[1].startswith("data info")
+    monkeypatch.chdir(tmp_path)
+    assert main(shlex.split(commands[0])) == 0
+    assert main(["data", "sample", "sst_monthly.nc"]) == 2  # never over a file
+    capsys.readouterr()
+    assert main(shlex.split(commands[1])) == 0
+    printed = capsys.readouterr().out.splitlines()
+    shown = re.search(r"```\n(shape .*?)```", section, flags=re.S)[1].splitlines()
+    for line in shown:  # the README shows some of the lines, each as printed
+        start = line.split("(...)")[0].rstrip()
+        assert any(out.startswith(start) for out in printed), (line, printed)

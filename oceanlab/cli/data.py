@@ -59,6 +59,13 @@ def register(subparsers) -> None:
     info.add_argument("--json", action="store_true", help="print the summary as JSON")
     info.set_defaults(func=run_info)
 
+    sample = sub.add_parser("sample", help="write a small monthly sample file to try the "
+                                           "own-data path on (made-up values)")
+    sample.add_argument("file", nargs="?", type=Path, default=Path("sst_monthly.nc"),
+                        help="the file to write (default: %(default)s)")
+    sample.add_argument("--force", action="store_true", help="overwrite an existing file")
+    sample.set_defaults(func=run_sample)
+
     tile = sub.add_parser("tile", help="cut a NetCDF temperature file into tiles; write them as "
                                        "an ocean file")
     tile.add_argument("file", help="NetCDF temperature file, or a named source (hadisst)")
@@ -101,6 +108,20 @@ def run_info(args: argparse.Namespace) -> int:
         source = given if Path(given).exists() else f"{given}: {spec.path}"
     summary = {"source": source, **summarise(ocean, spec, args.tmin, args.tmax)}
     print(json.dumps(summary, indent=2) if args.json else format_summary(summary))
+    return 0
+
+
+def run_sample(args: argparse.Namespace) -> int:
+    from oceanlab.data.sample import write_monthly_sample
+
+    if args.file.suffix != ".nc":
+        raise ValueError(f"{args.file} should name a NetCDF file ending .nc")
+    if args.file.exists() and not args.force:
+        raise ValueError(f"{args.file} exists: choose another name or add --force")
+    path, celsius, times = write_monthly_sample(args.file)
+    print(f"wrote {path}: {len(times)} monthly frames ({str(times[0])[:7]}..{str(times[-1])[:7]}) "
+          f"on {celsius.shape[1]}x{celsius.shape[2]} cells, Kelvin packed in int16, 0-360 "
+          "longitudes (made-up values, to try the own-data path)")
     return 0
 
 
