@@ -162,6 +162,7 @@ def mission_page() -> None:
 
     @st.fragment(run_every=TICK_SECONDS if session is not None and session.running else None)
     def live_mission() -> None:
+        common.keep_widget_state()  # a tick must not loosen the other pages' values
         session = st.session_state[SESSION_KEY]
         was_running = session.running
         if session.running:

@@ -37,7 +37,9 @@ def keep_widget_state() -> None:
     """Keep every widget's value across pages and reruns: Streamlit drops the value of a
     widget its page does not draw, so each run hands them back as the session's own values.
     Buttons and other bool widgets (whose values cannot be set), empty values, uploads and
-    selection states are left to Streamlit."""
+    selection states are left to Streamlit. Call it at the start of every timed fragment
+    too: a fragment's run leaves the values kept only under their widgets' ids, which the
+    next page switch drops (the data source reset after a glider mission)."""
     for key in list(st.session_state.keys()):
         value = st.session_state[key]
         if value is None or isinstance(value, bool | dict) or _is_upload(value):

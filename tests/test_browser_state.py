@@ -329,3 +329,38 @@ def test_three_users_at_once(browser, setup, tmp_path):
     for name, page in (("explorer", explorer), ("glider", glider), ("home", home)):
         check_clean(page, f"state_three_users_{name}")
         page.context.close()
+
+
+def fill(page, key: str, text: str) -> None:
+    """Type ``text`` into the text or number input ``key`` and wait for the run it starts."""
+    field = page.locator(f".st-key-{key} input")
+    field.fill(text)
+    field.press("Enter")
+    wait_idle(page)
+
+
+def test_the_data_source_survives_a_finished_mission(browser, setup, tmp_path):
+    """Issue 27 item 1: after a whole glider mission, Home still shows the upload with its
+    split and leads, and every page still reads it."""
+    page = new_user(browser, setup["url"])
+    pick_mode(page, "Upload a NetCDF file")
+    upload(page, "mission_sst.nc", sst_netcdf(setup["ocean"], 400), tmp_path)
+    fill(page, "data_split", "40:10")
+    fill(page, "data_leads", "5")
+    wait_for_text(page, "videos of 40 frames")
+    open_page(page, "Glider mission")
+    choose(page, "glider_model", "persistence")
+    choose(page, "glider_planner", "greedy")
+    click(page, "glider_start")
+    page.wait_for_function("() => document.body.innerText.includes('Mission done')",
+                           timeout=IDLE_TIMEOUT_S * 1000)
+    wait_idle(page)
+    open_page(page, "Home")
+    assert checked_mode(page) == "Upload a NetCDF file"
+    assert page.locator(".st-key-data_split input").input_value() == "40:10"
+    assert page.locator(".st-key-data_leads input").input_value() == "5"
+    assert "mission_sst.nc" in page.locator('[data-testid="stSidebar"]').inner_text()
+    open_page(page, "Forecast explorer")
+    assert "mission_sst" in selected(page, "explorer_video")
+    check_clean(page, "state_source_after_mission")
+    page.context.close()
