@@ -25,9 +25,8 @@ OWN, SYNTHETIC, UPLOAD, SERVER = ("The bundle's own data", "Embedded synthetic o
 NONE = "(none)"
 UPLOADED_KEY = "uploaded"  # {"file_id", "name", "path"} of the session's last good upload
 FIELDS_OWNER_KEY = "data_fields_owner"  # what the data fields were filled for
-# The data fields' widget keys, refilled from what is found when the data change.
-FIELD_KEYS = ("data_var", "data_time", "data_depth", "data_mask", "data_units", "data_kind",
-              "data_tile", "data_split", "data_leads")
+LEADS_OWNER_KEY = "data_leads_owner"  # what the Leads field was filled for
+KINDS = ["temperatures", "temperature anomalies"]
 INTRO = """
 **oceanlab** forecasts gridded sea surface temperature with confidence bounds and uses the
 forecasts to plan an ocean glider's path, after *ConvLSTM ensembles versus Gaussian-process
@@ -85,11 +84,9 @@ def data_section() -> None:
     st.header("Data")
     own = common.own_data()
     folder = data_source.data_folder()
+    common.log_server_notes()
     modes = [OWN, SYNTHETIC, UPLOAD] + ([SERVER] if folder is not None else [])
     mode = st.radio("Where the ocean comes from", modes, key="source_mode", horizontal=True)
-    if folder is None:
-        st.caption(f"Reading files on this server is off: set `{data_source.ENV_DATA_DIR}` to "
-                   "the folder the app may read from.")
     if mode == OWN:
         base, owner = own, ("own", str(common.current_bundle()))
     elif mode == SYNTHETIC:
@@ -105,11 +102,10 @@ def data_section() -> None:
             return
         base = DataSpec(path=str(path), leads=own.leads, first=own.first)
         owner = ("file", str(path))
-    if st.session_state.get(FIELDS_OWNER_KEY) != owner:  # new data: refill the fields
-        for key in FIELD_KEYS:
-            st.session_state.pop(key, None)
-        st.session_state[FIELDS_OWNER_KEY] = owner
-    spec = data_fields(base, own)
+    spec = data_fields(base, owner)
+    if spec is None:
+        return
+    spec = leads_field(spec, own, owner)
     if spec is None:
         return
     problem = common.data_problem(spec)
@@ -123,13 +119,14 @@ def data_section() -> None:
     times = ocean["time"].values
     st.success(
         f"Using {spec.describe()}: {ocean.sizes['region']} regions of "
-        f"{ocean.sizes['y']}x{ocean.sizes['x']} cells, {ocean.sizes['time']} frames "
-        f"({str(times[0])[:10]} to {str(times[-1])[:10]}), {len(videos)} test videos, "
-        f"{spec.leads} leads.")
+        f"{ocean.sizes['y']}x{ocean.sizes['x']} cells, {ocean.sizes['time']} "
+        f"{common.time_step(spec).every} frames ({str(times[0])[:10]} to "
+        f"{str(times[-1])[:10]}), {len(videos)} test videos, {spec.leads} leads.")
     st.caption(f"Split: {spec.split_summary(ocean)}.")
-    notice = common.not_own_notice(spec)
-    if notice:
-        st.warning(notice)
+    for notice in (common.not_own_notice(spec),
+                   common.withheld_notice(common.withheld_models(spec))):
+        if notice:
+            st.warning(notice)
 
 
 def uploaded_file() -> Path | None:
@@ -169,71 +166,95 @@ def server_path(folder: Path) -> Path | None:
         return None
 
 
-def _index(options: list, value) -> int:
-    return options.index(value) if value in options else 0
+def reading_defaults(found: data_source.Detected, base: DataSpec) -> dict:
+    """The reading fields' first values (widget key -> value): what the bundle's spec names,
+    else what the file holds; the tile that fits its grid."""
+    from oceanlab.data.cf import KELVIN
+
+    units = base.units or found.units or "degC"
+    mask = None if base.no_mask else (base.mask or found.mask)
+    return {"data_var": base.var or found.var or NONE, "data_time": base.time or found.time or NONE,
+            "data_depth": base.depth or found.depth or NONE, "data_mask": mask or NONE,
+            "data_units": "K" if units.strip().lower() in KELVIN else "degC",
+            "data_kind": KINDS[int(base.anomaly or found.anomaly)],
+            "data_tile": data_source.default_tile(found.shape)}
 
 
-def data_fields(base: DataSpec, own: DataSpec) -> DataSpec | None:
-    """``base`` with the reading options, split and leads of the data fields (prefilled from
-    what the file holds), or None after an error."""
+def _kept_in(key: str, options: list) -> list:
+    """``options``, after resetting a kept value of widget ``key`` that is not among them."""
+    if st.session_state.get(key) not in options:
+        st.session_state[key] = options[0]
+    return options
+
+
+def data_fields(base: DataSpec, owner) -> DataSpec | None:
+    """``base`` with the reading options and split of the data fields, or None after an
+    error. The fields are filled afresh from each new file (``owner``): what it holds."""
     changes = {}
+    defaults = {"data_split": split_text(base.split)}
     if not base.is_synthetic:
-        from oceanlab.data.cf import KELVIN
-
+        name = Path(base.path).name
         try:
             found = common.detect(base.path, base.stamp())
         except data_source.DataError as err:
-            st.error(str(err))
+            st.error(common.for_page(str(err), base))
             return None
         if found.ocean_file:
-            st.caption(f"{Path(base.path).name} is an ocean file (already cut into tiles by "
+            st.caption(f"{name} is an ocean file (already cut into tiles by "
                        "`oceanlab data tile`): it is read as stored.")
         else:
             if found.problem:
-                st.warning(f"Reading {Path(base.path).name} as found fails: {found.problem}. "
-                           "Set the fields below.")
-            # What the bundle's spec names, else what the file holds.
-            var, time = base.var or found.var, base.time or found.time
-            depth, mask = base.depth or found.depth, None if base.no_mask else (
-                base.mask or found.mask)
-            units = base.units or found.units or "degC"
-            units = "K" if units.strip().lower() in KELVIN else "degC"
-            row = st.columns(4)
-            var = row[0].selectbox("Variable", found.fields or [NONE], key="data_var",
-                                   index=_index(list(found.fields), var))
-            time = row[1].selectbox("Time", found.times or [NONE], key="data_time",
-                                    index=_index(list(found.times), time))
-            depths, masks = [NONE, *found.depths], [NONE, *found.masks]
-            depth = row[2].selectbox("Depth axis (surface level read)", depths,
-                                     index=_index(depths, depth), key="data_depth")
-            mask = row[3].selectbox("Land mask", masks, index=_index(masks, mask),
-                                    key="data_mask")
-            row = st.columns(4)
-            units = row[0].selectbox("Units", ["degC", "K"], index=_index(["degC", "K"], units),
-                                     key="data_units")
-            kinds = ["temperatures", "temperature anomalies"]
-            kind = row[1].radio("Values", kinds, index=int(base.anomaly or found.anomaly),
-                                key="data_kind")
-            tile = row[2].number_input("Tile (cells)", 16, 2000, base.tile, key="data_tile",
-                                       help="the grid is cut into square regions of this size")
-            changes = {"var": None if var == NONE else var, "time": None if time == NONE else time,
-                       "depth": None if depth == NONE else depth,
-                       "mask": None if mask == NONE else mask, "no_mask": mask == NONE,
-                       "units": units, "anomaly": kind == kinds[1], "tile": int(tile)}
-    row = st.columns(4)
-    text = row[0].text_input("Split", split_text(base.split), key="data_split",
-                             help="how videos are cut: auto (the longest that give every split "
-                                  "videos), paper (200 frames, 150 shared, 8 blocks) or "
-                                  "LENGTH:OVERLAP[:A,val,test,B]")
-    common.keep_in_range("data_leads", 1, own.leads)
-    n_leads = row[1].number_input("Leads (frames ahead)", 1, own.leads, min(base.leads, own.leads),
-                                  key="data_leads", help="at most the bundle's leads")
+                st.warning(f"Reading {name} as found fails: "
+                           f"{common.for_page(found.problem, base)}. Set the fields below.")
+            defaults |= reading_defaults(found, base)
+    common.fill_defaults(FIELDS_OWNER_KEY, owner, defaults)
+    if not base.is_synthetic and not found.ocean_file:
+        row = st.columns(4)
+        var = row[0].selectbox("Variable", _kept_in("data_var", list(found.fields) or [NONE]),
+                               key="data_var")
+        time = row[1].selectbox("Time", _kept_in("data_time", list(found.times) or [NONE]),
+                                key="data_time")
+        depth = row[2].selectbox("Depth axis (surface level read)",
+                                 _kept_in("data_depth", [NONE, *found.depths]), key="data_depth")
+        mask = row[3].selectbox("Land mask", _kept_in("data_mask", [NONE, *found.masks]),
+                                key="data_mask")
+        row = st.columns(4)
+        units = row[0].selectbox("Units", ["degC", "K"], key="data_units")
+        kind = row[1].radio("Values", KINDS, key="data_kind")
+        tile = row[2].number_input("Tile (cells)", 16, 2000, key="data_tile",
+                                   help="the grid is cut into square regions of this size")
+        changes = {"var": None if var == NONE else var, "time": None if time == NONE else time,
+                   "depth": None if depth == NONE else depth,
+                   "mask": None if mask == NONE else mask, "no_mask": mask == NONE,
+                   "units": units, "anomaly": kind == KINDS[1], "tile": int(tile)}
+    text = st.text_input("Split", key="data_split",
+                         help="how videos are cut: auto (the longest that give every split "
+                              "videos), paper (200 frames, 150 shared, 8 blocks) or "
+                              "LENGTH:OVERLAP[:A,val,test,B]")
     try:
-        split = parse_split(text)
-        return dataclasses.replace(base, split=split, leads=int(n_leads), **changes)
+        return dataclasses.replace(base, split=parse_split(text), **changes)
     except ValueError as err:
-        st.error(str(err))
+        st.error(common.for_page(str(err), base))
         return None
+
+
+def leads_field(spec: DataSpec, own: DataSpec, owner) -> DataSpec | None:
+    """``spec`` with the leads of the Leads field: at first the most its data and split
+    allow (at most the bundle's), with those it allows beside it; None after an error."""
+    try:
+        fits = common.leads_that_fit(spec, own.leads)
+    except data_source.DataError as err:
+        st.error(f"{spec.describe()} cannot be used: {common.for_page(str(err), spec)}")
+        return None
+    allowed = [n for n in fits if n <= spec.leads]
+    common.fill_defaults(LEADS_OWNER_KEY, owner,
+                         {"data_leads": allowed[-1] if allowed else spec.leads})
+    common.keep_in_range("data_leads", 1, own.leads)
+    n_leads = st.number_input("Leads (frames ahead)", 1, own.leads, key="data_leads",
+                              help="at most the bundle's leads")
+    st.caption(f"Leads these data allow with this split: {data_source.leads_text(fits)} "
+               f"(the bundle forecasts {own.leads}).")
+    return dataclasses.replace(spec, leads=int(n_leads))
 
 
 def results_section(manifest: dict) -> None:

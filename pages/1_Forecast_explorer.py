@@ -22,13 +22,14 @@ STD_SCALES = ("one per model", "one for all models")
 
 N_LEADS = common.leads()
 st.title("Forecast explorer")
+videos, forecasters, labels = common.videos_and_models()
+STEP = common.time_step()
 st.caption(f"Pick a test video and the last observed frame (the init); step through leads "
-           f"1-{N_LEADS} (one frame each) with the lead slider or Play. Click a cell on the "
-           "truth map (top left) to see its band below; hover any map for its values. "
+           f"1-{N_LEADS} (one {STEP.unit} each) with the lead slider or Play. Click a cell on "
+           "the truth map (top left) to see its band below; hover any map for its values. "
            "Coverage: green where the truth lies inside the model's 68% band (mean ± std "
            "for a Gaussian model, its calibrated band for a calibrated one), red outside; "
            "land is grey.")
-videos, forecasters, labels = common.videos_and_models()
 
 left, middle, right = st.columns([2, 3, 3])
 common.keep_in_range("explorer_video", 0, len(videos) - 1)
@@ -46,14 +47,12 @@ else:  # a slider needs two values
 default = [m for m in DEFAULT_MODELS if m in forecasters] or list(forecasters)[:1]
 chosen = right.multiselect("Models", list(forecasters), default=default, key="explorer_models")
 ny, nx = video.mask.shape
-common.keep_in_range("explorer_y", 0, ny - 1)
-common.keep_in_range("explorer_x", 0, nx - 1)
 common.keep_in_range(LEAD_KEY, 1, N_LEADS)
 st.session_state.setdefault(LEAD_KEY, 1)
 grid = map_grid(video.mask.shape, video.lat, video.lon)
-centre = data_source.default_cell(video)
-st.session_state.setdefault("explorer_y", centre[0])
-st.session_state.setdefault("explorer_x", centre[1])
+centre = data_source.default_cell(video)  # a water cell, afresh for other data or region
+common.fill_defaults("explorer_cell_for", (common.source_key(), video.region),
+                     {"explorer_y": centre[0], "explorer_x": centre[1]})
 
 
 def cell_of(event) -> tuple[int, int] | None:
@@ -183,8 +182,9 @@ def explorer() -> None:
         history = video.frames[max(0, init - 9):init + 1, y, x]
         band = cell_band_figure(
             truth[:, y, x], {name: (m[:, y, x], s[:, y, x]) for name, (m, s) in forecasts.items()},
-            history=history, title=f"cell {grid.cell_name(y, x)}", shared_means=shared,
-            edges=edges)
+            history=history, title=f"cell {data_source.cell_label(video, y, x)}",
+            shared_means=shared, edges=edges)
+        band.update_layout(xaxis_title=f"lead ({STEP.units})")
         st.plotly_chart(band, key="explorer_cell")
         figure_button(band, f"band-video{video_index}-init{init}-y{y}-x{x}", "explorer_cell_html")
 

@@ -66,9 +66,19 @@ st.title("Confidence bounds")
 loaded = common.models()
 if loaded is None:
     st.stop()
-manifest, forecasters = loaded.manifest, loaded.forecasters
+manifest = loaded.manifest
+source = common.current_source()
+forecasters = common.usable_forecasters()
+recomputed = st.session_state.get(RECOMPUTED_KEY)
+if recomputed is not None and recomputed[0] != common.source_key():
+    recomputed = None  # computed on other data
+stored_fits = common.reads_own_videos(source)
+if recomputed is None and not stored_fits:
+    st.info(f"The bundle's stored test results are for its own data, "
+            f"{common.own_data().describe()}; the pages read {source.describe()}. Recompute "
+            "the results on these data below.")
 
-with st.expander("Recompute on test videos", expanded=False):
+with st.expander("Recompute on test videos", expanded=recomputed is None and not stored_fits):
     videos = common.test_videos()
     if videos is not None:
         common.keep_in_range("bounds_videos", 1, len(videos))
@@ -77,6 +87,8 @@ with st.expander("Recompute on test videos", expanded=False):
                                    key="bounds_videos")
         names = st.multiselect("Models", list(forecasters), default=list(forecasters),
                                key="bounds_models")
+        st.caption(f"{common.time_step(source).leads(source.leads)} from frame "
+                   f"{source.first}, as the pages forecast these data.")
         if st.button("Recompute", key="bounds_recompute", type="primary"):
             if not names:
                 st.error("Pick at least one model.")
@@ -90,21 +102,25 @@ with st.expander("Recompute on test videos", expanded=False):
                 try:
                     results = scores.recompute_results(
                         {n: forecasters[n] for n in names}, videos, int(n_videos), manifest,
-                        report=report)
+                        leads=source.leads, first=source.first, report=report)
                 except ValueError as err:
-                    st.error(f"Recomputing failed: {err}")
+                    bar.empty()
+                    st.error(f"Recomputing failed: {common.for_page(str(err), source)}")
                 else:
-                    st.session_state[RECOMPUTED_KEY] = (int(n_videos), results)
+                    recomputed = (common.source_key(), int(n_videos), results)
+                    st.session_state[RECOMPUTED_KEY] = recomputed
                     bar.progress(1.0, text="done")
                 finally:
                     common.filler().release()
 
-if RECOMPUTED_KEY in st.session_state:
-    n_videos, results = st.session_state[RECOMPUTED_KEY]
-    st.info(f"Recomputed on {n_videos} test video(s) of {common.current_source().describe()}.")
-    if st.button("Show the bundle's stored results", key="bounds_stored"):
+if recomputed is not None:
+    _, n_videos, results = recomputed
+    st.info(f"Recomputed on {n_videos} test video(s) of {source.describe()}.")
+    if stored_fits and st.button("Show the bundle's stored results", key="bounds_stored"):
         del st.session_state[RECOMPUTED_KEY]
         st.rerun()
+elif not stored_fits:
+    st.stop()
 else:
     try:
         results = model_bundle.stored_results(manifest)

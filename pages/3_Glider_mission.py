@@ -42,11 +42,14 @@ video = videos[video_index]
 depth = min(DEFAULT_DEPTH, common.leads())  # a plan reaches no further than the forecast
 first = common.first_init()
 band_lo, band_hi, band_from_data = glider.default_band(video, depth, first)
-tmin = row1[3].number_input("Tmin (°C)", value=band_lo, step=0.1, format="%.2f",
-                            key="glider_tmin")
-tmax = row1[4].number_input("Tmax (°C)", value=band_hi, step=0.1, format="%.2f",
-                            key="glider_tmax")
-if band_from_data:
+centre_y, centre_x = data_source.default_cell(video)
+# The band and the start cell are filled afresh for other data or another region.
+common.fill_defaults("glider_defaults_for", (common.source_key(), video.region), {
+    "glider_tmin": float(band_lo), "glider_tmax": float(band_hi), "glider_y": centre_y,
+    "glider_x": centre_x})
+tmin = row1[3].number_input("Tmin (°C)", step=0.1, format="%.2f", key="glider_tmin")
+tmax = row1[4].number_input("Tmax (°C)", step=0.1, format="%.2f", key="glider_tmax")
+if band_from_data and (tmin, tmax) == (band_lo, band_hi):
     st.caption(f"This video never reaches the default band {DEFAULT_TMIN:g}–{DEFAULT_TMAX:g} "
                f"°C; the band starts at the 40th–60th percentile of its temperatures.")
 lo_sims, hi_sims = glider.SIMULATIONS_RANGE
@@ -58,10 +61,9 @@ grid = map_grid(video.mask.shape, video.lat, video.lon)
 row2 = st.columns([2, 1, 1, 1, 3])
 start_mode = row2[0].radio("Start cell", ("random", "chosen"), horizontal=True,
                            key="glider_start_mode")
-centre_y, centre_x = data_source.default_cell(video)
-start_y = row2[1].number_input("start y", value=centre_y, step=1, key="glider_y",
+start_y = row2[1].number_input("start y", step=1, key="glider_y",
                                disabled=start_mode == "random", help=f"row, 0..{ny - 1}")
-start_x = row2[2].number_input("start x", value=centre_x, step=1, key="glider_x",
+start_x = row2[2].number_input("start x", step=1, key="glider_x",
                                disabled=start_mode == "random", help=f"column, 0..{nx - 1}")
 lo_seed, hi_seed = glider.SEED_RANGE
 seed = row2[3].number_input("seed", value=0, step=1, key="glider_seed",
@@ -87,7 +89,7 @@ def draw(view: dict, status: str, note: str = "", config=None) -> None:
     start_cell = tuple(int(v) for v in view["path"][0])
     if config is not None:
         st.caption(f"Mission {status}: {config.planner} on {config.model}, start "
-                   f"{grid.cell_name(*start_cell)}." + (f" {note}" if note else ""))
+                   f"{data_source.cell_label(video, *start_cell)}." + (f" {note}" if note else ""))
     when = np.datetime_as_string(video.times[view["frame"]], unit="h")
     title = f"frame {view['frame']} ({when}), step {view['step']} of {view['total_steps']}"
     figure = mission_figure(
@@ -173,7 +175,8 @@ def mission_page() -> None:
                     session.step()
             else:
                 session.step()
-        status = "running" if session.running else ("done" if session.done else "paused")
+        status = ("running" if session.running else "done" if session.done
+                  else "paused" if session.steps else "ready (press Start or Step)")
         source, note = session.source, ""
         if source is not None and not source.complete:
             note = (f"Forecast computed for {source.n_computed}/{source.inits.size} inits so "
@@ -240,6 +243,9 @@ def compare(session, config) -> None:
         figure_button(bars, f"comparison-video{video_index}", "glider_compare_html", buttons[1])
 
 
+short = glider.short_mission_note(video, depth, first)
+if short:
+    st.info(short)
 if problems:
     for problem in problems:
         st.error(problem)

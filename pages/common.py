@@ -14,13 +14,15 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import logging
 from pathlib import Path
 
 import numpy as np
 import streamlit as st
 import xarray as xr
+from streamlit.errors import StreamlitWidgetAlreadyInstantiatedError
 
-from oceanlab.appcore import data_source, forecast_cache, model_bundle, scores
+from oceanlab.appcore import data_source, forecast_cache, messages, model_bundle, scores
 from oceanlab.constants import DEFAULT_LEADS, FIRST_INIT
 from oceanlab.data.spec import DataSpec
 from oceanlab.data.videos import VideoSet
@@ -28,6 +30,7 @@ from oceanlab.registry import BundleError, read_manifest
 
 SOURCE_KEY = "source"  # the DataSpec chosen on the home page (absent: the bundle's own data)
 BUNDLE_KEY = "bundle_choice"  # the bundle picker's widget: the chosen bundle folder
+LOG = logging.getLogger("oceanlab.app")
 
 
 # ---- the session's state ---------------------------------------------------------------------
@@ -37,19 +40,35 @@ def keep_widget_state() -> None:
     """Keep every widget's value across pages and reruns: Streamlit drops the value of a
     widget its page does not draw, so each run hands them back as the session's own values.
     Buttons and other bool widgets (whose values cannot be set), empty values, uploads and
-    selection states are left to Streamlit. Call it at the start of every timed fragment
-    too: a fragment's run leaves the values kept only under their widgets' ids, which the
-    next page switch drops (the data source reset after a glider mission)."""
+    selection states are left to Streamlit, and so are the widgets this run has drawn
+    already. Call it at the start of every timed fragment too: a fragment's run leaves the
+    values kept only under their widgets' ids, which the next page switch drops (the data
+    source reset after a glider mission)."""
     for key in list(st.session_state.keys()):
         value = st.session_state[key]
         if value is None or isinstance(value, bool | dict) or _is_upload(value):
             continue
-        st.session_state[key] = value
+        try:
+            st.session_state[key] = value
+        except StreamlitWidgetAlreadyInstantiatedError:  # drawn this run: it keeps its own
+            continue
 
 
 def _is_upload(value) -> bool:
     items = value if isinstance(value, list) else [value]
     return any(hasattr(item, "file_id") for item in items)
+
+
+def fill_defaults(owner_key: str, owner, defaults: dict) -> None:
+    """Give the widgets their ``defaults`` (widget key -> value) when what they were filled
+    for (``owner``, e.g. the data and region) changed, else only those not set yet. Call
+    before creating the widgets, which then take no default of their own."""
+    if st.session_state.get(owner_key) != owner:
+        st.session_state[owner_key] = owner
+        st.session_state.update(defaults)
+    else:
+        for key, value in defaults.items():
+            st.session_state.setdefault(key, value)
 
 
 def upload_limit() -> int:
@@ -141,6 +160,18 @@ def set_source(spec: DataSpec) -> None:
     st.session_state[SOURCE_KEY] = spec
 
 
+def source_key() -> str:
+    """The current source as a key (its spec's JSON): what page defaults are filled for."""
+    return _key(current_source())
+
+
+def reads_own_videos(spec: DataSpec) -> bool:
+    """Whether ``spec`` cuts the bundle's own data into its own videos (leads aside), the
+    data its stored results were computed on."""
+    own = own_data()
+    return dataclasses.replace(spec, leads=own.leads) == own
+
+
 def is_own(spec: DataSpec) -> bool:
     """Whether ``spec`` reads the chosen bundle's own data."""
     return data_source.same_source(spec, own_data())
@@ -215,13 +246,87 @@ def _fit_problem(key: str, stamp: tuple | None, bundle: tuple[str, int]) -> str 
 
 def data_problem(spec: DataSpec) -> str | None:
     """Why the pages cannot use ``spec`` with the chosen bundle (the file, its split, or a
-    misfit with the bundle), or None."""
+    misfit with the bundle) in the page's words, or None."""
     try:
         ocean(spec)
         _test_videos(_key(spec), _file_stamp(spec))
+        problem = _fit_problem(_key(spec), _file_stamp(spec), bundle_key())
     except ValueError as err:
-        return str(err)
-    return _fit_problem(_key(spec), _file_stamp(spec), bundle_key())
+        problem = str(err)
+    return None if problem is None else for_page(problem, spec)
+
+
+def for_page(text: str, spec: DataSpec) -> str:
+    """A core message about ``spec`` in the page's words (``messages.for_page``)."""
+    return messages.for_page(text, None if spec.is_synthetic else Path(spec.path).name)
+
+
+@st.cache_data(show_spinner=False, max_entries=32)
+def _leads_that_fit(key: str, stamp: tuple | None, most: int) -> list[int]:
+    spec = DataSpec.from_dict(json.loads(key))
+    return data_source.leads_that_fit(_ocean(_reading_key(spec), stamp), spec, most)
+
+
+def leads_that_fit(spec: DataSpec, most: int) -> list[int]:
+    """The leads 1..``most`` that ``spec``'s data and split allow (``ocean(spec)`` first)."""
+    ocean(spec)
+    return _leads_that_fit(_key(spec), _file_stamp(spec), most)
+
+
+@st.cache_data(show_spinner=False, max_entries=32)
+def _time_step(reading: str, stamp: tuple | None) -> data_source.TimeStep:
+    return data_source.time_step(_ocean(reading, stamp)["time"].values)
+
+
+def time_step(spec: DataSpec | None = None) -> data_source.TimeStep:
+    """The time step of ``spec``'s frames (default: the current source) in words."""
+    spec = spec or current_source()
+    ocean(spec)
+    return _time_step(_reading_key(spec), _file_stamp(spec))
+
+
+@st.cache_data(show_spinner=False, max_entries=32)
+def _misfit(reading: str, stamp: tuple | None, bundle: tuple[str, int]) -> str | None:
+    found = _manifest(*bundle)
+    return model_bundle.normaliser_misfit(_ocean(reading, stamp), (found or {}).get("normaliser"))
+
+
+def withheld_models(spec: DataSpec | None = None) -> dict[str, str]:
+    """The chosen bundle's models that cannot forecast ``spec``'s data (default: the current
+    source), each with why: the normalised models where the data pass the normaliser's
+    range (``model_bundle.normaliser_misfit``)."""
+    spec = spec or current_source()
+    loaded = models()
+    if loaded is None:
+        return {}
+    why = _misfit(_reading_key(spec), _file_stamp(spec), bundle_key())
+    if why is None:
+        return {}
+    return dict.fromkeys(model_bundle.normalised_models(loaded.forecasters), why)
+
+
+def withheld_notice(withheld: dict[str, str]) -> str | None:
+    """The notice naming the models left out and why (None when none is)."""
+    if not withheld:
+        return None
+    names = ", ".join(f"`{name}`" for name in withheld)
+    why = next(iter(withheld.values()))
+    return (f"Left out on every page: {names}. {why[0].upper()}{why[1:]}, so its networks "
+            "would forecast values they never saw; the other models (GP, persistence, "
+            "climatology) forecast these data.")
+
+
+def usable_forecasters() -> dict | None:
+    """The chosen bundle's forecasters that can forecast the current data (a warning on the
+    page names those left out), or None after an error (``models`` shows it)."""
+    loaded = models()
+    if loaded is None:
+        return None
+    withheld = withheld_models()
+    notice = withheld_notice(withheld)
+    if notice:
+        st.warning(notice)
+    return {name: f for name, f in loaded.forecasters.items() if name not in withheld}
 
 
 def test_videos(source: DataSpec | None = None) -> VideoSet | None:
@@ -232,6 +337,14 @@ def test_videos(source: DataSpec | None = None) -> VideoSet | None:
         st.error(f"The data cannot be used: {problem}")
         return None
     return _test_videos(_key(source), _file_stamp(source))
+
+
+@st.cache_resource(show_spinner=False)
+def log_server_notes() -> None:
+    """Notes for whoever runs the server, logged once per process (not shown to visitors)."""
+    if data_source.data_folder() is None:
+        LOG.info("Reading files on this server is off: set %s to the folder the app may "
+                 "read from.", data_source.ENV_DATA_DIR)
 
 
 @st.cache_data(show_spinner=False, max_entries=32)
@@ -313,13 +426,13 @@ def forecasts_at(video: int, models: list[str], init: int
 
 
 def videos_and_models():
-    """(test videos, forecasters by name, video labels); stops the page if either is missing
-    (``test_videos`` and ``models`` have already shown why)."""
-    loaded = models()
-    videos = test_videos() if loaded is not None else None
-    if videos is None or loaded is None:
+    """(test videos, the forecasters that can forecast them by name, video labels); stops
+    the page if either is missing (``test_videos`` and ``models`` have already shown why)."""
+    videos = test_videos() if models() is not None else None
+    forecasters = usable_forecasters() if videos is not None else None
+    if videos is None or not forecasters:
         st.stop()
-    return videos, loaded.forecasters, data_source.video_labels(videos)
+    return videos, forecasters, data_source.video_labels(videos)
 
 
 def keep_in_range(key: str, lo: int, hi: int) -> None:
@@ -339,10 +452,14 @@ def not_own_notice(spec: DataSpec) -> str | None:
 
 
 def source_caption() -> None:
-    """The sidebar's lines on which data and bundle the pages use (a warning when the data
-    is not the bundle's own)."""
+    """The sidebar's lines on which data (its leads and time step) and bundle the pages use
+    (a warning when the data is not the bundle's own)."""
     source = current_source()
-    st.sidebar.caption(f"Data: {source.describe()}, {source.leads} leads  \n"
+    try:
+        leads_words = time_step(source).leads(source.leads)
+    except ValueError:  # data that cannot be read: the page says why
+        leads_words = f"{source.leads} lead{'' if source.leads == 1 else 's'}"
+    st.sidebar.caption(f"Data: {source.describe()}, {leads_words}  \n"
                        f"Bundle: {current_bundle().name}")
     notice = not_own_notice(source)
     if notice:

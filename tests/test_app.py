@@ -768,3 +768,250 @@ def test_the_synthetic_ocean_reports_progress():
         (done, total)))
     total = synthetic.SPINUP + 40
     assert seen == [(k, total) for k in range(0, total, synthetic.PROGRESS_EVERY)]
+
+
+# ---- The app follows the data (issue 27): monthly, coarse and tropical uploads --------------
+
+
+def monthly_netcdf(n_time: int = 54, ny: int = 18, nx: int = 48, kelvin: bool = True,
+                   var: str = "analysed_sst", warm: float = 0.0, step: float = 0.25,
+                   lat0: float = -10.0, lon0: float = -120.0) -> bytes:
+    """A monthly analysis as bytes (OSTIA-like: Kelvin, mid-month times, 1-D lat/lon from
+    ``lat0`` / ``lon0`` in ``step`` degrees, south and west of 0): ``flavours.surface_field``
+    (about 10-19 degC, an island and a coast) plus ``warm`` degC."""
+    import xarray as xr
+    from flavours import surface_field
+
+    months = np.datetime64("2010-01", "M") + np.arange(n_time)
+    times = months.astype("datetime64[ns]") + np.timedelta64(14, "D")
+    days = (times - times.astype("datetime64[Y]")) / np.timedelta64(1, "D")
+    celsius = surface_field(days, ny, nx) + warm
+    ds = xr.Dataset(
+        {var: (("time", "lat", "lon"), (celsius + 273.15 if kelvin else celsius
+                                        ).astype(np.float32),
+               {"units": "K" if kelvin else "degC",
+                "standard_name": "sea_surface_temperature"})},
+        coords={"time": times,
+                "lat": ("lat", lat0 + step * np.arange(ny), {"units": "degrees_north"}),
+                "lon": ("lon", lon0 + step * np.arange(nx), {"units": "degrees_east"})})
+    return ds.to_netcdf(engine="h5netcdf")
+
+
+def coarse_netcdf() -> bytes:
+    """A coarse monthly grid in degC: 16 x 36 cells of 5 degrees, 10 years."""
+    return monthly_netcdf(n_time=120, ny=16, nx=36, kelvin=False, var="sst", step=5.0,
+                          lat0=-40.0, lon0=20.0)
+
+
+def upload(at: AppTest, name: str, data: bytes) -> AppTest:
+    """Upload ``data`` as ``name`` on Home (the upload mode picked first)."""
+    if at.radio(key="source_mode").value != "Upload a NetCDF file":
+        at.radio(key="source_mode").set_value("Upload a NetCDF file").run()
+    at.get("file_uploader")[0].set_value((name, data, "application/x-netcdf"))
+    at.run()
+    assert not at.exception, [e.value for e in at.exception]
+    return at
+
+
+def sidebar_text(at: AppTest) -> str:
+    return " ".join(c.value for c in at.sidebar.caption)
+
+
+def test_each_upload_fills_the_fields_afresh(app_env):
+    """Item 2: every reading field is detected again from each new file, in both orders."""
+    at = upload(run_page(), "kelvin.nc", monthly_netcdf())
+    assert (at.selectbox(key="data_var").value, at.selectbox(key="data_units").value) == (
+        "analysed_sst", "K")
+    assert not errors(at), errors(at)
+    upload(at, "celsius.nc", coarse_netcdf())
+    assert (at.selectbox(key="data_var").value, at.selectbox(key="data_units").value) == (
+        "sst", "degC")
+    assert not errors(at), errors(at)
+    upload(at, "kelvin_again.nc", monthly_netcdf(n_time=60))
+    assert (at.selectbox(key="data_var").value, at.selectbox(key="data_units").value) == (
+        "analysed_sst", "K")
+    assert not errors(at), errors(at)
+    assert at.session_state["source"].path.endswith("kelvin_again.nc")
+
+
+def test_defaults_fit_each_upload(app_env):
+    """Item 5: the tile and the leads start at what the file allows (the leads it allows
+    named beside them); the explorer's cell and the glider's band and start are recomputed
+    for the data in use."""
+    from oceanlab.appcore import data_source, glider
+
+    at = run_page("pages/3_Glider_mission.py", FAST_GLIDER)
+    assert at.number_input(key="glider_tmin").value == 17.0
+    at.switch_page("pages/1_Forecast_explorer.py").run()
+    at.switch_page("app.py").run()
+    upload(at, "monthly.nc", monthly_netcdf(warm=8.0))  # 18-27 degC: 17-17.5 never reached
+    assert at.number_input(key="data_tile").value == 18  # the grid's shorter side
+    assert at.number_input(key="data_leads").value == 2  # 54 frames: 2 leads at most
+    assert any("Leads these data allow with this split: 1 to 2" in c.value for c in at.caption)
+    assert not errors(at), errors(at)
+    source = at.session_state["source"]
+    video = data_source.test_videos(data_source.load_ocean(source), source)[0]
+    at.switch_page("pages/1_Forecast_explorer.py").run()
+    assert not errors(at), errors(at)
+    cell = (at.number_input(key="explorer_y").value, at.number_input(key="explorer_x").value)
+    assert cell == data_source.default_cell(video) and video.mask[cell]
+    at.switch_page("pages/3_Glider_mission.py").run()
+    band = glider.default_band(video, 2, source.first)
+    assert band[2], "the data never reach 17-17.5 degC"
+    assert (at.number_input(key="glider_tmin").value, at.number_input(key="glider_tmax").value
+            ) == pytest.approx(band[:2], abs=1e-9)
+    assert (at.number_input(key="glider_y").value, at.number_input(key="glider_x").value
+            ) == data_source.default_cell(video)
+    assert not errors(at), errors(at)
+
+
+def test_labels_follow_the_data(app_env):
+    """Item 4: the lead unit, time step and places come from the data; a one-step mission
+    says why it is short."""
+    at = upload(run_page(), "monthly.nc", monthly_netcdf())
+    assert "2 leads (monthly)" in sidebar_text(at), sidebar_text(at)
+    assert any("monthly frames" in s.value for s in at.success)
+    at.switch_page("pages/1_Forecast_explorer.py").run()
+    assert not errors(at), errors(at)
+    band = chart(at, "explorer_cell")
+    assert band["layout"]["xaxis"]["title"]["text"] == "lead (months)"
+    title = band["layout"]["title"]["text"]
+    assert "°S" in title and "°W" in title and "-" not in title, title
+    assert any("one month each" in c.value for c in at.caption)
+    at.switch_page("pages/3_Glider_mission.py").run()
+    assert metric(at, "Step") == "0 / 1"
+    assert any("only 1 step" in i.value and "Split" in i.value for i in at.info), \
+        [i.value for i in at.info]
+    at.switch_page("app.py").run()
+    at.radio(key="source_mode").set_value("The bundle's own data").run()
+    assert "10 leads (6-hourly)" in sidebar_text(at), sidebar_text(at)
+    at.switch_page("pages/1_Forecast_explorer.py").run()
+    assert chart(at, "explorer_cell")["layout"]["xaxis"]["title"]["text"] == \
+        "lead (6-hourly steps)"
+
+
+def test_recompute_follows_the_data(app_env):
+    """Item 3: on an upload the stored results (of the bundle's own data) are not shown;
+    Recompute scores the upload with its own leads; its results stay with that upload."""
+    at = upload(run_page(), "monthly.nc", monthly_netcdf())
+    at.switch_page("pages/2_Confidence_bounds.py").run()
+    assert not errors(at), errors(at)
+    assert not any("Stored test results" in i.value for i in at.info)
+    assert any("stored test results are for its own data" in i.value for i in at.info)
+    assert not at.get("plotly_chart")  # no figure of other data
+    at.number_input(key="bounds_videos").set_value(1)
+    at.multiselect(key="bounds_models").set_value(["persistence", "climatology"])
+    at.button(key="bounds_recompute").click().run()
+    assert not at.exception and not errors(at), errors(at)
+    assert any("Recomputed on 1" in i.value and "monthly.nc" in i.value for i in at.info)
+    assert array(chart(at, "bounds_rmse")["data"][0]["x"]).tolist() == [1, 2]
+    at.switch_page("app.py").run()
+    at.radio(key="source_mode").set_value("The bundle's own data").run()
+    at.switch_page("pages/2_Confidence_bounds.py").run()
+    assert any("Stored test results" in i.value for i in at.info)
+    assert not any("Recomputed" in i.value for i in at.info)
+
+
+def test_errors_name_the_page_fields(app_env):
+    """Item 6: an error says once which file cannot be used and names the page's fields,
+    not command-line options; the server's notes are not shown to visitors."""
+    at = upload(run_page(), "ostia_monthly.nc", monthly_netcdf())
+    assert not any("OCEANLAB_DATA_DIR" in c.value for c in at.caption)
+    at.number_input(key="data_leads").set_value(10).run()
+    shown = errors(at)
+    assert len(shown) == 1 and "Leads" in shown[0] and "--" not in shown[0], shown
+    assert "earlier" not in shown[0], shown  # the page has no first-init field
+    assert any("Leads these data allow with this split: 1 to 2" in c.value for c in at.caption)
+    at.number_input(key="data_tile").set_value(40).run()  # larger than the 18-cell side
+    shown = errors(at)
+    assert len(shown) == 1 and shown[0].count("cannot be used") == 1, shown
+    assert "use a tile of 16 to 18" in shown[0] and "CLI" not in shown[0], shown
+    at.number_input(key="data_tile").set_value(16).run()
+    at.text_input(key="data_split").set_value("paper").run()
+    shown = errors(at)
+    assert shown and all("--" not in e and "Split" in e for e in shown), shown
+
+
+def test_data_outside_the_normaliser_leave_the_ensemble_out(app_env):
+    """Item 7: a tropical file, warmer than the bundle's normaliser saw, is said so on Home
+    and on every page before a forecast; the other models still forecast it."""
+    at = upload(run_page(), "tropical.nc", coarse_netcdf_warm())
+    assert any("Left out on every page: `ensemble`" in w.value for w in at.warning), \
+        [w.value for w in at.warning]
+    assert not errors(at), errors(at)
+    at.switch_page("pages/1_Forecast_explorer.py").run()
+    assert not errors(at), errors(at)
+    assert any("`ensemble`" in w.value and "normaliser" in w.value for w in at.warning)
+    options = at.multiselect(key="explorer_models").options
+    assert "ensemble" not in options and {"gp", "persistence", "climatology"} <= set(options)
+    assert "ensemble" not in {t["name"].split()[0] for t in chart(at, "explorer_maps")["data"]}
+    at.switch_page("pages/3_Glider_mission.py").run()
+    assert "ensemble" not in at.selectbox(key="glider_model").options
+    at.switch_page("app.py").run()
+    upload(at, "temperate.nc", coarse_netcdf())  # inside the range: every model again
+    assert not any("Left out" in w.value for w in at.warning)
+
+
+def coarse_netcdf_warm() -> bytes:
+    """The coarse grid 13 degC warmer: about 24-32 degC."""
+    return monthly_netcdf(n_time=120, ny=16, nx=36, kelvin=False, var="sst", step=5.0,
+                          lat0=-40.0, lon0=20.0, warm=13.0)
+
+
+def test_glider_is_ready_not_paused_before_it_starts(app_env):
+    """Item 10: a mission not started yet is not 'paused'."""
+    at = run_page("pages/3_Glider_mission.py", FAST_GLIDER)
+    at.button(key="glider_reset").click().run()
+    captions = " ".join(c.value for c in at.caption)
+    assert "Mission ready" in captions and "Mission paused" not in captions, captions
+    at.button(key="glider_step").click().run()
+    assert "Mission paused" in " ".join(c.value for c in at.caption)
+
+
+def test_recompute_progress_counts_models_forecast_together():
+    """Item 10: evaluate forecasts every model of a video chunk by chunk; the progress counts
+    all of them against all of them, and the time left shrinks to zero."""
+    from oceanlab.appcore import scores
+
+    seen = []
+    tracker = scores.RecomputeProgress(["a", "b"], [64, 64],
+                                       lambda fraction, text: seen.append((fraction, text)))
+    tracker.steps_done(0)
+    for video in range(2):
+        for _ in range(2):  # two chunks of 32 inits, each model in turn
+            for name in ("a", "b"):
+                tracker.inits_done(name, 32)
+        tracker.steps_done(2 * video + 1)
+        tracker.steps_done(2 * video + 2)
+    texts = [text for _, text in seen]
+    assert "video 1/2: 64/128 forecasts" in texts[2]
+    for text in texts[:-1]:
+        done, total = (int(n) for n in text.split(": ")[1].split(" ")[0].split("/"))
+        assert done <= total, text
+    fractions = [f for f, _ in seen]
+    assert fractions == sorted(fractions) and fractions[-1] == 1.0 and texts[-1] == "done"
+    assert tracker.seconds_left() == 0
+
+
+def test_the_forecast_netcdf_carries_units(small_app_ocean):
+    """Item 10: the forecast download's mean and std say their units."""
+    from oceanlab.appcore import scores
+
+    video = small_test_videos(small_app_ocean)[0]
+    truth = scores.truth_after(video, 20)
+    ds = scores.init_dataset(video, 20, truth, {"m": (truth, np.full_like(truth, 0.5))})
+    assert ds["mean"].attrs["units"] == ds["std"].attrs["units"] == "degC"
+    assert ds["truth"].attrs["units"] == "degC"
+
+
+def test_page_words_replace_the_cli_options():
+    from oceanlab.appcore import messages
+
+    text = messages.for_page(
+        "x.nc cannot be used: 54 frames in 1 region(s) are too few to give every split 2 "
+        "videos of 21 frames (first init + leads + 1); 104 frames would fit, or use fewer "
+        "leads, an earlier first init or more tiles (a smaller --tile)", "x.nc")
+    assert text.startswith("54 frames") and "--" not in text and "Tile" in text
+    assert "fewer Leads" in text and "earlier" not in text
+    assert messages.for_page("'ts' has no units; pass units=... (CLI --units)") == \
+        "'ts' has no units; set Units"

@@ -48,6 +48,7 @@ HEAD_BYTES = HDF5_OFFSETS[-1] + len(HDF5_SIGNATURE)  # what the signature check 
 # gap-filled copy, the stacked tiles), on top of the field as xarray decodes it.
 WORKING_COPIES = 3
 PROBE_FRAMES = 24  # frames read to find what a file holds
+PAPER_TILE = 50  # the paper's regions: 50 x 50 cells
 
 
 class DataError(ValueError):
@@ -242,7 +243,8 @@ class Detected:
     ocean_file: an ocean file (``oceanlab data tile``), read as stored (no reading options);
     fields, times, depths, masks: candidate names in the file; var, time, depth, mask, units,
     anomaly: what the automatic reading picks (None: none found); problem: why the automatic
-    reading fails (then the fields must be set by hand), else None.
+    reading fails (then the fields must be set by hand), else None; shape: (y, x) cells of
+    the picked variable's grid (its last two dimensions), None when there is none.
     """
 
     ocean_file: bool = False
@@ -257,6 +259,7 @@ class Detected:
     units: str | None = None
     anomaly: bool = False
     problem: str | None = None
+    shape: tuple[int, int] | None = None
 
 
 def detect(path: str | Path, name: str) -> Detected:
@@ -302,7 +305,76 @@ def detect(path: str | Path, name: str) -> Detected:
             time=on_field[0] if on_field else None, depth=depths[0] if depths else None,
             mask=masks[0] if masks else None, units=units,
             anomaly=bool(found is not None and anomaly),
-            problem=None if found is not None else problem)
+            problem=None if found is not None else problem,
+            shape=tuple(int(n) for n in ds[var].shape[-2:]) if var else None)
+
+
+def default_tile(shape: tuple[int, int] | None) -> int:
+    """The tile (cells) the app offers for a grid of ``shape`` (y, x): the paper's 50 when
+    the grid holds it, else the grid's shorter side, never under the smallest tile
+    (``tiles.MIN_TILE``)."""
+    from oceanlab.data.tiles import MIN_TILE
+
+    if shape is None:
+        return PAPER_TILE
+    return max(MIN_TILE, min(PAPER_TILE, *shape))
+
+
+@dataclass(frozen=True)
+class TimeStep:
+    """The data's time step in words. hours: the median step; every: 'monthly', 'daily',
+    '6-hourly'...; unit / units: one step and several ('month' / 'months',
+    '6-hourly step' / '6-hourly steps')."""
+
+    hours: float
+    every: str
+    unit: str
+    units: str
+
+    def leads(self, n: int) -> str:
+        """'1 lead (monthly)', '10 leads (6-hourly)'."""
+        return f"{n} lead{'' if n == 1 else 's'} ({self.every})"
+
+
+def time_step(times: np.ndarray) -> TimeStep:
+    """The step of ``times`` (datetime64, at least two) in words; monthly for steps of 28 to
+    31 days, daily for 1 day, weekly for 7, else 'N-hourly' / 'N-daily'."""
+    hours = float(np.median(np.diff(times) / np.timedelta64(1, "h"))) if len(times) > 1 else 0.0
+    if 28 * 24 <= hours <= 31 * 24:
+        return TimeStep(hours, "monthly", "month", "months")
+    for name, size, every in (("day", 24, "daily"), ("week", 168, "weekly"),
+                              ("hour", 1, "hourly")):
+        if hours == size:
+            return TimeStep(hours, every, name, f"{name}s")
+    if hours >= 24 and hours % 24 == 0:
+        days = int(hours // 24)
+        return TimeStep(hours, f"{days}-daily", f"{days}-daily step", f"{days}-daily steps")
+    return TimeStep(hours, f"{hours:g}-hourly", f"{hours:g}-hourly step",
+                    f"{hours:g}-hourly steps")
+
+
+def leads_that_fit(ocean: xr.Dataset, spec: DataSpec, most: int) -> list[int]:
+    """The leads 1..``most`` for which ``spec`` cuts ``ocean`` into videos that hold a
+    forecast in every split (its split, or ``auto``; ``DataSpec.resolved``)."""
+    fits = []
+    for leads in range(1, most + 1):
+        try:
+            dataclasses.replace(spec, leads=leads).resolved(ocean)
+        except ValueError:
+            continue
+        fits.append(leads)
+    return fits
+
+
+def leads_text(fits: list[int]) -> str:
+    """'1 to 3', '2' or 'none' (``fits`` ascending)."""
+    if not fits:
+        return "none"
+    if len(fits) == 1:
+        return str(fits[0])
+    if fits == list(range(fits[0], fits[-1] + 1)):
+        return f"{fits[0]} to {fits[-1]}"
+    return ", ".join(str(n) for n in fits)
 
 
 # ---- reading ---------------------------------------------------------------------------------
@@ -385,6 +457,19 @@ def default_cell(video: Video) -> tuple[int, int]:
     ny, nx = video.mask.shape
     i = int(np.argmin((ys - (ny - 1) / 2) ** 2 + (xs - (nx - 1) / 2) ** 2))
     return int(ys[i]), int(xs[i])
+
+
+def degrees_text(lat: float, lon: float) -> str:
+    """'3.89°S 117.18°W': latitude and longitude with their hemispheres (longitudes past
+    180°E, as on a 0..360 grid, are west)."""
+    lon = (float(lon) + 180.0) % 360.0 - 180.0
+    return (f"{abs(float(lat)):.2f}°{'S' if lat < 0 else 'N'} "
+            f"{abs(lon):.2f}°{'W' if lon < 0 else 'E'}")
+
+
+def cell_label(video: Video, y: int, x: int) -> str:
+    """A cell by place and index: '3.89°S 117.18°W (y=3, x=5)'."""
+    return f"{degrees_text(video.lat[y, x], video.lon[y, x])} (y={y}, x={x})"
 
 
 def check_cell(video: Video, y: int, x: int) -> tuple[int, int]:

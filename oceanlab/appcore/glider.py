@@ -41,6 +41,26 @@ def mission_span(video: Video, depth: int, first: int = FIRST_INIT) -> tuple[int
     return first, end
 
 
+SHORT_MISSION_STEPS = DEFAULT_DEPTH  # fewer steps than one plan's horizon: say why
+
+
+def short_mission_note(video: Video, depth: int, first: int = FIRST_INIT) -> str | None:
+    """Why a mission on ``video`` has fewer than ``SHORT_MISSION_STEPS`` steps (the video is
+    too short) and what would give a longer one; None for a longer mission (or none)."""
+    try:
+        first, end = mission_span(video, depth, first)
+    except ValueError:  # no mission at all: ``input_errors`` says so
+        return None
+    steps = end - first
+    if steps >= SHORT_MISSION_STEPS:
+        return None
+    return (f"This mission has only {steps} step{'' if steps == 1 else 's'}: a video holds "
+            f"{video.n_frames} frames, and the glider flies from frame {first} (the first init) "
+            f"to frame {end}, the last with {depth} true frames after it for its {depth}-step "
+            "plan. Longer videos (a longer Split on Home, or a file with more frames) or fewer "
+            "Leads give a longer mission.")
+
+
 @dataclass(frozen=True)
 class GliderConfig:
     """What a glider mission is asked to do. start: (y, x) or None (random water cell)."""

@@ -12,6 +12,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import xarray as xr
 
@@ -124,6 +125,31 @@ def load_models(path: str | Path) -> LoadedModels:
         raise BundleError(f"bundle {path} provides no model: "
                           + "; ".join(f"{n}: {m}" for n, m in missing.items()))
     return LoadedModels(bundle.manifest, forecasters, missing)
+
+
+NORMALISER_MARGIN = 0.1  # share of its range the data may pass the normaliser's ends by
+
+
+def normalised_models(forecasters: dict[str, Forecaster]) -> list[str]:
+    """The models that read their inputs through the bundle's normaliser (the ensemble)."""
+    return [name for name, f in forecasters.items() if getattr(f, "normaliser", None)
+            is not None]
+
+
+def normaliser_misfit(ocean: xr.Dataset, normaliser: dict | None) -> str | None:
+    """Why the normalised models cannot forecast ``ocean``: its water temperatures (1st to
+    99th percentile, degC) pass the range the normaliser was fitted on (``{"lo", "hi"}``
+    degC) by more than ``NORMALISER_MARGIN`` of that range, where those networks never saw
+    an input; None when they fit (or there is no normaliser)."""
+    if normaliser is None:
+        return None
+    lo, hi = float(normaliser["lo"]), float(normaliser["hi"])
+    low, high = (float(v) for v in np.nanpercentile(ocean["sst"].values, [1, 99]))
+    margin = NORMALISER_MARGIN * (hi - lo)
+    if low >= lo - margin and high <= hi + margin:
+        return None
+    return (f"these data ({low:.2f}..{high:.2f} °C, 1st to 99th percentile) lie outside the "
+            f"range its normaliser was fitted on ({lo:.2f}..{hi:.2f} °C)")
 
 
 def bundle_facts(manifest: dict) -> dict[str, str]:

@@ -63,10 +63,11 @@ def std_scale(stds: list[np.ndarray], quantile: float = 0.99) -> tuple[float, fl
 
 def init_dataset(video: Video, init: int, truth: np.ndarray,
                  forecasts: dict[str, tuple[np.ndarray, np.ndarray]]) -> xr.Dataset:
-    """One init's forecasts (``Forecast.to_xarray`` of each model, stacked over ``model``)
-    with the true frames (``truth``, (lead, y, x) degC) beside them."""
+    """One init's forecasts (``Forecast.to_xarray`` of each model, stacked over ``model``,
+    ``mean`` and ``std`` in degC) with the true frames (``truth``, (lead, y, x) degC) beside
+    them."""
     parts = [Forecast(mean[None], std[None], np.array([init]), name, times=video.times,
-                      lat=video.lat, lon=video.lon).to_xarray().drop_attrs()
+                      lat=video.lat, lon=video.lon).to_xarray().drop_attrs(deep=False)
              for name, (mean, std) in forecasts.items()]
     ds = xr.concat(parts, dim="model").assign_coords(model=list(forecasts))
     ds["truth"] = (("lead", "y", "x"), truth,
@@ -102,86 +103,90 @@ class _ReportingForecaster:
 
 
 class RecomputeProgress:
-    """Progress of ``recompute_results``: per (video, model) step and inside it per chunk of
-    inits, with the time left estimated from each model's own seconds per init (a model not
-    timed yet is assumed as fast as the average of those timed).
+    """Progress of ``recompute_results``. ``evaluate`` forecasts the models of one video
+    together, chunk by chunk (each model's chunk in turn), then the next video; a model with
+    cached statistics is not forecast at all. The time left comes from each model's own
+    seconds per init so far (a model not timed yet: the average of those timed).
 
     report: ``callable(fraction, message)``."""
 
     def __init__(self, names: list[str], inits_per_video: list[int], report):
         self.names, self.inits, self.report = names, inits_per_video, report
-        self.step = 0  # (video, model) steps finished
-        self.done_in_step = 0
-        self.seconds: dict[str, float] = {}
-        self.counted: dict[str, int] = {}
-        self.began = time.perf_counter()
+        self.video = 0  # videos finished
+        self.done = dict.fromkeys(names, 0)  # inits forecast in the current video, per model
+        self.seconds = dict.fromkeys(names, 0.0)
+        self.counted = dict.fromkeys(names, 0)
+        self.last = time.perf_counter()
 
     @property
     def total(self) -> int:
+        """Forecasts in all: inits of every video times models."""
         return sum(self.inits) * len(self.names)
-
-    def _position(self) -> tuple[int, str]:
-        v = min(self.step // len(self.names), len(self.inits) - 1)
-        return v, self.names[self.step % len(self.names)]
 
     def steps_done(self, done: int) -> None:
         """``evaluate``'s progress: ``done`` (video, model) steps finished."""
-        self.step, self.done_in_step, self.began = done, 0, time.perf_counter()
+        video = done // len(self.names)
+        if video != self.video:
+            self.video, self.done = video, dict.fromkeys(self.names, 0)
+        self.last = time.perf_counter()
         self._say()
 
     def inits_done(self, name: str, n: int) -> None:
         """A chunk of ``n`` inits of model ``name`` forecast."""
         now = time.perf_counter()
-        self.seconds[name] = self.seconds.get(name, 0.0) + now - self.began
-        self.counted[name] = self.counted.get(name, 0) + n
-        self.done_in_step += n
-        self.began = now
+        self.seconds[name] += now - self.last
+        self.counted[name] += n
+        self.done[name] += n
+        self.last = now
         self._say()
 
     def seconds_left(self) -> float | None:
-        rates = {m: self.seconds[m] / self.counted[m] for m in self.seconds if self.counted[m]}
+        """Seconds the forecasts left should take, None before any was timed."""
+        rates = {m: self.seconds[m] / self.counted[m] for m in self.names if self.counted[m]}
         if not rates:
             return None
+        if self.video >= len(self.inits):
+            return 0.0
         average = float(np.mean(list(rates.values())))
-        left = 0.0
-        for k in range(self.step, len(self.inits) * len(self.names)):
-            v, m = divmod(k, len(self.names))
-            todo = self.inits[v] - (self.done_in_step if k == self.step else 0)
-            left += max(todo, 0) * rates.get(self.names[m], average)
-        return left
+        later = sum(self.inits[self.video + 1:])
+        return sum(max(self.inits[self.video] - self.done[m], 0) * rates.get(m, average)
+                   + later * rates.get(m, average) for m in self.names)
 
     def _say(self) -> None:
-        finished = sum(self.inits[k // len(self.names)] for k in range(self.step))
-        fraction = min((finished + self.done_in_step) / max(self.total, 1), 1.0)
-        if self.step >= len(self.inits) * len(self.names):
+        if self.video >= len(self.inits):
             self.report(1.0, "done")
             return
-        v, name = self._position()
+        in_video = self.inits[self.video] * len(self.names)
+        done = min(sum(self.done.values()), in_video)
+        before = sum(self.inits[:self.video]) * len(self.names)
         left = self.seconds_left()
         when = "estimating the time left" if left is None else \
             f"about {format_seconds(left)} left in all"
-        self.report(fraction, f"{name} on video {v + 1}/{len(self.inits)}: "
-                    f"{self.done_in_step}/{self.inits[v]} inits ({when})")
+        self.report(min((before + done) / max(self.total, 1), 1.0),
+                    f"video {self.video + 1}/{len(self.inits)}: {done}/{in_video} forecasts "
+                    f"({len(self.names)} models x {self.inits[self.video]} inits; {when})")
 
 
 RECOMPUTE_CHUNK = 32  # inits per forecaster call: progress about every 32 inits
 
 
 def recompute_results(forecasters: dict[str, Forecaster], videos: VideoSet, n_videos: int,
-                      manifest: dict, report=None) -> xr.Dataset:
-    """``evaluate`` on the first ``n_videos`` test videos (per-video statistics cached in the
-    cache folder). report: ``callable(fraction, message)``, called after every chunk of
-    inits of every model (``RecomputeProgress``)."""
+                      manifest: dict, leads: int = DEFAULT_LEADS, first: int = FIRST_INIT,
+                      report=None) -> xr.Dataset:
+    """``evaluate`` on the first ``n_videos`` test videos for ``leads`` frames ahead from
+    init ``first`` on (the data's forecast window; per-video statistics cached in the cache
+    folder). report: ``callable(fraction, message)``, called after every chunk of inits of
+    every model (``RecomputeProgress``)."""
     from oceanlab.protocol.evaluation import evaluate
 
     if not 1 <= n_videos <= len(videos):
         raise ValueError(f"choose 1..{len(videos)} test videos, got {n_videos}")
     chosen = [videos[i] for i in range(n_videos)]
     names = list(forecasters)
-    tracker = RecomputeProgress(names, [valid_inits(v.n_frames, DEFAULT_LEADS, FIRST_INIT).size
+    tracker = RecomputeProgress(names, [valid_inits(v.n_frames, leads, first).size
                                         for v in chosen], report or (lambda *_: None))
     wrapped = {n: _ReportingForecaster(f, tracker.inits_done) for n, f in forecasters.items()}
-    return evaluate(wrapped, chosen, first_init=FIRST_INIT,
+    return evaluate(wrapped, chosen, leads=leads, first_init=first,
                     scale=normalised_scale(forecasters), cache_dir=cache_dir() / "app-results",
                     identity=bundle_identity(manifest),
                     progress=lambda done, total, message: tracker.steps_done(done),
