@@ -819,18 +819,16 @@ def sidebar_text(at: AppTest) -> str:
 
 def test_each_upload_fills_the_fields_afresh(app_env):
     """Item 2: every reading field is detected again from each new file, in both orders."""
-    at = upload(run_page(), "kelvin.nc", monthly_netcdf())
-    assert (at.selectbox(key="data_var").value, at.selectbox(key="data_units").value) == (
-        "analysed_sst", "K")
-    assert not errors(at), errors(at)
-    upload(at, "celsius.nc", coarse_netcdf())
-    assert (at.selectbox(key="data_var").value, at.selectbox(key="data_units").value) == (
-        "sst", "degC")
-    assert not errors(at), errors(at)
-    upload(at, "kelvin_again.nc", monthly_netcdf(n_time=60))
-    assert (at.selectbox(key="data_var").value, at.selectbox(key="data_units").value) == (
-        "analysed_sst", "K")
-    assert not errors(at), errors(at)
+    at, shown = run_page(), []
+    for name, data, fields in (("kelvin.nc", monthly_netcdf(), ("analysed_sst", "K")),
+                               ("celsius.nc", coarse_netcdf(), ("sst", "degC")),
+                               ("kelvin_again.nc", monthly_netcdf(n_time=60),
+                                ("analysed_sst", "K"))):
+        upload(at, name, data)
+        assert (at.selectbox(key="data_var").value, at.selectbox(key="data_units").value
+                ) == fields, name
+        shown += errors(at)
+    assert not shown, shown
     assert at.session_state["source"].path.endswith("kelvin_again.nc")
 
 

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 import pytest
-from test_app import SMALL_DATA_ENV, make_tiny_bundle, sst_netcdf
+from test_app import SMALL_DATA_ENV, coarse_netcdf, make_tiny_bundle, monthly_netcdf, sst_netcdf
 from test_browser import (
     CHROMIUM,
     CHROMIUM_ARGS,
@@ -363,4 +363,19 @@ def test_the_data_source_survives_a_finished_mission(browser, setup, tmp_path):
     open_page(page, "Forecast explorer")
     assert "mission_sst" in selected(page, "explorer_video")
     check_clean(page, "state_source_after_mission")
+    page.context.close()
+
+
+def test_a_second_upload_is_read_afresh(browser, setup, tmp_path):
+    """Issue 27 item 2: each new file's reading fields are found in it, in either order."""
+    page = new_user(browser, setup["url"])
+    pick_mode(page, "Upload a NetCDF file")
+    for name, data, fields in (("kelvin.nc", monthly_netcdf(), ("analysed_sst", "K")),
+                               ("celsius.nc", coarse_netcdf(), ("sst", "degC")),
+                               ("kelvin_again.nc", monthly_netcdf(n_time=60),
+                                ("analysed_sst", "K"))):
+        upload(page, name, data, tmp_path, expect=f"Using file {name}")
+        assert (selected(page, "data_var"), selected(page, "data_units")) == fields, name
+        assert not alerts(page, "Error"), alerts(page, "Error")
+    check_clean(page, "state_second_upload")
     page.context.close()
