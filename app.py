@@ -269,6 +269,8 @@ def results_section(manifest: dict) -> None:
                 "Confidence bounds page.")
         return
     st.subheader("Recorded test metrics")
+    st.caption(f"On the bundle's own data, {common.own_data().describe()}, whatever the pages "
+               "read: the Confidence bounds page recomputes them on other data.")
     table = summary_table(results, metrics=("rmse", "picp", "mpiw", "cwc"))
     table.columns = [f"{metric} {lead}" for metric, lead in table.columns]
     st.dataframe(table.round(3), key="home_metrics")

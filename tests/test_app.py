@@ -549,7 +549,8 @@ def test_home_reads_the_bundles_own_data_by_default(app_env, small_app_ocean):
     assert at.text_input(key="data_split").value == "100:0:A,B,val,A,test,B,val,A"
     assert at.number_input(key="data_leads").value == 10
     assert not at.warning, [w.value for w in at.warning]  # its own data: no notice
-    assert data_source.ENV_DATA_DIR in " ".join(c.value for c in at.caption)
+    # The server's setting is for whoever runs it (the log), not for a visitor.
+    assert data_source.ENV_DATA_DIR not in " ".join(c.value for c in at.caption)
 
 
 def test_another_source_is_named_beside_the_bundles_own(app_env, small_app_ocean):

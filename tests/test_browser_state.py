@@ -379,3 +379,31 @@ def test_a_second_upload_is_read_afresh(browser, setup, tmp_path):
         assert not alerts(page, "Error"), alerts(page, "Error")
     check_clean(page, "state_second_upload")
     page.context.close()
+
+
+def test_a_monthly_upload_on_every_page(browser, setup, tmp_path):
+    """Issue 27 items 3-5 in a browser: a 54-month upload gets a tile and leads that fit,
+    monthly labels, no stored results of other data, a recompute on its own leads, a water
+    cell and a mission that says why it is short."""
+    page = new_user(browser, setup["url"])
+    pick_mode(page, "Upload a NetCDF file")
+    upload(page, "ostia_like.nc", monthly_netcdf(), tmp_path, expect="Using file ostia_like.nc")
+    assert page.locator(".st-key-data_leads input").input_value() == "2"
+    assert "2 leads (monthly)" in page.locator('[data-testid="stSidebar"]').inner_text()
+    check_clean(page, "monthly_home")
+    open_page(page, "Forecast explorer")
+    page.locator(".st-key-explorer_cell .js-plotly-plot").first.wait_for()
+    assert "lead (months)" in page.locator(".st-key-explorer_cell").inner_text()
+    assert not alerts(page, "Error"), alerts(page, "Error")
+    check_clean(page, "monthly_explorer")
+    open_page(page, "Confidence bounds")
+    assert any("stored test results are for its own data" in i for i in alerts(page, "Info"))
+    click(page, "bounds_recompute")
+    wait_for_text(page, "Recomputed on", boxes=True)
+    wait_idle(page)
+    assert not alerts(page, "Error"), alerts(page, "Error")
+    check_clean(page, "monthly_bounds")
+    open_page(page, "Glider mission")
+    assert any("only 1 step" in i for i in alerts(page, "Info")), alerts(page, "Info")
+    check_clean(page, "monthly_glider")
+    page.context.close()
