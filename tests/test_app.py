@@ -934,7 +934,13 @@ def test_errors_name_the_page_fields(app_env):
 def test_data_outside_the_normaliser_leave_the_ensemble_out(app_env):
     """Item 7: a tropical file, warmer than the bundle's normaliser saw, is said so on Home
     and on every page before a forecast; the other models still forecast it."""
-    at = upload(run_page(), "tropical.nc", coarse_netcdf_warm())
+    at = run_page("pages/1_Forecast_explorer.py")  # the ensemble chosen on the pages
+    assert "ensemble" in at.multiselect(key="explorer_models").value
+    at.switch_page("pages/3_Glider_mission.py").run()
+    assert at.selectbox(key="glider_model").value == "ensemble"
+    at.switch_page("pages/2_Confidence_bounds.py").run()
+    at.switch_page("app.py").run()
+    upload(at, "tropical.nc", coarse_netcdf_warm())
     assert any("Left out on every page: `ensemble`" in w.value for w in at.warning), \
         [w.value for w in at.warning]
     assert not errors(at), errors(at)
@@ -946,6 +952,10 @@ def test_data_outside_the_normaliser_leave_the_ensemble_out(app_env):
     assert "ensemble" not in {t["name"].split()[0] for t in chart(at, "explorer_maps")["data"]}
     at.switch_page("pages/3_Glider_mission.py").run()
     assert "ensemble" not in at.selectbox(key="glider_model").options
+    assert not errors(at), errors(at)
+    at.switch_page("pages/2_Confidence_bounds.py").run()
+    assert "ensemble" not in at.multiselect(key="bounds_models").options
+    assert not at.exception and not errors(at), errors(at)
     at.switch_page("app.py").run()
     upload(at, "temperate.nc", coarse_netcdf())  # inside the range: every model again
     assert not any("Left out" in w.value for w in at.warning)
