@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 import pytest
-from test_app import SMALL_DATA_ENV, make_tiny_bundle, sst_netcdf
+from test_app import SMALL_DATA_ENV, coarse_netcdf, make_tiny_bundle, monthly_netcdf, sst_netcdf
 from test_browser import (
     CHROMIUM,
     CHROMIUM_ARGS,
@@ -329,3 +329,81 @@ def test_three_users_at_once(browser, setup, tmp_path):
     for name, page in (("explorer", explorer), ("glider", glider), ("home", home)):
         check_clean(page, f"state_three_users_{name}")
         page.context.close()
+
+
+def fill(page, key: str, text: str) -> None:
+    """Type ``text`` into the text or number input ``key`` and wait for the run it starts."""
+    field = page.locator(f".st-key-{key} input")
+    field.fill(text)
+    field.press("Enter")
+    wait_idle(page)
+
+
+def test_the_data_source_survives_a_finished_mission(browser, setup, tmp_path):
+    """Issue 27 item 1: after a whole glider mission, Home still shows the upload with its
+    split and leads, and every page still reads it."""
+    page = new_user(browser, setup["url"])
+    pick_mode(page, "Upload a NetCDF file")
+    upload(page, "mission_sst.nc", sst_netcdf(setup["ocean"], 400), tmp_path)
+    fill(page, "data_split", "40:10")
+    fill(page, "data_leads", "5")
+    wait_for_text(page, "videos of 40 frames")
+    open_page(page, "Glider mission")
+    choose(page, "glider_model", "persistence")
+    choose(page, "glider_planner", "greedy")
+    click(page, "glider_start")
+    page.wait_for_function("() => document.body.innerText.includes('Mission done')",
+                           timeout=IDLE_TIMEOUT_S * 1000)
+    wait_idle(page)
+    open_page(page, "Home")
+    assert checked_mode(page) == "Upload a NetCDF file"
+    assert page.locator(".st-key-data_split input").input_value() == "40:10"
+    assert page.locator(".st-key-data_leads input").input_value() == "5"
+    assert "mission_sst.nc" in page.locator('[data-testid="stSidebar"]').inner_text()
+    open_page(page, "Forecast explorer")
+    assert "mission_sst" in selected(page, "explorer_video")
+    check_clean(page, "state_source_after_mission")
+    page.context.close()
+
+
+def test_a_second_upload_is_read_afresh(browser, setup, tmp_path):
+    """Issue 27 item 2: each new file's reading fields are found in it, in either order."""
+    page = new_user(browser, setup["url"])
+    pick_mode(page, "Upload a NetCDF file")
+    for name, data, fields in (("kelvin.nc", monthly_netcdf(), ("analysed_sst", "K")),
+                               ("celsius.nc", coarse_netcdf(), ("sst", "degC")),
+                               ("kelvin_again.nc", monthly_netcdf(n_time=60),
+                                ("analysed_sst", "K"))):
+        upload(page, name, data, tmp_path, expect=f"Using file {name}")
+        assert (selected(page, "data_var"), selected(page, "data_units")) == fields, name
+        assert not alerts(page, "Error"), alerts(page, "Error")
+    check_clean(page, "state_second_upload")
+    page.context.close()
+
+
+def test_a_monthly_upload_on_every_page(browser, setup, tmp_path):
+    """Issue 27 items 3-5 in a browser: a 54-month upload gets a tile and leads that fit,
+    monthly labels, no stored results of other data, a recompute on its own leads, a water
+    cell and a mission that says why it is short."""
+    page = new_user(browser, setup["url"])
+    pick_mode(page, "Upload a NetCDF file")
+    upload(page, "ostia_like.nc", monthly_netcdf(), tmp_path, expect="Using file ostia_like.nc")
+    assert page.locator(".st-key-data_leads input").input_value() == "2"
+    assert "2 leads (monthly)" in page.locator('[data-testid="stSidebar"]').inner_text()
+    check_clean(page, "monthly_home")
+    open_page(page, "Forecast explorer")
+    page.locator(".st-key-explorer_cell .js-plotly-plot").first.wait_for()
+    assert "lead (months)" in page.locator(".st-key-explorer_cell").inner_text()
+    assert not alerts(page, "Error"), alerts(page, "Error")
+    check_clean(page, "monthly_explorer")
+    open_page(page, "Confidence bounds")
+    assert any("stored test results are for its own data" in i for i in alerts(page, "Info"))
+    click(page, "bounds_recompute")
+    wait_for_text(page, "Recomputed on", boxes=True)
+    wait_idle(page)
+    assert not alerts(page, "Error"), alerts(page, "Error")
+    check_clean(page, "monthly_bounds")
+    open_page(page, "Glider mission")
+    assert any("only 1 step" in i for i in alerts(page, "Info")), alerts(page, "Info")
+    check_clean(page, "monthly_glider")
+    page.context.close()
