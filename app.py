@@ -177,7 +177,7 @@ def reading_defaults(found: data_source.Detected, base: DataSpec) -> dict:
             "data_depth": base.depth or found.depth or NONE, "data_mask": mask or NONE,
             "data_units": "K" if units.strip().lower() in KELVIN else "degC",
             "data_kind": KINDS[int(base.anomaly or found.anomaly)],
-            "data_tile": data_source.default_tile(found.shape)}
+            "data_tile": data_source.default_tile(found.shape, found.n_time, base.first + 2)}
 
 
 def _kept_in(key: str, options: list) -> list:

@@ -345,7 +345,11 @@ def test_glider_waits_for_start_before_forecasting(app_env):
     assert any("No benchmark is stored" in c.value for c in at.caption)  # the tiny bundle
     at.button(key="glider_step").click().run()
     assert metric(at, "Step").startswith("1 /")
-    assert at.session_state["glider"].source.n_computed >= 24
+    source = at.session_state["glider"].source  # the later inits: forecast in the background
+    deadline = time.monotonic() + 120
+    while not source.complete and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert source.complete, f"{source.n_computed} of {source.inits.size} inits forecast"
 
 
 def metric(at: AppTest, label: str) -> str:
@@ -844,7 +848,7 @@ def test_defaults_fit_each_upload(app_env):
     at.switch_page("pages/1_Forecast_explorer.py").run()
     at.switch_page("app.py").run()
     upload(at, "monthly.nc", monthly_netcdf(warm=8.0))  # 18-27 degC: 17-17.5 never reached
-    assert at.text_input(key="data_tile").value == "18x48"  # a small grid: whole
+    assert at.text_input(key="data_tile").value == "18x18"  # 54 months: whole grid too few
     assert at.number_input(key="data_leads").value == 2  # 54 frames: 2 leads at most
     assert any("Leads these data allow with this split: 1 to 2" in c.value for c in at.caption)
     assert not errors(at), errors(at)

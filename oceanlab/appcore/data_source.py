@@ -243,7 +243,8 @@ class Detected:
     fields, times, depths, masks: candidate names in the file; var, time, depth, mask, units,
     anomaly: what the automatic reading picks (None: none found); problem: why the automatic
     reading fails (then the fields must be set by hand), else None; shape: (y, x) cells of
-    the picked variable's grid (its last two dimensions), None when there is none.
+    the picked variable's grid (its last two dimensions), None when there is none; n_time:
+    its frames (the length of the picked time axis), None when there is none.
     """
 
     ocean_file: bool = False
@@ -259,6 +260,7 @@ class Detected:
     anomaly: bool = False
     problem: str | None = None
     shape: tuple[int, int] | None = None
+    n_time: int | None = None
 
 
 def detect(path: str | Path, name: str) -> Detected:
@@ -305,18 +307,35 @@ def detect(path: str | Path, name: str) -> Detected:
             mask=masks[0] if masks else None, units=units,
             anomaly=bool(found is not None and anomaly),
             problem=None if found is not None else problem,
-            shape=tuple(int(n) for n in ds[var].shape[-2:]) if var else None)
+            shape=tuple(int(n) for n in ds[var].shape[-2:]) if var else None,
+            n_time=int(ds[on_field[0]].size) if on_field else None)
 
 
-def default_tile(shape: tuple[int, int] | None) -> str:
+def default_tile(shape: tuple[int, int] | None, n_time: int | None = None,
+                 min_frames: int = 1) -> str:
     """The tile the app offers for a grid of ``shape`` (y, x) cells, as the Tile field
-    writes it: what ``auto`` cuts (``tiles.choose_tile``: the whole grid when small, else
-    50x50 where the grid holds it), e.g. ``"13x57"``; ``"auto"`` when the shape is unknown."""
-    from oceanlab.data.tiles import choose_tile
+    writes it (e.g. ``"13x57"``): what ``auto`` cuts (``tiles.choose_tile``: the whole grid
+    when small, else 50x50 where the grid holds it), unless a record of ``n_time`` frames
+    needs more regions to give every split videos of ``min_frames`` frames (``auto_split``):
+    then squares of the grid's shorter side (at most 50), then of 16 cells, the first that
+    does. ``"auto"`` when the shape is unknown."""
+    from oceanlab.data.tiles import MIN_TILE, PAPER_TILE, choose_tile
+    from oceanlab.data.videos import auto_split
 
     if shape is None:
         return "auto"
-    ty, tx = choose_tile(*shape)
+    ny, nx = shape
+    side = min(ny, nx, PAPER_TILE)
+    candidates = [choose_tile(ny, nx), (side, side), (16, 16)]
+    candidates = [c for c in dict.fromkeys(candidates) if min(c) >= MIN_TILE and c[0] <= ny
+                  and c[1] <= nx]
+    for ty, tx in candidates if n_time else []:
+        try:
+            auto_split(n_time, (ny // ty) * (nx // tx), min_frames)
+        except ValueError:
+            continue
+        return f"{ty}x{tx}"
+    ty, tx = candidates[0] if candidates else choose_tile(ny, nx)
     return f"{ty}x{tx}"
 
 
