@@ -9,22 +9,19 @@ from oceanlab.forecast import band_edges, forecaster_errors
 from oceanlab.viz.fields import cell_band_figure, forecast_maps, map_grid
 from oceanlab.viz.skill import shared_groups, shared_label
 from pages import common
-from pages.downloads import data_button, figure_button
+from pages.downloads import data_button, figure_buttons
 
 DEFAULT_MODELS = ("ensemble", "gp", "gp-iv")
-PLAY_KEY = "explorer_playing"
-LEAD_KEY = "explorer_lead"
-SYNC_KEY = "explorer_sync_lead"  # set on Pause: the next run sends the slider its lead
-PICK_KEY = "explorer_last_pick"
-PLAY_SECONDS = 0.8
+PICK_KEY = "explorer_last_pick"  # (y, x, lead) of the last cell clicked on the maps
 DEFER_SECONDS = 3.0  # background forecasting pauses this long after each run of the page
 STD_SCALES = ("one per model", "one for all models")
 
 N_LEADS = common.leads()
 st.title("Forecast explorer")
 st.caption(f"Pick a test video and the last observed frame (the init); step through leads "
-           f"1-{N_LEADS} (one frame each) with the lead slider or Play. Click a cell on the "
-           "truth map (top left) to see its band below; hover any map for its values. "
+           f"1-{N_LEADS} (one frame each) with Play and Pause or the lead slider under the "
+           "maps (they play in your browser). Click a cell on the truth map (top left) to see "
+           "its band below; hover any map for its values. "
            "Coverage: green where the truth lies inside the model's 68% band (mean ± std "
            "for a Gaussian model, its calibrated band for a calibrated one), red outside; "
            "land is grey.")
@@ -48,23 +45,21 @@ chosen = right.multiselect("Models", list(forecasters), default=default, key="ex
 ny, nx = video.mask.shape
 common.keep_in_range("explorer_y", 0, ny - 1)
 common.keep_in_range("explorer_x", 0, nx - 1)
-common.keep_in_range(LEAD_KEY, 1, N_LEADS)
-st.session_state.setdefault(LEAD_KEY, 1)
 grid = map_grid(video.mask.shape, video.lat, video.lon)
 centre = data_source.default_cell(video)
 st.session_state.setdefault("explorer_y", centre[0])
 st.session_state.setdefault("explorer_x", centre[1])
 
 
-def cell_of(event) -> tuple[int, int] | None:
-    """The (y, x) of the cell clicked on a map (its marker's customdata), or None."""
+def cell_of(event) -> tuple[int, int, int] | None:
+    """The (y, x, lead) of the cell clicked on a map (its marker's customdata), or None."""
     points = (event or {}).get("selection", {}).get("points", []) if event else []
     for point in points:
         custom = point.get("customdata")
         if isinstance(custom, dict):  # the browser sends an array as {"0": y, "1": x, ...}
             custom = [custom[k] for k in sorted(custom, key=int)]
-        if custom is not None and len(custom) >= 2:
-            return int(custom[0]), int(custom[1])
+        if custom is not None and len(custom) >= 4:
+            return int(custom[0]), int(custom[1]), int(custom[3])
     return None
 
 
@@ -87,15 +82,6 @@ def background_status(names: list[str]) -> None:
         when = "" if left is None else f", about {format_seconds(left)} left"
         column.progress(forecast.n_computed / forecast.inits.size,
                         text=f"{name}: {forecast.n_computed}/{forecast.inits.size} inits{when}")
-
-
-def set_playing(on: bool) -> None:
-    """Play (from lead 1 when at the last) or pause. A button's callback: it runs before the
-    next run of the page, so no tick can come between the click and the state it sets."""
-    if on and st.session_state[LEAD_KEY] >= N_LEADS:
-        st.session_state[LEAD_KEY] = 1
-    st.session_state[PLAY_KEY] = on
-    st.session_state[SYNC_KEY] = not on
 
 
 def explorer() -> None:
@@ -123,53 +109,22 @@ def explorer() -> None:
             for first in dict.fromkeys(shared.values())) + ". Only their bands differ.")
     temperature_range = (float(np.nanmin(video.frames)), float(np.nanmax(video.frames)))
 
-    playing = st.session_state.setdefault(PLAY_KEY, False)
-
-    @st.fragment(run_every=PLAY_SECONDS if playing else None)
-    def maps() -> None:
-        controls = st.columns([1, 1, 4], vertical_alignment="bottom")
-        controls[0].button("Play", key="explorer_play", icon=":material/play_arrow:",
-                           disabled=playing, on_click=set_playing, args=(True,))
-        controls[1].button("Pause", key="explorer_pause", icon=":material/pause:",
-                           disabled=not playing, on_click=set_playing, args=(False,))
-        if st.session_state[PLAY_KEY] != playing:  # Play or Pause: a new tick rate
-            st.rerun(scope="app")
-        if playing:  # one lead per tick, stopping at the last
-            if st.session_state[LEAD_KEY] >= N_LEADS:
-                set_playing(False)
-                st.rerun(scope="app")
-            st.session_state[LEAD_KEY] += 1
-        elif st.session_state.pop(SYNC_KEY, False):  # just paused: the slider is sent the
-            # lead drawn (a pause that lands during a tick can leave it a lead behind)
-            st.session_state[LEAD_KEY] = st.session_state[LEAD_KEY]
-        if N_LEADS > 1:
-            # While playing only the ticks move the lead: a drag racing a tick could leave the
-            # slider a lead off the maps.
-            lead = controls[2].slider("Lead (frames after the init)", 1, N_LEADS, key=LEAD_KEY,
-                                      disabled=playing, help="Pause to move it" if playing
-                                      else None)
-        else:  # a slider needs two values
-            lead = 1
-            controls[2].caption("Lead 1, the bundle's only lead")
-        k = lead - 1
-        cell = int(st.session_state["explorer_y"]), int(st.session_state["explorer_x"])
-        figure = forecast_maps(
-            truth[k], {name: (m[k], s[k]) for name, (m, s) in forecasts.items()}, grid,
-            temperature_range, std_ranges, shared, chosen=cell if video.mask[cell] else None,
-            edges={name: tuple(e[k]) for name, e in edges.items()},
-            title=f"{labels[video_index]}: init {data_source.init_label(video, init)}, "
-                  f"lead {lead} (frame {init + lead})")
-        event = st.plotly_chart(figure, key="explorer_maps", on_select="rerun",
-                                selection_mode="points")
-        picked = cell_of(event)
-        if picked is not None and picked != st.session_state.get(PICK_KEY):
-            st.session_state[PICK_KEY] = picked
-            st.session_state["explorer_y"], st.session_state["explorer_x"] = picked
-            st.rerun(scope="app")
-        figure_button(figure, f"maps-video{video_index}-init{init}-lead{lead}",
-                      "explorer_maps_html")
-
-    maps()
+    cell = int(st.session_state["explorer_y"]), int(st.session_state["explorer_x"])
+    last_pick = st.session_state.get(PICK_KEY)
+    start = last_pick[2] if last_pick and last_pick[2] <= N_LEADS else 1
+    figure = forecast_maps(
+        truth, forecasts, grid, temperature_range, std_ranges, shared,
+        chosen=cell if video.mask[cell] else None, edges=edges, start=start,
+        titles=[f"{labels[video_index]}: init {data_source.init_label(video, init)}, "
+                f"lead {k} (frame {init + k})" for k in range(1, N_LEADS + 1)])
+    event = st.plotly_chart(figure, key="explorer_maps", on_select="rerun",
+                            selection_mode="points")
+    picked = cell_of(event)
+    if picked is not None and picked != last_pick:  # the maps reopen at the clicked lead
+        st.session_state[PICK_KEY] = picked
+        st.session_state["explorer_y"], st.session_state["explorer_x"] = picked[:2]
+        st.rerun()
+    figure_buttons(figure, f"maps-video{video_index}-init{init}", "explorer_maps")
     background_status(chosen)
 
     st.subheader("The band at one cell")
@@ -186,7 +141,7 @@ def explorer() -> None:
             history=history, title=f"cell {grid.cell_name(y, x)}", shared_means=shared,
             edges=edges)
         st.plotly_chart(band, key="explorer_cell")
-        figure_button(band, f"band-video{video_index}-init{init}-y{y}-x{x}", "explorer_cell_html")
+        figure_buttons(band, f"band-video{video_index}-init{init}-y{y}-x{x}", "explorer_cell")
 
     st.subheader("This init's error and coverage per lead")
     table = scores.init_scores(truth, forecasts, edges).pivot(index="lead", columns="model",

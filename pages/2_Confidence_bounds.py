@@ -15,7 +15,7 @@ from oceanlab.viz.skill import (
     summary_table,
 )
 from pages import common
-from pages.downloads import data_button, figure_button
+from pages.downloads import data_button, figure_buttons
 
 RECOMPUTED_KEY = "recomputed_results"
 CWC_TEXT = (
@@ -159,6 +159,6 @@ slots = [column for _ in range(-(-(len(figures) + 1) // PER_ROW)) for column in
 data_button("evaluation table (CSV)", lambda: downloads.csv_bytes(table),
             "evaluation.csv", "text/csv", "bounds_table_csv", slots[0])
 for column, (name, figure) in zip(slots[1:], figures.items(), strict=False):
-    figure_button(figure, f"bounds-{name}", f"bounds_{name}_html", column)
-st.caption("Figures download as interactive HTML pages (PNG export would need the kaleido "
-           "package, which is not installed).")
+    figure_buttons(figure, f"bounds-{name}", f"bounds_{name}", column)
+st.caption("Each figure downloads as an interactive HTML page or as a PNG image (drawn "
+           "when you click, in a few seconds).")

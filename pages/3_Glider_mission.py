@@ -16,7 +16,7 @@ from oceanlab.viz.mission import (
     score_trace_figure,
 )
 from pages import common
-from pages.downloads import data_button, figure_button
+from pages.downloads import data_button, figure_buttons
 
 SESSION_KEY = "glider"
 COMPARE_KEY = "glider_comparison"
@@ -98,9 +98,9 @@ def draw(view: dict, status: str, note: str = "", config=None) -> None:
         trace = score_trace_figure(view["running"], view["perfect"])
         st.plotly_chart(trace, key="glider_scores")
         buttons = st.columns(3)
-        figure_button(figure, f"glider-map-video{video_index}", "glider_map_html", buttons[0])
-        figure_button(trace, f"glider-scores-video{video_index}", "glider_scores_html",
-                      buttons[1])
+        figure_buttons(figure, f"glider-map-video{video_index}", "glider_map", buttons[0])
+        figure_buttons(trace, f"glider-scores-video{video_index}", "glider_scores",
+                       buttons[1])
 
 
 def field_only() -> None:
@@ -236,7 +236,7 @@ def compare(session, config) -> None:
         data_button("comparison (CSV)", lambda: downloads.csv_bytes(table, index=False),
                     f"comparison-video{video_index}.csv", "text/csv", "glider_compare_csv",
                     buttons[0])
-        figure_button(bars, f"comparison-video{video_index}", "glider_compare_html", buttons[1])
+        figure_buttons(bars, f"comparison-video{video_index}", "glider_compare", buttons[1])
 
 
 if problems:
@@ -274,4 +274,4 @@ else:
     buttons = st.columns(3)
     data_button("benchmark (CSV)", lambda: downloads.csv_bytes(table, index=False),
                 "glider-benchmark.csv", "text/csv", "glider_benchmark_csv", buttons[0])
-    figure_button(chart, "glider-benchmark", "glider_benchmark_html", buttons[1])
+    figure_buttons(chart, "glider-benchmark", "glider_benchmark", buttons[1])

@@ -212,11 +212,21 @@ def heatmaps(spec: dict) -> dict[str, np.ndarray]:
             if t["type"] == "heatmap" and t["name"] != "land"}
 
 
-def test_explorer_steps_through_ten_leads_and_follows_the_init(app_env):
+def frame_maps(spec: dict, lead: int) -> dict[str, np.ndarray]:
+    """The maps of an explorer figure's frame for ``lead``, by the name of the trace each
+    redraws."""
+    frame = next(f for f in spec["frames"] if f["name"] == str(lead))
+    return {spec["data"][i]["name"]: array(t["z"]) for i, t in zip(frame["traces"],
+                                                                 frame["data"], strict=True)
+            if "z" in t}
+
+
+def test_explorer_animates_ten_leads_in_the_browser_and_follows_the_init(app_env):
     at = run_page("pages/1_Forecast_explorer.py")
-    lead = at.slider(key="explorer_lead")
-    assert (lead.min, lead.max, lead.value) == (1, 10, 1)
-    maps = heatmaps(chart(at, "explorer_maps"))
+    assert "explorer_lead" not in [s.key for s in at.slider]  # no server-side lead slider
+    assert "explorer_play" not in [b.key for b in at.button]
+    spec = chart(at, "explorer_maps")
+    maps = heatmaps(spec)
     # gp-iv shares gp's mean: its mean map is not drawn twice.
     assert list(maps) == ["truth"] + [f"{m} {p}" for m in ("ensemble", "gp", "gp-iv")
                                       for p in ("mean", "std", "coverage")
@@ -224,31 +234,39 @@ def test_explorer_steps_through_ten_leads_and_follows_the_init(app_env):
     coverage = maps["gp coverage"]
     assert set(np.unique(coverage[np.isfinite(coverage)])) <= {0.0, 1.0}
     assert np.isnan(coverage).any(), "land should be NaN (drawn grey)"
-    spec = chart(at, "explorer_maps")
     assert spec["layout"]["xaxis"]["ticksuffix"] == "°E"  # ticks in degrees
+    # Every lead is sent once, as a plotly frame the browser plays with its own controls.
+    assert [f["name"] for f in spec["frames"]] == [str(k) for k in range(1, 11)]
+    assert set(frame_maps(spec, 1)) == set(maps)
+    np.testing.assert_array_equal(frame_maps(spec, 1)["truth"], maps["truth"])
+    assert not np.allclose(frame_maps(spec, 5)["truth"], maps["truth"], equal_nan=True)
+    assert all(f"lead {k} (frame " in f["layout"]["title"]["text"]
+               for k, f in enumerate(spec["frames"], start=1))
+    slider = spec["layout"]["sliders"][0]
+    assert slider["active"] == 0
+    assert [s["args"][0] for s in slider["steps"]] == [[str(k)] for k in range(1, 11)]
+    play, pause = spec["layout"]["updatemenus"][0]["buttons"]
+    assert (play["method"], pause["method"]) == ("animate", "animate")
+    assert play["args"][0] is None and play["args"][1]["fromcurrent"]
     std_range = [(spec["layout"][k]["cmin"], spec["layout"][k]["cmax"]) for k in spec["layout"]
                  if k.startswith("coloraxis") and k not in ("coloraxis", "coloraxis2")]
-    at.slider(key="explorer_lead").set_value(5).run()
-    assert not at.exception
-    lead5 = heatmaps(chart(at, "explorer_maps"))
-    assert not np.allclose(lead5["truth"], maps["truth"], equal_nan=True)
     init = at.slider(key="explorer_init").value
     at.slider(key="explorer_init").set_value(init + 7).run()
     assert not at.exception
     moved = chart(at, "explorer_maps")
-    assert not np.allclose(heatmaps(moved)["truth"], lead5["truth"], equal_nan=True)
+    assert not np.allclose(heatmaps(moved)["truth"], maps["truth"], equal_nan=True)
     # The std colour scales are fixed for the video: a new init keeps them.
     assert std_range == [(moved["layout"][k]["cmin"], moved["layout"][k]["cmax"])
                          for k in moved["layout"] if k.startswith("coloraxis")
                          and k not in ("coloraxis", "coloraxis2")]
-    # Play and Pause set the state in their callbacks, before the page runs.
-    at.button(key="explorer_play").click().run()
-    assert at.session_state["explorer_playing"] and not at.exception
-    assert at.button(key="explorer_play").disabled and not at.button(key="explorer_pause").disabled
-    lead = at.slider(key="explorer_lead").value
-    at.button(key="explorer_pause").click().run()
-    assert not at.session_state["explorer_playing"] and not at.exception
-    assert at.slider(key="explorer_lead").value == lead
+
+
+def test_explorer_maps_reopen_at_the_lead_a_cell_was_clicked_on(app_env):
+    at = run_page("pages/1_Forecast_explorer.py", state={"explorer_last_pick": (20, 20, 6)})
+    spec = chart(at, "explorer_maps")
+    assert spec["layout"]["sliders"][0]["active"] == 5
+    assert "lead 6 (frame" in spec["layout"]["title"]["text"]
+    np.testing.assert_array_equal(heatmaps(spec)["truth"], frame_maps(spec, 6)["truth"])
 
 
 def test_explorer_models_and_cell(app_env, small_app_ocean):

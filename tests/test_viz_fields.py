@@ -49,19 +49,18 @@ def test_map_grid_is_geographic_on_a_regular_grid_else_cells():
     np.testing.assert_array_equal(curvilinear.xs, np.arange(9))
 
 
-def test_maps_of_one_lead_with_fixed_scales_clickable_cells_and_shared_means():
-    truth, mean, std = (a[0] for a in fields())
+def test_maps_of_every_lead_with_fixed_scales_clickable_cells_and_shared_means():
+    truth, mean, std = fields()
     lat, lon = grid_lat_lon()
-    grid = map_grid(truth.shape, lat, lon)
+    grid = map_grid(truth.shape[1:], lat, lon)
     fig = forecast_maps(truth, {"ensemble": (mean, std), "gp": (mean + 3, std * 4),
                                 "gp-iv": (mean + 3, std * 2)}, grid, (10.0, 20.0),
                         {"ensemble": (0.0, 1.0), "gp": (0.0, 3.0), "gp-iv": (0.0, 3.0)},
-                        shared_means={"gp-iv": "gp"}, chosen=(5, 5))
+                        shared_means={"gp-iv": "gp"}, chosen=(5, 5), start=2)
     heatmaps = [t.name for t in fig.data if t.type == "heatmap" and t.name != "land"]
     assert sum(t.name == "land" for t in fig.data) == len(heatmaps)  # land grey on every map
     assert heatmaps == ["truth", "ensemble mean", "ensemble std", "ensemble coverage",
                         "gp mean", "gp std", "gp coverage", "gp-iv std", "gp-iv coverage"]
-    assert any("same mean as" in a.text and "gp" in a.text for a in fig.layout.annotations)
     assert any(a.text == "gp-iv mean = gp mean" for a in fig.layout.annotations)
     # The colour scales are the ones given (fixed by the caller), one std bar per range.
     assert (fig.layout.coloraxis.cmin, fig.layout.coloraxis.cmax) == (10.0, 20.0)
@@ -76,23 +75,54 @@ def test_maps_of_one_lead_with_fixed_scales_clickable_cells_and_shared_means():
                if t.type == "heatmap" and t.name != "land")
     markers = [t for t in fig.data if t.name == "cells"]
     assert len(markers) == 1 and markers[0].xaxis == "x"
-    water = int(np.isfinite(truth).sum())
+    water = int(np.isfinite(truth[0]).sum())
     custom = np.asarray(markers[0].customdata)
-    assert custom.shape == (water, 3) and markers[0].marker.opacity == 0
+    assert custom.shape == (water, 4) and markers[0].marker.opacity == 0
     y, x = int(custom[0, 0]), int(custom[0, 1])
-    assert custom[0, 2] == pytest.approx(truth[y, x])
+    assert custom[0, 2] == pytest.approx(truth[1, y, x]) and custom[0, 3] == 2  # opens at 2
     assert markers[0].x[0] == pytest.approx(lon[0, x])
     assert markers[0].y[0] == pytest.approx(lat[y, 0])
     assert sum(t.name == "chosen cell" for t in fig.data) == len(heatmaps)
+    # One frame per lead redraws every map and the markers' values; the rest stays.
+    assert [f.name for f in fig.frames] == [str(k) for k in range(1, 11)]
+    names = [fig.data[i].name for i in fig.frames[0].traces]
+    assert names == ["truth", "cells"] + heatmaps[1:]
+    for k, frame in enumerate(fig.frames):
+        np.testing.assert_array_equal(frame.data[0].z, truth[k])
+        assert np.asarray(frame.data[1].customdata)[0, 3] == k + 1
+        gp_std = np.asarray(frame.data[names.index("gp std")].z)
+        np.testing.assert_array_equal(gp_std, std[k] * 4)
+    np.testing.assert_array_equal(fig.data[fig.frames[0].traces[0]].z, truth[1])
+    assert fig.layout.sliders[0].active == 1 and len(fig.layout.sliders[0].steps) == 10
+    assert [b.label for b in fig.layout.updatemenus[0].buttons] == ["▶ Play", "❚❚ Pause"]
+
+
+def test_the_shared_mean_note_sits_in_its_own_panel():
+    """The note stands where the shared mean's map would be, in paper coordinates: placed on
+    that panel's axes, which hold no trace, it could land on the truth map."""
+    truth, mean, std = fields(leads=2, ny=6, nx=40)  # a wide strip, as a short upload gives
+    fig = forecast_maps(truth, {"gp": (mean, std), "gp-iv": (mean, std * 2)},
+                        map_grid(truth.shape[1:]), (10.0, 20.0),
+                        {"gp": (0.0, 1.0), "gp-iv": (0.0, 2.0)}, shared_means={"gp-iv": "gp"})
+    note = next(a for a in fig.layout.annotations if a.text.startswith("same mean as"))
+    assert (note.xref, note.yref) == ("paper", "paper")
+    panel = fig.get_subplot(2, 2)
+    assert panel.xaxis.domain[0] < note.x < panel.xaxis.domain[1]
+    assert panel.yaxis.domain[0] < note.y < panel.yaxis.domain[1]
+    assert fig.layout.height < 2 * 250 + 300  # rows of a wide map are not square-high
 
 
 def test_maps_refuse_mismatched_shapes():
-    truth, mean, std = (a[0] for a in fields())
-    grid = map_grid(truth.shape)
+    truth, mean, std = fields()
+    grid = map_grid(truth.shape[1:])
     with pytest.raises(ValueError, match="do not match"):
         forecast_maps(truth, {"gp": (mean[:5], std[:5])}, grid, (0, 1), {"gp": (0, 1)})
     with pytest.raises(ValueError, match="at least one model"):
         forecast_maps(truth, {}, grid, (0, 1), {})
+    with pytest.raises(ValueError, match="lead, y, x"):
+        forecast_maps(truth[0], {"gp": (mean[0], std[0])}, grid, (0, 1), {"gp": (0, 1)})
+    with pytest.raises(ValueError, match="start lead 11"):
+        forecast_maps(truth, {"gp": (mean, std)}, grid, (0, 1), {"gp": (0, 1)}, start=11)
 
 
 def test_shared_groups_find_equal_means():

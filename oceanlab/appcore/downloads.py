@@ -1,7 +1,7 @@
 """Files the pages offer for download: Datasets as NetCDF, tables as CSV, figures as HTML.
 
-Figures are saved as stand-alone HTML (plotly.js embedded, so they open offline). PNG would
-need the ``kaleido`` package, which the app does not install.
+Figures are saved as stand-alone HTML (plotly.js embedded, so they open offline); their PNG
+images come from ``oceanlab.viz.export``.
 """
 
 from __future__ import annotations

@@ -1,11 +1,12 @@
 """Plotly figures of forecast fields for the forecast explorer.
 
-``forecast_maps`` draws one lead of one init's forecasts as a grid of maps: the truth, then per
-model its mean, std and coverage map (truth inside mean +/- std or not). Maps are drawn on
+``forecast_maps`` draws one init's forecasts as a grid of maps: the truth, then per model its
+mean, std and coverage map (truth inside mean +/- std or not), one plotly frame per lead,
+animated in the browser by plotly's own Play / Pause buttons and lead slider. Maps are drawn on
 lat/lon axes (``MapGrid``; cell indices where the grid is not regular), land (NaN) grey
 (``land_layer``). Every water cell carries an invisible marker, so a
 click on a map selects the cell (``st.plotly_chart(on_select=...)`` reports its
-``customdata`` ``[y, x, value]``); the markers also give the hover text.
+``customdata`` ``[y, x, value, lead]``); the markers also give the hover text.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ STD_SCALE = "Viridis"
 COVERAGE_SCALE = [[0.0, "#d62728"], [0.5, "#d62728"], [0.5, "#2ca02c"], [1.0, "#2ca02c"]]
 COVERAGE_TITLE = "truth inside<br>the 68% band"
 PANEL_PX = 250
+MIN_PANEL_PX = 150  # a row of wide maps still holds its titles and colour bars
 COLORBAR_PX = 200
 CELL_TRACE = "cells"
 
@@ -121,27 +123,106 @@ def forecast_maps(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.n
                   grid: MapGrid, temperature_range: tuple[float, float],
                   std_ranges: dict[str, tuple[float, float]],
                   shared_means: dict[str, str] | None = None,
-                  chosen: tuple[int, int] | None = None, title: str = "",
-                  edges: dict[str, tuple[float, float]] | None = None) -> go.Figure:
-    """The maps of one lead: one row per model (columns truth | mean | std | coverage; the
-    truth only in the first row).
+                  chosen: tuple[int, int] | None = None, titles: list[str] | None = None,
+                  edges: dict[str, np.ndarray] | None = None, start: int = 1) -> go.Figure:
+    """The maps of one init, animated over its leads in the browser: one row per model
+    (columns truth | mean | std | coverage; the truth only in the first row), one plotly frame
+    per lead (named ``"1"``, ``"2"``, ...) and plotly's own Play / Pause buttons and lead
+    slider, so playing never waits on the server.
 
-    truth: (y, x) degC, NaN land. forecasts: model -> (mean, std), each (y, x) degC.
-    temperature_range: (lo, hi) degC of the truth and mean colour scale. std_ranges: model ->
-    (lo, hi) degC of its std colour scale; models with the same range share one colour bar.
-    shared_means: model -> the earlier model whose mean it shares (its mean map is not drawn
-    again). chosen: (y, x) marked on every map. edges: model -> this lead's band edges in std
+    truth: (lead, y, x) degC, NaN land. forecasts: model -> (mean, std), each (lead, y, x)
+    degC. temperature_range: (lo, hi) degC of the truth and mean colour scale. std_ranges:
+    model -> (lo, hi) degC of its std colour scale (the same at every lead); models with the
+    same range share one colour bar. shared_means: model -> the earlier model whose mean it
+    shares (its mean map is not drawn again). chosen: (y, x) marked on every map. titles: the
+    figure title at each lead (default 'lead k'). edges: model -> (lead, 2) band edges in std
     (``forecast.band_edges``; -1, 1 when not given): where coverage counts the truth inside.
+    start: the lead (1-based) shown first. The truth map's cell markers carry
+    ``customdata`` ``[y, x, value, lead]``, so a click says which lead it was made on.
     """
     edges = edges or {}
+    shared_means = shared_means or {}
     names = list(forecasts)
     if not names:
         raise ValueError("forecast_maps needs at least one model")
+    truth = np.asarray(truth)
+    if truth.ndim != 3:
+        raise ValueError(f"forecast_maps needs the truth as (lead, y, x), not {truth.shape}")
     for name, (mean, std) in forecasts.items():
         if mean.shape != truth.shape or std.shape != truth.shape:
             raise ValueError(f"{name}: mean/std {mean.shape}/{std.shape} do not match the truth "
-                             f"{truth.shape} (y, x)")
-    shared_means = shared_means or {}
+                             f"{truth.shape} (lead, y, x)")
+    n_leads = truth.shape[0]
+    titles = titles or [f"lead {k}" for k in range(1, n_leads + 1)]
+    if len(titles) != n_leads:
+        raise ValueError(f"{len(titles)} titles for {n_leads} leads")
+    if not 1 <= start <= n_leads:
+        raise ValueError(f"start lead {start} is not in 1..{n_leads}")
+    band = {name: np.broadcast_to(np.asarray(edges.get(name, (-1.0, 1.0)), dtype=float),
+                                  (n_leads, 2)) for name in names}
+    water = np.argwhere(np.isfinite(truth[0]))
+
+    def lead_maps(k: int) -> list[np.ndarray]:
+        """The drawn arrays of lead index ``k``, in the order of ``dynamic`` below: the truth,
+        its cell markers' customdata, then per model its mean (unless shared), std and
+        coverage."""
+        values = truth[k][water[:, 0], water[:, 1]]
+        out = [truth[k], np.column_stack([water, values, np.full(len(water), k + 1)])]
+        for name in names:
+            mean, std = forecasts[name][0][k], forecasts[name][1][k]
+            out += [] if name in shared_means else [mean]
+            out += [std, coverage_map(truth[k], mean, std, tuple(band[name][k]))]
+        return [np.asarray(a, dtype=np.float32) for a in out]
+
+    fig = _map_panels(names, grid, lead_maps(start - 1), truth[0].shape, water,
+                      temperature_range, std_ranges, shared_means, chosen)
+    dynamic = [i for i, t in enumerate(fig.data) if t.meta == DYNAMIC]
+    fig.frames = [go.Frame(name=str(k + 1), traces=dynamic,
+                           layout={"title": {"text": titles[k]}},
+                           data=[go.Scatter(customdata=a) if i == MARKERS else go.Heatmap(z=a)
+                                 for i, a in enumerate(lead_maps(k))])
+                  for k in range(n_leads)]
+    fig.update_layout(title=titles[start - 1], updatemenus=[_play_buttons()],
+                      sliders=[_lead_slider(n_leads, start)])
+    return fig
+
+
+DYNAMIC = "per lead"  # the ``meta`` of the traces each frame redraws
+MARKERS = 1  # in a lead's drawn arrays: the truth map's cell markers' customdata
+FRAME_MS = 800  # one lead per 0.8 s while playing
+CONTROLS_PX = 90  # below the maps: the play buttons and the lead slider
+
+
+def _play_buttons() -> dict:
+    """Plotly's Play (on from the lead shown; from lead 1 at the last) and Pause buttons."""
+    play = {"frame": {"duration": FRAME_MS, "redraw": True}, "fromcurrent": True,
+            "transition": {"duration": 0}, "mode": "immediate"}
+    pause = {"frame": {"duration": 0, "redraw": False}, "transition": {"duration": 0},
+             "mode": "immediate"}
+    return {"type": "buttons", "direction": "left", "showactive": False, "x": 0, "y": 0,
+            "xanchor": "left", "yanchor": "top", "pad": {"t": 40, "r": 10},
+            "buttons": [{"label": "▶ Play", "method": "animate", "args": [None, play]},
+                        {"label": "❚❚ Pause", "method": "animate", "args": [[None], pause]}]}
+
+
+def _lead_slider(n_leads: int, start: int) -> dict:
+    """The lead slider: one step per frame, at ``start``; it follows the animation."""
+    jump = {"mode": "immediate", "frame": {"duration": 0, "redraw": True},
+            "transition": {"duration": 0}}
+    return {"active": start - 1, "x": 0.2, "len": 0.8, "y": 0, "yanchor": "top",
+            "pad": {"t": 30}, "currentvalue": {"prefix": "lead ", "font": {"size": 13}},
+            "transition": {"duration": 0},
+            "steps": [{"label": str(k), "method": "animate", "args": [[str(k)], jump]}
+                      for k in range(1, n_leads + 1)]}
+
+
+def _map_panels(names: list[str], grid: MapGrid, maps: list[np.ndarray],
+                shape: tuple[int, int], water: np.ndarray,
+                temperature_range: tuple[float, float],
+                std_ranges: dict[str, tuple[float, float]], shared_means: dict[str, str],
+                chosen: tuple[int, int] | None) -> go.Figure:
+    """The grid of map panels drawn with one lead's ``maps`` (``forecast_maps``'s
+    ``lead_maps``); the traces the frames redraw have ``meta`` ``DYNAMIC``."""
     rows = len(names)
     specs = [[{} for _ in range(4)] for _ in range(rows)]
     for r in range(1, rows):
@@ -154,20 +235,18 @@ def forecast_maps(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.n
     fig = make_subplots(rows=rows, cols=4, specs=specs, subplot_titles=titles,
                         horizontal_spacing=0.065, vertical_spacing=0.16 / max(rows, 1) + 0.04)
     std_axes = _std_axes(names, std_ranges)
-    water = np.argwhere(np.isfinite(truth))
-    land = ~np.isfinite(truth)
-    panel = 0
+    land = np.ones(shape, dtype=bool)
+    land[water[:, 0], water[:, 1]] = False
+    queue = iter(maps)
 
-    def add_map(z, coloraxis, label, unit, row, col, clickable=False) -> None:
-        nonlocal panel
-        panel += 1
+    def add_map(coloraxis, label, unit, row, col, clickable=False) -> None:
+        z = next(queue)
         fig.add_trace(land_layer(land, grid), row=row, col=col)
-        fig.add_trace(go.Heatmap(z=np.asarray(z, dtype=np.float32), **grid.heatmap_coords(),
-                                 coloraxis=coloraxis, name=label,
-                                 hovertemplate=_map_hover(grid, label, unit)),
+        fig.add_trace(go.Heatmap(z=z, **grid.heatmap_coords(), coloraxis=coloraxis, name=label,
+                                 meta=DYNAMIC, hovertemplate=_map_hover(grid, label, unit)),
                       row=row, col=col)
         if clickable:  # one invisible SVG marker per cell: costly in the browser, so one map
-            fig.add_trace(_cell_markers(z, water, grid, label, unit), row=row, col=col)
+            fig.add_trace(_cell_markers(next(queue), grid, label, unit), row=row, col=col)
         if chosen is not None:
             cx, cy = grid.cell_xy(np.array([chosen]))
             fig.add_trace(go.Scatter(x=cx, y=cy, mode="markers", name="chosen cell",
@@ -175,19 +254,18 @@ def forecast_maps(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.n
                                              "color": "black", "line": {"width": 2}},
                                      hoverinfo="skip", showlegend=False), row=row, col=col)
 
-    add_map(truth, "coloraxis", "truth", "°C", 1, 1, clickable=True)
+    add_map("coloraxis", "truth", "°C", 1, 1, clickable=True)
     for r, name in enumerate(names, start=1):
-        mean, std = forecasts[name]
-        if name in shared_means:
+        if name in shared_means:  # in paper coordinates: an axis with no trace is not drawn,
+            # and a note placed on it may land on the first map instead
+            panel = fig.get_subplot(r, 2)
             fig.add_annotation(text=f"same mean as<br>{shared_means[name]}", showarrow=False,
-                               xref=f"x{_axis_number(fig, r, 2)} domain",
-                               yref=f"y{_axis_number(fig, r, 2)} domain", x=0.5, y=0.5,
-                               font={"size": 13})
+                               xref="paper", yref="paper", x=sum(panel.xaxis.domain) / 2,
+                               y=sum(panel.yaxis.domain) / 2, font={"size": 13})
         else:
-            add_map(mean, "coloraxis", f"{name} mean", "°C", r, 2)
-        add_map(std, std_axes[name], f"{name} std", "°C", r, 3)
-        add_map(coverage_map(truth, mean, std, edges.get(name, (-1.0, 1.0))), "coloraxis2",
-                f"{name} coverage", "", r, 4)
+            add_map("coloraxis", f"{name} mean", "°C", r, 2)
+        add_map(std_axes[name], f"{name} std", "°C", r, 3)
+        add_map("coloraxis2", f"{name} coverage", "", r, 4)
 
     t_lo, t_hi = temperature_range
     layout = {
@@ -206,10 +284,11 @@ def forecast_maps(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.n
         lo, hi = std_ranges[name]
         layout[axis] = {"colorscale": STD_SCALE, "cmin": lo, "cmax": hi,
                         "colorbar": _colorbar("std °C", 1.09, _row_centre(fig, r))}
-    fig.update_layout(title=title or None, height=PANEL_PX * rows + 120,
-                      plot_bgcolor="white", margin={"l": 10, "r": 10, "t": 70, "b": 10},
+    fig.update_layout(height=_row_px(grid, shape) * rows + 120 + CONTROLS_PX,
+                      plot_bgcolor="white",
+                      margin={"l": 10, "r": 10, "t": 70, "b": CONTROLS_PX},
                       showlegend=False, hovermode="closest", **layout)
-    _map_axes(fig, grid, truth.shape)
+    _map_axes(fig, grid, shape)
     return fig
 
 
@@ -223,15 +302,22 @@ def _std_axes(names: list[str], std_ranges: dict[str, tuple[float, float]]) -> d
     return axes
 
 
+def _row_px(grid: MapGrid, shape: tuple[int, int]) -> int:
+    """Height in pixels of one row of maps: ``PANEL_PX`` for a square map, less for a wide
+    one (down to ``MIN_PANEL_PX``), so a strip of a map does not sit in empty rows."""
+    ny, nx = shape
+    aspect = ny * grid.scaleratio * _step(grid.ys) / (nx * _step(grid.xs))
+    return int(np.clip(PANEL_PX * aspect, MIN_PANEL_PX, PANEL_PX))
+
+
+def _step(coords: np.ndarray) -> float:
+    """The spacing of evenly spaced plot coordinates (1 for a single one)."""
+    return float(coords[1] - coords[0]) if coords.size > 1 else 1.0
+
+
 def _colorbar(title: str, x: float, y: float) -> dict:
     return {"title": {"text": title}, "x": x, "y": y, "yanchor": "middle",
             "lenmode": "pixels", "len": COLORBAR_PX, "thickness": 14, "nticks": 6}
-
-
-def _axis_number(fig: go.Figure, row: int, col: int) -> str:
-    """The suffix ('' or '2', '3', ...) of the axes of subplot (row, col)."""
-    ref = fig.get_subplot(row, col).xaxis.plotly_name  # 'xaxis' or 'xaxis7'
-    return ref.removeprefix("xaxis")
 
 
 def _row_centre(fig: go.Figure, row: int) -> float:
@@ -247,18 +333,15 @@ def _map_hover(grid: MapGrid, label: str, unit: str) -> str:
     return f"{label}<br>{where}<br>{value}<extra></extra>"
 
 
-def _cell_markers(z: np.ndarray, water: np.ndarray, grid: MapGrid, label: str,
-                  unit: str) -> go.Scatter:
-    """Invisible markers on the water cells: they carry the hover text and make a click
-    select a cell (customdata [y, x, value])."""
-    x, y = grid.cell_xy(water)
-    values = np.asarray(z, dtype=np.float32)[water[:, 0], water[:, 1]]
-    custom = np.column_stack([water.astype(np.float32), values])
+def _cell_markers(custom: np.ndarray, grid: MapGrid, label: str, unit: str) -> go.Scatter:
+    """Invisible markers on the water cells (``custom``: (n, 4) float32 ``[y, x, value,
+    lead]`` per cell): they carry the hover text and make a click select a cell."""
+    x, y = grid.cell_xy(custom[:, :2].astype(int))
     where = ("%{y:.2f}°N %{x:.2f}°E<br>" if grid.geographic else "")
     value = "%{customdata[2]:.2f} " + unit if unit else "%{customdata[2]:.0f} (1 = yes)"
     return go.Scatter(
         x=x.astype(np.float32), y=y.astype(np.float32), mode="markers", name=CELL_TRACE,
-        marker={"size": 6, "opacity": 0}, customdata=custom, showlegend=False,
+        marker={"size": 6, "opacity": 0}, customdata=custom, showlegend=False, meta=DYNAMIC,
         hovertemplate=(f"{label}<br>{where}y=%{{customdata[0]:.0f}} x=%{{customdata[1]:.0f}}"
                        f"<br>{value}<extra></extra>"))
 

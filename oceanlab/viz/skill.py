@@ -49,10 +49,47 @@ def _models(ds: xr.Dataset) -> list[str]:
 
 
 def _layout(fig: go.Figure, title: str, xaxis: str, yaxis: str) -> go.Figure:
+    """Titles, the common height and the legend in rows under the plot (at the figure's
+    bottom edge), so a half-page figure keeps its plot's width for the axis."""
     fig.update_layout(title=title, xaxis_title=xaxis, yaxis_title=yaxis, height=FIGURE_HEIGHT,
-                      template="plotly_white", legend_title_text="model",
+                      template="plotly_white", legend=LEGEND_BELOW,
                       margin={"l": 60, "r": 20, "t": 50, "b": 50})
     return fig
+
+
+LEGEND_BELOW = {"title": {"text": "model"}, "orientation": "h", "x": 0, "xanchor": "left",
+                "yref": "container", "y": 0, "yanchor": "bottom"}
+
+
+def log_axis(values: np.ndarray) -> dict:
+    """A log axis (``update_xaxes`` / ``update_yaxes`` arguments) labelled at the powers of
+    ten the positive finite ``values`` span, written 10^k, with unlabelled minor ticks at
+    2..9 times each; spanning less than two powers, it is labelled at 1, 2 and 5 times them
+    in plain numbers (0.5, 1, 2), so a label never stands for more than one value."""
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values) & (values > 0)]
+    if values.size == 0:
+        return {"type": "log"}
+    low, high = np.floor(np.log10(values.min())), np.ceil(np.log10(values.max()))
+    powers = 10.0 ** np.arange(low, high + 1)
+    minor = [d * p for p in powers for d in range(2, 10)]
+    inside = powers[(powers >= values.min()) & (powers <= values.max())]
+    if inside.size >= 2:
+        ticks = list(powers)
+        text = [_power_of_ten(p) for p in powers]
+    else:
+        ticks = [d * p for p in powers for d in (1, 2, 5)]
+        text = [f"{t:g}" for t in ticks]
+    return {"type": "log", "tickvals": ticks, "ticktext": text,
+            "minor": {"ticks": "outside", "tickvals": minor, "ticklen": 4, "showgrid": False}}
+
+
+def _power_of_ten(value: float) -> str:
+    """10^k as '1', '10' or '10<sup>k</sup>' (k as a signed integer, minus a real minus)."""
+    k = int(round(np.log10(value)))
+    if k in (0, 1):
+        return f"{10 ** k}"
+    return f"10<sup>{k}</sup>".replace("-", "−")
 
 
 def shared_groups(values: dict[str, np.ndarray]) -> dict[str, str]:
@@ -149,7 +186,7 @@ def cwc_per_lead(ds: xr.Dataset) -> go.Figure:
         fig.update_yaxes(range=[np.log10(floor) - 0.3, np.log10(ceiling) + 0.3])
     fig = _layout(fig, "Coverage width criterion per lead (smaller is better)",
                   "lead (frames ahead)", METRIC_LABELS["cwc"])
-    fig.update_yaxes(type="log")
+    fig.update_yaxes(**log_axis(values.values))
     return fig
 
 

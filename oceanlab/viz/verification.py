@@ -15,7 +15,7 @@ import plotly.graph_objects as go
 import xarray as xr
 from plotly.subplots import make_subplots
 
-from oceanlab.viz.skill import FIGURE_HEIGHT, _layout, _models, model_color
+from oceanlab.viz.skill import FIGURE_HEIGHT, _layout, _models, log_axis, model_color
 
 RAW_AND_CALIBRATED = ("ensemble-raw", "ensemble", "gp", "gp-cal", "persistence",
                       "persistence-cal")  # each raw model beside its calibrated self
@@ -36,20 +36,29 @@ def _which(lead: int | None) -> str:
 
 def rank_histogram(ds: xr.Dataset, lead: int | None = None) -> go.Figure:
     """Rank of the truth among the members (0: below every member), as a fraction of cells,
-    for the models with members; a flat histogram at 1 / (members + 1) is the ideal."""
+    for the models with members (a note under the title names the others); a flat histogram
+    at 1 / (members + 1) is the ideal."""
     ranks = _at_lead(ds, "ranks", lead)
-    models = [m for m in _models(ds) if np.isfinite(ranks.sel(model=m).values).all()]
+    everyone = _models(ds)
+    models = [m for m in everyone if np.isfinite(ds["ranks"].sel(model=m).values).any()]
     fig = go.Figure()
     for model in models:
         fig.add_trace(go.Bar(x=ds["rank"].values, y=ranks.sel(model=model).values, name=model,
-                             marker_color=model_color(model, _models(ds)),
+                             marker_color=model_color(model, everyone),
                              hovertemplate=f"{model}<br>rank %{{x}}<br>%{{y:.3f}}<extra></extra>"))
     fig.add_hline(y=1 / ds.sizes["rank"], line_dash="dash", line_color="black",
                   annotation_text="flat")
     fig.update_xaxes(dtick=1)
-    fig.update_layout(barmode="group")
-    return _layout(fig, f"Rank of the truth among the members ({_which(lead)})",
-                   "members below the truth", "fraction of cells")
+    fig.update_layout(barmode="group", showlegend=True)
+    others = [m for m in everyone if m not in models]
+    note = f"no members, so no ranks: {', '.join(others)}" if others else ""
+    return _layout(fig, _with_note(f"Rank of the truth among the members ({_which(lead)})",
+                                   note), "members below the truth", "fraction of cells")
+
+
+def _with_note(title: str, note: str) -> str:
+    """A figure title with ``note`` in small type on a second line (none when empty)."""
+    return f"{title}<br><sup>{note}</sup>" if note else title
 
 
 def pit_histogram(ds: xr.Dataset, lead: int | None = None) -> go.Figure:
@@ -65,7 +74,7 @@ def pit_histogram(ds: xr.Dataset, lead: int | None = None) -> go.Figure:
             hovertemplate=f"{model}<br>F(truth) %{{x:.3f}}<br>density %{{y:.3f}}<extra></extra>"))
     fig.add_hline(y=1.0, line_dash="dash", line_color="black", annotation_text="uniform")
     fig.update_xaxes(range=[0, 1])
-    fig.update_yaxes(type="log")
+    fig.update_yaxes(**log_axis(pit.values))
     return _layout(fig, f"PIT histogram ({_which(lead)})", "F(truth)", "density")
 
 
@@ -89,8 +98,8 @@ def spread_skill(ds: xr.Dataset) -> go.Figure:
     low, top = float(values.min()), float(values.max())  # the diagonal within the log axes
     fig.add_shape(type="line", x0=low, y0=low, x1=top, y1=top,
                   line={"dash": "dash", "color": "black"})
-    fig.update_xaxes(type="log")
-    fig.update_yaxes(type="log")
+    fig.update_xaxes(**log_axis(ds["rmse"].values))
+    fig.update_yaxes(**log_axis(ds["spread"].values))
     return _layout(fig, "Spread against skill (marker size: lead)", "RMSE (°C)",
                    "spread: predicted RMS error (°C)")
 
@@ -105,7 +114,7 @@ def brier_per_lead(ds: xr.Dataset) -> go.Figure:
             mode="lines+markers", line={"color": model_color(model, models)},
             hovertemplate=f"{model}<br>lead %{{x}}<br>Brier %{{y:.4g}}<extra></extra>"))
     fig.update_xaxes(dtick=1)
-    fig.update_yaxes(type="log")
+    fig.update_yaxes(**log_axis(ds["brier"].values))
     return _layout(fig, f"Brier score of the band event ({_band(ds)})", "lead (frames ahead)",
                    "Brier score")
 
@@ -169,10 +178,12 @@ def band_width_trade(ds: xr.Dataset, level: float = 0.68) -> go.Figure:
 def reliability_per_lead(ds: xr.Dataset, models: list[str] | None = None) -> go.Figure:
     """Observed minus nominal coverage of each model's own central intervals, one panel per
     lead, with the zero line. Default models: those of ``RAW_AND_CALIBRATED`` in ``ds`` (each
-    raw model beside its calibrated self), else every model."""
+    raw model beside its calibrated self), else every model; a note under the title names
+    the models left out."""
+    everyone = _models(ds)
     if models is None:
-        models = [m for m in RAW_AND_CALIBRATED if m in _models(ds)] or _models(ds)
-    names = [m for m in models if m in _models(ds)]
+        models = [m for m in RAW_AND_CALIBRATED if m in everyone] or everyone
+    names = [m for m in models if m in everyone]
     leads = [int(k) for k in ds["lead"].values]
     cols = min(5, len(leads))
     rows = -(-len(leads) // cols)
@@ -188,12 +199,22 @@ def reliability_per_lead(ds: xr.Dataset, models: list[str] | None = None) -> go.
             fig.add_trace(go.Scatter(
                 x=levels, y=(ds["coverage"].sel(model=model, lead=lead) - levels).values,
                 name=model, legendgroup=model, showlegend=i == 0, mode="lines",
-                line={"color": model_color(model, _models(ds))},
+                line={"color": model_color(model, everyone)},
                 hovertemplate=(f"{model}<br>lead {lead}<br>nominal %{{x:.2f}}"
                                "<br>observed - nominal %{y:.3f}<extra></extra>")), row=r, col=c)
         fig.add_hline(y=0.0, line_dash="dash", line_color="black", row=r, col=c)
     fig.update_xaxes(range=[0, 1])
     fig.update_yaxes(range=[-limit, limit])
-    _layout(fig, "Reliability per lead: observed minus nominal coverage", "", "")
-    fig.update_layout(height=max(FIGURE_HEIGHT, 260 * rows))
+    left_out = [m for m in everyone if m not in names]
+    note = (f"not drawn: {', '.join(left_out)} (no calibrated version beside them here; "
+            "every model is in the reliability diagram)" if left_out else "")
+    _layout(fig, _with_note("Reliability per lead: observed minus nominal coverage", note),
+            "", "")
+    for c in range(1, cols + 1):  # axis titles under each column's last panel, left of rows
+        last = rows if (rows - 1) * cols + c <= len(leads) else rows - 1
+        fig.update_xaxes(title_text="nominal coverage", row=last, col=c)
+    for r in range(1, rows + 1):
+        fig.update_yaxes(title_text="observed − nominal", row=r, col=1)
+    fig.update_layout(height=max(FIGURE_HEIGHT, 260 * rows) + 60,
+                      margin={"l": 60, "r": 20, "t": 80, "b": 50})
     return fig
