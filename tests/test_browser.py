@@ -230,14 +230,18 @@ def test_home_page(page, app_data):
 
 def test_forecast_explorer_plays(page):
     open_page(page, "Forecast explorer")
-    page.locator(".st-key-explorer_maps .js-plotly-plot").first.wait_for()
-    lead = ".st-key-explorer_lead input[type=range]"
-    assert page.locator(lead).input_value() == "1"
-    click(page, "explorer_play")
-    page.wait_for_function(
-        f"() => +document.querySelector(\"{lead}\").value >= 3",
-        timeout=30_000)
-    click(page, "explorer_pause")
+    maps = page.locator(".st-key-explorer_maps .js-plotly-plot").first
+    maps.wait_for()
+    page.set_viewport_size({"width": VIEWPORT["width"], "height": 2400})  # the whole figure
+    maps.scroll_into_view_if_needed()
+    time.sleep(1.0)
+    play = maps.locator(".updatemenu-button").filter(has_text="Play").first.bounding_box()
+    page.mouse.click(play["x"] + play["width"] / 2, play["y"] + play["height"] / 2)
+    page.wait_for_function(  # plotly plays the leads in the browser: the title follows
+        "() => / lead 10 /.test(document.querySelector("
+        "'.st-key-explorer_maps .js-plotly-plot .gtitle').textContent + ' ')",
+        timeout=IDLE_TIMEOUT_S * 1000, polling=200)
+    page.set_viewport_size(VIEWPORT)
     wait_idle(page)
     check_clean(page, "forecast_explorer")
 

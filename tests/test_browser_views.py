@@ -138,39 +138,138 @@ def test_explorer_maps_are_readable_and_a_click_picks_the_cell(page, app_data):
     check_clean(page, "explorer_maps")
 
 
-def lead_value(page) -> int:
-    return int(page.locator(".st-key-explorer_lead input[type=range]").input_value())
+def maps_lead(page) -> int:
+    """The lead named in the explorer maps' drawn title."""
+    text = chart(page, "explorer_maps").locator(".gtitle").text_content()
+    return int(re.search(r"lead (\d+) ", text)[1])
 
 
-def wait_maps_at(page, lead: int) -> None:
-    """Wait until every explorer map's title names ``lead``."""
+CURRENT_LEAD = ".slider-group > .slider-label"  # plotly's slider: 'lead 4' above the rail
+
+
+def slider_lead(page) -> int:
+    """The lead the maps' own (plotly) slider shows."""
+    text = chart(page, "explorer_maps").locator(CURRENT_LEAD).text_content()
+    return int(re.search(r"lead (\d+)", text)[1])
+
+
+def wait_leads(page, test: str, timeout_s: float = 120) -> None:
+    """Until ``test`` (JS of ``lead``, the lead in the maps' title) holds and the slider
+    shows the same lead. Generous: on a loaded machine one frame can take seconds to draw."""
     page.wait_for_function(
-        "t => [...document.querySelectorAll('.st-key-explorer_maps .js-plotly-plot')]"
-        ".every(gd => gd.layout.title.text.includes(t))", arg=f"lead {lead} ", timeout=10_000)
+        "test => { const gd = document.querySelector('.st-key-explorer_maps .js-plotly-plot');"
+        " const t = gd && gd.querySelector('.gtitle'), v = gd && gd.querySelector("
+        "'.slider-group > .slider-label'); if (!t || !v) return false;"
+        " const lead = +/lead (\\d+) /.exec(t.textContent)[1];"
+        " return +/lead (\\d+)/.exec(v.textContent)[1] === lead && eval(test); }",
+        arg=test, timeout=timeout_s * 1000, polling=200)  # on a timer: plotly's animation
+    # loop holds the browser's animation frames, which the default polling waits for
 
 
-def test_explorer_plays_pauses_and_drags_the_lead_without_errors(page):
+def watch_maps(page) -> None:
+    """Record in the page every frame the maps draw (``window.leads``), how often an
+    animation ended or was interrupted (``window.stops``) and every state the script goes
+    through (``window.runs``): a rerun of the page would show there."""
+    page.evaluate(
+        "() => { window.leads = []; window.runs = []; window.stops = 0;"
+        " const gd = document.querySelector('.st-key-explorer_maps .js-plotly-plot');"
+        " gd.on('plotly_animatingframe', e => window.leads.push(+e.name));"
+        " gd.on('plotly_animated', () => window.stops++);"
+        " gd.on('plotly_animationinterrupted', () => window.stops++);"
+        " const app = document.querySelector('[data-testid=stApp]');"
+        " new MutationObserver(() => window.runs.push(app.getAttribute("
+        "'data-test-script-state'))).observe(app, {attributes: true,"
+        " attributeFilter: ['data-test-script-state']}); }")
+
+
+def show_maps(page) -> None:
+    """A viewport tall enough for the whole maps figure, scrolled to it."""
+    page.set_viewport_size({"width": VIEWPORT["width"], "height": 2400})
+    chart(page, "explorer_maps").scroll_into_view_if_needed()
+    time.sleep(1.0)  # plotly redraws for the new size
+
+
+def buttons(page) -> dict[str, tuple[float, float]]:
+    """Where the maps' plotly buttons are on the screen, by their first character ('▶',
+    '❚'), read while the maps stand still (they do not move)."""
+    where = {}
+    for button in chart(page, "explorer_maps").locator(".updatemenu-button").all():
+        box = button.bounding_box()
+        where[button.text_content()[0]] = (box["x"] + box["width"] / 2,
+                                           box["y"] + box["height"] / 2)
+    return where
+
+
+def press(page, where: tuple[float, float]) -> None:
+    """Click at ``where`` (a button's place from ``buttons``), as a person would: nothing
+    waits on the page first, which a playing animation keeps busy."""
+    page.mouse.click(*where)
+
+
+def pause(page, where: tuple[float, float], stops: int) -> int:
+    """Press Pause (at ``where``), wait until the animation has stopped (``window.stops``
+    passes ``stops``), check that it stays stopped, and return the lead shown."""
+    press(page, where)
+    page.wait_for_function("n => window.stops > n", arg=stops, timeout=120_000, polling=200)
+    shown = page.evaluate("() => window.leads.length")
+    time.sleep(3.0)  # paused: no frame comes
+    assert page.evaluate("() => window.leads.length") == shown
+    lead = maps_lead(page)
+    assert slider_lead(page) == lead == page.evaluate("() => window.leads.at(-1)")
+    return lead
+
+
+def slide_to(page, lead: int, drag: bool = False) -> None:
+    """Click the maps' plotly slider at ``lead`` (``drag``: drag its grip there)."""
+    maps = chart(page, "explorer_maps")
+    rail = maps.locator(".slider-rail-touch-rect")
+    label = maps.locator(".slider-label-group").filter(has_text=re.compile(f"^{lead}$")).first
+    x = label.bounding_box()["x"] + label.bounding_box()["width"] / 2
+    box = rail.bounding_box()
+    y = box["y"] + box["height"] / 2
+    if drag:
+        grip = maps.locator(".slider-grip-rect").bounding_box()
+        page.mouse.move(grip["x"] + grip["width"] / 2, grip["y"] + grip["height"] / 2)
+        page.mouse.down()
+        page.mouse.move(x, y, steps=8)
+        page.mouse.up()
+    else:
+        page.mouse.click(x, y)
+
+
+def test_explorer_plays_pauses_and_slides_in_the_browser_without_a_rerun(page):
     go(page, "Forecast explorer")
-    assert lead_value(page) == 1
-    slider = page.locator(".st-key-explorer_lead input[type=range]")
-    click(page, "explorer_play")
-    page.wait_for_function(  # 8 ticks to go before lead 10
-        "() => +document.querySelector('.st-key-explorer_lead input[type=range]')"
-        ".value >= 2", timeout=30_000)
-    assert slider.is_disabled()  # while playing, only the ticks move the lead
-    click(page, "explorer_pause")
-    wait_idle(page)
-    paused = lead_value(page)
-    time.sleep(2.0)
-    assert lead_value(page) == paused  # paused: the lead stays
-    wait_maps_at(page, paused)  # the maps show the lead the slider says
-    assert page.locator(".st-key-explorer_maps .js-plotly-plot").count() == 1
-    slider.focus()
-    for _ in range(paused - 1):  # paused, the slider drags: back to lead 1
-        slider.press("ArrowLeft")
-    wait_idle(page)
-    assert lead_value(page) == 1
-    wait_maps_at(page, 1)
+    chart(page, "explorer_maps").wait_for()
+    show_maps(page)
+    wait_leads(page, "lead === 1")
+    watch_maps(page)
+    button = buttons(page)
+    press(page, button["▶"])
+    time.sleep(2.5)  # a few leads at 0.8 s (fewer on a loaded machine)
+    paused = pause(page, button["❚"], 0)  # the slider shows the lead the maps show; it stays
+    assert paused < 10, "Pause did not stop the animation"
+    press(page, button["▶"])  # on from the lead shown, to the last
+    wait_leads(page, "lead === 10")
+    leads = page.evaluate("() => window.leads")
+    assert leads == list(range(1, 11)), f"paused at {paused}: {leads}"  # each lead once
+    page.wait_for_function("() => window.stops >= 2", timeout=30_000, polling=200)
+    press(page, button["▶"])  # at the last lead, Play starts over
+    time.sleep(1.0)
+    pause(page, button["❚"], 2)
+    assert page.evaluate("() => window.leads")[10] == 1
+    slide_to(page, 4)  # the slider jumps the maps to a lead
+    wait_leads(page, "lead === 4")
+    slide_to(page, 8, drag=True)
+    wait_leads(page, "lead === 8")
+    time.sleep(1.0)
+    assert (maps_lead(page), slider_lead(page)) == (8, 8)
+    assert page.evaluate("() => window.runs") == []  # the server never ran the page again
+    page.set_viewport_size(VIEWPORT)
+    # plotly.js rejects an interrupted Play's promise with no reason and its buttons leave it
+    # unhandled: one bare 'undefined' page error per Pause that stopped a Play, nothing else.
+    interrupted = [e for e in page.console_errors if e == "page error: undefined"]
+    assert len(interrupted) <= 2, page.console_errors
+    page.console_errors[:] = [e for e in page.console_errors if e not in interrupted]
     check_clean(page, "explorer_play")
 
 
@@ -187,6 +286,12 @@ def test_explorer_downloads_the_forecast_shown(page, tmp_path):
     with page.expect_download() as info:
         page.locator(".st-key-explorer_maps_html button").first.click()
     assert info.value.suggested_filename.endswith(".html")
+    with page.expect_download(timeout=60_000) as info:  # drawn by kaleido on the click
+        page.locator(".st-key-explorer_maps_png button").first.click()
+    assert info.value.suggested_filename.endswith(".png")
+    png = tmp_path / info.value.suggested_filename
+    info.value.save_as(png)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
     check_clean(page, "explorer_downloads")
 
 

@@ -209,8 +209,9 @@ def _lead_slider(n_leads: int, start: int) -> dict:
     """The lead slider: one step per frame, at ``start``; it follows the animation."""
     jump = {"mode": "immediate", "frame": {"duration": 0, "redraw": True},
             "transition": {"duration": 0}}
-    return {"active": start - 1, "x": 0.2, "len": 0.8, "y": 0, "yanchor": "top",
-            "pad": {"t": 30}, "currentvalue": {"prefix": "lead ", "font": {"size": 13}},
+    return {"active": start - 1, "x": 0.25, "len": 0.75, "y": 0, "yanchor": "top",
+            "pad": {"t": 30}, "currentvalue": {"prefix": "lead ", "xanchor": "right",
+                                               "font": {"size": 13}},
             "transition": {"duration": 0},
             "steps": [{"label": str(k), "method": "animate", "args": [[str(k)], jump]}
                       for k in range(1, n_leads + 1)]}
