@@ -81,9 +81,8 @@ def draw(view: dict, status: str, note: str = "", config=None) -> None:
     metrics[0].metric("Step", f"{view['step']} / {view['total_steps']}", border=True)
     metrics[1].metric("Score", view["score"], border=True)
     metrics[2].metric("Perfect knowledge", view["perfect_score"], border=True)
-    share = (f"{view['score'] / view['perfect_score']:.0%} of perfect knowledge"
-             if view["perfect_score"] else "–")
-    metrics[3].metric("Score / perfect knowledge", share, border=True)
+    share = f"{view['score'] / view['perfect_score']:.0%}" if view["perfect_score"] else "–"
+    metrics[3].metric("Score / perfect knowledge", share, border=True)  # short: a metric cuts
     start_cell = tuple(int(v) for v in view["path"][0])
     if config is not None:
         st.caption(f"Mission {status}: {config.planner} on {config.model}, start "

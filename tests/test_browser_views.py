@@ -380,7 +380,10 @@ def test_glider_runs_against_perfect_knowledge_and_compares(page, app_data):
         wait_idle(page)
     assert metric_value(page, "Step").startswith("3 /")
     share = metric_value(page, "Score / perfect knowledge")
-    assert re.fullmatch(r"\d+% of perfect knowledge", share), share
+    assert re.fullmatch(r"\d+%", share), share
+    cut = page.locator('[data-testid="stMetricValue"]').evaluate_all(
+        "values => values.filter(v => v.scrollWidth > v.clientWidth + 1).map(v => v.innerText)")
+    assert not cut, f"metric values cut off: {cut}"
     spec = glider_map(page)
     names = [t["name"] for t in spec["data"]]
     assert "perfect knowledge" in names and "planned" in names

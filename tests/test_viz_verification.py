@@ -76,3 +76,41 @@ def test_the_report_shows_the_verification_and_it_round_trips(results, tmp_path)
     back = load_verification(tmp_path)
     for name in back.data_vars:
         np.testing.assert_allclose(back[name].values, results[name].values, equal_nan=True)
+
+
+def test_log_axes_label_powers_of_ten_so_no_label_stands_for_two_values(results):
+    cwc = skill.cwc_per_lead(results).layout.yaxis
+    assert cwc.type == "log"
+    texts = list(cwc.ticktext)
+    assert len(set(texts)) == len(texts)  # '5' for 0.5 and for 5 was the fault
+    wide = skill.log_axis(np.array([0.004, 0.3, 20.0]))
+    assert wide["tickvals"] == pytest.approx([1e-3, 1e-2, 1e-1, 1, 10, 100])
+    assert wide["ticktext"] == ["10<sup>−3</sup>", "10<sup>−2</sup>", "10<sup>−1</sup>", "1",
+                                "10", "10<sup>2</sup>"]
+    assert wide["minor"]["ticks"] == "outside" and 0.5 in wide["minor"]["tickvals"]
+    narrow = skill.log_axis(np.array([0.4, 1.8]))  # within a decade: 1-2-5, written out
+    assert {"0.5", "1", "2"} <= set(narrow["ticktext"]) and "5" in narrow["ticktext"]
+    assert narrow["tickvals"][narrow["ticktext"].index("0.5")] == pytest.approx(0.5)
+    for build in (verification.pit_histogram, verification.spread_skill,
+                  verification.brier_per_lead):
+        axis = build(results).layout.yaxis
+        assert axis.type == "log" and axis.ticktext, build.__name__
+
+
+def test_legends_sit_under_the_plot(results):
+    for fig in (skill.rmse_per_lead(results), verification.pit_histogram(results)):
+        assert fig.layout.legend.orientation == "h" and fig.layout.legend.yref == "container"
+
+
+def test_rank_histogram_and_reliability_per_lead_say_what_they_leave_out(results):
+    ranks = verification.rank_histogram(results)
+    assert [t.name for t in ranks.data] == ["members"]
+    assert "no members, so no ranks: members-cal" in ranks.layout.title.text
+    per_lead = verification.reliability_per_lead(results, models=["members"])
+    assert "not drawn: members-cal" in per_lead.layout.title.text
+    bottom = [a for a in per_lead.layout if a.startswith("xaxis")
+              and per_lead.layout[a].title.text == "nominal coverage"]
+    assert len(bottom) == 5  # under each column of the 2 x 5 panels
+    assert per_lead.layout.yaxis.title.text == "observed − nominal"
+    every = verification.reliability_per_lead(results)
+    assert "not drawn" not in every.layout.title.text
