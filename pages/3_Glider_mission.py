@@ -16,7 +16,7 @@ from oceanlab.viz.mission import (
     score_trace_figure,
 )
 from pages import common
-from pages.downloads import data_button, figure_button
+from pages.downloads import data_button, figure_buttons
 
 SESSION_KEY = "glider"
 COMPARE_KEY = "glider_comparison"
@@ -83,9 +83,8 @@ def draw(view: dict, status: str, note: str = "", config=None) -> None:
     metrics[0].metric("Step", f"{view['step']} / {view['total_steps']}", border=True)
     metrics[1].metric("Score", view["score"], border=True)
     metrics[2].metric("Perfect knowledge", view["perfect_score"], border=True)
-    share = (f"{view['score'] / view['perfect_score']:.0%} of perfect knowledge"
-             if view["perfect_score"] else "–")
-    metrics[3].metric("Score / perfect knowledge", share, border=True)
+    share = f"{view['score'] / view['perfect_score']:.0%}" if view["perfect_score"] else "–"
+    metrics[3].metric("Score / perfect knowledge", share, border=True)  # short: a metric cuts
     start_cell = tuple(int(v) for v in view["path"][0])
     if config is not None:
         st.caption(f"Mission {status}: {config.planner} on {config.model}, start "
@@ -100,9 +99,9 @@ def draw(view: dict, status: str, note: str = "", config=None) -> None:
         trace = score_trace_figure(view["running"], view["perfect"])
         st.plotly_chart(trace, key="glider_scores")
         buttons = st.columns(3)
-        figure_button(figure, f"glider-map-video{video_index}", "glider_map_html", buttons[0])
-        figure_button(trace, f"glider-scores-video{video_index}", "glider_scores_html",
-                      buttons[1])
+        figure_buttons(figure, f"glider-map-video{video_index}", "glider_map", buttons[0])
+        figure_buttons(trace, f"glider-scores-video{video_index}", "glider_scores",
+                       buttons[1])
 
 
 def field_only() -> None:
@@ -240,7 +239,7 @@ def compare(session, config) -> None:
         data_button("comparison (CSV)", lambda: downloads.csv_bytes(table, index=False),
                     f"comparison-video{video_index}.csv", "text/csv", "glider_compare_csv",
                     buttons[0])
-        figure_button(bars, f"comparison-video{video_index}", "glider_compare_html", buttons[1])
+        figure_buttons(bars, f"comparison-video{video_index}", "glider_compare", buttons[1])
 
 
 short = glider.short_mission_note(video, depth, first)
@@ -281,4 +280,4 @@ else:
     buttons = st.columns(3)
     data_button("benchmark (CSV)", lambda: downloads.csv_bytes(table, index=False),
                 "glider-benchmark.csv", "text/csv", "glider_benchmark_csv", buttons[0])
-    figure_button(chart, "glider-benchmark", "glider_benchmark_html", buttons[1])
+    figure_buttons(chart, "glider-benchmark", "glider_benchmark", buttons[1])
