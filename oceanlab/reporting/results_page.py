@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from oceanlab.metrics import COVERAGE_LEVELS
+from oceanlab.models.calibrated import CALIBRATED_BASELINES
 from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.registry import read_manifest
 from oceanlab.reporting import markdown as md
@@ -34,7 +35,7 @@ PER_LEAD = (  # (key in the results, heading)
 CONTENTS = ("Contents: [the bundle](#the-bundle) · [skill on the test split]"
             "(#skill-on-the-test-split) · [calibration](#calibration) · [the ensemble in the "
             "manifest](#the-ensemble-in-the-manifest) · [glider missions](#glider-missions)")
-CALIBRATED = {"ensemble": "ensemble-raw", "gp-cal": "gp", "persistence-cal": "persistence"}
+CALIBRATED = {"ensemble": "ensemble-raw", **CALIBRATED_BASELINES}  # calibrated -> raw model
 TARGET_TOLERANCE = 0.02  # coverage within this of nominal at every level 5-95% and lead
 BAND_RANGE = (0.68, 0.72)  # the 68% band's PICP on the test split, at every lead
 MISSION_COLUMNS = ("model", "planner", "ratio (mean ± SEM)", "max of runs", "pooled (± SEM)",

@@ -22,6 +22,11 @@ MODEL_COLORS = {
     "persistence": "#7f7f7f",
     "persistence-cal": "#17becf",
     "climatology": "#2ca02c",
+    "climatology-cal": "#00441b",
+    "gp-iv-cal": "#a63603",
+    "damped-persistence": "#bcbd22",
+    "damped-persistence-cal": "#636300",
+    "index-persistence": "#e377c2",
 }
 FALLBACK_COLORS = plotly.colors.qualitative.Safe
 TARGET_PICP = 0.68

@@ -15,10 +15,11 @@ import plotly.graph_objects as go
 import xarray as xr
 from plotly.subplots import make_subplots
 
+from oceanlab.models.calibrated import CALIBRATED_BASELINES
 from oceanlab.viz.skill import FIGURE_HEIGHT, _layout, _models, model_color
 
-RAW_AND_CALIBRATED = ("ensemble-raw", "ensemble", "gp", "gp-cal", "persistence",
-                      "persistence-cal")  # each raw model beside its calibrated self
+RAW_AND_CALIBRATED = ("ensemble-raw", "ensemble",  # each raw model beside its calibrated self
+                      *(name for cal, raw in CALIBRATED_BASELINES.items() for name in (raw, cal)))
 
 
 def _at_lead(ds: xr.Dataset, name: str, lead: int | None) -> xr.DataArray:
