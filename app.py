@@ -270,6 +270,7 @@ navigation = st.navigation([
     st.Page("pages/1_Forecast_explorer.py", title="Forecast explorer"),
     st.Page("pages/2_Confidence_bounds.py", title="Confidence bounds"),
     st.Page("pages/3_Glider_mission.py", title="Glider mission"),
+    st.Page("pages/4_ENSO_plume.py", title="ENSO plume"),
 ])
 navigation.run()
 common.source_caption()

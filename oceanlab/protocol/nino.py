@@ -57,12 +57,12 @@ def _spacing(values: np.ndarray) -> float:
     return float(max(steps, default=0.0))
 
 
-def box_weights(lat: np.ndarray, lon: np.ndarray, mask: np.ndarray, box: Box = NINO34
-                ) -> np.ndarray:
+def box_weights(lat: np.ndarray, lon: np.ndarray, mask: np.ndarray, box: Box = NINO34,
+                subject: str = "the data") -> np.ndarray:
     """Area-mean weights of ``box`` on a grid: (y, x) float64 summing to 1, cos(lat) on the
     water cells whose centres lie inside the box, 0 elsewhere. lat, lon: (y, x) degrees;
-    mask: (y, x) True on water. A ValueError when the grid (to within half a cell) does not
-    reach every edge of the box, or has no water inside it."""
+    mask: (y, x) True on water. A ValueError (naming the data ``subject``) when the grid (to
+    within half a cell) does not reach every edge of the box, or has no water inside it."""
     lat = np.asarray(lat, dtype=np.float64)
     lon = wrap_longitude(lon)
     half_lat, half_lon = _spacing(lat) / 2 + 1e-6, _spacing(lon) / 2 + 1e-6
@@ -71,7 +71,7 @@ def box_weights(lat: np.ndarray, lon: np.ndarray, mask: np.ndarray, box: Box = N
     spans = (f"{_latitude(round(lat.min(), 2))}-{_latitude(round(lat.max(), 2))}, "
              f"{_longitude(round(lon.min(), 2))}-{_longitude(round(lon.max(), 2))}")
     if not reaches:
-        raise ValueError(f"the data do not cover {box.describe()}: the grid spans {spans}")
+        raise ValueError(f"{subject} do not cover {box.describe()}: the grid spans {spans}")
     inside = ((lat >= box.lat[0]) & (lat <= box.lat[1]) & (lon >= box.lon[0])
               & (lon <= box.lon[1]) & np.asarray(mask, bool))
     if not inside.any():

@@ -33,6 +33,7 @@ from oceanlab.protocol.nino import NINO34, Box, box_mean, box_weights, monthly_c
 
 INDEX_PERSISTENCE = "index-persistence"
 MIN_ACC_SPREAD = 1e-6  # degC: a forecast index steadier than this has no anomaly correlation
+COVERING_BUNDLE = "python -m oceanlab train --data hadisst --out runs/hadisst"  # covers Nino-3.4
 
 
 def _region_videos(videos: Iterable[Video], region: str) -> list[Video]:
@@ -51,6 +52,33 @@ def covering_region(videos: Sequence[Video], box: Box = NINO34) -> tuple[str, np
     if not problems:
         raise ValueError("no test videos to forecast the index from")
     raise ValueError(problems[0])
+
+
+def covering_ocean_region(ocean: xr.Dataset, box: Box = NINO34,
+                          subject: str = "the data") -> str:
+    """The first region of an ocean Dataset (``lat``, ``lon``, ``mask`` over region, y, x)
+    whose grid covers ``box``; else a one-line ValueError saying that ``subject`` do not and
+    which data would (a bundle trained on HadISST, ``COVERING_BUNDLE``). Reads the grid
+    only, no frames."""
+    problems = []
+    for region in ocean["region"].values:
+        one = ocean.sel(region=region)
+        try:
+            box_weights(one["lat"].values, one["lon"].values, one["mask"].values, box, subject)
+        except ValueError as err:
+            problems.append(str(err))
+        else:
+            return str(region)
+    regions = ocean.sizes["region"]
+    where = f" (its first region; none of its {regions} regions does)" if regions > 1 else ""
+    raise ValueError(f"{problems[0]}{where}; a bundle trained on HadISST covers it: "
+                     f"{COVERING_BUNDLE}")
+
+
+def strongest_init(ds: xr.Dataset) -> int:
+    """The position along ``init`` of a plume's init with the largest observed index
+    anomaly at the init (in size): the plume most worth a first look."""
+    return int(np.nanargmax(np.abs(ds["at_init"].values)))
 
 
 def _new_inits(video: Video, leads: int, first: int, seen: set[int]) -> np.ndarray:
@@ -236,3 +264,13 @@ def plume_table(ds: xr.Dataset) -> pd.DataFrame:
 def plume_scores(ds: xr.Dataset) -> pd.DataFrame:
     """RMSE (degC), anomaly correlation and band coverage per (model, lead)."""
     return ds[["rmse", "acc", "coverage"]].to_dataframe().reset_index()
+
+
+def describe_plume(ds: xr.Dataset) -> str:
+    """One line on what a plume holds: the box, its cells, the test inits and the band."""
+    months = ds["init"].values.astype("datetime64[M]")
+    return (f"{ds.attrs['index']} index ({ds.attrs['box']}): the cos(lat)-weighted mean of "
+            f"{ds.attrs['cells']} water cells of region {ds.attrs['region']} minus its "
+            f"monthly climatology of the training years; {months.size} test inits "
+            f"{months[0]}..{months[-1]}, leads 1-{ds.sizes['lead']}; the "
+            f"{ds.attrs['band_level']:.0%} band calibrated per lead on the validation videos.")

@@ -119,3 +119,12 @@ def plume_skill(ds: xr.Dataset, models: list[str] | None = None) -> go.Figure:
                       height=FIGURE_HEIGHT, template="plotly_white", legend_title_text="model",
                       margin={"l": 60, "r": 20, "t": 70, "b": 50})
     return fig
+
+
+def skill_table(ds: xr.Dataset, models: list[str] | None = None) -> pd.DataFrame:
+    """RMSE (°C), anomaly correlation and band coverage per lead: one row per model, one
+    column per (score, lead), e.g. 'RMSE (°C) 3'."""
+    names = [str(m) for m in ds["model"].values] if models is None else list(models)
+    columns = {f"{label} {int(lead)}": ds[metric].sel(model=names, lead=lead).values
+               for metric, label in SKILL_PANELS for lead in ds["lead"].values}
+    return pd.DataFrame(columns, index=pd.Index(names, name="model"))
