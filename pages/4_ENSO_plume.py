@@ -10,8 +10,8 @@ from oceanlab.appcore import downloads, plume
 from oceanlab.data.spec import DataSpec
 from oceanlab.protocol.nino import NINO34
 from oceanlab.protocol.plume import COVERING_BUNDLE, describe_plume, plume_scores, plume_table
+from oceanlab.viz.plume import SKILL_PANELS, plume_skill, skill_table
 from oceanlab.viz.plume import plume as plume_figure
-from oceanlab.viz.plume import plume_skill, skill_table
 from pages import common
 from pages.downloads import data_button, figure_button
 
@@ -87,22 +87,24 @@ st.plotly_chart(figures["plume"], key="plume_figure")
 st.plotly_chart(figures["skill"], key="plume_skill")
 
 st.subheader("Skill per lead")
-st.dataframe(skill_table(ds).round(3), key="plume_table")
+tabs = st.tabs([label for _, label in SKILL_PANELS])
+for tab, (metric, _) in zip(tabs, SKILL_PANELS, strict=True):
+    tab.dataframe(skill_table(ds, metric).round(3), key=f"plume_{metric}")
 st.caption("Over every test init: RMSE of the forecast index (°C), anomaly correlation "
            "(centred, over inits; empty for a forecast without variance) and the share of "
-           "observed values inside the calibrated 68% band.")
+           "observed values inside the calibrated 68% band, per lead (months ahead).")
 
 st.subheader("Downloads")
 name = f"{common.current_bundle().name}-nino34"
-slots = st.columns(5)
+data_slots, figure_slots = st.columns(3), st.columns(3)
 data_button("plume (CSV)", lambda: downloads.csv_bytes(plume_table(ds), index=False),
-            f"{name}-plume.csv", "text/csv", "plume_csv", slots[0])
-data_button("scores (CSV)", lambda: downloads.csv_bytes(plume_scores(ds), index=False),
-            f"{name}-scores.csv", "text/csv", "plume_scores_csv", slots[1])
+            f"{name}-plume.csv", "text/csv", "plume_csv", data_slots[0])
+data_button("scores per lead (CSV)", lambda: downloads.csv_bytes(plume_scores(ds), index=False),
+            f"{name}-scores.csv", "text/csv", "plume_scores_csv", data_slots[1])
 data_button("plume (NetCDF)", lambda: downloads.netcdf_bytes(ds), f"{name}-plume.nc",
-            "application/x-netcdf", "plume_netcdf", slots[2])
-figure_button(figures["plume"], f"{name}-plume-{month}", "plume_figure_html", slots[3])
-figure_button(figures["skill"], f"{name}-skill", "plume_skill_html", slots[4])
+            "application/x-netcdf", "plume_netcdf", data_slots[2])
+figure_button(figures["plume"], f"{name}-plume-{month}", "plume_figure_html", figure_slots[0])
+figure_button(figures["skill"], f"{name}-skill", "plume_skill_html", figure_slots[1])
 st.caption("The plume CSV has one row per (model, init, lead) with the observed and forecast "
            "index, the band and each member; the NetCDF holds the whole Dataset (observed "
            "index, climatology, scores).")

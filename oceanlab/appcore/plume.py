@@ -17,12 +17,11 @@ from oceanlab.data.spec import DataSpec
 from oceanlab.forecast import Forecaster
 from oceanlab.protocol.plume import (
     INDEX_PERSISTENCE,
+    PLUME_MODELS,
     covering_ocean_region,
     nino34_plume,
     strongest_init,
 )
-
-DEFAULT_MODELS = ("ensemble", "persistence", "damped-persistence")  # with index persistence
 
 
 def box_problem(ocean: xr.Dataset, spec: DataSpec, own: bool) -> str | None:
@@ -39,8 +38,8 @@ def box_problem(ocean: xr.Dataset, spec: DataSpec, own: bool) -> str | None:
 
 
 def default_models(available: Sequence[str]) -> list[str]:
-    """The models the page starts with: those of ``DEFAULT_MODELS`` the bundle provides."""
-    return [m for m in DEFAULT_MODELS if m in available]
+    """The models the page starts with: those of ``PLUME_MODELS`` the bundle provides."""
+    return [m for m in PLUME_MODELS if m in available]
 
 
 def model_plume(forecasters: Mapping[str, Forecaster], ocean: xr.Dataset,

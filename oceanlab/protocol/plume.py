@@ -33,7 +33,9 @@ from oceanlab.protocol.nino import NINO34, Box, box_mean, box_weights, monthly_c
 
 INDEX_PERSISTENCE = "index-persistence"
 MIN_ACC_SPREAD = 1e-6  # degC: a forecast index steadier than this has no anomaly correlation
-COVERING_BUNDLE = "python -m oceanlab train --data hadisst --out runs/hadisst"  # covers Nino-3.4
+PLUME_MODELS = ("ensemble", "persistence", "damped-persistence")  # shown by default, beside
+# index persistence; a bundle trained on data that cover the Nino-3.4 box:
+COVERING_BUNDLE = "python -m oceanlab train --data hadisst --out runs/hadisst"
 
 
 def _region_videos(videos: Iterable[Video], region: str) -> list[Video]:

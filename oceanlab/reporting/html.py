@@ -2,13 +2,15 @@
 figures of ``oceanlab.viz.verification`` (when the results hold them) and a table.
 
 The plotly library is inlined once (with the first figure), so the page opens offline.
-An optional mission section shows each model's glider score as a share of perfect knowledge.
+An optional mission section shows each model's glider score as a share of perfect knowledge,
+an optional plume section the Nino-3.4 plume (``oceanlab.protocol.plume``) with its files.
 """
 
 from __future__ import annotations
 
 import html
 import json
+from collections.abc import Sequence
 from pathlib import Path
 
 import xarray as xr
@@ -16,9 +18,18 @@ import xarray as xr
 from oceanlab import atomic
 from oceanlab.planning import forecast_blind
 from oceanlab.protocol.missions import summary_dataset
+from oceanlab.protocol.plume import (
+    INDEX_PERSISTENCE,
+    describe_plume,
+    plume_scores,
+    plume_table,
+    strongest_init,
+)
 from oceanlab.viz import mission, skill, verification
+from oceanlab.viz import plume as plume_figures
 
 MISSION_FILES = ("missions.nc", "missions.json")
+PLUME_FILES = {"csv": "plume.csv", "scores": "plume-scores.csv", "netcdf": "plume.nc"}
 
 _STYLE = """
 body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1200px; color: #222; }
@@ -85,9 +96,34 @@ def _figure_html(fig, first: bool) -> str:
                        default_height=f"{skill.FIGURE_HEIGHT}px")
 
 
+def plume_section(ds: xr.Dataset, files: Sequence[str] = (), first: bool = False) -> list[str]:
+    """The ENSO plume's part of the report: what it holds, its scores per lead, the plume
+    from the init with the largest observed anomaly, the skill per lead and links to
+    ``files`` (names beside the report). ``first``: this section's figure inlines plotly."""
+    tables = "".join(
+        f"<h3>{html.escape(label)}</h3><div class=\"scroll\">"
+        + plume_figures.skill_table(ds, metric).to_html(
+            classes="skill", float_format=lambda x: f"{x:.3g}", na_rep="–", border=0)
+        + "</div>" for metric, label in plume_figures.SKILL_PANELS)
+    links = " · ".join(f"<a href=\"{html.escape(f)}\">{html.escape(f)}</a>" for f in files)
+    parts = [f"<h2>ENSO plume: the {html.escape(ds.attrs['index'])} index</h2>",
+             f"<p class=\"note\">{html.escape(describe_plume(ds))} "
+             f"<code>{INDEX_PERSISTENCE}</code> holds the observed anomaly at the init.</p>",
+             tables,
+             "<p class=\"note\">Per lead (frames ahead), over every test init: RMSE of the "
+             "forecast index (°C), anomaly correlation (– for a forecast without variance) "
+             "and the share of observed values inside the calibrated 68% band.</p>",
+             f"<p class=\"note\">Downloads: {links}</p>" if links else "",
+             _figure_html(plume_figures.plume(ds, strongest_init(ds)), first),
+             _figure_html(plume_figures.plume_skill(ds), False)]
+    return [p for p in parts if p]
+
+
 def build_report(results: xr.Dataset, missions: xr.Dataset | None = None,
-                 title: str = "oceanlab skill report") -> str:
-    """The report as one HTML page (a string)."""
+                 title: str = "oceanlab skill report", plume: xr.Dataset | None = None,
+                 plume_files: Sequence[str] = ()) -> str:
+    """The report as one HTML page (a string); with ``plume`` (``nino34_plume``'s Dataset)
+    its section last, linking ``plume_files``."""
     figures = [
         ("Prediction error (paper fig. 3)", skill.rmse_per_lead(results)),
         ("Coverage width criterion (paper fig. 4)", skill.cwc_per_lead(results)),
@@ -132,13 +168,29 @@ def build_report(results: xr.Dataset, missions: xr.Dataset | None = None,
     ]
     for i, (heading, fig) in enumerate(figures):
         parts += [f"<h2>{html.escape(heading)}</h2>", _figure_html(fig, first=i == 0)]
+    if plume is not None:
+        parts += plume_section(plume, plume_files, first=not figures)
     parts += ["</body>", "</html>"]
     return "\n".join(p for p in parts if p)
 
 
-def write_report(out: str | Path, results: xr.Dataset, missions: xr.Dataset | None = None,
-                 title: str = "oceanlab skill report") -> Path:
-    """Write ``build_report`` to ``out`` (an .html file)."""
+def plume_paths(out: str | Path) -> dict[str, Path]:
+    """The plume's files beside the report ``out``: e.g. report-plume.csv (one row per model,
+    init and lead), report-plume-scores.csv, report-plume.nc (the Dataset)."""
     out = Path(out)
-    atomic.write_text(out, build_report(results, missions, title))
+    return {kind: out.with_name(f"{out.stem}-{name}") for kind, name in PLUME_FILES.items()}
+
+
+def write_report(out: str | Path, results: xr.Dataset, missions: xr.Dataset | None = None,
+                 title: str = "oceanlab skill report", plume: xr.Dataset | None = None) -> Path:
+    """Write ``build_report`` to ``out`` (an .html file); with ``plume``, its files first
+    (``plume_paths``), which the report links."""
+    out = Path(out)
+    files = plume_paths(out) if plume is not None else {}
+    if plume is not None:
+        atomic.write_text(files["csv"], plume_table(plume).to_csv(index=False))
+        atomic.write_text(files["scores"], plume_scores(plume).to_csv(index=False))
+        atomic.write_bytes(files["netcdf"], bytes(plume.to_netcdf(engine="h5netcdf")))
+    atomic.write_text(out, build_report(results, missions, title, plume,
+                                        [p.name for p in files.values()]))
     return out

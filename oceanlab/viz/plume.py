@@ -121,10 +121,11 @@ def plume_skill(ds: xr.Dataset, models: list[str] | None = None) -> go.Figure:
     return fig
 
 
-def skill_table(ds: xr.Dataset, models: list[str] | None = None) -> pd.DataFrame:
-    """RMSE (°C), anomaly correlation and band coverage per lead: one row per model, one
-    column per (score, lead), e.g. 'RMSE (°C) 3'."""
+
+def skill_table(ds: xr.Dataset, metric: str, models: list[str] | None = None) -> pd.DataFrame:
+    """One score of ``SKILL_PANELS`` (``rmse`` °C, ``acc`` or ``coverage``) per model (rows)
+    and lead (columns 1..L)."""
     names = [str(m) for m in ds["model"].values] if models is None else list(models)
-    columns = {f"{label} {int(lead)}": ds[metric].sel(model=names, lead=lead).values
-               for metric, label in SKILL_PANELS for lead in ds["lead"].values}
-    return pd.DataFrame(columns, index=pd.Index(names, name="model"))
+    values = ds[metric].sel(model=names).values
+    return pd.DataFrame(values, index=pd.Index(names, name="model"),
+                        columns=pd.Index([int(k) for k in ds["lead"].values], name="lead"))
