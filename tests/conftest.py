@@ -43,3 +43,11 @@ def local_cluster():
 def small_ocean():
     """Two regions, 800 six-hourly frames of the synthetic ocean (a few seconds to make)."""
     return generate(regions=2, n_frames=800)
+
+
+@pytest.fixture(scope="session")
+def hadisst_bundle(tmp_path_factory):
+    """A tiny bundle trained on HadISST, whose grid covers the Nino-3.4 box (seconds)."""
+    from hadisst_bundles import train_hadisst
+
+    return train_hadisst(tmp_path_factory.mktemp("hadisst") / "bundle")
