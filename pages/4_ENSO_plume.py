@@ -92,7 +92,7 @@ for tab, (metric, _) in zip(tabs, SKILL_PANELS, strict=True):
     tab.dataframe(skill_table(ds, metric).round(3), key=f"plume_{metric}")
 st.caption("Over every test init: RMSE of the forecast index (°C), anomaly correlation "
            "(centred, over inits; empty for a forecast without variance) and the share of "
-           "observed values inside the calibrated 68% band, per lead (months ahead).")
+           "observed values inside the calibrated 68% band, per lead.")
 
 st.subheader("Downloads")
 name = f"{common.current_bundle().name}-nino34"
