@@ -9,7 +9,9 @@ widgets. Import the module that holds a helper (``from oceanlab.appcore import g
 - ``scores``: one init's forecasts, truth and per-lead scores; test results recomputed;
 - ``forecast_cache``: whole-video forecasts filled chunk by chunk, the background thread that
   fills them, and their files on disk;
-- ``glider``: the glider mission session, its preview and the whole-mission comparison.
+- ``glider``: the glider mission session, its preview and the whole-mission comparison;
+- ``plume``: the ENSO plume page's box check, one model's plume at a time, merged plumes and
+  the init months.
 
 Environment variables (all optional): ``OCEANLAB_BUNDLE`` and ``OCEANLAB_BUNDLES`` (see
 ``model_bundle``), ``OCEANLAB_SYNTH_REGIONS`` / ``OCEANLAB_SYNTH_FRAMES`` and
