@@ -25,6 +25,9 @@ st.caption(f"The {NINO34.name} index ({NINO34.bounds()}: SST averaged over the b
            "on the validation years. `index-persistence`, the observed anomaly at the init "
            "held for every lead, is the yardstick.")
 
+loaded = common.models()  # an unreadable bundle says so first (its data are unknown)
+if loaded is None:
+    st.stop()
 spec = common.current_source()
 try:
     ocean = common.ocean(spec)
@@ -39,8 +42,7 @@ if problem is not None:
                "`OCEANLAB_BUNDLES` names) or start the app with "
                "`OCEANLAB_BUNDLE=runs/hadisst streamlit run app.py`.")
     st.stop()
-loaded = common.models()
-if loaded is None or common.test_videos(spec) is None:  # each has said why
+if common.test_videos(spec) is None:  # it has said why
     st.stop()
 forecasters = loaded.forecasters
 chosen = st.multiselect("Models", list(forecasters), key="plume_models",

@@ -49,10 +49,12 @@ def reference(hadisst_bundle):
 
 
 def page_on(bundle: str | None, monkeypatch, tmp_path) -> AppTest:
+    """The ENSO plume page of the app on ``bundle`` (None: the shipped one) and, where it is
+    synthetic, the small synthetic ocean."""
+    for name, value in SMALL_DATA_ENV.items():
+        monkeypatch.setenv(name, value)
     if bundle is None:
         monkeypatch.delenv("OCEANLAB_BUNDLE", raising=False)
-        for name, value in SMALL_DATA_ENV.items():
-            monkeypatch.setenv(name, value)
     else:
         monkeypatch.setenv("OCEANLAB_BUNDLE", bundle)
     monkeypatch.setenv("OCEANLAB_CACHE", str(tmp_path / "cache"))
@@ -81,6 +83,11 @@ def test_the_page_says_the_shipped_bundle_misses_the_box_before_forecasting(monk
     assert warning.endswith(f"a bundle trained on HadISST covers it: {COVERING_BUNDLE}")
     assert [c.value for c in at.code] == [COVERING_BUNDLE] and "--data hadisst" in COVERING_BUNDLE
     assert not at.multiselect and not at.get("plotly_chart") and not at.error
+
+
+def test_a_missing_bundle_is_an_error_before_the_box(monkeypatch, tmp_path):
+    at = page_on(str(tmp_path / "no-bundle"), monkeypatch, tmp_path)
+    assert any("no-bundle" in e.value for e in at.error) and not at.warning
 
 
 def test_the_page_draws_the_plume_of_a_hadisst_bundle(hadisst_bundle, reference, monkeypatch,
