@@ -103,7 +103,8 @@ def plume_section(ds: xr.Dataset, files: Sequence[str] = (), first: bool = False
     tables = "".join(
         f"<h3>{html.escape(label)}</h3><div class=\"scroll\">"
         + plume_figures.skill_table(ds, metric).to_html(
-            classes="skill", float_format=lambda x: f"{x:.3g}", na_rep="–", border=0)
+            classes="skill", float_format=lambda x: f"{x:.3g}", na_rep="–", border=0,
+            index_names=False)
         + "</div>" for metric, label in plume_figures.SKILL_PANELS)
     links = " · ".join(f"<a href=\"{html.escape(f)}\">{html.escape(f)}</a>" for f in files)
     parts = [f"<h2>ENSO plume: the {html.escape(ds.attrs['index'])} index</h2>",
