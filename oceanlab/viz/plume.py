@@ -119,3 +119,13 @@ def plume_skill(ds: xr.Dataset, models: list[str] | None = None) -> go.Figure:
                       height=FIGURE_HEIGHT, template="plotly_white", legend_title_text="model",
                       margin={"l": 60, "r": 20, "t": 70, "b": 50})
     return fig
+
+
+
+def skill_table(ds: xr.Dataset, metric: str, models: list[str] | None = None) -> pd.DataFrame:
+    """One score of ``SKILL_PANELS`` (``rmse`` °C, ``acc`` or ``coverage``) per model (rows)
+    and lead (columns 1..L)."""
+    names = [str(m) for m in ds["model"].values] if models is None else list(models)
+    values = ds[metric].sel(model=names).values
+    return pd.DataFrame(values, index=pd.Index(names, name="model"),
+                        columns=pd.Index([int(k) for k in ds["lead"].values], name="lead"))
