@@ -275,7 +275,10 @@ def results_section(manifest: dict) -> None:
                "read: the Confidence bounds page recomputes them on other data.")
     table = summary_table(results, metrics=("rmse", "picp", "mpiw", "cwc"))
     table.columns = [f"{metric} {lead}" for metric, lead in table.columns]
-    st.dataframe(table.round(3), key="home_metrics")
+    # three significant digits keep every column narrow (a CWC of 4e8 included), so the table
+    # fits the page without a scroll bar hiding its last columns
+    st.dataframe(table, key="home_metrics", column_config={
+        column: st.column_config.NumberColumn(format="%.3g") for column in table.columns})
     name = common.current_bundle().name
     left, right, _ = st.columns([1, 2, 3])
     left.download_button("Table (CSV)", model_bundle.table_csv(table),

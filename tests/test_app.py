@@ -1046,3 +1046,14 @@ def test_page_words_replace_the_cli_options():
     assert "fewer Leads" in text and "earlier" not in text
     assert messages.for_page("'ts' has no units; pass units=... (CLI --units)") == \
         "'ts' has no units; set Units"
+
+
+def test_home_metrics_table_keeps_every_column_narrow(app_env):
+    """Issue 27 item 8: the Home metrics table writes every number to three significant
+    digits, so its CWC columns (values up to 1e8) no longer push the table past the page."""
+    import json
+
+    at = run_page()
+    table = next(d for d in at.dataframe if any(str(c).startswith("CWC") for c in d.value.columns))
+    config = json.loads(table.proto.columns)
+    assert all(config[str(c)]["type_config"]["format"] == "%.3g" for c in table.value.columns)
