@@ -193,7 +193,8 @@ def test_an_uploaded_netcdf_becomes_the_source_of_every_page(app_env, small_app_
     at.switch_page("pages/1_Forecast_explorer.py").run()
     assert not at.exception, [e.value for e in at.exception]
     assert at.slider(key="explorer_init").max == 80 - 11  # the auto split: 80-frame videos
-    assert at.slider(key="explorer_lead").max == 10 and chart(at, "explorer_maps")["data"]
+    maps = chart(at, "explorer_maps")
+    assert maps["data"] and len(maps["frames"]) == 10  # a frame per lead, played in the browser
 
 
 def test_a_missing_bundle_is_an_error_on_every_page(app_env, monkeypatch, tmp_path):
