@@ -168,7 +168,7 @@ def server_path(folder: Path) -> Path | None:
 
 def reading_defaults(found: data_source.Detected, base: DataSpec) -> dict:
     """The reading fields' first values (widget key -> value): what the bundle's spec names,
-    else what the file holds; the tile that fits its grid."""
+    else what the file holds; the spec's tile, else one that fits the grid and the record."""
     from oceanlab.data.cf import KELVIN
 
     units = base.units or found.units or "degC"
@@ -177,7 +177,8 @@ def reading_defaults(found: data_source.Detected, base: DataSpec) -> dict:
             "data_depth": base.depth or found.depth or NONE, "data_mask": mask or NONE,
             "data_units": "K" if units.strip().lower() in KELVIN else "degC",
             "data_kind": KINDS[int(base.anomaly or found.anomaly)],
-            "data_tile": data_source.default_tile(found.shape, found.n_time, base.first + 2)}
+            "data_tile": base.tile if base.tile != "auto" else data_source.default_tile(
+                found.shape, found.n_time, base.first + 2)}
 
 
 def _kept_in(key: str, options: list) -> list:

@@ -13,7 +13,7 @@ from oceanlab.protocol.plume import COVERING_BUNDLE, describe_plume, plume_score
 from oceanlab.viz.plume import SKILL_PANELS, plume_skill, skill_table
 from oceanlab.viz.plume import plume as plume_figure
 from pages import common
-from pages.downloads import data_button, figure_button
+from pages.downloads import data_button, figure_buttons
 
 INIT_KEY = "plume_init"
 
@@ -105,8 +105,9 @@ data_button("scores per lead (CSV)", lambda: downloads.csv_bytes(plume_scores(ds
             f"{name}-scores.csv", "text/csv", "plume_scores_csv", data_slots[1])
 data_button("plume (NetCDF)", lambda: downloads.netcdf_bytes(ds), f"{name}-plume.nc",
             "application/x-netcdf", "plume_netcdf", data_slots[2])
-figure_button(figures["plume"], f"{name}-plume-{month}", "plume_figure_html", figure_slots[0])
-figure_button(figures["skill"], f"{name}-skill", "plume_skill_html", figure_slots[1])
+figure_buttons(figures["plume"], f"{name}-plume-{month}", "plume_figure_download",
+               figure_slots[0])
+figure_buttons(figures["skill"], f"{name}-skill", "plume_skill_download", figure_slots[1])
 st.caption("The plume CSV has one row per (model, init, lead) with the observed and forecast "
            "index, the band and each member; the NetCDF holds the whole Dataset (observed "
            "index, climatology, scores).")

@@ -262,8 +262,12 @@ def test_glider_runs_live(page, app_data):
         set_number(page, "Tmax (°C)", float(np.nanmax(ocean["sst"].values)) + 1)
         set_number(page, "Tmin (°C)", float(np.nanmin(ocean["sst"].values)) - 1)
     assert metric_value(page, "Step").startswith("0 /")
-    for _ in range(2):
+    for step in (1, 2):  # each click is one step, once the page has drawn the one before
         click(page, "glider_step")
+        page.wait_for_function(
+            "n => [...document.querySelectorAll('[data-testid=\"stMetric\"]')].some(m => "
+            "m.innerText.includes('Step') && m.innerText.includes(n + ' /'))", arg=step,
+            timeout=IDLE_TIMEOUT_S * 1000)
         wait_idle(page)
     assert metric_value(page, "Step").startswith("2 /")
     click(page, "glider_start")

@@ -26,7 +26,7 @@ from oceanlab.protocol.results import load_results
 from oceanlab.registry import load_bundle, save_bundle
 
 SPLIT = SplitConfig(length=190, overlap=0, blocks=4, pattern=("A", "B", "val", "test"))
-MODELS = ["persistence", "climatology"]
+MODELS = ["persistence", "climatology", "damped-persistence"]
 PLANNERS = ["greedy", "mcts", "random"]
 MISSION = {"runs": 2, "seed": 3, "end": 24, "simulations": 20}
 
@@ -111,8 +111,9 @@ def test_missions_are_the_same_on_every_executor_and_resume(inputs, local_cluste
     seen = []
     first = run_benchmark_units(inputs, MODELS, [1, 0], PLANNERS, **MISSION, store=store,
                                 workers=2, progress=lambda *done: seen.append(done))
-    assert [done for done, _, _ in seen] == list(range(1, 7)) and seen[-1][1] == 6
-    assert len(list(store.glob("*.npz"))) == 6  # 2 videos x (perfect + 2 models)
+    units = 2 * (1 + len(MODELS))  # 2 videos x (perfect + each model)
+    assert [done for done, _, _ in seen] == list(range(1, units + 1)) and seen[-1][1] == units
+    assert len(list(store.glob("*.npz"))) == units
 
     def no_work(*args, **kwargs):
         raise AssertionError("a stored unit ran again")

@@ -109,7 +109,7 @@ def test_the_page_draws_the_plume_of_a_hadisst_bundle(hadisst_bundle, reference,
                                    atol=5e-4)
     labels = [b.proto.label for b in at.get("download_button")]
     assert labels[:3] == ["plume (CSV)", "scores per lead (CSV)", "plume (NetCDF)"]
-    assert len(labels) == 5
+    assert len(labels) == 7  # and each figure as HTML and PNG
 
     at.selectbox(key="plume_init").select(months[0]).run()
     assert not at.exception and chart_title(at, 0) == f"Nino-3.4 plume from {months[0]}"
