@@ -219,8 +219,8 @@ def test_cli_trains_member_groups_on_a_dask_scheduler(ocean, grouped, local_clus
     assert_same_weights(out, grouped)
     capsys.readouterr()
     assert main(["train", "--out", str(out), *TINY_ARGS, "--data", str(data),
-                 "--member-groups", "4", "--resume"]) == 2
-    assert "member groups" in capsys.readouterr().err
+                 "--member-groups", "4"]) == 2  # other groups over a bundle (mixing: above)
+    assert "exists and training never overwrites it" in capsys.readouterr().err
     assert main(["train", "--out", str(out), *TINY_ARGS, "--scheduler", "tcp://x:1"]) == 2
     assert "--executor dask" in capsys.readouterr().err
     if not torch.cuda.is_available():
