@@ -224,7 +224,8 @@ def test_cli_trains_member_groups_on_a_dask_scheduler(ocean, grouped, local_clus
     assert main(["train", "--out", str(out), *TINY_ARGS, "--scheduler", "tcp://x:1"]) == 2
     assert "--executor dask" in capsys.readouterr().err
     if not torch.cuda.is_available():
-        assert main(["train", "--out", str(out), *TINY_ARGS, "--device", "cuda"]) == 2
+        assert main(["train", "--out", str(tmp_path / "other"), *TINY_ARGS,
+                     "--device", "cuda"]) == 2
         assert "no CUDA device" in capsys.readouterr().err
 
 
