@@ -275,11 +275,15 @@ def results_section(manifest: dict) -> None:
     st.caption(f"On the bundle's own data, {common.own_data().describe()}, whatever the pages "
                "read: the Confidence bounds page recomputes them on other data.")
     table = summary_table(results, metrics=("rmse", "picp", "mpiw", "cwc"))
-    table.columns = [f"{metric} {lead}" for metric, lead in table.columns]
+    # short headers (units in the caption below), so every column fits the page
+    table.columns = [f"{metric.split(' (')[0]} {lead}" for metric, lead in table.columns]
     # three significant digits keep every column narrow (a CWC of 4e8 included), so the table
     # fits the page without a scroll bar hiding its last columns
     st.dataframe(table, key="home_metrics", column_config={
         column: st.column_config.NumberColumn(format="%.3g") for column in table.columns})
+    st.caption("At the first, middle and last lead (the number after each score): RMSE and MPIW "
+               "in °C, PICP the share of truths inside the 68% band, CWC without unit (smaller is "
+               "better).")
     name = common.current_bundle().name
     left, right, _ = st.columns([1, 2, 3])
     left.download_button("Table (CSV)", model_bundle.table_csv(table),
