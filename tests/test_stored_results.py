@@ -12,6 +12,7 @@ from oceanlab.models import load_forecasters
 from oceanlab.paths import ASSETS, DEFAULT_BUNDLE
 from oceanlab.protocol import stored
 from oceanlab.registry import load_bundle, read_manifest
+from oceanlab.training import frames_digest
 
 SCORES = ("rmse", "mae", "picp", "mpiw", "crps", "brier")
 
@@ -64,7 +65,7 @@ def test_the_shipped_bundles_stored_test_slice_recomputes():
     assert check is not None, "the shipped bundle has no test_slice: run oceanlab evaluate --store"
     assert sorted(check["results"]) == sorted(bundle.manifest["test_results"])
     videos = slice_videos(check, bundle.manifest["data"]["seed"])
-    frames = "the same" if stored.frames_sha256(videos) == check["frames_sha256"] else "not"
+    frames = "the same" if frames_digest(videos) == check["frames_sha256"] else "not"
     forecasters = load_forecasters(bundle, list(check["results"]))
     again = stored.slice_results(forecasters, videos, check["leads"], check["first"],
                                  check["scale"], check["tmin"], check["tmax"])

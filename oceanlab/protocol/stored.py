@@ -11,7 +11,6 @@ frames after those inits' last lead, which no forecast of them sees.
 
 from __future__ import annotations
 
-import hashlib
 import json
 from datetime import UTC, datetime
 from pathlib import Path
@@ -25,6 +24,7 @@ from oceanlab.paths import ASSETS, DEFAULT_BUNDLE
 from oceanlab.protocol.evaluation import evaluate
 from oceanlab.protocol.results import results_to_json
 from oceanlab.registry import update_manifest
+from oceanlab.training import frames_digest
 
 SLICE_INITS = 3
 # manifest field -> its file under assets/results/ for the shipped bundle
@@ -82,13 +82,6 @@ def cut(video: Video, frames: int) -> Video:
                  video.lon, video.region, video.start)
 
 
-def frames_sha256(videos: list[Video]) -> str:
-    digest = hashlib.sha256()
-    for video in videos:
-        digest.update(np.ascontiguousarray(video.frames, dtype=np.float32).tobytes())
-    return digest.hexdigest()
-
-
 def slice_results(forecasters: dict[str, Forecaster], videos: list[Video], leads: int,
                   first: int, scale: float | None, tmin: float, tmax: float) -> dict:
     """``results_to_json`` of ``evaluate`` on the slice's videos."""
@@ -109,5 +102,5 @@ def evaluation_slice(forecasters: dict[str, Forecaster], videos: VideoSet, leads
             "inits": list(range(first, cut_videos[0].n_frames - leads)), "leads": leads,
             "first": first,
             "scale": scale, "tmin": tmin, "tmax": tmax,
-            "frames_sha256": frames_sha256(cut_videos),
+            "frames_sha256": frames_digest(cut_videos),
             "results": slice_results(forecasters, cut_videos, leads, first, scale, tmin, tmax)}
