@@ -20,6 +20,7 @@ def _assets_dir() -> Path:
 
 ASSETS = _assets_dir()
 DEFAULT_BUNDLE = ASSETS / "bundle-cpu"
+RESULTS_DIR = ASSETS / "results"  # the shipped bundle's stored results (JSON)
 
 
 def cache_dir() -> Path:

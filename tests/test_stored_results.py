@@ -9,7 +9,7 @@ import torch
 
 from oceanlab.data.videos import Video
 from oceanlab.models import load_forecasters
-from oceanlab.paths import ASSETS, DEFAULT_BUNDLE
+from oceanlab.paths import DEFAULT_BUNDLE, RESULTS_DIR
 from oceanlab.protocol import stored
 from oceanlab.registry import load_bundle, read_manifest
 from oceanlab.training import frames_digest
@@ -20,7 +20,7 @@ SCORES = ("rmse", "mae", "picp", "mpiw", "crps", "brier")
 def test_each_stored_file_equals_its_copy_in_the_manifest():
     manifest = read_manifest(DEFAULT_BUNDLE)
     for field, name in stored.SHIPPED_FILES.items():
-        on_disk = json.loads((ASSETS / "results" / name).read_text())
+        on_disk = json.loads((RESULTS_DIR / name).read_text())
         assert on_disk == manifest[field], f"assets/results/{name} differs from manifest {field}"
 
 
@@ -28,7 +28,7 @@ def test_store_writes_the_manifest_and_for_the_shipped_bundle_its_files(tmp_path
     assets = tmp_path / "assets"
     shutil.copytree(DEFAULT_BUNDLE, assets / "bundle-cpu")
     (assets / "results").mkdir()
-    monkeypatch.setattr(stored, "ASSETS", assets)
+    monkeypatch.setattr(stored, "RESULTS_DIR", assets / "results")
     monkeypatch.setattr(stored, "DEFAULT_BUNDLE", assets / "bundle-cpu")
     results = {"ensemble": {"rmse": [0.1, 0.2]}}
     written = stored.store(assets / "bundle-cpu", "oceanlab evaluate --store", "two leads",

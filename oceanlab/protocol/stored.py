@@ -20,7 +20,7 @@ import numpy as np
 from oceanlab import atomic
 from oceanlab.data.videos import Video, VideoSet
 from oceanlab.forecast import Forecaster
-from oceanlab.paths import ASSETS, DEFAULT_BUNDLE
+from oceanlab.paths import DEFAULT_BUNDLE, RESULTS_DIR
 from oceanlab.protocol.evaluation import evaluate
 from oceanlab.protocol.results import results_to_json
 from oceanlab.registry import update_manifest
@@ -37,7 +37,7 @@ SOURCES = "sources.json"
 def results_folder(bundle: str | Path) -> Path | None:
     """Where the stored results of ``bundle`` are kept beside its manifest:
     ``assets/results/`` for the shipped bundle, None for any other."""
-    return ASSETS / "results" if Path(bundle).resolve() == DEFAULT_BUNDLE.resolve() else None
+    return RESULTS_DIR if Path(bundle).resolve() == DEFAULT_BUNDLE.resolve() else None
 
 
 def store(bundle: str | Path, command: str, note: str, **fields) -> list[Path]:

@@ -24,11 +24,10 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from oceanlab import atomic
-from oceanlab.paths import ASSETS
+from oceanlab.paths import ASSETS, RESULTS_DIR
 from oceanlab.registry import bundle_identity, read_manifest
 
 ROOT = ASSETS.parent
-RESULTS_DIR = ASSETS / "results"
 BENCHMARKS_DIR = RESULTS_DIR / "benchmarks"
 TEST_RESULTS = "test_results.json"
 TEST_VERIFICATION = "test_verification.json"
