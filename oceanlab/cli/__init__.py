@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import shlex
 import sys
 
 COMMAND_MODULES = ("data", "train", "evaluate", "report", "mission")
@@ -28,6 +29,12 @@ def build_parser() -> argparse.ArgumentParser:
             continue
         module.register(sub)
     return parser
+
+
+def command_line(args: argparse.Namespace) -> str:
+    """The command as given (``oceanlab ...``), whether typed or passed to ``main``: what a
+    bundle or a stored result records as the command that made it."""
+    return shlex.join(["oceanlab", *args.argv])
 
 
 def main(argv: list[str] | None = None) -> int:

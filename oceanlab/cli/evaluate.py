@@ -10,10 +10,10 @@ Brier score is 17.0-17.5 degC, or, when the split's videos never reach it, the b
 from __future__ import annotations
 
 import argparse
-import shlex
 import sys
 from pathlib import Path
 
+from oceanlab.cli import command_line
 from oceanlab.cli.data_options import add_data_options, notice_if_other, spec_from_args
 from oceanlab.cli.executor_options import add_executor_args, executor_from_args
 from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN
@@ -94,8 +94,7 @@ def run(args: argparse.Namespace) -> int:
         check = evaluation_slice(inputs.forecasters(models), inputs.videos(),
                                  inputs.spec.leads, inputs.spec.first, scale,
                                  ds.attrs["tmin"], ds.attrs["tmax"])
-        command = shlex.join(["oceanlab", *args.argv])
-        for path in store(inputs.bundle, command, store_note(ds, indices),
+        for path in store(inputs.bundle, command_line(args), store_note(ds, indices),
                           test_results=results_to_json(ds), test_results_info=results_info(ds),
                           test_verification=verification_to_json(ds), test_slice=check):
             print(f"stored {path}")

@@ -14,12 +14,12 @@ also records the summary in the bundle manifest (``missions``), shown by the app
 from __future__ import annotations
 
 import argparse
-import shlex
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from oceanlab.cli import command_line
 from oceanlab.cli.data_options import add_data_options, notice_if_other, spec_from_args
 from oceanlab.cli.executor_options import add_executor_args, executor_from_args
 from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN, END_FRAME
@@ -119,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
         note = (f"{len(indices)} test videos x {args.runs} runs, frames {first}..{end}, band "
                 f"{tmin:g}..{tmax:g} degC, models {', '.join(models)}, planners "
                 f"{', '.join(args.planner)}")
-        for path in store(inputs.bundle, shlex.join(["oceanlab", *args.argv]), note,
+        for path in store(inputs.bundle, command_line(args), note,
                           missions=benchmark_summary(ds)):
             print(f"stored {path}")
     print(format_table(ds))

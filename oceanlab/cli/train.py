@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
-import shlex
 import sys
 from pathlib import Path
 
+from oceanlab.cli import command_line
 from oceanlab.cli.data_options import add_data_options, spec_from_args
 from oceanlab.cli.executor_options import add_executor_args, executor_from_args
 from oceanlab.models.archs import ARCHS
@@ -120,11 +120,6 @@ def parse_components(text: str) -> tuple[str, ...]:
     if unknown:
         raise ValueError(f"unknown components {unknown}; choose from {list(COMPONENTS)}")
     return names
-
-
-def command_line(args) -> str:
-    """The command as given (``oceanlab train ...``), whether typed or passed to ``main``."""
-    return shlex.join(["oceanlab", *args.argv])
 
 
 def default_out(preset_name: str, now: dt.datetime | None = None) -> Path:
