@@ -59,6 +59,15 @@ def register(subparsers) -> None:
     p.add_argument("--filters", type=int, help="filters of each of the 3 ConvLSTM layers")
     p.add_argument("--objective", choices=OBJECTIVES, help="next-frame (paper) or rollout")
     p.add_argument("--epochs", type=int, help="member epochs")
+    p.add_argument("--minutes", type=float,
+                   help="members train for this wall time (minutes, per member group) and "
+                        "their learning-rate schedule ends there; --epochs is then the most "
+                        "(default: all epochs, no time limit)")
+    p.add_argument("--lr", type=float, help="peak learning rate of the cosine schedule")
+    p.add_argument("--hidden", type=int,
+                   help="simvp, unet: channels per member of the body")
+    p.add_argument("--blocks", type=int,
+                   help="simvp: translator blocks; unet: bottleneck blocks")
     p.add_argument("--next-frame-epochs", type=int,
                    help="rollout objective: first member epochs on next-frame MSE")
     p.add_argument("--steps-per-epoch", type=int, help="optimiser steps per epoch")
@@ -180,7 +189,8 @@ def run(args) -> int:
                     member_groups=args.member_groups,
                     filters=None if args.filters is None else (args.filters,) * 3,
                     objective=args.objective, epochs=args.epochs,
-                    next_frame_epochs=args.next_frame_epochs,
+                    member_minutes=args.minutes, lr=args.lr, hidden=args.hidden,
+                    blocks=args.blocks, next_frame_epochs=args.next_frame_epochs,
                     steps_per_epoch=args.steps_per_epoch, residual_epochs=args.residual_epochs,
                     residual_steps_per_epoch=args.residual_steps_per_epoch, batch=args.batch,
                     window=args.window, warmup=args.warmup, crop=args.crop,

@@ -38,12 +38,13 @@ def utc_now() -> str:
 
 
 def training_manifest(*, command: str | None, config: TrainConfig, spec: DataSpec, ocean,
-                      splits: dict, normaliser: Normaliser, seconds: dict, validation: dict,
+                      splits: dict, normaliser: Normaliser, seconds: dict, epochs: dict,
+                      validation: dict,
                       selection: dict | None, check: dict, device: torch.device,
                       precision: Precision) -> dict:
     """The manifest of a trained ensemble's bundle: how it was made (command, config, the
-    resolved data spec, splits, seconds per stage, device), its validation metrics, member
-    selection and check."""
+    resolved data spec, splits, seconds and epochs per stage, device), its validation metrics,
+    member selection and check."""
     source = ({"source": "synthetic", "seed": spec.seed} if spec.is_synthetic else
               {"source": "file", "path": str(Path(spec.path).resolve())})
     return {
@@ -57,6 +58,7 @@ def training_manifest(*, command: str | None, config: TrainConfig, spec: DataSpe
                                                            splits.items()}},
         "normaliser": normaliser.to_dict(),
         "training_seconds": {k: round(v, 1) for k, v in seconds.items()},
+        "training_epochs": epochs,
         "validation": {"ensemble": validation},
         "selection": selection,
         "check": check,

@@ -21,7 +21,12 @@ class TrainConfig:
     shape the ConvLSTM; ``hidden`` and ``blocks`` the direct families, which read ``warmup``
     true frames and write all ``leads`` at once: they train that objective from the first
     epoch (``objective`` must be ``rollout``; ``next_frame_epochs`` does not apply), on every
-    init of a window with ``warmup`` frames up to it and ``leads`` after."""
+    init of a window with ``warmup`` frames up to it and ``leads`` after.
+
+    ``member_minutes`` > 0 gives the members a wall-time budget (per member group, each on its
+    own worker): they stop after the first epoch that ends past it, or after ``epochs``, and
+    the cosine learning rate follows whichever of the two is further along, so a budgeted run
+    ends its schedule at its budget (``oceanlab.training.loop.schedule_fraction``)."""
 
     arch: str = DEFAULT_ARCH
     members: int = 8
@@ -36,6 +41,7 @@ class TrainConfig:
     objective: str = "rollout"
     next_frame_epochs: int = 0  # rollout: first member epochs on next-frame MSE (a warm start)
     epochs: int = 10
+    member_minutes: float = 0.0  # > 0: members stop after this wall time (epochs: the most)
     steps_per_epoch: int = 60
     batch: int = 4  # windows per member per step
     window: int = 20  # frames per window (next-frame: T-1 one-step targets)
@@ -72,6 +78,9 @@ class TrainConfig:
             raise ValueError(f"the {self.arch} family trains on windows of warmup + leads = "
                              f"{self.warmup + self.leads} frames or more, got window "
                              f"{self.window}")
+        if self.member_minutes < 0:
+            raise ValueError(f"member_minutes must be >= 0 (0: train all epochs), got "
+                             f"{self.member_minutes}")
         if self.members < 2:
             raise ValueError("the bootstrap ensemble needs at least 2 members")
         group_bounds(self.members, self.member_groups)  # raises for a bad number of groups

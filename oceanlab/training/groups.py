@@ -18,7 +18,7 @@ from oceanlab.models.member_groups import join_members
 from oceanlab.training.checkpoints import load_checkpoint, load_scaler, save_checkpoint
 from oceanlab.training.config import TrainConfig
 from oceanlab.training.initial import initial_members
-from oceanlab.training.loop import Stage, train_epochs
+from oceanlab.training.loop import Stage, budget_seconds, stage_finished, train_epochs
 from oceanlab.training.losses import member_loss
 from oceanlab.training.runtime import Run, Stopped, pick_device, pick_precision
 from oceanlab.training.selection import member_selection
@@ -35,9 +35,11 @@ def train_group(config: TrainConfig, data: SplitArrays, choices: np.ndarray, fir
     ``config.select_every``). Resumes from ``checkpoint`` and rewrites it after every epoch;
     trains at most ``max_epochs`` epochs in this call.
 
-    Returns ``{"params": float32 weights (each member's selected ones once all epochs are done),
-    "done": epochs finished, "epochs": the epochs trained in this call, "losses": their mean loss
-    per member, "selection": ``Selection.summary()`` or None}``.
+    Returns ``{"params": float32 weights (each member's selected ones once training is over),
+    "done": epochs finished, "finished": whether training is over (all epochs, or the
+    ``member_minutes`` budget spent), "seconds": training seconds so far, "epochs": the epochs
+    trained in this call, "losses": their mean loss per member, "selection":
+    ``Selection.summary()`` or None}``.
     """
     torch.set_num_threads(threads)
     device_, path = pick_device(device), Path(checkpoint)
@@ -46,7 +48,7 @@ def train_group(config: TrainConfig, data: SplitArrays, choices: np.ndarray, fir
     opt = torch.optim.Adam(net.parameters(), lr=config.lr)
     scaler = precision_.scaler()
     selection = member_selection(config, net, select_data, device_)
-    done = 0
+    done, spent = 0, 0.0
     if path.is_file():
         payload = load_checkpoint(path, config)
         if list(payload["group"]) != [first, stop]:
@@ -57,12 +59,15 @@ def train_group(config: TrainConfig, data: SplitArrays, choices: np.ndarray, fir
         load_scaler(scaler, payload["scaler"])
         if selection is not None:
             selection.load_state_dict(payload["selection"])
-        done = int(payload["done"])
+        done, spent = int(payload["done"]), float(payload.get("seconds", 0.0))
     trained, losses = [], []
+    progress_ = {"done": done, "spent": spent}
 
     def after_epoch(epoch: int, loss: float, seconds: float) -> None:
+        progress_["done"], progress_["spent"] = epoch + 1, progress_["spent"] + seconds
         save_checkpoint(path, {"config": json.dumps(config.to_dict()), "group": [first, stop],
-                               "done": epoch + 1, "net": net.state_dict(),
+                               "done": epoch + 1, "seconds": progress_["spent"],
+                               "net": net.state_dict(),
                                "opt": opt.state_dict(), "scaler": scaler.state_dict(),
                                "selection": None if selection is None else
                                selection.state_dict()})
@@ -73,12 +78,14 @@ def train_group(config: TrainConfig, data: SplitArrays, choices: np.ndarray, fir
                   config.steps_per_epoch, data, choices, range(first, stop),
                   lambda win, epoch: member_loss(net, win, config, epoch).sum(), selection)
     end = config.epochs if max_epochs is None else min(config.epochs, done + max_epochs)
-    train_epochs(stage, config, done, end, device_, precision_, progress, after_epoch)
-    finished = max(done, end) >= config.epochs
+    train_epochs(stage, config, done, end, device_, precision_, progress, after_epoch, spent)
+    finished = stage_finished(progress_["done"], config.epochs, progress_["spent"],
+                              budget_seconds(0, config))
     if selection is not None and finished:
         net.load_state_dict(selection.best)
-    return {"params": float32_arrays(net), "done": max(done, end),
-            "epochs": np.array(trained, np.int64), "losses": np.array(losses, np.float64),
+    return {"params": float32_arrays(net), "done": progress_["done"], "finished": finished,
+            "seconds": progress_["spent"], "epochs": np.array(trained, np.int64),
+            "losses": np.array(losses, np.float64),
             "selection": None if selection is None else selection.summary()}
 
 
@@ -91,11 +98,12 @@ def net_of(config, arrays: dict) -> nn.Module:
 
 def train_member_groups(config: TrainConfig, data: SplitArrays, choices: np.ndarray,
                         run: Run, select_data: SplitArrays | None = None
-                        ) -> tuple[nn.Module, int, dict | None]:
+                        ) -> tuple[nn.Module, int, dict | None, list[int]]:
     """All member groups as units on ``run.executor``, joined into one B-member float32 CPU
-    net; also returns the most epochs a group trained in this call and the members' selection
-    summary (None when not selecting). Raises ``Stopped`` when ``run.max_epochs_this_run`` left
-    a group unfinished (its checkpoint holds its progress)."""
+    net; also returns the most epochs a group trained in this call, the members' selection
+    summary (None when not selecting) and the epochs each group has trained. Raises
+    ``Stopped`` when ``run.max_epochs_this_run`` left a group unfinished (its checkpoint holds
+    its progress)."""
     bounds = config.groups()
     if not run.resume:
         for first, stop in bounds:
@@ -114,7 +122,7 @@ def train_member_groups(config: TrainConfig, data: SplitArrays, choices: np.ndar
         for epoch, loss in zip(result["epochs"], result["losses"], strict=True):
             if run.on_epoch:
                 run.on_epoch(f"members {first}-{stop - 1}", int(epoch), float(loss))
-    unfinished = [key for key, result in results.items() if result["done"] < config.epochs]
+    unfinished = [key for key, result in results.items() if not result["finished"]]
     if unfinished:
         raise Stopped(f"stopped with member groups {unfinished} unfinished; resume with --resume")
     single = dataclasses.replace(config.member_net(), members=1)
@@ -125,4 +133,4 @@ def train_member_groups(config: TrainConfig, data: SplitArrays, choices: np.ndar
         "every": summaries[0]["every"], "context": summaries[0]["context"],
         **{k: [x for part in summaries for x in part[k]] for k in ("epoch", "rollout_mse")}}
     return (join_members(nets), max(len(result["epochs"]) for result in results.values()),
-            selected)
+            selected, [int(results[unit.key]["done"]) for unit in units])

@@ -25,7 +25,7 @@ from oceanlab.training.checkpoints import (
 from oceanlab.training.config import TrainConfig
 from oceanlab.training.groups import train_member_groups
 from oceanlab.training.initial import initial_members, initial_residual, resamples
-from oceanlab.training.loop import Stage, train_epochs
+from oceanlab.training.loop import Stage, budget_seconds, stage_finished, train_epochs
 from oceanlab.training.losses import member_loss, residual_loss
 from oceanlab.training.runtime import Run, Stopped, pick_device, pick_precision
 from oceanlab.training.selection import member_selection, selection_videos
@@ -62,6 +62,7 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, spec: DataSpec,
     selected = None  # the members' selection summary, once they are trained
     done = {"members": 0, "residual": 0}
     seconds = {"members": 0.0, "residual": 0.0}
+    group_epochs = None  # the epochs each member group trained, when trained as groups
     if run.resume and run.checkpoint.is_file():
         payload = load_checkpoint(run.checkpoint, config)
         members.load_state_dict(payload["members"])
@@ -75,6 +76,7 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, spec: DataSpec,
         selected = json.loads(payload["selected"])
         done = {k: int(v) for k, v in payload["done"].items()}
         seconds = {k: float(v) for k, v in payload["seconds"].items()}
+        group_epochs = payload.get("group_epochs")
 
     epochs_this_run = 0
 
@@ -85,7 +87,7 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, spec: DataSpec,
             "opt_members": opt_m.state_dict(), "opt_residual": opt_r.state_dict(),
             "scalers": {k: s.state_dict() for k, s in scalers.items()},
             "selection": None if selection is None else selection.state_dict(),
-            "selected": json.dumps(selected)})
+            "selected": json.dumps(selected), "group_epochs": group_epochs})
 
     def count_epochs(n: int) -> None:
         nonlocal epochs_this_run
@@ -103,7 +105,8 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, spec: DataSpec,
             count_epochs(1)
         return record
 
-    if done["members"] < config.epochs:
+    if not stage_finished(done["members"], config.epochs, seconds["members"],
+                          budget_seconds(0, config)):
         data = SplitArrays.of(splits["A"], normaliser)
         choices = resamples(config, len(splits["A"]))
         if not run.groups_as_units(config):
@@ -112,17 +115,17 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, spec: DataSpec,
                           lambda win, epoch: member_loss(members, win, config, epoch).sum(),
                           selection)
             train_epochs(stage, config, done["members"], config.epochs, device, precision,
-                         run.progress, after_epoch("members"))
+                         run.progress, after_epoch("members"), seconds["members"])
         elif done["members"] > 0:
             raise ValueError(f"checkpoint {run.checkpoint} was made by training the members in "
                              "this process; resume it without --member-groups/--workers/"
                              "--executor")
         else:
             started = time.perf_counter()
-            joined, trained, selected = train_member_groups(config, data, choices, run,
-                                                            select_data)
+            joined, trained, selected, group_epochs = train_member_groups(
+                config, data, choices, run, select_data)
             members.load_state_dict(joined.state_dict())
-            done["members"] = config.epochs
+            done["members"] = max(group_epochs)
             seconds["members"] += time.perf_counter() - started
             checkpoint()
             count_epochs(trained)
@@ -152,6 +155,8 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, spec: DataSpec,
     manifest = training_manifest(
         command=command, config=config, spec=spec, ocean=ocean, splits=splits,
         normaliser=normaliser, seconds=seconds, validation=validation,
+        epochs={"members": done["members"], "residual": done["residual"],
+                **({} if group_epochs is None else {"member_groups": group_epochs})},
         selection=None if selected is None else {"videos": select_videos, **selected},
         check=check, device=device, precision=precision)
     path = save_bundle(run.out, manifest, {"ensemble": component})
