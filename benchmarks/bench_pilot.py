@@ -14,7 +14,8 @@ to the budget (``oceanlab train --minutes``): the members stop after the epoch t
 it and their cosine learning rate ends there. The ConvLSTM's next-frame warm start keeps the
 preset's share of its run (20 of 360 epochs, 56 minutes for the shipped bundle). The residual
 net and calibration are the preset's. Each run's bundle stays in ``--runs`` and a run already
-scored there is not trained again (the pilot resumes where it stopped).
+scored there is not trained again (the pilot resumes where it stopped), and the record holds
+every run scored there, of this call and earlier ones.
 
 Scored for each run on every init of ``--videos`` test videos spread over the split (the same
 for every run), the calibrated and raw ensembles: RMSE per lead and its ratio to persistence,
@@ -174,9 +175,11 @@ def main() -> None:
                 scored.write_text(json.dumps({
                     "variant": variant, "budget_minutes": minutes, **trained,
                     **score(args.runs / slug, test, video_ids, spec, persistence)}))
-            runs[name] = json.loads(scored.read_text())
-            r = runs[name]["ensemble"]["ratio_to_persistence"]
+            r = json.loads(scored.read_text())["ensemble"]["ratio_to_persistence"]
             print(f"{name}: RMSE / persistence lead 1 {r[0]}, lead {len(r)} {r[-1]}", flush=True)
+    for scored in sorted(args.runs.glob("*@*min.json")):  # this call's runs and earlier ones
+        run = json.loads(scored.read_text())
+        runs[f"{run['variant']}@{run['budget_minutes']:g}min"] = run
     result = {"data": spec.describe(), "videos": video_ids, "budgets_minutes": args.budgets,
               "reference": json.loads(reference_file.read_text()), "runs": runs}
     print(json.dumps(result, indent=2))
