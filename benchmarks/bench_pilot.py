@@ -44,7 +44,7 @@ from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.protocol.evaluation import evaluate
 from oceanlab.protocol.inputs import spread_indices
 from oceanlab.registry import load_bundle, read_manifest
-from oceanlab.reporting.stored import add_out_argument, write_benchmark
+from oceanlab.reporting.stored import add_out_argument, bundle_reference, write_benchmark
 from oceanlab.training import Run, TrainConfig, preset, train_ensemble
 
 SHIPPED_MINUTES = 56.0  # the shipped bundle's member training (manifest: 3372 s)
@@ -180,8 +180,11 @@ def main() -> None:
     for scored in sorted(args.runs.glob("*@*min.json")):  # this call's runs and earlier ones
         run = json.loads(scored.read_text())
         runs[f"{run['variant']}@{run['budget_minutes']:g}min"] = run
-    result = {"data": spec.describe(), "videos": video_ids, "budgets_minutes": args.budgets,
-              "reference": json.loads(reference_file.read_text()), "runs": runs}
+    reference = json.loads(reference_file.read_text())
+    reference["bundle"] = bundle_reference(args.reference)
+    result = {"data": spec.describe(), "videos": video_ids,
+              "budgets_minutes": sorted({run["budget_minutes"] for run in runs.values()}),
+              "reference": reference, "runs": runs}
     print(json.dumps(result, indent=2))
     if args.out:
         write_benchmark("pilot", result, args.out)

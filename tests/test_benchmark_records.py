@@ -62,3 +62,31 @@ def test_no_stored_record_holds_a_machine_path():
     for name, record in load_benchmarks(BENCHMARKS_DIR).items():
         for text in strings(record.get("result", {})):
             assert not text.startswith(("/work", "/home", "/root", "/tmp")), (name, text)
+
+
+def pilot_run(minutes: float, lead10: float, epochs: int = 7) -> dict:
+    """A pilot run's record (bench_pilot.py) with 10 leads; only lead 10's skill varies."""
+    scores = {"ratio_to_persistence": [0.5] * 9 + [lead10], "mean_crps": 0.2,
+              "picp": [0.66, 0.7], "worst_coverage_error": 0.01}
+    return {"budget_minutes": minutes, "training_epochs": {"members": epochs},
+            "ensemble": scores, "ensemble-raw": {**scores, "picp": [0.5, 0.9]},
+            "parameters": {"members": 100, "residual": 20},
+            "cost": {"gflops_per_init": 0.5, "ms_per_init": 60.0, "s_per_video": 8.0}}
+
+
+def test_the_pilot_shows_one_row_per_run_and_the_best_run_of_each_budget(tmp_path):
+    result = {"videos": [0, 4], "data": "the synthetic ocean",
+              "reference": {**pilot_run(56.0, 0.8), "bundle": {"folder": "assets/bundle-cpu"},
+                            "training_seconds": {"members": 3360.0}},
+              "runs": {"simvp@5min": pilot_run(5.0, 0.7), "unet@5min": pilot_run(5.0, 0.9),
+                       "unet@20min": pilot_run(20.0, 0.75)}}
+    (tmp_path / "pilot.json").write_text(json.dumps(
+        {"command": "python benchmarks/bench_pilot.py --out", "recorded": "2026-12-21",
+         "result": result}))
+    page = benchmarks_page(tmp_path)
+    assert "| simvp@5min | 5 | 7 | 0.500 | 0.500 | 0.700 | 0.200 | 0.50-0.90 | 0.66-0.70 |" \
+        in page
+    assert "| shipped (assets/bundle-cpu) | 56 | – | 0.500 | 0.500 | 0.800 |" in page
+    assert "- Best at 5 member minutes by the last lead's skill: `simvp@5min` (0.700x" in page
+    assert "- Best at 20 member minutes by the last lead's skill: `unet@20min`" in page
+    assert "| `runs." not in page  # the runs are tables, not flat figures

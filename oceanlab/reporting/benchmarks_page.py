@@ -7,6 +7,7 @@ from pathlib import Path
 
 from oceanlab.reporting import markdown as md
 from oceanlab.reporting.generated import generated_note, shown
+from oceanlab.reporting.pilot import pilot_tables
 from oceanlab.reporting.stored import BENCHMARKS_DIR, load_benchmarks
 from oceanlab.reporting.targets import judge
 
@@ -16,8 +17,12 @@ def transcribed(record: dict) -> bool:
     return bool(record.get("provenance")) and not record.get("recorded")
 
 
+TABLES = {"pilot": pilot_tables}  # records shown as their own tables, not as flat figures
+
+
 def benchmark_section(name: str, record: dict, file: str) -> list[str]:
-    """One record: its command and provenance, its figures against their targets, its notes."""
+    """One record: its command and provenance, its figures against their targets (or its own
+    tables, ``TABLES``), its notes."""
     result = record.get("result", {})
     targets = md.flatten(result.get("targets", {}))
     figures = md.flatten({k: v for k, v in result.items() if k != "targets"})
@@ -28,12 +33,17 @@ def benchmark_section(name: str, record: dict, file: str) -> list[str]:
     if transcribed(record):
         out += [f"**Transcribed, not measured by this code's `--out`:** {record['provenance']}",
                 ""]
+    if name in TABLES:
+        out += TABLES[name](result)
+        figures = {}
     if targets:
         rows = [[md.code(k), md.plain(figures.get(k)), md.cell(str(t)),
                  judge(figures.get(k), t)] for k, t in targets.items()]
         out += [md.table(["figure", "measured", "target", "met"], rows, numeric=False), ""]
-    out += [md.table(["figure", "value"],
-                     [[md.code(k), md.plain(v)] for k, v in figures.items()], numeric=False), ""]
+    if figures:
+        out += [md.table(["figure", "value"],
+                         [[md.code(k), md.plain(v)] for k, v in figures.items()],
+                         numeric=False), ""]
     out += [f"- {md.cell(note)}" for note in record.get("notes", [])]
     return out + ([""] if record.get("notes") else [])
 
