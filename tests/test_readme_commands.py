@@ -11,7 +11,7 @@ import pytest
 from oceanlab.cli import build_parser
 
 ROOT = Path(__file__).resolve().parent.parent
-DOCS = ["README.md", "docs/data.md", "docs/design.md"]
+DOCS = ["README.md", *sorted(f"docs/{p.name}" for p in (ROOT / "docs").glob("*.md"))]
 
 
 def shown_commands(text: str) -> list[str]:
