@@ -24,13 +24,12 @@ import time
 import numpy as np
 import torch
 
-from oceanlab.data.videos import SplitConfig, make_splits
+from oceanlab.data.videos import SplitConfig, make_splits, spread_indices
 from oceanlab.forecast import band_edges, forecaster_errors, valid_inits
 from oceanlab.metrics import lead_scores
 from oceanlab.models import load_forecasters
 from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, split_members, stack_inputs
 from oceanlab.paths import DEFAULT_BUNDLE
-from oceanlab.protocol.inputs import spread_indices
 from oceanlab.registry import load_bundle, update_manifest
 from oceanlab.reporting.stored import add_out_argument, write_benchmark
 from oceanlab.training import evaluation_inits, forecast_errors, skill

@@ -32,9 +32,9 @@ import torch
 from pilot_skill import raw_skill
 
 from oceanlab.data.spec import DataSpec
+from oceanlab.data.videos import spread_indices
 from oceanlab.models import load_forecasters
 from oceanlab.paths import DEFAULT_BUNDLE
-from oceanlab.protocol.inputs import spread_indices
 from oceanlab.registry import load_bundle, read_manifest
 from oceanlab.reporting.stored import add_out_argument, write_benchmark
 from oceanlab.training import Run, evaluation_inits, preset, train_ensemble

@@ -32,6 +32,7 @@ import torch
 
 from oceanlab.constants import END_FRAME
 from oceanlab.data.spec import DataSpec
+from oceanlab.data.videos import spread_indices
 from oceanlab.forecast import valid_inits
 from oceanlab.models import load_forecasters
 from oceanlab.models.convlstm import split_members
@@ -39,7 +40,6 @@ from oceanlab.models.ensemble import from_component
 from oceanlab.models.member_groups import join_members
 from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.protocol.evaluation import evaluate
-from oceanlab.protocol.inputs import spread_indices
 from oceanlab.protocol.missions import run_benchmark
 from oceanlab.registry import load_bundle, read_manifest
 from oceanlab.reporting.stored import add_out_argument, write_benchmark

@@ -29,9 +29,9 @@ import xarray as xr
 
 from oceanlab.constants import FIRST_INIT
 from oceanlab.data.synthetic import generate
-from oceanlab.data.videos import SplitConfig, make_splits
+from oceanlab.data.videos import SplitConfig, make_splits, spread_indices
 from oceanlab.models.baselines import fit_component
-from oceanlab.protocol.inputs import Inputs, spread_indices
+from oceanlab.protocol.inputs import Inputs
 from oceanlab.protocol.missions import run_benchmark_units
 from oceanlab.registry import save_bundle
 from oceanlab.reporting.stored import add_out_argument, write_benchmark

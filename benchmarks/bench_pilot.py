@@ -38,11 +38,11 @@ import torch
 from torch.utils.flop_counter import FlopCounterMode
 
 from oceanlab.data.spec import DataSpec
+from oceanlab.data.videos import spread_indices
 from oceanlab.forecast import valid_inits
 from oceanlab.models import load_forecasters
 from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.protocol.evaluation import evaluate
-from oceanlab.protocol.inputs import spread_indices
 from oceanlab.registry import load_bundle, read_manifest
 from oceanlab.reporting.stored import add_out_argument, write_benchmark
 from oceanlab.training import Run, TrainConfig, preset, train_ensemble

@@ -24,6 +24,8 @@ from oceanlab import atomic
 FORMAT = "oceanlab-bundle"
 VERSION = 1
 
+Component = tuple[dict, dict[str, np.ndarray]]  # (JSON-able config, arrays by name)
+
 
 class BundleError(ValueError):
     """A bundle that is missing, corrupt or of the wrong kind."""
@@ -42,7 +44,16 @@ class Bundle:
     arrays: dict[str, dict[str, np.ndarray]]
     shared: dict = field(default_factory=dict, repr=False)
 
-    def component(self, name: str) -> tuple[dict, dict[str, np.ndarray]]:
+    @classmethod
+    def held(cls, path: str | Path, components: dict[str, Component]) -> Bundle:
+        """The ``components`` (name -> (config, arrays)) of a bundle still to be written at
+        ``path``, held in memory, so the models load from them as from the bundle
+        ``save_bundle`` will write (its manifest holds only their configs)."""
+        entries = {name: {"config": config} for name, (config, _) in components.items()}
+        return cls(Path(path), {"components": entries},
+                   {name: arrays for name, (_, arrays) in components.items()})
+
+    def component(self, name: str) -> Component:
         """(config, arrays) of one component; ``BundleError`` if the bundle lacks it."""
         if name not in self.arrays:
             raise BundleError(f"bundle {self.path} has no component {name!r} "
@@ -59,7 +70,7 @@ def _sha256(path: Path) -> str:
 
 
 def save_bundle(path: str | Path, manifest: dict,
-                components: dict[str, tuple[dict, dict[str, np.ndarray]]]) -> Path:
+                components: dict[str, Component]) -> Path:
     """Write a bundle atomically. ``components`` maps name -> (config, arrays)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -47,7 +47,7 @@ def make_tiny_bundle(path: Path, ocean) -> Path:
     from oceanlab.protocol.results import results_info, results_to_json, verification_to_json
     from oceanlab.registry import load_bundle, save_bundle, update_manifest
     from oceanlab.training import TrainConfig
-    from oceanlab.training.bundle import fit_calibration
+    from oceanlab.training.components import fit_calibration
 
     torch.manual_seed(0)
     spec = tiny_spec(ocean)

@@ -9,10 +9,9 @@ import torch
 from tiny_training import SPLIT, blob_ocean, tiny_config
 from tiny_training import train as train_tiny
 
-from oceanlab.data.videos import Normaliser, make_splits
+from oceanlab.data.videos import Normaliser, make_splits, spread_indices
 from oceanlab.models import load_forecasters
 from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet
-from oceanlab.protocol.inputs import spread_indices
 from oceanlab.registry import load_bundle
 from oceanlab.training import (
     Precision,

@@ -24,7 +24,8 @@ def blob_ocean():
                                speed=(0.05, 0.4))
 
 
-def train(ocean, folder, config: TrainConfig, **run_options):
-    """Train ``config`` on ``ocean`` into ``folder / "bundle"`` (no GP or baselines)."""
+def train(ocean, folder, config: TrainConfig, components=(), **run_options):
+    """Train ``config`` on ``ocean`` into ``folder / "bundle"``, with the teammates'
+    ``components`` (default none: no GP or baselines)."""
     run = Run(folder / "bundle", progress=False, threads=1, **run_options)
-    return train_ensemble(ocean, config, run, DataSpec(split=SPLIT), components=())
+    return train_ensemble(ocean, config, run, DataSpec(split=SPLIT), components=components)

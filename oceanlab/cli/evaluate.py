@@ -49,9 +49,10 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from oceanlab.data.videos import spread_indices
     from oceanlab.executor import ProgressBar
     from oceanlab.protocol.evaluation import evaluate_units
-    from oceanlab.protocol.inputs import Inputs, spread_indices
+    from oceanlab.protocol.inputs import Inputs
     from oceanlab.protocol.missions import split_band
     from oceanlab.protocol.results import (
         results_info,

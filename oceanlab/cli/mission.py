@@ -70,9 +70,10 @@ def register(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from oceanlab.data.spec import DataSpec
+    from oceanlab.data.videos import spread_indices
     from oceanlab.executor import ProgressBar
     from oceanlab.planning.mission import make_planner
-    from oceanlab.protocol.inputs import Inputs, spread_indices
+    from oceanlab.protocol.inputs import Inputs
     from oceanlab.protocol.missions import (
         benchmark_summary,
         default_horizon,

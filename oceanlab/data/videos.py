@@ -8,7 +8,8 @@ season in each region). ``rotate=False`` gives every region the same pattern. In
 videos of ``length`` frames start every ``length - overlap`` frames. Videos never cross a
 block edge, so no frame is in two splits. A split may instead name its blocks' frame
 ``edges`` (unequal blocks, the same in every region): the climate split
-(``oceanlab.data.climate``) cuts contiguous blocks of whole years that way.
+(``oceanlab.data.climate``) cuts contiguous blocks of whole years that way. ``spread_indices``
+picks videos spread evenly over a split (evaluation, calibration and selection videos).
 """
 
 from __future__ import annotations
@@ -269,6 +270,16 @@ def make_splits(ocean: xr.Dataset, config: SplitConfig = SplitConfig()) -> dict[
     regions, starts, names = video_index(n_time, ocean.sizes["region"], config)
     return {s: VideoSet(ocean, regions[names == s], starts[names == s], config.length)
             for s in SPLITS}
+
+
+def spread_indices(n_videos: int, n: int | None) -> list[int]:
+    """Indices of ``n`` videos spread evenly over a split of ``n_videos`` (all when ``n`` is
+    None or too big)."""
+    if n is not None and n < 1:
+        raise ValueError(f"--videos must be at least 1, got {n}")
+    if n is None or n >= n_videos:
+        return list(range(n_videos))
+    return [int(i) for i in np.unique(np.linspace(0, n_videos - 1, n).round().astype(int))]
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,10 @@
-"""Forecasters. ``MODELS`` maps a model name to a loader ``(bundle) -> Forecaster``.
+"""Forecasters. ``MODELS`` maps a model name to a loader ``(bundle) -> Forecaster``, and
+``FITS`` a teammate's bundle component (``gp``, ``baselines``) to its fit
+``(splits, spec, seed) -> (config, arrays)``.
 
-Every model implements ``oceanlab.forecast.Forecaster``. Loaders are looked up by name, as
-OpenSTL's ``method_maps``; each model module adds its own entries with ``register``.
+Every model implements ``oceanlab.forecast.Forecaster``. Loaders and fits are looked up by
+name, as OpenSTL's ``method_maps``; each model module adds its own entries with ``register``
+and ``fits``.
 """
 
 from __future__ import annotations
@@ -9,10 +12,15 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable
 
+from oceanlab.data.spec import DataSpec
+from oceanlab.data.videos import VideoSet
 from oceanlab.forecast import Forecaster
-from oceanlab.registry import Bundle, BundleError
+from oceanlab.registry import Bundle, BundleError, Component
+
+Fit = Callable[[dict[str, VideoSet], DataSpec, int], Component]
 
 MODELS: dict[str, Callable[[Bundle], Forecaster]] = {}
+FITS: dict[str, Fit] = {}
 
 
 def register(name: str):
@@ -21,6 +29,23 @@ def register(name: str):
         MODELS[name] = loader
         return loader
     return deco
+
+
+def fits(name: str):
+    """Decorator: record ``fit(splits, spec, seed) -> (config, arrays)`` under ``name`` in
+    ``FITS``: bundle component ``name`` fitted in memory on a run's splits (split name ->
+    videos), for the leads and first init of ``spec`` (the run's resolved data spec), with the
+    run's ``seed``."""
+    def deco(fit):
+        FITS[name] = fit
+        return fit
+    return deco
+
+
+def component_fits() -> dict[str, Fit]:
+    """``FITS`` with every model module's entries."""
+    _import_all()
+    return FITS
 
 
 def load_forecasters(bundle: Bundle, names: list[str] | None = None) -> dict[str, Forecaster]:

@@ -30,10 +30,11 @@ from collections.abc import Iterable
 import numpy as np
 
 from oceanlab.constants import DEFAULT_LEADS, FIRST_INIT
+from oceanlab.data.spec import DataSpec
 from oceanlab.data.videos import Video, VideoSet
 from oceanlab.forecast import Forecast, valid_inits
-from oceanlab.models import register
-from oceanlab.registry import BundleError
+from oceanlab.models import fits, register
+from oceanlab.registry import BundleError, Component
 
 YEAR_DAYS = 365.2425
 MONTHLY_STEP_DAYS = (27.0, 32.0)  # a median time step in this range (days) is monthly data
@@ -411,7 +412,7 @@ def fit_damped_persistence(climatology: ClimatologyForecaster, videos: Iterable[
 
 def fit_component(splits: dict[str, VideoSet], leads: int = DEFAULT_LEADS,
                   climatology_splits: tuple[str, ...] = ("A", "B"), first: int = FIRST_INIT
-                  ) -> tuple[dict, dict[str, np.ndarray]]:
+                  ) -> Component:
     """The bundle component ``"baselines"``: every spread on the validation split (inits from
     ``first``); the climatology and damped persistence's rho fitted on ``climatology_splits``.
     Returns (config, arrays).
@@ -436,6 +437,13 @@ def fit_component(splits: dict[str, VideoSet], leads: int = DEFAULT_LEADS,
               "climatology_diurnal": clim.diurnal.astype(np.float32),
               "damped_rho": damped.rho.astype(np.float32)}
     return config, arrays
+
+
+@fits("baselines")
+def fit_for_run(splits: dict[str, VideoSet], spec: DataSpec, seed: int) -> Component:
+    """``fit_component`` for the leads and first init of ``spec`` (nothing here is random:
+    ``seed`` is unused)."""
+    return fit_component(splits, spec.leads, first=spec.first)
 
 
 @register("persistence")

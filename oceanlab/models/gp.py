@@ -35,9 +35,11 @@ from scipy.optimize import minimize
 from threadpoolctl import threadpool_limits  # ships with scikit-learn
 
 from oceanlab.constants import DEFAULT_LEADS
+from oceanlab.data.spec import DataSpec
 from oceanlab.data.videos import Video, VideoSet
 from oceanlab.forecast import Forecast
-from oceanlab.models import register
+from oceanlab.models import fits, register
+from oceanlab.registry import Component
 
 HISTORY = 10  # frames t-9..t, the last observed frame included
 STEP = 5  # sample every fifth row and column
@@ -370,7 +372,7 @@ def _fit_with_score(videos: VideoSet | list[Video], n_inits: int,
 
 
 def fit_component(splits: dict[str, VideoSet], seed: int = 0,
-                  n_inits: int = 200) -> tuple[dict, dict[str, np.ndarray]]:
+                  n_inits: int = 200) -> Component:
     """The bundle component ``"gp"``: hyperparameters fitted on Training Set B.
 
     Returns (config, arrays): config holds the GPParams fields plus fit metadata; no arrays.
@@ -381,6 +383,12 @@ def fit_component(splits: dict[str, VideoSet], seed: int = 0,
               "seed": seed, "log_likelihood_per_point": log_lik,
               "fit_seconds": round(time.perf_counter() - started, 3)}
     return config, {}
+
+
+@fits("gp")
+def fit_for_run(splits: dict[str, VideoSet], spec: DataSpec, seed: int) -> Component:
+    """``fit_component`` with the run's seed (the GP forecasts any leads from any init)."""
+    return fit_component(splits, seed)
 
 
 class GPForecaster:

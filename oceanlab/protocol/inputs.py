@@ -8,7 +8,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import xarray as xr
 
 from oceanlab.data.spec import DataSpec
@@ -116,12 +115,3 @@ def _forecaster(bundle: str, identity: str, name: str) -> Forecaster:
     """``identity`` only keys the cache, so other weights at the same path build anew."""
     return load_forecasters(_bundle(bundle), [name])[name]
 
-
-def spread_indices(n_videos: int, n: int | None) -> list[int]:
-    """Indices of ``n`` videos spread evenly over ``n_videos`` (all when ``n`` is None or too
-    big)."""
-    if n is not None and n < 1:
-        raise ValueError(f"--videos must be at least 1, got {n}")
-    if n is None or n >= n_videos:
-        return list(range(n_videos))
-    return [int(i) for i in np.unique(np.linspace(0, n_videos - 1, n).round().astype(int))]

@@ -21,8 +21,10 @@ Stages (each resumable from a checkpoint written after every epoch):
    over the same windows (with ``"rollout"`` the residual net is fed the ensemble mean past the
    warm-up, exactly as at forecast time).
 3. calibration: per-lead factor c_k = the 68.27% quantile of |error| / std over validation cells,
-   and the quantile map of the calibrated standardised errors (``oceanlab.distribution``); the
-   calibrated baselines' maps on the same cells once their components exist.
+   and the quantile map of the calibrated standardised errors (``oceanlab.distribution``).
+4. components: the teammates' components (``oceanlab.models.FITS``: gp, baselines), then the
+   calibrated baselines' maps on the ensemble's calibration cells, all in memory; the bundle is
+   written once, after every stage.
 
 An epoch is ``steps_per_epoch`` optimiser steps on random windows (time windows, optionally
 spatial crops: the nets are fully convolutional). Everything is in normalised units. On CUDA the
@@ -32,8 +34,10 @@ weights stay float32.
 Modules: ``config`` (TrainConfig, presets), ``windows`` (split arrays, random windows,
 unrolling), ``losses``, ``initial`` (seeded resamples and initial weights), ``runtime`` (Run,
 device, precision), ``checkpoints``, ``selection`` (member selection), ``loop`` (the epoch loop
-of a stage), ``groups`` (member groups as units of work), ``calibration``, ``bundle`` (manifest,
-components, recalibration) and ``pipeline`` (``train_ensemble``).
+of a stage), ``groups`` (member groups as units of work), ``calibration``, ``components`` (the
+teammates' components and the baselines' calibration, fitted in memory), ``bundle`` (manifest,
+components added to and recalibration of an existing bundle) and ``pipeline``
+(``train_ensemble``).
 """
 
 from oceanlab.training.bundle import add_components, recalibrate

@@ -11,14 +11,13 @@ from collections.abc import Sequence
 import numpy as np
 
 from oceanlab.constants import FIRST_INIT
-from oceanlab.data.videos import Normaliser, VideoSet
+from oceanlab.data.videos import Normaliser, VideoSet, spread_indices
 from oceanlab.distribution import COVERAGE_68, QuantileMap, fit_quantile_map
 from oceanlab.forecast import Forecaster, truth_cube, valid_inits
 from oceanlab.metrics import lead_scores
 from oceanlab.models.calibrated import CALIBRATED_BASELINES
 from oceanlab.models.convlstm import ConvLSTMNet
 from oceanlab.models.ensemble import EnsembleForecaster, to_component
-from oceanlab.protocol.inputs import spread_indices
 from oceanlab.training.config import TrainConfig
 from oceanlab.training.windows import warmup_of
 

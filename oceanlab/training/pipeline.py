@@ -1,10 +1,10 @@
 """``train_ensemble``: the members, the residual net and the calibration of one run, resumable
-after every epoch, written as a bundle."""
+after every epoch, and the teammates' components, all fitted in memory and written once as a
+bundle."""
 
 from __future__ import annotations
 
 import json
-import sys
 import time
 from pathlib import Path
 
@@ -13,8 +13,10 @@ import torch
 
 from oceanlab.data.spec import DataSpec
 from oceanlab.data.videos import Normaliser, make_splits
-from oceanlab.registry import save_bundle
-from oceanlab.training.bundle import add_calibration, add_each_component, training_manifest
+from oceanlab.models.calibrated import COMPONENT as CALIBRATION
+from oceanlab.models.ensemble import COMPONENT as ENSEMBLE
+from oceanlab.registry import Bundle, save_bundle
+from oceanlab.training.bundle import training_manifest
 from oceanlab.training.calibration import calibrated_component
 from oceanlab.training.checkpoints import (
     load_checkpoint,
@@ -22,6 +24,7 @@ from oceanlab.training.checkpoints import (
     remove_checkpoints,
     save_checkpoint,
 )
+from oceanlab.training.components import fit_each_component, try_calibration
 from oceanlab.training.config import TrainConfig
 from oceanlab.training.groups import train_member_groups
 from oceanlab.training.initial import initial_members, initial_residual, resamples
@@ -34,10 +37,11 @@ from oceanlab.training.windows import SplitArrays, warmup_of
 
 def train_ensemble(ocean, config: TrainConfig, run: Run, spec: DataSpec,
                    components=("gp", "baselines"), command: str | None = None) -> Path:
-    """Train (or resume) on ``ocean`` (the frames ``spec`` names, cut by its split) and write
-    the bundle to ``run.out``; then add the teammates' ``components`` (one that fails is
-    reported and skipped). Returns the bundle path. Every check that the data, split and
-    config fit runs before any training (``check_training``), as does the check that
+    """Train (or resume) on ``ocean`` (the frames ``spec`` names, cut by its split), fit the
+    teammates' ``components`` and the baselines' calibration on the same splits in memory (one
+    that fails is reported and skipped), and write the bundle to ``run.out``, once; the
+    checkpoint goes only after that. Returns the bundle path. Every check that the data, split
+    and config fit runs before any training (``check_training``), as does the check that
     ``run.out`` may be written (``Run.check_output``: never an existing folder unless resuming
     its run or forced)."""
     run.check_output()
@@ -152,23 +156,23 @@ def train_ensemble(ocean, config: TrainConfig, run: Run, spec: DataSpec,
         members, residual, normaliser, val, config, len(splits["test"]), spec.first,
         select_videos)
     seconds["calibration"] = time.perf_counter() - started
+    parts = {ENSEMBLE: component, **fit_each_component(splits, components, spec, config.seed,
+                                                       seconds, run.out)}
+    baselines = try_calibration(Bundle.held(run.out, parts), splits, config, spec.first,
+                                select_videos)
+    if baselines is not None:
+        parts[CALIBRATION] = baselines[0]
     manifest = training_manifest(
         command=command, config=config, spec=spec, ocean=ocean, splits=splits,
         normaliser=normaliser, seconds=seconds, validation=validation,
+        calibration=None if baselines is None else baselines[1],
         epochs={"members": done["members"], "residual": done["residual"],
                 **({} if group_epochs is None else {"member_groups": group_epochs})},
         selection=None if selected is None else {"videos": select_videos, **selected},
         check=check, device=device, precision=precision)
-    path = save_bundle(run.out, manifest, {"ensemble": component})
+    path = save_bundle(run.out, manifest, parts)
     remove_checkpoints(run, config)
-    add_each_component(path, ocean, components)  # the ensemble is safe on disk already
-    try:
-        return add_calibration(path, ocean)  # the baselines' calibrated distributions
-    except Exception as err:  # noqa: BLE001 - report and keep the bundle
-        print(f"oceanlab train: calibrating the baselines failed ({type(err).__name__}: {err});"
-              f" refit it later with `oceanlab train --recalibrate --out {path}`",
-              file=sys.stderr)
-        return path
+    return path
 
 
 def check_training(ocean, config: TrainConfig, spec: DataSpec) -> DataSpec:

@@ -9,7 +9,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from oceanlab.protocol.inputs import spread_indices
+from oceanlab.data.videos import spread_indices
 from oceanlab.training.calibration import calibration_videos
 from oceanlab.training.config import TrainConfig
 from oceanlab.training.losses import member_mse
