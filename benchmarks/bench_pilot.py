@@ -17,10 +17,10 @@ net and calibration are the preset's. Each run's bundle stays in ``--runs`` and 
 scored there is not trained again (the pilot resumes where it stopped), and the record holds
 every run scored there, of this call and earlier ones.
 
-Scored for each run on every init of ``--videos`` test videos spread over the split (the same
-for every run), the calibrated and raw ensembles: RMSE per lead and its ratio to persistence,
-CRPS, the 68% band's coverage (PICP) per lead, calibrated coverage error over the levels;
-parameters, FLOPs and milliseconds of one init's forecast (members, residual net and
+Scored for each run on every ``--stride``-th init of ``--videos`` test videos spread over the
+split (the same for every run), the calibrated and raw ensembles: RMSE per lead and its ratio
+to persistence, CRPS, the 68% band's coverage (PICP) per lead, calibrated coverage error over
+the levels; parameters, FLOPs and milliseconds of one init's forecast (members, residual net and
 calibration), a whole video's forecast seconds, training seconds and epochs. The shipped
 bundle is scored the same way (``--reference``), its training time from its manifest.
 """
@@ -97,11 +97,14 @@ def forecast_cost(model, video, first: int, leads: int) -> dict:
             "s_per_video": round(time.perf_counter() - started, 2)}
 
 
-def score(bundle: Path, test, video_ids: list[int], spec: DataSpec, persistence) -> dict:
-    """The calibrated and raw ensembles of ``bundle`` on every init of ``video_ids``."""
+def score(bundle: Path, test, video_ids: list[int], spec: DataSpec, persistence,
+          stride: int) -> dict:
+    """The calibrated and raw ensembles of ``bundle`` on every ``stride``-th init of
+    ``video_ids``."""
     models = load_forecasters(load_bundle(bundle), ["ensemble", "ensemble-raw"])
     videos = [test[i] for i in video_ids]
-    ds = evaluate({**models, "persistence": persistence}, videos, spec.leads, spec.first)
+    ds = evaluate({**models, "persistence": persistence}, videos, spec.leads, spec.first,
+                  init_stride=stride)
     pers = ds["rmse"].sel(model="persistence").values
 
     def rounded(values):
@@ -145,6 +148,8 @@ def main() -> None:
     parser.add_argument("--variants", nargs="+", type=variant_argument,
                         default=["convlstm", "simvp", "unet"])
     parser.add_argument("--videos", type=int, default=10, help="test videos scored")
+    parser.add_argument("--stride", type=int, default=9,
+                        help="every n-th init of those scored (9: every diurnal phase)")
     parser.add_argument("--runs", type=Path, default=Path("runs/pilot"),
                         help="folder of each run's bundle and score (the pilot resumes there)")
     parser.add_argument("--reference", type=Path, default=DEFAULT_BUNDLE,
@@ -164,7 +169,7 @@ def main() -> None:
         manifest = read_manifest(args.reference)
         reference_file.write_text(json.dumps({
             "bundle": str(args.reference), "training_seconds": manifest["training_seconds"],
-            **score(args.reference, test, video_ids, spec, persistence)}))
+            **score(args.reference, test, video_ids, spec, persistence, args.stride)}))
     for minutes in args.budgets:
         for variant in args.variants:
             name = f"{variant}@{minutes:g}min"
@@ -174,7 +179,7 @@ def main() -> None:
                 trained = train_run(variant, minutes, ocean, spec, args.runs / slug)
                 scored.write_text(json.dumps({
                     "variant": variant, "budget_minutes": minutes, **trained,
-                    **score(args.runs / slug, test, video_ids, spec, persistence)}))
+                    **score(args.runs / slug, test, video_ids, spec, persistence, args.stride)}))
             r = json.loads(scored.read_text())["ensemble"]["ratio_to_persistence"]
             print(f"{name}: RMSE / persistence lead 1 {r[0]}, lead {len(r)} {r[-1]}", flush=True)
     for scored in sorted(args.runs.glob("*@*min.json")):  # this call's runs and earlier ones
@@ -182,7 +187,7 @@ def main() -> None:
         runs[f"{run['variant']}@{run['budget_minutes']:g}min"] = run
     reference = json.loads(reference_file.read_text())
     reference["bundle"] = bundle_reference(args.reference)
-    result = {"data": spec.describe(), "videos": video_ids,
+    result = {"data": spec.describe(), "videos": video_ids, "init_stride": args.stride,
               "budgets_minutes": sorted({run["budget_minutes"] for run in runs.values()}),
               "reference": reference, "runs": runs}
     print(json.dumps(result, indent=2))

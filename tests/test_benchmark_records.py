@@ -75,7 +75,7 @@ def pilot_run(minutes: float, lead10: float, epochs: int = 7) -> dict:
 
 
 def test_the_pilot_shows_one_row_per_run_and_the_best_run_of_each_budget(tmp_path):
-    result = {"videos": [0, 4], "data": "the synthetic ocean",
+    result = {"videos": [0, 4], "data": "the synthetic ocean", "init_stride": 9,
               "reference": {**pilot_run(56.0, 0.8), "bundle": {"folder": "assets/bundle-cpu"},
                             "training_seconds": {"members": 3360.0}},
               "runs": {"simvp@5min": pilot_run(5.0, 0.7), "unet@5min": pilot_run(5.0, 0.9),

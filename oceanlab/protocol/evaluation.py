@@ -25,7 +25,7 @@ from oceanlab import metrics, paths
 from oceanlab.constants import DEFAULT_LEADS, DEFAULT_TMAX, DEFAULT_TMIN, FIRST_INIT
 from oceanlab.data.videos import Video
 from oceanlab.executor import Unit, run_units
-from oceanlab.forecast import Forecaster, valid_inits
+from oceanlab.forecast import Forecaster
 from oceanlab.protocol.inputs import Inputs
 from oceanlab.protocol.results import RESULT_ATTRS, RESULT_METRICS, VERIFICATION
 from oceanlab.protocol.stats import (
@@ -35,6 +35,7 @@ from oceanlab.protocol.stats import (
     load_cached,
     models_video_stats,
     save_cached,
+    scored_inits,
 )
 
 Progress = Callable[[int, int, str], None]
@@ -50,7 +51,7 @@ def evaluate(forecasters: dict[str, Forecaster], videos: Sequence[Video],
              cache_dir: str | Path | None = None, progress: Progress | None = None, *,
              identity: str | None = None, levels: Sequence[float] | None = None,
              init_chunk: int = 64, tmin: float = DEFAULT_TMIN, tmax: float = DEFAULT_TMAX,
-             split: str = "", data: str = "") -> xr.Dataset:
+             split: str = "", data: str = "", init_stride: int = 1) -> xr.Dataset:
     """Score every forecaster on every init of every video.
 
     forecasters: name -> Forecaster. videos: a ``VideoSet`` or a list of ``Video``.
@@ -62,7 +63,8 @@ def evaluate(forecasters: dict[str, Forecaster], videos: Sequence[Video],
     levels of ``coverage`` (default ``default_levels()``). init_chunk: inits per ``forecast``
     call (bounds memory: an ensemble's member samples of 64 inits are tens of MB). tmin,
     tmax: the band event ``tmin <= T <= tmax`` of the Brier score (degC). split, data:
-    descriptions stored in the attrs. PICP, MPIW and CWC score each forecast's own band
+    descriptions stored in the attrs. init_stride: score every n-th init only (quick looks and
+    pilots; 1, every init, is the protocol). PICP, MPIW and CWC score each forecast's own band
     (``Forecast.band``), coverage its own central intervals, CRPS its own distribution.
 
     Returns a Dataset over (model, lead): rmse, mae, picp, mpiw, nmpiw, cwc, crps, spread,
@@ -89,7 +91,7 @@ def evaluate(forecasters: dict[str, Forecaster], videos: Sequence[Video],
                 progress(v * len(names) + m + 1, total, f"{name}: video {v + 1}/{len(videos)}")
 
         summaries.append(video_summary(forecasters, videos[v], leads, first_init, cache, identity,
-                                       levels, init_chunk, model_done, tmin, tmax))
+                                       levels, init_chunk, model_done, tmin, tmax, init_stride))
     ds = _results_from_summaries(names, summaries, leads, levels, scale)
     ds.attrs.update(first_init=first_init, split=split, data=data, tmin=tmin, tmax=tmax)
     return ds
@@ -98,22 +100,24 @@ def evaluate(forecasters: dict[str, Forecaster], videos: Sequence[Video],
 def video_summary(forecasters: dict[str, Forecaster], video: Video, leads: int, first_init: int,
                   cache: Path | None, identity: str | None, levels: Sequence[float],
                   init_chunk: int, model_done: Callable[[int, str], None] | None = None,
-                  tmin: float = DEFAULT_TMIN, tmax: float = DEFAULT_TMAX) -> dict:
+                  tmin: float = DEFAULT_TMIN, tmax: float = DEFAULT_TMAX,
+                  init_stride: int = 1) -> dict:
     """One video's part of ``evaluate``: ``{"stats": {model: sums}, "n_inits": int, "lo": float,
     "hi": float}`` (lo/hi: the range of its scored true frames, degC; +-inf when none).
     Models with cached statistics are read back; the others are forecast together, chunk by
     chunk. ``model_done(m, name)`` is called for each model once its sums are there."""
-    inits = valid_inits(video.n_frames, leads, first_init)
+    inits = scored_inits(video, leads, first_init, init_stride)
     scored = np.where(video.mask, video.frames[inits[0] + 1:inits[-1] + leads + 1], np.nan)
     lo, hi = math.inf, -math.inf
     if np.isfinite(scored).any():
         lo, hi = float(np.nanmin(scored)), float(np.nanmax(scored))
     files = {name: cache_file(cache, forecaster, name, video, leads, first_init, levels, tmin,
-                              tmax, identity) for name, forecaster in forecasters.items()}
+                              tmax, identity, init_stride)
+             for name, forecaster in forecasters.items()}
     found = {name: load_cached(file) for name, file in files.items()}
     todo = {name: f for name, f in forecasters.items() if found[name] is None}
     computed = models_video_stats(todo, video, leads, first_init, levels, init_chunk, tmin,
-                                  tmax) if todo else {}
+                                  tmax, init_stride) if todo else {}
     stats_by_model = {}
     for m, name in enumerate(forecasters):
         if name in computed:

@@ -144,14 +144,15 @@ def _rank_counts(truth: np.ndarray, samples: np.ndarray, scored: np.ndarray) -> 
 
 def cache_file(cache: Path | None, forecaster: Forecaster, name: str, video: Video, leads: int,
                first_init: int, levels: Sequence[float], tmin: float, tmax: float,
-               identity: str | None = None) -> Path | None:
+               identity: str | None = None, init_stride: int = 1) -> Path | None:
     """The cache file of model ``name`` on ``video``, or None when it is not cached: no cache
     folder, or no known identity (the forecaster's ``identity`` attribute, else ``identity``,
     e.g. the bundle's hash)."""
     key = getattr(forecaster, "identity", None) or identity
     if cache is None or key is None:
         return None
-    return _cache_file(cache, name, key, video, leads, first_init, levels, tmin, tmax)
+    return _cache_file(cache, name, key, video, leads, first_init, levels, tmin, tmax,
+                       init_stride)
 
 
 def load_cached(file: Path | None) -> dict[str, np.ndarray] | None:
@@ -171,15 +172,22 @@ def save_cached(file: Path | None, stats: dict[str, np.ndarray]) -> None:
             np.savez(tmp, **stats)
 
 
+def scored_inits(video: Video, leads: int, first_init: int, init_stride: int = 1) -> np.ndarray:
+    """The inits a video is scored on: every ``init_stride``-th valid init from
+    ``first_init`` (``valid_inits``)."""
+    if init_stride < 1:
+        raise ValueError(f"init_stride must be at least 1, got {init_stride}")
+    return valid_inits(video.n_frames, leads, first_init)[::init_stride]
+
+
 def models_video_stats(forecasters: dict[str, Forecaster], video: Video, leads: int,
                        first_init: int, levels: Sequence[float], init_chunk: int,
-                       tmin: float = DEFAULT_TMIN, tmax: float = DEFAULT_TMAX
-                       ) -> dict[str, dict[str, np.ndarray]]:
-    """``video_stats`` of each model on ``video`` summed over every init from ``first_init``
-    (``valid_inits``), forecasting ``init_chunk`` inits per call (bounds memory). The models
-    take turns on each chunk, so forecasters sharing work (an ensemble and its raw bands)
-    reuse it."""
-    inits = valid_inits(video.n_frames, leads, first_init)
+                       tmin: float = DEFAULT_TMIN, tmax: float = DEFAULT_TMAX,
+                       init_stride: int = 1) -> dict[str, dict[str, np.ndarray]]:
+    """``video_stats`` of each model on ``video`` summed over its ``scored_inits``,
+    forecasting ``init_chunk`` inits per call (bounds memory). The models take turns on each
+    chunk, so forecasters sharing work (an ensemble and its raw bands) reuse it."""
+    inits = scored_inits(video, leads, first_init, init_stride)
     totals: dict[str, dict[str, np.ndarray]] = {name: {} for name in forecasters}
     for begin in range(0, len(inits), init_chunk):
         chunk = inits[begin:begin + init_chunk]
@@ -198,7 +206,8 @@ def models_video_stats(forecasters: dict[str, Forecaster], video: Video, leads: 
 
 
 def _cache_file(cache_dir: Path, name: str, identity: str, video: Video, leads: int,
-                first_init: int, levels: Sequence[float], tmin: float, tmax: float) -> Path:
+                first_init: int, levels: Sequence[float], tmin: float, tmax: float,
+                init_stride: int = 1) -> Path:
     """The cache file of one (model, video, protocol settings): a hash of all of them."""
     key = {
         "version": CACHE_VERSION, "model": name, "identity": identity,
@@ -206,6 +215,7 @@ def _cache_file(cache_dir: Path, name: str, identity: str, video: Video, leads: 
         "frames": hashlib.sha1(np.ascontiguousarray(video.frames).tobytes()).hexdigest(),
         "leads": leads, "first_init": first_init, "levels": [float(q) for q in levels],
         "band": [float(tmin), float(tmax)],
+        **({"init_stride": init_stride} if init_stride != 1 else {}),
     }
     digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
     safe_name = "".join(c if c.isalnum() or c in "-_" else "_" for c in name)
