@@ -281,3 +281,22 @@ def test_calibrated_forecasts_are_scored_on_their_own_distribution(splits):
     assert float(row["event_count"].sum("event_bin")[0]) == count[0]
     np.testing.assert_allclose(row["pit"].sum("pit_bin"), 1.0)
     assert ds.attrs["tmin"] == tmin and "rank" in ds.dims
+
+
+def test_an_init_stride_scores_every_nth_init_and_is_cached_apart(splits, tmp_path):
+    videos = list(splits["val"])
+    model = Persistence()
+    strided = evaluate({"persistence": model}, videos, scale=4.0, init_stride=3)
+    inits = valid_inits(videos[0].n_frames)[::3]
+    assert strided.attrs["n_inits"] == len(inits) * len(videos)
+    cubes = [(truth_cube(v, inits, 10), model.forecast(v, inits).mean) for v in videos]
+    truth, mean = (xr.DataArray(np.concatenate([c[i] for c in cubes]),
+                                dims=("init", "lead", "y", "x")) for i in range(2))
+    np.testing.assert_allclose(strided.sel(model="persistence")["rmse"],
+                               metrics.rmse(truth, mean, dim=("init", "y", "x")), rtol=1e-5)
+    biased = Biased(0.1, 0.05, identity="b1")
+    evaluate({"b": biased}, videos, cache_dir=tmp_path, init_stride=3)
+    evaluate({"b": biased}, videos, cache_dir=tmp_path)  # every init: not the strided cache
+    assert biased.calls == 2 * len(videos)
+    with pytest.raises(ValueError, match="init_stride"):
+        evaluate({"persistence": model}, videos, init_stride=0)
