@@ -58,8 +58,9 @@ def bundle_section() -> model_bundle.LoadedModels | None:
     paths = [c["path"] for c in choices]
     labels = {c["path"]: model_bundle.bundle_label(c) for c in choices}
     st.selectbox("Bundle", paths, format_func=labels.__getitem__, key=common.BUNDLE_KEY,
-                 help=f"the default bundle (`{model_bundle.ENV_BUNDLE}`) and every bundle in "
-                      f"the folder `{model_bundle.ENV_BUNDLES}` names")
+                 help=f"the default bundle (`{model_bundle.ENV_BUNDLE}`), every bundle "
+                      "shipped with oceanlab (`assets/bundle-*`) and every bundle in the "
+                      f"folder `{model_bundle.ENV_BUNDLES}` names")
     table = pd.DataFrame(choices).drop(columns=["path"]).set_index("bundle")
     if not table["problem"].astype(bool).any():
         table = table.drop(columns=["problem"])
@@ -246,6 +247,7 @@ def leads_field(spec: DataSpec, own: DataSpec, owner) -> DataSpec | None:
     allow (at most the bundle's), with those it allows beside it; None after an error."""
     try:
         fits = common.leads_that_fit(spec, own.leads)
+        step = common.time_step(spec)
     except data_source.DataError as err:
         st.error(f"{spec.describe()} cannot be used: {common.for_page(str(err), spec)}")
         return None
@@ -253,7 +255,7 @@ def leads_field(spec: DataSpec, own: DataSpec, owner) -> DataSpec | None:
     common.fill_defaults(LEADS_OWNER_KEY, owner,
                          {"data_leads": allowed[-1] if allowed else spec.leads})
     common.keep_in_range("data_leads", 1, own.leads)
-    n_leads = st.number_input("Leads (frames ahead)", 1, own.leads, key="data_leads",
+    n_leads = st.number_input(f"Leads ({step.units} ahead)", 1, own.leads, key="data_leads",
                               help="at most the bundle's leads")
     st.caption(f"Leads these data allow with this split: {data_source.leads_text(fits)} "
                f"(the bundle forecasts {own.leads}).")
@@ -292,7 +294,7 @@ def results_section(manifest: dict) -> None:
     right.download_button("Every lead and metric (CSV)", model_bundle.results_csv(results),
                           file_name=f"{name}-test-results.csv", mime="text/csv",
                           key="home_results_csv", icon=":material/download:")
-    st.plotly_chart(rmse_per_lead(results), key="home_rmse")
+    st.plotly_chart(rmse_per_lead(results, common.lead_unit(common.own_data())), key="home_rmse")
 
 
 # No page or page_icon icons: the browser would fetch them (as the favicon) from the internet.

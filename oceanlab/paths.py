@@ -1,9 +1,10 @@
 """Where oceanlab keeps its cache and where the shipped assets live.
 
-The shipped assets are the pretrained bundle ``bundle-cpu/`` and the stored results
-``results/*.json``, kept in the repository's top-level ``assets/`` folder. A wheel
-(``pip install .``) carries them as package data in ``oceanlab/assets/``; a source checkout or
-an editable install (``pip install -e .``) reads them from ``assets/`` beside the package.
+The shipped assets are the pretrained bundles ``bundle-*/`` (``bundle-cpu/`` the default)
+and the stored results ``results/*.json``, kept in the repository's top-level ``assets/``
+folder. A wheel (``pip install .``) carries them as package data in ``oceanlab/assets/``; a
+source checkout or an editable install (``pip install -e .``) reads them from ``assets/``
+beside the package.
 """
 
 import os
@@ -21,6 +22,12 @@ def _assets_dir() -> Path:
 ASSETS = _assets_dir()
 DEFAULT_BUNDLE = ASSETS / "bundle-cpu"
 RESULTS_DIR = ASSETS / "results"  # the shipped bundle's stored results (JSON)
+
+
+def shipped_bundles() -> list[Path]:
+    """The shipped bundles: every ``bundle-*`` folder of the assets holding a
+    ``manifest.json``, by name."""
+    return sorted(p for p in ASSETS.glob("bundle-*") if (p / "manifest.json").is_file())
 
 
 def cache_dir() -> Path:

@@ -140,8 +140,7 @@ def explorer() -> None:
         band = cell_band_figure(
             truth[:, y, x], {name: (m[:, y, x], s[:, y, x]) for name, (m, s) in forecasts.items()},
             history=history, title=f"cell {data_source.cell_label(video, y, x)}",
-            shared_means=shared, edges=edges)
-        band.update_layout(xaxis_title=f"lead ({STEP.units})")
+            shared_means=shared, edges=edges, lead_unit=STEP.units)
         st.plotly_chart(band, key="explorer_cell")
         figure_buttons(band, f"band-video{video_index}-init{init}-y{y}-x{x}", "explorer_cell")
 

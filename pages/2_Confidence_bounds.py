@@ -45,16 +45,18 @@ VERIFICATION_TEXT = {
 }
 
 
-def verification_figures_of(results) -> list[tuple[str, str, object]]:
-    """(tab title, name, figure) of the verification plots the results hold."""
+def verification_figures_of(results, lead_unit: str | None) -> list[tuple[str, str, object]]:
+    """(tab title, name, figure) of the verification plots the results hold, leads in
+    ``lead_unit``."""
     out = []
     if "pit" in results:
         out += [("Reliability per lead", "reliability_per_lead",
                  verification.reliability_per_lead(results)),
-                ("Width of the band", "width_trade", verification.band_width_trade(results)),
+                ("Width of the band", "width_trade",
+                 verification.band_width_trade(results, lead_unit=lead_unit)),
                 ("PIT histogram", "pit", verification.pit_histogram(results)),
                 ("Spread and skill", "spread_skill", verification.spread_skill(results)),
-                ("Brier score", "brier", verification.brier_per_lead(results)),
+                ("Brier score", "brier", verification.brier_per_lead(results, lead_unit)),
                 ("Band event reliability", "band_reliability",
                  verification.band_reliability(results))]
     if "ranks" in results:
@@ -134,7 +136,8 @@ else:
     st.info(f"Stored test results of the bundle ({info.get('n_videos', '?')} videos, "
             f"{info.get('n_inits', '?')} inits).")
 
-figures = {"rmse": rmse_per_lead(results), "cwc": cwc_per_lead(results),
+lead_unit = common.lead_unit(source)
+figures = {"rmse": rmse_per_lead(results, lead_unit), "cwc": cwc_per_lead(results, lead_unit),
            "mpiw": mpiw_vs_picp(results)}
 if "coverage" in results:
     figures["reliability"] = reliability(results)
@@ -155,7 +158,7 @@ else:
     bottom_right.info("These results hold no coverage levels, so no reliability diagram.")
 
 st.subheader("Verification")
-verification_figures = verification_figures_of(results)
+verification_figures = verification_figures_of(results, lead_unit)
 if verification_figures:
     tabs = st.tabs([title for title, _, _ in verification_figures])
     for tab, (_, name, figure) in zip(tabs, verification_figures, strict=True):

@@ -24,6 +24,7 @@ from streamlit.errors import StreamlitWidgetAlreadyInstantiatedError
 
 from oceanlab.appcore import data_source, forecast_cache, messages, model_bundle, scores
 from oceanlab.constants import DEFAULT_LEADS, FIRST_INIT
+from oceanlab.data import labels
 from oceanlab.data.spec import DataSpec
 from oceanlab.data.videos import VideoSet
 from oceanlab.registry import BundleError, read_manifest
@@ -274,15 +275,24 @@ def leads_that_fit(spec: DataSpec, most: int) -> list[int]:
 
 
 @st.cache_data(show_spinner=False, max_entries=32)
-def _time_step(reading: str, stamp: tuple | None) -> data_source.TimeStep:
-    return data_source.time_step(_ocean(reading, stamp)["time"].values)
+def _time_step(reading: str, stamp: tuple | None) -> labels.TimeStep:
+    return labels.time_step(_ocean(reading, stamp)["time"].values)
 
 
-def time_step(spec: DataSpec | None = None) -> data_source.TimeStep:
+def time_step(spec: DataSpec | None = None) -> labels.TimeStep:
     """The time step of ``spec``'s frames (default: the current source) in words."""
     spec = spec or current_source()
     ocean(spec)
     return _time_step(_reading_key(spec), _file_stamp(spec))
+
+
+def lead_unit(spec: DataSpec | None = None) -> str | None:
+    """The steps of ``spec``'s frames (default: the current source), e.g. 'months', for the
+    lead axes; None when its data cannot be read."""
+    try:
+        return time_step(spec).units
+    except ValueError:
+        return None
 
 
 @st.cache_data(show_spinner=False, max_entries=32)

@@ -235,7 +235,8 @@ def test_explorer_animates_ten_leads_in_the_browser_and_follows_the_init(app_env
     coverage = maps["gp coverage"]
     assert set(np.unique(coverage[np.isfinite(coverage)])) <= {0.0, 1.0}
     assert np.isnan(coverage).any(), "land should be NaN (drawn grey)"
-    assert spec["layout"]["xaxis"]["ticksuffix"] == "°E"  # ticks in degrees
+    ticks = spec["layout"]["xaxis"]["ticktext"] + spec["layout"]["yaxis"]["ticktext"]
+    assert ticks and all(t[-2:] in ("°W", "°N") and "-" not in t for t in ticks)  # degrees
     # Every lead is sent once, as a plotly frame the browser plays with its own controls.
     assert [f["name"] for f in spec["frames"]] == [str(k) for k in range(1, 11)]
     assert set(frame_maps(spec, 1)) == set(maps)
@@ -637,25 +638,59 @@ def test_page_choices_survive_a_visit_to_home(app_env):
     assert at.selectbox(key="glider_planner").value == "greedy"
 
 
+def fake_assets(tmp_path: Path, bundles: dict[str, bool]) -> Path:
+    """An assets folder with a folder per name of ``bundles``, holding a manifest.json when
+    its value is True."""
+    assets = tmp_path / "assets"
+    for name, is_bundle in bundles.items():
+        (assets / name).mkdir(parents=True)
+        if is_bundle:
+            (assets / name / "manifest.json").write_text("{}")
+    return assets
+
+
+def test_the_bundles_offered_are_the_default_then_the_shipped_and_the_folders(monkeypatch,
+                                                                            tmp_path):
+    from oceanlab import paths
+    from oceanlab.appcore.model_bundle import bundle_folders
+
+    assets = fake_assets(tmp_path, {"bundle-cpu": True, "bundle-hadisst": True,
+                                    "bundle-half": False, "results": False, "mine": True})
+    monkeypatch.setattr(paths, "ASSETS", assets)
+    monkeypatch.setattr(paths, "DEFAULT_BUNDLE", assets / "bundle-cpu")
+    monkeypatch.delenv("OCEANLAB_BUNDLE", raising=False)
+    monkeypatch.delenv("OCEANLAB_BUNDLES", raising=False)
+    assert bundle_folders() == [assets / "bundle-cpu", assets / "bundle-hadisst"]
+    # Another default first; a shipped bundle the folder holds too is offered once.
+    monkeypatch.setenv("OCEANLAB_BUNDLE", str(assets / "bundle-hadisst"))
+    monkeypatch.setenv("OCEANLAB_BUNDLES", str(assets))
+    assert bundle_folders() == [assets / "bundle-hadisst", assets / "bundle-cpu",
+                                assets / "mine"]
+
+
 def test_the_bundle_picker_lists_every_bundle_and_keeps_choices(app_env, monkeypatch,
                                                                  tmp_path):
     import shutil
+
+    from oceanlab import paths
 
     folder = tmp_path / "bundles"
     folder.mkdir()
     shutil.copytree(app_env, folder / "other")
     (folder / "not-a-bundle").mkdir()
     monkeypatch.setenv("OCEANLAB_BUNDLES", str(folder))
+    assets = fake_assets(tmp_path, {})
+    shutil.copytree(app_env, assets / "bundle-hadisst")  # a second shipped bundle
+    monkeypatch.setattr(paths, "ASSETS", assets)
     at = run_page("pages/1_Forecast_explorer.py")
     at.multiselect(key="explorer_models").set_value(["persistence", "gp"]).run()
     at.switch_page("app.py").run()
     picker = at.selectbox(key="bundle_choice")
-    assert picker.options == [f"{app_env.name} (the synthetic ocean (seed 0, first 2 regions x "
-                              "800 frames), 2 members)",
-                              "other (the synthetic ocean (seed 0, first 2 regions x 800 "
-                              "frames), 2 members)"]
+    assert picker.options == [f"{name} (the synthetic ocean (seed 0, first 2 regions x 800 "
+                              "frames), 2 members)"
+                              for name in (app_env.name, "bundle-hadisst", "other")]
     table = at.dataframe[0].value
-    assert list(table.index) == [app_env.name, "other"]
+    assert list(table.index) == [app_env.name, "bundle-hadisst", "other"]
     assert {"data", "members", "trained", "rmse first lead", "picp"} <= set(table.columns)
     picker.set_value(str(folder / "other")).run()
     assert not at.exception and not errors(at)
@@ -893,12 +928,18 @@ def test_labels_follow_the_data(app_env):
     at = upload(run_page(), "monthly.nc", monthly_netcdf())
     assert "2 leads (monthly)" in sidebar_text(at), sidebar_text(at)
     assert any("monthly frames" in s.value for s in at.success)
+    assert at.number_input(key="data_leads").label == "Leads (months ahead)"
     at.switch_page("pages/1_Forecast_explorer.py").run()
     assert not errors(at), errors(at)
     band = chart(at, "explorer_cell")
     assert band["layout"]["xaxis"]["title"]["text"] == "lead (months)"
     title = band["layout"]["title"]["text"]
     assert "°S" in title and "°W" in title and "-" not in title, title
+    maps = chart(at, "explorer_maps")
+    ticks = maps["layout"]["xaxis"]["ticktext"] + maps["layout"]["yaxis"]["ticktext"]
+    assert ticks and all(t[-2:] in ("°W", "°S") for t in ticks), ticks  # south and west of 0
+    places = [t["text"] for t in maps["data"] if t["name"] == "truth"][0]
+    assert "°S " in places[0][0] and places[0][0].endswith("°W"), places[0][0]
     assert any("one month each" in c.value for c in at.caption)
     at.switch_page("pages/3_Glider_mission.py").run()
     assert metric(at, "Step") == "0 / 1"
@@ -907,9 +948,14 @@ def test_labels_follow_the_data(app_env):
     at.switch_page("app.py").run()
     at.radio(key="source_mode").set_value("The bundle's own data").run()
     assert "10 leads (6-hourly)" in sidebar_text(at), sidebar_text(at)
+    assert at.number_input(key="data_leads").label == "Leads (6-hourly steps ahead)"
+    assert chart(at, "home_rmse")["layout"]["xaxis"]["title"]["text"] == "lead (6-hourly steps)"
     at.switch_page("pages/1_Forecast_explorer.py").run()
     assert chart(at, "explorer_cell")["layout"]["xaxis"]["title"]["text"] == \
         "lead (6-hourly steps)"
+    at.switch_page("pages/2_Confidence_bounds.py").run()
+    for key in ("bounds_rmse", "bounds_cwc", "bounds_brier", "bounds_width_trade"):
+        assert chart(at, key)["layout"]["xaxis"]["title"]["text"] == "lead (6-hourly steps)"
 
 
 def test_recompute_follows_the_data(app_env):
@@ -927,6 +973,7 @@ def test_recompute_follows_the_data(app_env):
     assert not at.exception and not errors(at), errors(at)
     assert any("Recomputed on 1" in i.value and "monthly.nc" in i.value for i in at.info)
     assert array(chart(at, "bounds_rmse")["data"][0]["x"]).tolist() == [1, 2]
+    assert chart(at, "bounds_rmse")["layout"]["xaxis"]["title"]["text"] == "lead (months)"
     at.switch_page("app.py").run()
     at.radio(key="source_mode").set_value("The bundle's own data").run()
     at.switch_page("pages/2_Confidence_bounds.py").run()

@@ -390,10 +390,14 @@ def test_a_monthly_upload_on_every_page(browser, setup, tmp_path):
     upload(page, "ostia_like.nc", monthly_netcdf(), tmp_path, expect="Using file ostia_like.nc")
     assert page.locator(".st-key-data_leads input").input_value() == "2"
     assert "2 leads (monthly)" in page.locator('[data-testid="stSidebar"]').inner_text()
+    assert "Leads (months ahead)" in page.locator(".st-key-data_leads").inner_text()
     check_clean(page, "monthly_home")
     open_page(page, "Forecast explorer")
     page.locator(".st-key-explorer_cell .js-plotly-plot").first.wait_for()
     assert "lead (months)" in page.locator(".st-key-explorer_cell").inner_text()
+    ticks = page.locator(".st-key-explorer_maps .js-plotly-plot").first.evaluate(
+        "gd => [...gd.querySelectorAll('.xtick text, .ytick text')].map(t => t.textContent)")
+    assert ticks and all(t.endswith(("°S", "°W")) for t in ticks), ticks  # south and west of 0
     assert not alerts(page, "Error"), alerts(page, "Error")
     check_clean(page, "monthly_explorer")
     open_page(page, "Confidence bounds")
@@ -402,6 +406,7 @@ def test_a_monthly_upload_on_every_page(browser, setup, tmp_path):
     wait_for_text(page, "Recomputed on", boxes=True)
     wait_idle(page)
     assert not alerts(page, "Error"), alerts(page, "Error")
+    assert "lead (months)" in page.locator(".st-key-bounds_rmse").inner_text()
     check_clean(page, "monthly_bounds")
     open_page(page, "Glider mission")
     assert any("only 1 step" in i for i in alerts(page, "Info")), alerts(page, "Info")

@@ -68,8 +68,9 @@ def errors_shown(page) -> list[str]:
     return [e.inner_text() for e in page.locator('[data-testid="stAlertContentError"]').all()]
 
 
-def click_cell(page, key: str, lon: float, lat: float, axis: str = "") -> None:
-    """Click the map point (lon, lat) of subplot ``axis`` ('' for the first) of a chart."""
+def click_cell(page, key: str, lon: float, lat: float, axis: str = "") -> str:
+    """Click the map point (lon, lat) of subplot ``axis`` ('' for the first) of a chart;
+    the hover label shown there before the click."""
     where = ("(gd, a) => { const L = gd._fullLayout, x = L['xaxis' + a[0]],"
              " y = L['yaxis' + a[0]]; const r = gd.getBoundingClientRect();"
              " return [r.left + x._offset + x.l2p(a[1]), r.top + y._offset + y.l2p(a[2])]; }")
@@ -79,9 +80,11 @@ def click_cell(page, key: str, lon: float, lat: float, axis: str = "") -> None:
     box = chart(page, key).evaluate(where, [axis, lon, lat])
     page.mouse.move(box[0], box[1])
     time.sleep(0.3)
+    hover = chart(page, key).locator(".hoverlayer").first.text_content()
     page.mouse.click(box[0], box[1])
     page.set_viewport_size(VIEWPORT)
     wait_idle(page)
+    return hover
 
 
 def go(page, title: str) -> None:
@@ -97,8 +100,10 @@ def test_explorer_maps_are_readable_and_a_click_picks_the_cell(page, app_data):
     _, ocean = app_data
     go(page, "Forecast explorer")
     chart(page, "explorer_maps").wait_for()
-    assert any("°E" in t for t in ticks(page, "explorer_maps"))  # lon/lat ticks on the maps
-    assert any("°N" in t for t in ticks(page, "explorer_maps", "y"))
+    # Lon/lat ticks on the maps, with hemispheres (the synthetic ocean is west of 0), no sign.
+    x_ticks, y_ticks = ticks(page, "explorer_maps"), ticks(page, "explorer_maps", "y")
+    assert x_ticks and all(t.endswith("°W") for t in x_ticks), x_ticks
+    assert y_ticks and all(t.endswith("°N") for t in y_ticks), y_ticks
     spec = figure(page, "explorer_maps")
     names = [t["name"] for t in spec["data"] if t["type"] == "heatmap" and t["name"] != "land"]
     assert "gp-iv mean" not in names  # shared with gp: drawn once, and said so
@@ -118,14 +123,15 @@ def test_explorer_maps_are_readable_and_a_click_picks_the_cell(page, app_data):
     if ocean is not None:
         lat, lon = ocean["lat"].values[0], ocean["lon"].values[0]
         y, x = 10, 12
-        click_cell(page, "explorer_maps", float(lon[y, x]), float(lat[y, x]))
+        hover = click_cell(page, "explorer_maps", float(lon[y, x]), float(lat[y, x]))
+        assert re.search(r"\d°N \d+\.\d\d°W", hover) and "°E" not in hover, hover
         page.wait_for_function(  # cells are ~3 px wide: the click may pick a neighbour
             "() => { const gd = document.querySelector('.st-key-explorer_cell .js-plotly-plot');"
             " return gd && !gd.layout.title.text.includes('y=24, x=24'); }", timeout=30_000)
         title = figure(page, "explorer_cell")["layout"]["title"]["text"]
         got = re.search(r"y=(\d+), x=(\d+)", title)
         assert abs(int(got[1]) - y) <= 1 and abs(int(got[2]) - x) <= 1, title
-        assert "°N" in title
+        assert "°N" in title and "°W" in title and "-" not in title, title
         assert page.get_by_label("y (row)", exact=True).input_value() == got[1]
     # A later init keeps the std colour scales (fixed for the video).
     slider = page.locator(".st-key-explorer_init input[type=range]")
@@ -339,7 +345,8 @@ def test_glider_map_colours_land_and_inputs_refused(page, app_data):
     colours = {t["name"]: t["colour"] for t in spec["data"]}
     assert len({colours[n] for n in ("band region", "path")}) == 2
     assert any(t["name"] == "start" for t in spec["data"])
-    assert any("°E" in t for t in ticks(page, "glider_map"))
+    x_ticks = ticks(page, "glider_map")
+    assert x_ticks and all(t.endswith("°W") for t in x_ticks), x_ticks
     # A start on land: an error naming it, the map and the sidebar's data line stay up.
     page.locator(".st-key-glider_start_mode").get_by_text("chosen").click()
     wait_idle(page)

@@ -67,23 +67,32 @@ def test_requirements_files_agree_with_pyproject():
     assert "-r requirements.txt" in (line.strip() for line in test)
 
 
-@pytest.fixture(scope="module")
-def wheel(tmp_path_factory) -> Path:
-    """A wheel built from a clean copy of the build inputs (no stale build/ folder)."""
-    src = tmp_path_factory.mktemp("src")
+def copy_build_inputs(src: Path) -> Path:
+    """A clean copy of the build inputs in ``src`` (no stale build/ folder)."""
     skip = shutil.ignore_patterns("__pycache__", "*.pyc", "*.partial")
     for name in BUILD_INPUTS:
         if (ROOT / name).is_dir():
             shutil.copytree(ROOT / name, src / name, ignore=skip)
         else:
             shutil.copy2(ROOT / name, src / name)
-    out = tmp_path_factory.mktemp("dist")
+    return src
+
+
+def build_wheel(src: Path, out: Path) -> Path:
+    """The wheel built from the build inputs in ``src``, written to ``out``."""
     build = subprocess.run(
         [sys.executable, "-c",
          f"from setuptools import build_meta; print(build_meta.build_wheel({str(out)!r}))"],
         cwd=src, capture_output=True, text=True, timeout=120)
     assert build.returncode == 0, build.stderr[-4000:]
     return out / build.stdout.strip().splitlines()[-1]
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    """A wheel built from a clean copy of the build inputs."""
+    return build_wheel(copy_build_inputs(tmp_path_factory.mktemp("src")),
+                       tmp_path_factory.mktemp("dist"))
 
 
 def test_wheel_holds_every_module_and_the_shipped_assets(wheel):
@@ -95,6 +104,18 @@ def test_wheel_holds_every_module_and_the_shipped_assets(wheel):
     assert "oceanlab/assets/bundle-cpu/manifest.json" in shipped
     assert shipped - names == set()
     assert not [n for n in names if n.startswith("oceanlab/assets/screenshots/")]
+
+
+def test_wheel_ships_every_bundle_folder_of_the_assets(tmp_path):
+    """A second shipped bundle (``assets/bundle-*``) goes into the wheel beside bundle-cpu."""
+    for folder in ("src", "dist"):
+        (tmp_path / folder).mkdir()
+    src = copy_build_inputs(tmp_path / "src")
+    (src / "assets" / "bundle-second").mkdir()
+    (src / "assets" / "bundle-second" / "manifest.json").write_text("{}")
+    names = set(zipfile.ZipFile(build_wheel(src, tmp_path / "dist")).namelist())
+    assert {"oceanlab/assets/bundle-cpu/manifest.json",
+            "oceanlab/assets/bundle-second/manifest.json"} <= names
 
 
 def report_paths(pythonpath: Path, cwd: Path) -> dict:

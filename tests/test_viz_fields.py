@@ -4,6 +4,7 @@
 import numpy as np
 import pytest
 
+from oceanlab.data.labels import latitude_text, longitude_text, place_text
 from oceanlab.viz.fields import cell_band_figure, coverage_map, forecast_maps, map_grid
 from oceanlab.viz.mission import MISSION_COLORS, band_region, comparison_bars, mission_figure
 from oceanlab.viz.skill import shared_groups
@@ -37,13 +38,26 @@ def grid_lat_lon(ny=12, nx=9):
     return lat, lon
 
 
+def test_places_read_with_their_hemispheres():
+    assert latitude_text(-3.891) == "3.89°S" and latitude_text(32.5) == "32.50°N"
+    assert longitude_text(-117.18) == "117.18°W" and longitude_text(20) == "20.00°E"
+    assert (latitude_text(0), longitude_text(0)) == ("0.00°N", "0.00°E")
+    assert (latitude_text(-0.001), longitude_text(-0.001)) == ("0.00°N", "0.00°E")
+    # On a 0..360 grid, degrees past 180°E are west.
+    assert longitude_text(200) == "160.00°W" and longitude_text(180) == "180.00°E"
+    assert longitude_text(359.999) == "0.00°E" and longitude_text(-190) == "170.00°E"
+    assert latitude_text(-12.5, 1) == "12.5°S" and longitude_text(245, 0) == "115°W"
+    assert place_text(-3.89, -117.18) == "3.89°S 117.18°W"
+
+
 def test_map_grid_is_geographic_on_a_regular_grid_else_cells():
     lat, lon = grid_lat_lon()
     grid = map_grid(lat.shape, lat, lon)
-    assert grid.geographic and grid.x_suffix == "°E" and grid.y_suffix == "°N"
+    assert grid.geographic
     np.testing.assert_allclose(grid.xs, lon[0]) and np.testing.assert_allclose(grid.ys, lat[:, 0])
     assert grid.scaleratio == pytest.approx(1 / np.cos(np.deg2rad(lat.mean())), rel=1e-3)
-    assert "y=3, x=2" in grid.cell_name(3, 2)
+    assert grid.cell_name(3, 2) == (f"{lat[3, 0]:.2f}°N {-lon[0, 2]:.2f}°W (y=3, x=2)")
+    assert grid.places()[3, 2] == place_text(lat[3, 0], lon[0, 2])
     curvilinear = map_grid(lat.shape, lat + lon / 100, lon)
     assert not curvilinear.geographic and curvilinear.x_title == "x (column)"
     np.testing.assert_array_equal(curvilinear.xs, np.arange(9))
@@ -70,16 +84,21 @@ def test_maps_of_every_lead_with_fixed_scales_clickable_cells_and_shared_means()
     assert list(fig.layout.coloraxis2.colorbar.ticktext) == ["no", "yes"]
     # Every map has ticks in degrees and a hover; the truth map has invisible, clickable cell
     # markers (one SVG node each: on every map they cost seconds in the browser).
-    assert fig.layout.xaxis.ticksuffix == "°E" and fig.layout.yaxis.ticksuffix == "°N"
-    assert all("°N" in t.hovertemplate for t in fig.data
-               if t.type == "heatmap" and t.name != "land")
+    assert list(fig.layout.xaxis.ticktext) == ["118.0°W", "117.9°W", "117.8°W"]
+    assert fig.layout.xaxis.tickvals == pytest.approx([-118.0, -117.9, -117.8])
+    assert all(t.endswith("°N") for t in fig.layout.yaxis.ticktext)
+    maps = [t for t in fig.data if t.type == "heatmap" and t.name != "land"]
+    assert all("%{text}" in t.hovertemplate and "°E" not in t.hovertemplate for t in maps)
+    assert all(np.array_equal(t.text, grid.places()) for t in maps)  # '31.00°N 117.76°W'
     markers = [t for t in fig.data if t.name == "cells"]
+    assert "%{text}" in markers[0].hovertemplate
     assert len(markers) == 1 and markers[0].xaxis == "x"
     water = int(np.isfinite(truth[0]).sum())
     custom = np.asarray(markers[0].customdata)
     assert custom.shape == (water, 4) and markers[0].marker.opacity == 0
     y, x = int(custom[0, 0]), int(custom[0, 1])
     assert custom[0, 2] == pytest.approx(truth[1, y, x]) and custom[0, 3] == 2  # opens at 2
+    assert markers[0].text[0] == place_text(lat[y, 0], lon[0, x])
     assert markers[0].x[0] == pytest.approx(lon[0, x])
     assert markers[0].y[0] == pytest.approx(lat[y, 0])
     assert sum(t.name == "chosen cell" for t in fig.data) == len(heatmaps)
@@ -95,6 +114,26 @@ def test_maps_of_every_lead_with_fixed_scales_clickable_cells_and_shared_means()
     np.testing.assert_array_equal(fig.data[fig.frames[0].traces[0]].z, truth[1])
     assert fig.layout.sliders[0].active == 1 and len(fig.layout.sliders[0].steps) == 10
     assert [b.label for b in fig.layout.updatemenus[0].buttons] == ["▶ Play", "❚❚ Pause"]
+
+
+def test_map_ticks_name_the_hemispheres_on_any_grid():
+    """South of the equator and west of 180°E on a 0..360 grid: S and W, never a sign."""
+    lat = np.repeat(np.linspace(-10.0, 2.0, 13)[:, None], 21, axis=1)
+    lon = np.repeat(np.linspace(170.0, 210.0, 21)[None, :], 13, axis=0)
+    grid = map_grid(lat.shape, lat, lon)
+    assert grid.axis_ticks("y")["ticktext"] == ["10°S", "5°S", "0°N"]
+    x = grid.axis_ticks("x")
+    assert x["ticktext"] == ["180°E", "160°W"] and x["tickvals"] == pytest.approx([180, 200])
+    assert grid.cell_name(0, 20) == "10.00°S 150.00°W (y=0, x=20)"
+    fig = mission_figure(np.full(lat.shape, 17.0), np.full(lat.shape, 0.5), 16.0, 18.0,
+                         np.array([[0, 0]]), grid=grid)
+    assert list(fig.layout.xaxis2.ticktext) == x["ticktext"]
+    assert list(fig.layout.yaxis.ticktext) == ["10°S", "5°S", "0°N"]
+    for trace in (t for t in fig.data if t.name in ("truth", "band probability")):
+        assert trace.hovertemplate.startswith("%{text}<br>")
+        assert trace.text[0][20] == "10.00°S 150.00°W"
+    cells = map_grid(lat.shape)  # no places: plotly's own ticks on the indices
+    assert cells.axis_ticks("x") == {} and cells.cell_name(0, 20) == "y=0, x=20"
 
 
 def test_the_shared_mean_note_sits_in_its_own_panel():
@@ -152,6 +191,14 @@ def test_cell_band_draws_mean_plus_minus_std_and_the_truth():
     names = [t.name for t in both.data]
     assert names.count("gp = gp-iv (shared mean) mean") == 1
     assert {"gp 68% band", "gp-iv 68% band"} <= set(names) and "gp-iv mean" not in names
+
+
+def test_the_cell_band_counts_leads_in_the_datas_steps():
+    truth = np.linspace(15, 16, 4)
+    forecasts = {"gp": (truth, np.full(4, 0.3))}
+    monthly = cell_band_figure(truth, forecasts, lead_unit="months")
+    assert monthly.layout.xaxis.title.text == "lead (months)"
+    assert cell_band_figure(truth, forecasts).layout.xaxis.title.text == "lead (steps ahead)"
 
 
 def test_band_region_and_mission_figure():

@@ -97,6 +97,16 @@ def test_log_axes_label_powers_of_ten_so_no_label_stands_for_two_values(results)
         assert axis.type == "log" and axis.ticktext, build.__name__
 
 
+def test_lead_axes_count_the_datas_steps(results):
+    per_lead = (skill.rmse_per_lead, skill.cwc_per_lead, verification.brier_per_lead,
+                verification.band_width_trade)
+    for build in per_lead:
+        assert build(results, lead_unit="months").layout.xaxis.title.text == "lead (months)", \
+            build.__name__
+        assert build(results).layout.xaxis.title.text == "lead (steps ahead)", build.__name__
+    assert skill.lead_title("6-hourly steps") == "lead (6-hourly steps)"
+
+
 def test_legends_sit_under_the_plot(results):
     for fig in (skill.rmse_per_lead(results), verification.pit_histogram(results)):
         assert fig.layout.legend.orientation == "h" and fig.layout.legend.yref == "container"

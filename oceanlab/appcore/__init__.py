@@ -4,11 +4,11 @@ widgets. Import the module that holds a helper (``from oceanlab.appcore import g
 - ``data_source``: the app's data as a ``DataSpec`` (a bundle's own data, the synthetic
   ocean, an upload, a file in the allowed data folder), the checks on a user's file (size,
   NetCDF signature, memory, path), what a file holds, the defaults that fit it (tile, leads),
-  its time step in words, and the inits and cells a user picks;
+  and the inits and cells a user picks;
 - ``messages``: the core's errors in the page's words (its field names, not CLI options);
-- ``model_bundle``: the bundles offered (the default and ``OCEANLAB_BUNDLES``), a summary of
-  each, the loaded models of one, its facts, stored test results and their CSV, and whether
-  data lie inside the range its normaliser was fitted on;
+- ``model_bundle``: the bundles offered (the default, the shipped ones and those of
+  ``OCEANLAB_BUNDLES``), a summary of each, the loaded models of one, its facts, stored test
+  results and their CSV, and whether data lie inside the range its normaliser was fitted on;
 - ``scores``: one init's forecasts, truth and per-lead scores; test results recomputed;
 - ``forecast_cache``: whole-video forecasts filled chunk by chunk, the background thread that
   fills them, and their files on disk;

@@ -30,6 +30,7 @@ import xarray as xr
 
 from oceanlab import atomic
 from oceanlab.constants import DEFAULT_LEADS, FIRST_INIT
+from oceanlab.data.labels import place_text
 from oceanlab.data.spec import DataSpec
 from oceanlab.data.videos import Video, VideoSet
 from oceanlab.forecast import valid_inits
@@ -339,39 +340,6 @@ def default_tile(shape: tuple[int, int] | None, n_time: int | None = None,
     return f"{ty}x{tx}"
 
 
-@dataclass(frozen=True)
-class TimeStep:
-    """The data's time step in words. hours: the median step; every: 'monthly', 'daily',
-    '6-hourly'...; unit / units: one step and several ('month' / 'months',
-    '6-hourly step' / '6-hourly steps')."""
-
-    hours: float
-    every: str
-    unit: str
-    units: str
-
-    def leads(self, n: int) -> str:
-        """'1 lead (monthly)', '10 leads (6-hourly)'."""
-        return f"{n} lead{'' if n == 1 else 's'} ({self.every})"
-
-
-def time_step(times: np.ndarray) -> TimeStep:
-    """The step of ``times`` (datetime64, at least two) in words; monthly for steps of 28 to
-    31 days, daily for 1 day, weekly for 7, else 'N-hourly' / 'N-daily'."""
-    hours = float(np.median(np.diff(times) / np.timedelta64(1, "h"))) if len(times) > 1 else 0.0
-    if 28 * 24 <= hours <= 31 * 24:
-        return TimeStep(hours, "monthly", "month", "months")
-    for name, size, every in (("day", 24, "daily"), ("week", 168, "weekly"),
-                              ("hour", 1, "hourly")):
-        if hours == size:
-            return TimeStep(hours, every, name, f"{name}s")
-    if hours >= 24 and hours % 24 == 0:
-        days = int(hours // 24)
-        return TimeStep(hours, f"{days}-daily", f"{days}-daily step", f"{days}-daily steps")
-    return TimeStep(hours, f"{hours:g}-hourly", f"{hours:g}-hourly step",
-                    f"{hours:g}-hourly steps")
-
-
 def leads_that_fit(ocean: xr.Dataset, spec: DataSpec, most: int) -> list[int]:
     """The leads 1..``most`` for which ``spec`` cuts ``ocean`` into videos that hold a
     forecast in every split (its split, or ``auto``; ``DataSpec.resolved``)."""
@@ -478,17 +446,9 @@ def default_cell(video: Video) -> tuple[int, int]:
     return int(ys[i]), int(xs[i])
 
 
-def degrees_text(lat: float, lon: float) -> str:
-    """'3.89°S 117.18°W': latitude and longitude with their hemispheres (longitudes past
-    180°E, as on a 0..360 grid, are west)."""
-    lon = (float(lon) + 180.0) % 360.0 - 180.0
-    return (f"{abs(float(lat)):.2f}°{'S' if lat < 0 else 'N'} "
-            f"{abs(lon):.2f}°{'W' if lon < 0 else 'E'}")
-
-
 def cell_label(video: Video, y: int, x: int) -> str:
     """A cell by place and index: '3.89°S 117.18°W (y=3, x=5)'."""
-    return f"{degrees_text(video.lat[y, x], video.lon[y, x])} (y={y}, x={x})"
+    return f"{place_text(video.lat[y, x], video.lon[y, x])} (y={y}, x={x})"
 
 
 def check_cell(video: Video, y: int, x: int) -> tuple[int, int]:

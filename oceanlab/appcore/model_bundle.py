@@ -1,9 +1,11 @@
 """The model bundles the app offers: their folders, a summary of each for the picker, the
 loaded forecasters of one, a few facts of its manifest and its stored test results.
 
-Environment variables (both optional): ``OCEANLAB_BUNDLE`` names the default bundle folder
-(default ``oceanlab.paths.DEFAULT_BUNDLE``, the shipped one); ``OCEANLAB_BUNDLES`` a folder
-whose bundle folders (each with a ``manifest.json``) are offered beside it.
+Offered are the default bundle, the shipped ones (``assets/bundle-*``) and those of
+``OCEANLAB_BUNDLES``. Environment variables (both optional): ``OCEANLAB_BUNDLE`` names the
+default bundle folder (default ``oceanlab.paths.DEFAULT_BUNDLE``, the shipped
+``bundle-cpu``); ``OCEANLAB_BUNDLES`` a folder whose bundle folders (each with a
+``manifest.json``) are offered beside them.
 """
 
 from __future__ import annotations
@@ -16,8 +18,8 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from oceanlab import paths
 from oceanlab.forecast import Forecaster
-from oceanlab.paths import DEFAULT_BUNDLE
 
 ENV_BUNDLE = "OCEANLAB_BUNDLE"
 ENV_BUNDLES = "OCEANLAB_BUNDLES"
@@ -26,13 +28,14 @@ ENV_BUNDLES = "OCEANLAB_BUNDLES"
 def bundle_path() -> Path:
     """The default bundle folder: ``$OCEANLAB_BUNDLE``, else the shipped one."""
     raw = os.environ.get(ENV_BUNDLE, "").strip()
-    return Path(raw) if raw else DEFAULT_BUNDLE
+    return Path(raw) if raw else paths.DEFAULT_BUNDLE
 
 
 def bundle_folders() -> list[Path]:
-    """The bundles a user may pick: the default first, then every folder holding a
-    ``manifest.json`` in ``$OCEANLAB_BUNDLES`` (by name), each once."""
-    folders = [bundle_path()]
+    """The bundles a user may pick: the default first, then the shipped ones
+    (``paths.shipped_bundles``) and every folder holding a ``manifest.json`` in
+    ``$OCEANLAB_BUNDLES`` (each by name), each once."""
+    folders = [bundle_path(), *paths.shipped_bundles()]
     raw = os.environ.get(ENV_BUNDLES, "").strip()
     if raw and Path(raw).is_dir():
         folders += sorted(p for p in Path(raw).iterdir() if (p / "manifest.json").is_file())

@@ -18,7 +18,8 @@ import plotly.colors
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
-from oceanlab.viz.skill import model_color, shared_label
+from oceanlab.data.labels import latitude_text, longitude_text, place_text
+from oceanlab.viz.skill import lead_title, model_color, shared_label
 
 LAND_GREY = "#b0b0b0"
 TEMPERATURE_SCALE = "RdYlBu_r"
@@ -35,21 +36,16 @@ CELL_TRACE = "cells"
 class MapGrid:
     """Where the cells of a (y, x) grid are drawn: ``xs`` (nx,) and ``ys`` (ny,) the plot
     coordinates of the columns and rows (longitude / latitude in degrees on a regular grid,
-    else the indices), the axis titles and tick suffixes, and ``scaleratio`` (pixels of one
-    y unit per pixel of one x unit, so a degree of latitude looks longer than one of
+    ``geographic``, else the indices), the axis titles, and ``scaleratio`` (pixels of one y
+    unit per pixel of one x unit, so a degree of latitude looks longer than one of
     longitude)."""
 
     xs: np.ndarray
     ys: np.ndarray
     x_title: str
     y_title: str
-    x_suffix: str = ""
-    y_suffix: str = ""
+    geographic: bool = False
     scaleratio: float = 1.0
-
-    @property
-    def geographic(self) -> bool:
-        return self.x_suffix != ""
 
     def heatmap_coords(self) -> dict:
         """Heatmap placement as ``x0, dx, y0, dy``: even cells, which plotly draws as one
@@ -65,10 +61,41 @@ class MapGrid:
         return self.xs[cells[:, 1]], self.ys[cells[:, 0]]
 
     def cell_name(self, y: int, x: int) -> str:
-        """'32.51°N -117.20°E (y=24, x=24)' or 'y=24, x=24'."""
+        """'32.51°N 117.20°W (y=24, x=24)' or 'y=24, x=24'."""
         if not self.geographic:
             return f"y={y}, x={x}"
-        return f"{self.ys[y]:.2f}°N {self.xs[x]:.2f}°E (y={y}, x={x})"
+        return f"{place_text(self.ys[y], self.xs[x])} (y={y}, x={x})"
+
+    def places(self) -> np.ndarray:
+        """(ny, nx) str: each cell's place, '32.51°N 117.20°W' (a geographic grid's hover
+        text)."""
+        lats = [latitude_text(lat) for lat in self.ys]
+        lons = [longitude_text(lon) for lon in self.xs]
+        return np.array([[f"{lat} {lon}" for lon in lons] for lat in lats])
+
+    def axis_ticks(self, axis: str) -> dict:
+        """Plotly tick settings of the ``axis`` ('x' or 'y') of a map: degrees with their
+        hemispheres on a geographic grid (``_degree_ticks``), else plotly's own."""
+        if not self.geographic:
+            return {}
+        coords, text = (self.xs, longitude_text) if axis == "x" else (self.ys, latitude_text)
+        half = _step(coords) / 2
+        return _degree_ticks(float(coords[0]) - half, float(coords[-1]) + half, text)
+
+
+MAP_TICKS = 4  # about this many ticks on each axis of a map
+
+
+def _degree_ticks(lo: float, hi: float, text) -> dict:
+    """``tickvals`` / ``ticktext`` of an axis spanning ``lo``..``hi`` degrees: multiples of a
+    round step (1, 2, 2.5 or 5 times a power of ten), about ``MAP_TICKS`` of them, written by
+    ``text`` (``latitude_text`` or ``longitude_text``) with the decimals the step needs."""
+    wanted = (hi - lo) / MAP_TICKS
+    power = 10.0 ** np.floor(np.log10(wanted))
+    step = next(m * power for m in (1, 2, 2.5, 5, 10) if m * power >= wanted)
+    values = np.arange(np.ceil(lo / step), np.floor(hi / step) + 1) * step
+    digits = next(d for d in range(8) if abs(round(step, d) - step) < 1e-9 * step)
+    return {"tickvals": values.tolist(), "ticktext": [text(v, digits) for v in values]}
 
 
 def map_grid(shape: tuple[int, int], lat: np.ndarray | None = None,
@@ -87,7 +114,7 @@ def map_grid(shape: tuple[int, int], lat: np.ndarray | None = None,
     if not regular:
         return index
     ratio = 1.0 / max(np.cos(np.deg2rad(float(ys.mean()))), 0.1)
-    return MapGrid(xs, ys, "longitude", "latitude", "°E", "°N", ratio)
+    return MapGrid(xs, ys, "longitude", "latitude", geographic=True, scaleratio=ratio)
 
 
 LAND_NAME = "land"
@@ -238,16 +265,19 @@ def _map_panels(names: list[str], grid: MapGrid, maps: list[np.ndarray],
     std_axes = _std_axes(names, std_ranges)
     land = np.ones(shape, dtype=bool)
     land[water[:, 0], water[:, 1]] = False
+    places = grid.places() if grid.geographic else None
     queue = iter(maps)
 
     def add_map(coloraxis, label, unit, row, col, clickable=False) -> None:
         z = next(queue)
         fig.add_trace(land_layer(land, grid), row=row, col=col)
         fig.add_trace(go.Heatmap(z=z, **grid.heatmap_coords(), coloraxis=coloraxis, name=label,
-                                 meta=DYNAMIC, hovertemplate=_map_hover(grid, label, unit)),
+                                 meta=DYNAMIC, text=places,
+                                 hovertemplate=_map_hover(grid, label, unit)),
                       row=row, col=col)
         if clickable:  # one invisible SVG marker per cell: costly in the browser, so one map
-            fig.add_trace(_cell_markers(next(queue), grid, label, unit), row=row, col=col)
+            fig.add_trace(_cell_markers(next(queue), grid, places, label, unit),
+                          row=row, col=col)
         if chosen is not None:
             cx, cy = grid.cell_xy(np.array([chosen]))
             fig.add_trace(go.Scatter(x=cx, y=cy, mode="markers", name="chosen cell",
@@ -328,21 +358,27 @@ def _row_centre(fig: go.Figure, row: int) -> float:
 
 
 def _map_hover(grid: MapGrid, label: str, unit: str) -> str:
-    """A heatmap's hover: the map, where, and the value (coverage as 1 = yes / 0 = no)."""
-    where = ("%{y:.2f}°N %{x:.2f}°E" if grid.geographic else "y=%{y:.0f} x=%{x:.0f}")
+    """A heatmap's hover: the map, where (its ``text``, the places, on a geographic grid)
+    and the value (coverage as 1 = yes / 0 = no)."""
+    where = "%{text}" if grid.geographic else "y=%{y:.0f} x=%{x:.0f}"
     value = "%{z:.2f} " + unit if unit else "%{z:.0f} (1 = yes)"
     return f"{label}<br>{where}<br>{value}<extra></extra>"
 
 
-def _cell_markers(custom: np.ndarray, grid: MapGrid, label: str, unit: str) -> go.Scatter:
+def _cell_markers(custom: np.ndarray, grid: MapGrid, places: np.ndarray | None, label: str,
+                  unit: str) -> go.Scatter:
     """Invisible markers on the water cells (``custom``: (n, 4) float32 ``[y, x, value,
-    lead]`` per cell): they carry the hover text and make a click select a cell."""
-    x, y = grid.cell_xy(custom[:, :2].astype(int))
-    where = ("%{y:.2f}°N %{x:.2f}°E<br>" if grid.geographic else "")
+    lead]`` per cell; ``places``: the grid's, or None): they carry the hover text and make a
+    click select a cell."""
+    cells = custom[:, :2].astype(int)
+    x, y = grid.cell_xy(cells)
+    text = None if places is None else places[cells[:, 0], cells[:, 1]]
+    where = "" if text is None else "%{text}<br>"
     value = "%{customdata[2]:.2f} " + unit if unit else "%{customdata[2]:.0f} (1 = yes)"
     return go.Scatter(
         x=x.astype(np.float32), y=y.astype(np.float32), mode="markers", name=CELL_TRACE,
-        marker={"size": 6, "opacity": 0}, customdata=custom, showlegend=False, meta=DYNAMIC,
+        marker={"size": 6, "opacity": 0}, customdata=custom, text=text, showlegend=False,
+        meta=DYNAMIC,
         hovertemplate=(f"{label}<br>{where}y=%{{customdata[0]:.0f}} x=%{{customdata[1]:.0f}}"
                        f"<br>{value}<extra></extra>"))
 
@@ -354,14 +390,15 @@ def _map_axes(fig: go.Figure, grid: MapGrid, shape: tuple[int, int]) -> None:
     dy = float(grid.ys[1] - grid.ys[0]) if ny > 1 else 1.0
     common = {"showgrid": False, "zeroline": False, "constrain": "domain", "nticks": 4,
               "tickfont": {"size": 9}}
+    x_ticks, y_ticks = grid.axis_ticks("x"), grid.axis_ticks("y")
     updates = {}  # one layout update (per-axis property sets are slow in plotly)
     for key in fig.layout:
         if key.startswith("xaxis"):
             updates[key] = {**common, "range": [grid.xs[0] - dx / 2, grid.xs[-1] + dx / 2],
-                            "ticksuffix": grid.x_suffix}
+                            **x_ticks}
         elif key.startswith("yaxis"):
             updates[key] = {**common, "range": [grid.ys[0] - dy / 2, grid.ys[-1] + dy / 2],
-                            "ticksuffix": grid.y_suffix,
+                            **y_ticks,
                             "scaleanchor": "x" + key.removeprefix("yaxis"),
                             "scaleratio": grid.scaleratio}
     fig.update_layout(updates)
@@ -370,14 +407,16 @@ def _map_axes(fig: go.Figure, grid: MapGrid, shape: tuple[int, int]) -> None:
 def cell_band_figure(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.ndarray]],
                      history: np.ndarray | None = None, title: str = "",
                      shared_means: dict[str, str] | None = None,
-                     edges: dict[str, np.ndarray] | None = None) -> go.Figure:
+                     edges: dict[str, np.ndarray] | None = None,
+                     lead_unit: str | None = None) -> go.Figure:
     """The 68% band of each model against the truth at one cell, over the leads.
 
     truth: (lead,) degC at the cell for leads 1..L. forecasts: model -> (mean, std), each (lead,).
     history: optional (h,) degC of the observed frames up to the init (drawn at leads 1-h..0).
     shared_means: model -> the earlier model whose mean it shares; that mean is drawn once,
     named after every model sharing it. edges: model -> (lead, 2) band edges in std
-    (``forecast.band_edges``); a model not in it is drawn mean +/- std.
+    (``forecast.band_edges``); a model not in it is drawn mean +/- std. lead_unit: the data's
+    steps, e.g. 'months', in the lead axis's title (``skill.lead_title``).
     """
     shared_means, edges = shared_means or {}, edges or {}
     n_leads = truth.shape[0]
@@ -403,7 +442,7 @@ def cell_band_figure(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, n
                                  line={"color": "grey", "dash": "dot"}))
     fig.add_trace(go.Scatter(x=leads, y=truth, mode="lines+markers", name="truth",
                              line={"color": "black"}))
-    fig.update_layout(title=title or None, height=380, xaxis_title="lead (6-hourly steps)",
+    fig.update_layout(title=title or None, height=380, xaxis_title=lead_title(lead_unit),
                       yaxis_title="temperature (°C)", margin={"l": 10, "r": 10, "t": 40, "b": 10})
     return fig
 

@@ -47,7 +47,8 @@ def mission_figure(field: np.ndarray, band_probability: np.ndarray | None, tmin:
     grid: where cells are drawn (default ``map_grid`` of the field's shape: cell indices).
     """
     grid = grid or map_grid(field.shape)
-    where = "%{y:.2f}°N %{x:.2f}°E<br>" if grid.geographic else "y=%{y} x=%{x}<br>"
+    places = grid.places() if grid.geographic else None  # the heatmaps' hover text
+    where = "%{text}<br>" if grid.geographic else "y=%{y} x=%{x}<br>"
     fig = make_subplots(rows=1, cols=2, horizontal_spacing=0.1, subplot_titles=(
         f"true temperature, band {tmin:g}–{tmax:g} °C outlined in green",
         "forecast P(Tmin ≤ T ≤ Tmax), lead 1"))
@@ -56,7 +57,7 @@ def mission_figure(field: np.ndarray, band_probability: np.ndarray | None, tmin:
     for col in (1, 2):
         fig.add_trace(land_layer(land, grid), row=1, col=col)
     fig.add_trace(go.Heatmap(
-        z=field, **grid.heatmap_coords(), colorscale=TEMPERATURE_SCALE, name="truth",
+        z=field, **grid.heatmap_coords(), colorscale=TEMPERATURE_SCALE, name="truth", text=places,
         colorbar={"title": {"text": "°C"}, "x": 0.44, "len": 0.9},
         hovertemplate=where + "%{z:.2f} °C<extra></extra>"), row=1, col=1)
     fig.add_trace(go.Contour(
@@ -68,7 +69,8 @@ def mission_figure(field: np.ndarray, band_probability: np.ndarray | None, tmin:
         probability = np.where(np.isfinite(field), band_probability, np.nan).astype(np.float32)
         fig.add_trace(go.Heatmap(
             z=probability, **grid.heatmap_coords(), colorscale=PROBABILITY_SCALE, zmin=0, zmax=1,
-            name="band probability", colorbar={"title": {"text": "P"}, "x": 1.0, "len": 0.9},
+            name="band probability", text=places,
+            colorbar={"title": {"text": "P"}, "x": 1.0, "len": 0.9},
             hovertemplate=where + "P=%{z:.2f}<extra></extra>"), row=1, col=2)
     else:
         fig.add_annotation(text="no forecast yet", showarrow=False, xref="x2 domain",
@@ -111,10 +113,10 @@ def mission_figure(field: np.ndarray, band_probability: np.ndarray | None, tmin:
     dx = float(grid.xs[1] - grid.xs[0]) if nx > 1 else 1.0
     dy = float(grid.ys[1] - grid.ys[0]) if ny > 1 else 1.0
     fig.update_xaxes(range=[grid.xs[0] - dx / 2, grid.xs[-1] + dx / 2], showgrid=False,
-                     zeroline=False, constrain="domain", ticksuffix=grid.x_suffix,
-                     title_text=grid.x_title)
+                     zeroline=False, constrain="domain", title_text=grid.x_title,
+                     **grid.axis_ticks("x"))
     fig.update_yaxes(range=[grid.ys[0] - dy / 2, grid.ys[-1] + dy / 2], showgrid=False,
-                     zeroline=False, constrain="domain", ticksuffix=grid.y_suffix)
+                     zeroline=False, constrain="domain", **grid.axis_ticks("y"))
     # one y title: the right panel has the same latitudes, and its title would sit on the °C bar
     fig.update_yaxes(title_text=grid.y_title, row=1, col=1)
     for axis in ("yaxis", "yaxis2"):

@@ -62,6 +62,12 @@ def _layout(fig: go.Figure, title: str, xaxis: str, yaxis: str) -> go.Figure:
     return fig
 
 
+def lead_title(unit: str | None = None) -> str:
+    """A lead axis's title in the data's steps: 'lead (months)', or 'lead (steps ahead)'
+    when the step is not known."""
+    return f"lead ({unit or 'steps ahead'})"
+
+
 LEGEND_BELOW = {"title": {"text": "model"}, "orientation": "h", "x": 0, "xanchor": "left",
                 "yref": "container", "y": 0, "yanchor": "bottom"}
 
@@ -146,9 +152,10 @@ def _per_lead(ds: xr.Dataset, metric: str, values: xr.DataArray | None = None) -
     return fig
 
 
-def rmse_per_lead(ds: xr.Dataset) -> go.Figure:
-    """Paper fig. 3: RMSE (degC) against lead, one line per model (one per shared mean)."""
-    return _layout(_per_lead(ds, "rmse"), "Prediction error per lead", "lead (frames ahead)",
+def rmse_per_lead(ds: xr.Dataset, lead_unit: str | None = None) -> go.Figure:
+    """Paper fig. 3: RMSE (degC) against lead, one line per model (one per shared mean);
+    ``lead_unit``: the data's steps, e.g. 'months' (``lead_title``)."""
+    return _layout(_per_lead(ds, "rmse"), "Prediction error per lead", lead_title(lead_unit),
                    METRIC_LABELS["rmse"])
 
 
@@ -166,11 +173,11 @@ def cwc_ceiling(ds: xr.Dataset) -> float | None:
     return ceiling if tops.max() > ceiling else None
 
 
-def cwc_per_lead(ds: xr.Dataset) -> go.Figure:
+def cwc_per_lead(ds: xr.Dataset, lead_unit: str | None = None) -> go.Figure:
     """Paper fig. 4: CWC against lead on a log axis (an under-covering band costs
     e^(50 * gap)). Values above ``cwc_ceiling`` are drawn at the ceiling as triangles (the
     real value in the hover, each such model's largest in a note on the ceiling line), so one
-    model far off the scale does not squash the others."""
+    model far off the scale does not squash the others. ``lead_unit``: as ``rmse_per_lead``."""
     ceiling = cwc_ceiling(ds)
     values = ds["cwc"] if ceiling is None else ds["cwc"].clip(max=ceiling)
     fig = _per_lead(ds, "cwc", values)
@@ -190,7 +197,7 @@ def cwc_per_lead(ds: xr.Dataset) -> go.Figure:
         floor = float(np.nanmin(values.where(values > 0).values))
         fig.update_yaxes(range=[np.log10(floor) - 0.3, np.log10(ceiling) + 0.3])
     fig = _layout(fig, "Coverage width criterion per lead (smaller is better)",
-                  "lead (frames ahead)", METRIC_LABELS["cwc"])
+                  lead_title(lead_unit), METRIC_LABELS["cwc"])
     fig.update_yaxes(**log_axis(values.values))
     return fig
 

@@ -16,7 +16,7 @@ import xarray as xr
 from plotly.subplots import make_subplots
 
 from oceanlab.models.calibrated import CALIBRATED_BASELINES
-from oceanlab.viz.skill import FIGURE_HEIGHT, _layout, _models, log_axis, model_color
+from oceanlab.viz.skill import FIGURE_HEIGHT, _layout, _models, lead_title, log_axis, model_color
 
 RAW_AND_CALIBRATED = ("ensemble-raw", "ensemble",  # each raw model beside its calibrated self
                       *(name for cal, raw in CALIBRATED_BASELINES.items() for name in (raw, cal)))
@@ -105,8 +105,9 @@ def spread_skill(ds: xr.Dataset) -> go.Figure:
                    "spread: predicted RMS error (°C)")
 
 
-def brier_per_lead(ds: xr.Dataset) -> go.Figure:
-    """Brier score of the band event ``tmin <= T <= tmax`` against lead (smaller is better)."""
+def brier_per_lead(ds: xr.Dataset, lead_unit: str | None = None) -> go.Figure:
+    """Brier score of the band event ``tmin <= T <= tmax`` against lead (smaller is better);
+    ``lead_unit``: the data's steps, e.g. 'months' (``skill.lead_title``)."""
     models = _models(ds)
     fig = go.Figure()
     for model in models:
@@ -116,7 +117,7 @@ def brier_per_lead(ds: xr.Dataset) -> go.Figure:
             hovertemplate=f"{model}<br>lead %{{x}}<br>Brier %{{y:.4g}}<extra></extra>"))
     fig.update_xaxes(dtick=1)
     fig.update_yaxes(**log_axis(ds["brier"].values))
-    return _layout(fig, f"Brier score of the band event ({_band(ds)})", "lead (frames ahead)",
+    return _layout(fig, f"Brier score of the band event ({_band(ds)})", lead_title(lead_unit),
                    "Brier score")
 
 
@@ -153,10 +154,11 @@ def band_reliability(ds: xr.Dataset, lead: int | None = None) -> go.Figure:
                    "forecast probability", "observed frequency")
 
 
-def band_width_trade(ds: xr.Dataset, level: float = 0.68) -> go.Figure:
+def band_width_trade(ds: xr.Dataset, level: float = 0.68,
+                     lead_unit: str | None = None) -> go.Figure:
     """What a band's coverage costs in width: per lead, each model's band width (MPIW, °C)
     over the width of its central ``level`` interval; the band's coverage (PICP) in the
-    hover."""
+    hover. ``lead_unit``: as ``brier_per_lead``."""
     models = _models(ds)
     nominal = ds["width"].sel(level=level, method="nearest")
     fig = go.Figure()
@@ -173,7 +175,7 @@ def band_width_trade(ds: xr.Dataset, level: float = 0.68) -> go.Figure:
     fig.add_hline(y=1.0, line_dash="dot", line_color="black")
     fig.update_xaxes(dtick=1)
     return _layout(fig, f"Band width over the width of the central {level:.0%} interval",
-                   "lead (frames ahead)", "width ratio")
+                   lead_title(lead_unit), "width ratio")
 
 
 def reliability_per_lead(ds: xr.Dataset, models: list[str] | None = None) -> go.Figure:

@@ -1,0 +1,60 @@
+"""The data in words for figures and pages: places with their hemispheres ('3.89°S',
+'117.18°W') and the time step ('monthly', '6-hourly steps')."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def latitude_text(lat: float, digits: int = 2) -> str:
+    """'3.89°S', '32.51°N' (0 as '0.00°N')."""
+    value = round(float(lat), digits)
+    return f"{abs(value):.{digits}f}°{'S' if value < 0 else 'N'}"
+
+
+def longitude_text(lon: float, digits: int = 2) -> str:
+    """'117.18°W', '20.00°E' (0 as '0.00°E'); degrees past 180°E, as on a 0..360 grid, are
+    west (200 as '160.00°W')."""
+    value = float(lon) % 360.0
+    value = round(value - 360.0 if value > 180.0 else value, digits)
+    return f"{abs(value):.{digits}f}°{'W' if value < 0 else 'E'}"
+
+
+def place_text(lat: float, lon: float) -> str:
+    """'3.89°S 117.18°W'."""
+    return f"{latitude_text(lat)} {longitude_text(lon)}"
+
+
+@dataclass(frozen=True)
+class TimeStep:
+    """The data's time step in words. hours: the median step; every: 'monthly', 'daily',
+    '6-hourly'...; unit / units: one step and several ('month' / 'months',
+    '6-hourly step' / '6-hourly steps')."""
+
+    hours: float
+    every: str
+    unit: str
+    units: str
+
+    def leads(self, n: int) -> str:
+        """'1 lead (monthly)', '10 leads (6-hourly)'."""
+        return f"{n} lead{'' if n == 1 else 's'} ({self.every})"
+
+
+def time_step(times: np.ndarray) -> TimeStep:
+    """The step of ``times`` (datetime64, at least two) in words; monthly for steps of 28 to
+    31 days, daily for 1 day, weekly for 7, else 'N-hourly' / 'N-daily'."""
+    hours = float(np.median(np.diff(times) / np.timedelta64(1, "h"))) if len(times) > 1 else 0.0
+    if 28 * 24 <= hours <= 31 * 24:
+        return TimeStep(hours, "monthly", "month", "months")
+    for name, size, every in (("day", 24, "daily"), ("week", 168, "weekly"),
+                              ("hour", 1, "hourly")):
+        if hours == size:
+            return TimeStep(hours, every, name, f"{name}s")
+    if hours >= 24 and hours % 24 == 0:
+        days = int(hours // 24)
+        return TimeStep(hours, f"{days}-daily", f"{days}-daily step", f"{days}-daily steps")
+    return TimeStep(hours, f"{hours:g}-hourly", f"{hours:g}-hourly step",
+                    f"{hours:g}-hourly steps")
