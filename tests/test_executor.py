@@ -279,3 +279,49 @@ def test_executor_args(cluster, monkeypatch):
     with pytest.raises(ValueError, match="cannot reach"):
         parse(["--executor", "dask", "--scheduler", "tcp://127.0.0.1:9"])
     assert time.monotonic() - start < 10
+
+
+def sleep_and_say(pid_file: str):
+    """Toy unit: write this worker's pid, then work far longer than any test waits."""
+    Path(pid_file).write_text(str(os.getpid()))
+    time.sleep(600)
+
+
+def test_local_workers_end_when_the_process_running_the_pool_is_killed(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    pid_file = tmp_path / "worker.pid"
+    script = ("import sys; sys.path.insert(0, sys.argv[1])\n"
+              "from test_executor import sleep_and_say\n"
+              "from oceanlab.executor import Unit, run_units\n"
+              "if __name__ == '__main__':\n"
+              "    run_units([Unit('a', sleep_and_say, {'pid_file': sys.argv[2]}),\n"
+              "               Unit('b', sleep_and_say, {'pid_file': sys.argv[2] + '2'})],\n"
+              "              workers=2)\n")
+    main = tmp_path / "pool.py"
+    main.write_text(script)
+    parent = subprocess.Popen([sys.executable, str(main), str(Path(__file__).parent),
+                               str(pid_file)])
+    pid_files = [pid_file, Path(f"{pid_file}2")]
+    deadline = time.monotonic() + 60
+    while not all(f.is_file() for f in pid_files) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    workers = [int(f.read_text()) for f in pid_files]
+    parent.send_signal(signal.SIGKILL)  # no chance to stop its workers itself
+    parent.wait()
+
+    def alive(pid: int) -> bool:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        return True
+    deadline = time.monotonic() + 30
+    while any(alive(w) for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    left = [w for w in workers if alive(w)]
+    for pid in left:
+        os.kill(pid, signal.SIGKILL)
+    assert not left, "workers outlived the process running their pool by 30 s"

@@ -2,7 +2,8 @@
 
 In this process a unit's exception ends the run at once. In the pool the same holds, and a
 worker that dies (the pool breaks) is the only failure that is retried: its unit gets up to
-``retries`` more tries, and the units that finished meanwhile are kept.
+``retries`` more tries, and the units that finished meanwhile are kept. A worker whose parent
+is gone (killed, never to collect its result) ends itself within ``ORPHAN_CHECK_S`` seconds.
 """
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ import contextlib
 import multiprocessing
 import os
 import signal
+import threading
+import time
 from collections import Counter
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -20,6 +23,7 @@ from typing import Any
 from oceanlab.executor.units import Unit, UnitError, run_in_worker, unit_failed
 
 Finish = Callable[[Unit, Any], None]
+ORPHAN_CHECK_S = 1.0  # how often a pool worker checks that the process running the pool lives
 
 
 def run_in_process(units: list[Unit], finish: Finish) -> None:
@@ -35,9 +39,24 @@ def run_in_process(units: list[Unit], finish: Finish) -> None:
 _started_queue = None  # in a local worker process: where it says which unit it starts
 
 
-def _remember_started_queue(queue) -> None:
+def _start_worker(queue, parent: int) -> None:
+    """Pool worker initializer: remember where to say which unit starts, and end this worker
+    once the process ``parent`` that runs the pool is gone (``_exit_when_orphaned``)."""
     global _started_queue
     _started_queue = queue
+    threading.Thread(target=_exit_when_orphaned, args=(parent,), daemon=True).start()
+
+
+def _exit_when_orphaned(parent: int) -> None:
+    """End this process once ``parent`` no longer exists (checked every ``ORPHAN_CHECK_S``)."""
+    while True:
+        time.sleep(ORPHAN_CHECK_S)
+        try:
+            os.kill(parent, 0)
+        except ProcessLookupError:
+            os._exit(1)
+        except PermissionError:  # a process of another user took its pid: the parent is gone
+            os._exit(1)
 
 
 def _call_in_worker(unit: Unit) -> Any:
@@ -99,8 +118,8 @@ def _pool_round(batch: list[Unit], width: int, context, finish: Finish):
     pool = ProcessPoolExecutor(
         width,
         mp_context=context,
-        initializer=_remember_started_queue,
-        initargs=(started_queue,),
+        initializer=_start_worker,
+        initargs=(started_queue, os.getpid()),
     )
     worker_pids: set[int] = set()
 
