@@ -6,6 +6,7 @@ import streamlit as st
 
 from oceanlab.appcore import data_source, downloads, glider
 from oceanlab.constants import DEFAULT_TMAX, DEFAULT_TMIN
+from oceanlab.data.labels import glider_pace, time_step
 from oceanlab.planning import PLANNERS, forecast_blind
 from oceanlab.planning.world import DEFAULT_DEPTH
 from oceanlab.viz.fields import map_grid
@@ -58,6 +59,9 @@ simulations = row1[5].number_input(
     disabled=planner not in glider.MCTS_PLANNERS, help=f"{lo_sims}..{hi_sims}")
 ny, nx = video.mask.shape
 grid = map_grid(video.mask.shape, video.lat, video.lon)
+pace = glider_pace(video.lat, video.lon, time_step(video.times))
+if pace:
+    st.caption(pace)
 row2 = st.columns([2, 1, 1, 1, 3])
 start_mode = row2[0].radio("Start cell", ("random", "chosen"), horizontal=True,
                            key="glider_start_mode")

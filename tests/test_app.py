@@ -327,6 +327,8 @@ FAST_GLIDER = {"glider_model": "persistence", "glider_planner": "greedy"}
 def test_glider_rejects_an_empty_band(app_env):
     at = run_page("pages/3_Glider_mission.py", FAST_GLIDER)
     assert not errors(at)
+    assert any(c.value.startswith("The glider moves one cell per step: about")
+               and "per 6-hourly step" in c.value for c in at.caption), "no pace caption"
     at.number_input(key="glider_tmin").set_value(18.0)
     at.number_input(key="glider_tmax").set_value(17.0).run()
     assert not at.exception

@@ -58,3 +58,40 @@ def time_step(times: np.ndarray) -> TimeStep:
         return TimeStep(hours, f"{days}-daily", f"{days}-daily step", f"{days}-daily steps")
     return TimeStep(hours, f"{hours:g}-hourly", f"{hours:g}-hourly step",
                     f"{hours:g}-hourly steps")
+
+
+GLIDER_SPEED_M_S = 0.25  # a typical ocean glider's speed through the water
+EARTH_RADIUS_KM = 6371.0
+
+
+def cell_km(lat: np.ndarray, lon: np.ndarray) -> float | None:
+    """The median distance (km, great circle) between neighbouring cell centres of a grid
+    with 2-D ``lat``/``lon`` (y, x) degrees, along rows and columns; None for a grid of one
+    cell or without finite coordinates."""
+    lat, lon = np.radians(np.asarray(lat, float)), np.radians(np.asarray(lon, float))
+    steps = []
+    for axis in (0, 1):
+        n = lat.shape[axis]
+        if n < 2:
+            continue
+        lat0, lat1 = np.take(lat, range(n - 1), axis), np.take(lat, range(1, n), axis)
+        lon0, lon1 = np.take(lon, range(n - 1), axis), np.take(lon, range(1, n), axis)
+        h = (np.sin((lat1 - lat0) / 2) ** 2
+             + np.cos(lat0) * np.cos(lat1) * np.sin((lon1 - lon0) / 2) ** 2)
+        steps.append((2 * EARTH_RADIUS_KM * np.arcsin(np.sqrt(np.clip(h, 0, 1)))).ravel())
+    values = np.concatenate(steps) if steps else np.array([])
+    values = values[np.isfinite(values)]
+    return float(np.median(values)) if values.size else None
+
+
+def glider_pace(lat: np.ndarray, lon: np.ndarray, step: TimeStep) -> str | None:
+    """How fast the grid makes the glider, which moves one cell per time step: 'The glider
+    moves one cell per step: about 556 km per month here (0.21 m/s; an ocean glider makes
+    about 0.25 m/s).'; None when the distance or the step is unknown."""
+    km = cell_km(lat, lon)
+    if km is None or step.hours <= 0:
+        return None
+    speed = km * 1000 / (step.hours * 3600)
+    distance = f"{km:,.0f}" if km >= 10 else f"{km:.2g}"
+    return (f"The glider moves one cell per step: about {distance} km per {step.unit} here "
+            f"({speed:.2g} m/s; an ocean glider makes about {GLIDER_SPEED_M_S:g} m/s).")
