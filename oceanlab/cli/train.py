@@ -31,7 +31,9 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("train", help="train the ConvLSTM ensemble and write a bundle",
                               description=__doc__)
     p.add_argument("--preset", choices=sorted(PRESETS), default="cpu",
-                   help="cpu: the shipped bundle on 2 cores; paper: the paper's schedule (GPU)")
+                   help="cpu: the shipped synthetic-ocean bundle on 2 cores; hadisst: the "
+                        "shipped HadISST bundle (with --data hadisst); paper: the paper's "
+                        "schedule (GPU)")
     p.add_argument("--out", type=Path,
                    help="bundle folder to write; it must not exist unless --resume or --force "
                         "(default: a new folder runs/bundle-PRESET-YYYYMMDD-HHMMSS, named on "

@@ -147,6 +147,17 @@ PRESETS = {
                        lr=3e-3, residual_epochs=4, residual_steps_per_epoch=20, calib_videos=12,
                        calib_stride=9, member_groups=2, select_every=10, select_starts=4,
                        sst_gain=10.0, sst_offset=0.5),
+    # A real ocean on 2 CPU cores: HadISST's monthly 5-degree SST (`--data hadisst`, the whole
+    # 13x57 grid as one region, the climate split). SimVP members (the pilot's winner at equal
+    # wall time, docs/benchmarks.md#pilot) read a year of months (12 frames and their
+    # day-of-year clock) and write 6 months at once; 15 minutes of member training in 2 groups,
+    # a member's best check on the validation years kept, every init calibrated.
+    "hadisst": TrainConfig(arch="simvp", members=4, objective="rollout", epochs=5000,
+                           member_minutes=15.0, steps_per_epoch=25, batch=4, window=18,
+                           warmup=12, leads=6, crop=0, lr=3e-3, residual_epochs=4,
+                           residual_steps_per_epoch=20, calib_videos=2, calib_stride=1,
+                           member_groups=2, select_every=10, select_videos=1, select_starts=4,
+                           sst_gain=10.0, sst_offset=0.5),
     # The paper's schedule (GPU or cluster): 20 members, 300 epochs, residual 150, next-frame MSE;
     # an epoch of 62 steps x 8 windows x 30 frames is about one pass over a member's 75 videos.
     "paper": TrainConfig(members=20, filters=(16, 16, 16), objective="next-frame", clock=False,
