@@ -1,7 +1,8 @@
 """Where oceanlab keeps its cache and where the shipped assets live.
 
 The shipped assets are the pretrained bundles ``bundle-*/`` (``bundle-cpu/`` the default)
-and the stored results ``results/*.json``, kept in the repository's top-level ``assets/``
+and their stored results (``results_folder``: ``results/*.json`` for the default bundle,
+``results/NAME/*.json`` for ``bundle-NAME``), kept in the repository's top-level ``assets/``
 folder. A wheel (``pip install .``) carries them as package data in ``oceanlab/assets/``; a
 source checkout or an editable install (``pip install -e .``) reads them from ``assets/``
 beside the package.
@@ -21,13 +22,24 @@ def _assets_dir() -> Path:
 
 ASSETS = _assets_dir()
 DEFAULT_BUNDLE = ASSETS / "bundle-cpu"
-RESULTS_DIR = ASSETS / "results"  # the shipped bundle's stored results (JSON)
+RESULTS_DIR = ASSETS / "results"  # the default bundle's stored results (JSON)
 
 
 def shipped_bundles() -> list[Path]:
     """The shipped bundles: every ``bundle-*`` folder of the assets holding a
     ``manifest.json``, by name."""
     return sorted(p for p in ASSETS.glob("bundle-*") if (p / "manifest.json").is_file())
+
+
+def results_folder(bundle: str | Path) -> Path | None:
+    """Where the stored results of ``bundle`` live: ``RESULTS_DIR`` for the default bundle,
+    ``RESULTS_DIR / NAME`` for another shipped bundle ``bundle-NAME``, None for any other."""
+    path = Path(bundle).resolve()
+    if path == DEFAULT_BUNDLE.resolve():
+        return RESULTS_DIR
+    if path in {b.resolve() for b in shipped_bundles()}:
+        return RESULTS_DIR / path.name.removeprefix("bundle-")
+    return None
 
 
 def cache_dir() -> Path:

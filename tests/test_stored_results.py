@@ -7,6 +7,7 @@ import shutil
 import numpy as np
 import torch
 
+from oceanlab import paths
 from oceanlab.data.videos import Video
 from oceanlab.models import load_forecasters
 from oceanlab.paths import DEFAULT_BUNDLE, RESULTS_DIR
@@ -28,8 +29,9 @@ def test_store_writes_the_manifest_and_for_the_shipped_bundle_its_files(tmp_path
     assets = tmp_path / "assets"
     shutil.copytree(DEFAULT_BUNDLE, assets / "bundle-cpu")
     (assets / "results").mkdir()
-    monkeypatch.setattr(stored, "RESULTS_DIR", assets / "results")
-    monkeypatch.setattr(stored, "DEFAULT_BUNDLE", assets / "bundle-cpu")
+    monkeypatch.setattr(paths, "ASSETS", assets)
+    monkeypatch.setattr(paths, "RESULTS_DIR", assets / "results")
+    monkeypatch.setattr(paths, "DEFAULT_BUNDLE", assets / "bundle-cpu")
     results = {"ensemble": {"rmse": [0.1, 0.2]}}
     written = stored.store(assets / "bundle-cpu", "oceanlab evaluate --store", "two leads",
                            test_results=results, test_slice={"videos": [0]})

@@ -6,7 +6,9 @@ and the generated Markdown docs built from the stored results (``oceanlab.report
   NetCDF beside the page).
 - ``oceanlab report --markdown docs/results.md --benchmarks docs/benchmarks.md --readme
   README.md``: the results page, the benchmarks page and the README's results block, from
-  ``--stored`` (default ``assets/results``) and ``--bundle`` (default the shipped bundle).
+  ``--stored`` (default ``assets/results``) and ``--bundle`` (default the shipped bundle); for
+  the default bundle, the results page and the README block go on with every other shipped
+  bundle that has stored results (``oceanlab.paths.results_folder``).
 """
 
 from __future__ import annotations
@@ -55,8 +57,9 @@ def register(subparsers) -> None:
                       help="folder of the stored results (default: assets/results; its "
                            "benchmarks/ subfolder holds the benchmark records)")
     docs.add_argument("--bundle", type=Path, default=DEFAULT_BUNDLE,
-                      help="bundle whose manifest the results page describes "
-                           "(default: assets/bundle-cpu)")
+                      help="bundle whose manifest the results page describes (default: "
+                           "assets/bundle-cpu, whose page and README block go on with every "
+                           "other shipped bundle that has results in assets/results/NAME/)")
     parser.set_defaults(func=run)
 
 

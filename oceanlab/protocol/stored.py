@@ -1,7 +1,9 @@
 """What ``--store`` records, in one place: a bundle's test results, verification and glider
-benchmark go into its manifest and, for the shipped bundle, into the same JSON files under
-``assets/results/`` that the docs are generated from (so the two never differ and nothing is
-copied by hand); and a small slice of the test evaluation that a test recomputes.
+benchmark go into its manifest and, for a shipped bundle, into the same JSON files in its
+results folder (``oceanlab.paths.results_folder``: ``assets/results/`` for the default bundle,
+``assets/results/NAME/`` for ``assets/bundle-NAME``) that the docs are generated from (so the
+two never differ and nothing is copied by hand); and a small slice of the test evaluation that
+a test recomputes.
 
 The slice: two test videos of the first test region (its first and last), cut to the first
 ``SLICE_INITS`` inits (fewer where the videos hold fewer), scored by ``evaluate`` exactly as the
@@ -20,30 +22,25 @@ import numpy as np
 from oceanlab import atomic
 from oceanlab.data.videos import Video, VideoSet
 from oceanlab.forecast import Forecaster
-from oceanlab.paths import DEFAULT_BUNDLE, RESULTS_DIR
+from oceanlab.paths import results_folder
 from oceanlab.protocol.evaluation import evaluate
 from oceanlab.protocol.results import results_to_json
 from oceanlab.registry import update_manifest
 from oceanlab.training import frames_digest
 
 SLICE_INITS = 3
-# manifest field -> its file under assets/results/ for the shipped bundle
+# manifest field -> its file in a shipped bundle's results folder
 SHIPPED_FILES = {"test_results": "test_results.json",
                  "test_verification": "test_verification.json",
                  "missions": "missions_full.json"}
 SOURCES = "sources.json"
 
 
-def results_folder(bundle: str | Path) -> Path | None:
-    """Where the stored results of ``bundle`` are kept beside its manifest:
-    ``assets/results/`` for the shipped bundle, None for any other."""
-    return RESULTS_DIR if Path(bundle).resolve() == DEFAULT_BUNDLE.resolve() else None
-
-
 def store(bundle: str | Path, command: str, note: str, **fields) -> list[Path]:
-    """Record ``fields`` (manifest field -> JSON) in the bundle's manifest and, for the shipped
-    bundle, each one of ``SHIPPED_FILES`` in its file, with ``command`` and ``note`` as its
-    entry in ``sources.json``. Returns the files written besides the manifest."""
+    """Record ``fields`` (manifest field -> JSON) in the bundle's manifest and, for a shipped
+    bundle, each one of ``SHIPPED_FILES`` in its file in the bundle's ``results_folder``, with
+    ``command`` and ``note`` as its entry in that folder's ``sources.json``. Returns the files
+    written besides the manifest."""
     update_manifest(bundle, **fields)
     folder = results_folder(bundle)
     if folder is None:

@@ -1,5 +1,6 @@
 """The README's results block: the headline table per model, the glider's planners, the
-calibration targets and the member heads."""
+calibration targets and the member heads; then the headline table of every other shipped
+bundle with stored results."""
 
 from __future__ import annotations
 
@@ -7,16 +8,21 @@ from pathlib import Path
 
 from oceanlab import atomic
 from oceanlab.paths import DEFAULT_BUNDLE
-from oceanlab.registry import read_manifest
 from oceanlab.reporting import markdown as md
-from oceanlab.reporting.results_page import WHOLE, pooled_text, ratio_text, targets_table
-from oceanlab.reporting.stored import (
-    RESULTS_DIR,
-    TEST_RESULTS,
-    load_benchmarks,
-    load_missions,
-    read_json,
+from oceanlab.reporting.results_page import (
+    WHOLE,
+    StoredBundle,
+    anchor,
+    bundle_heading,
+    data_origin,
+    frame_step,
+    mean_sem_text,
+    other_bundles,
+    pooled_text,
+    ratio_text,
+    targets_table,
 )
+from oceanlab.reporting.stored import RESULTS_DIR, load_benchmarks
 
 README_BEGIN = "<!-- results:begin -->"
 README_END = "<!-- results:end -->"
@@ -26,17 +32,34 @@ HEADS = "heads"  # benchmark records of the member heads: heads.json, heads_<bud
 
 def readme_block(results_dir: str | Path = RESULTS_DIR,
                  bundle_dir: str | Path = DEFAULT_BUNDLE) -> str:
-    """The README's headline table: per model, RMSE and PICP at the first and last lead, CRPS
-    at the last, and the MCTS glider score of the full protocol (``FULL_PROTOCOL``, when
-    stored); then the glider's planners, the calibration targets and the member heads."""
-    results = read_json(Path(results_dir) / TEST_RESULTS)
-    manifest = read_manifest(bundle_dir)
-    stored = load_missions(results_dir)
-    full = stored.get(FULL_PROTOCOL, {})
-    missions = full.get("summary", {})
+    """The README's headline table (``headline``), the glider's planners, the calibration
+    targets and the member heads; then, for the default bundle, the headline table of every
+    other shipped bundle with stored results."""
+    stored = StoredBundle.read(results_dir, bundle_dir)
+    results = stored.results
+    full = stored.missions.get(FULL_PROTOCOL, {})
+    parts = headline(stored)
+    if full.get("summary"):
+        parts += ["", *planners_block(full)]
+    if "coverage" in results.get("ensemble", {}):
+        parts += ["", "Calibration targets on the same inits (the calibrated `ensemble`; "
+                  "[docs/results.md](docs/results.md#calibration) has the rest):", "",
+                  targets_table(results)]
+    heads = heads_block(load_benchmarks(Path(results_dir) / "benchmarks"))
+    if heads:
+        parts += ["", *heads]
+    for other in other_bundles(bundle_dir):
+        parts += ["", *other_headline(other)]
+    return "\n".join(parts)
+
+
+def headline(stored: StoredBundle) -> list[str]:
+    """Per model, RMSE and PICP at the first and last lead, CRPS at the last, and the MCTS
+    glider score of the full protocol (``FULL_PROTOCOL``, when stored); then the data."""
+    results, info = stored.results, stored.manifest.get("test_results_info", {})
+    missions = stored.missions.get(FULL_PROTOCOL, {}).get("summary", {})
     leads = len(next(iter(results.values()))["rmse"])
     persistence = results.get("persistence", {}).get("rmse")
-    info = manifest.get("test_results_info", {})
     rows = []
     for model, r in results.items():
         glider = missions.get(model, {}).get("mcts")  # the pooled ratio: see planners_block
@@ -50,20 +73,17 @@ def readme_block(results_dir: str | Path = RESULTS_DIR,
               f"lead {leads} / persistence", "PICP lead 1", f"PICP lead {leads}",
               f"CRPS lead {leads} (°C)", "glider / perfect (MCTS, pooled)",
               "glider / whole mission (MCTS, pooled)"]
-    parts = [
-        md.table(header, rows), "",
-        f"Data: {info.get('data', '?')}; {info.get('n_videos', '?')} {info.get('split', 'test')} "
-        f"videos, {info.get('n_inits', '?')} inits, leads of 6 hours. PICP: the 68% band."]
-    if missions:
-        parts += ["", *planners_block(full)]
-    if "coverage" in results.get("ensemble", {}):
-        parts += ["", "Calibration targets on the same inits (the calibrated `ensemble`; "
-                  "[docs/results.md](docs/results.md#calibration) has the rest):", "",
-                  targets_table(results)]
-    heads = heads_block(load_benchmarks(Path(results_dir) / "benchmarks"))
-    if heads:
-        parts += ["", *heads]
-    return "\n".join(parts)
+    return [md.table(header, rows), "",
+            f"Data: {info.get('data', '?')}; {info.get('n_videos', '?')} "
+            f"{info.get('split', 'test')} videos, {info.get('n_inits', '?')} inits, leads of "
+            f"{frame_step(stored.manifest) or 'one frame'}. PICP: the 68% band."]
+
+
+def other_headline(stored: StoredBundle) -> list[str]:
+    """Another shipped bundle's headline table, under what its data are."""
+    link = f"docs/results.md#{anchor(bundle_heading(stored))}"
+    return [f"{bundle_heading(stored)}, trained and scored on {data_origin(stored.manifest)} "
+            f"([docs/results.md]({link}) has the rest):", "", *headline(stored)]
 
 
 def planners_block(full: dict) -> list[str]:
@@ -74,7 +94,7 @@ def planners_block(full: dict) -> list[str]:
     settings = full.get("settings", {})
     ensemble = full["summary"].get("ensemble", {})
     rows = [[md.code(planner), pooled_text(s), pooled_text(s, "_exh"), pooled_text(s, WHOLE),
-             f"{s['ratio_mean']:.3f} ± {s['ratio_sem']:.3f}", f"{s['ratio_max5']:.3f}",
+             mean_sem_text(s, "ratio"), ratio_text(s, "ratio_max5"),
              ratio_text(s, f"ratio{WHOLE}_max5")]
             for planner, s in ensemble.items()]
     best = max(((model, planners["mcts"]["pooled_ratio"]) for model, planners in

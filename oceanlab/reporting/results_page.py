@@ -1,10 +1,16 @@
 """``docs/results.md``: the bundle, the skill per lead of every model, calibration and the
-glider missions, from the stored test results, verification and mission files."""
+glider missions, from the stored test results, verification and mission files; then the same
+for every other shipped bundle with stored results, one section each."""
 
 from __future__ import annotations
 
+import re
+from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 
+from oceanlab import paths
+from oceanlab.data.sources import NAMED_SOURCES, source_name
 from oceanlab.metrics import COVERAGE_LEVELS
 from oceanlab.models.calibrated import CALIBRATED_BASELINES
 from oceanlab.paths import DEFAULT_BUNDLE
@@ -43,15 +49,49 @@ MISSION_COLUMNS = ("model", "planner", "ratio (mean ± SEM)", "max of runs", "po
                    "vs whole mission: max of runs", "no-band missions", "videos scored")
 WHOLE = "_whole"  # the summaries against the whole mission planned on the truth
 U_FILES = {"forecast": "missions_u_forecast.json", "normal": "missions_u_normal.json"}
+SYNTHETIC_STEP = "6 hours"  # one frame of the synthetic ocean
+HEADING = re.compile(r"^#+ (.+)$", re.MULTILINE)
+LOCAL_LINK = re.compile(r"\]\(#([\w-]+)\)")
+
+
+def data_text(data: dict) -> str:
+    """The manifest's ``data`` in words, never a machine's path."""
+    if data.get("source") == "synthetic":
+        return f"synthetic ocean (seed {data.get('seed')})"
+    return data.get("description") or md.code(Path(str(data.get("path"))).name)
+
+
+def frame_step(manifest: dict) -> str | None:
+    """How long one frame of the bundle's data is ('6 hours'); None where the manifest does
+    not tell (a file that is not a named source)."""
+    data = manifest.get("data", {})
+    if data.get("source") == "synthetic":
+        return SYNTHETIC_STEP
+    named = source_name(data.get("path"))
+    return NAMED_SOURCES[named].step if named else None
+
+
+def data_origin(manifest: dict) -> str:
+    """What the bundle was trained and scored on, in words."""
+    data = manifest.get("data", {})
+    if data.get("source") == "synthetic":
+        return f"the embedded synthetic ocean (seed {data.get('seed')})"
+    named = source_name(data.get("path"))
+    if named is None:
+        return data_text(data)
+    return f"{NAMED_SOURCES[named].title}; `--data {named}`, see docs/data.md"
 
 
 def data_warning(manifest: dict) -> str:
-    data = manifest.get("data", {})
-    if data.get("source") != "synthetic":
-        return f"The bundle was trained on {md.code(str(data.get('path', data.get('source'))))}."
-    return (f"> **Synthetic data.** The bundle was trained and scored on the embedded synthetic "
-            f"ocean (seed {data.get('seed')}), not on real observations: these figures compare "
-            f"the methods on that ocean only.")
+    """What the page's figures are figures of: the synthetic ocean, a named real source or a
+    file."""
+    data, origin = manifest.get("data", {}), data_origin(manifest)
+    if data.get("source") == "synthetic":
+        return (f"> **Synthetic data.** The bundle was trained and scored on {origin}, not on "
+                "real observations: these figures compare the methods on that ocean only.")
+    if source_name(data.get("path")):
+        return f"> **Real data.** The bundle was trained and scored on {origin}."
+    return f"> The bundle was trained and scored on {origin}."
 
 
 def per_lead_table(results: dict, key: str, transform=None) -> str:
@@ -89,10 +129,8 @@ def bundle_section(manifest: dict, bundle: str) -> list[str]:
         ["folder", md.code(bundle)],
         ["command", md.code(manifest.get("command", "–"))],
         ["created", manifest.get("created", "–")],
-        ["data", (f"synthetic ocean (seed {data.get('seed')})"
-                  if data.get("source") == "synthetic" else md.code(str(data.get("path"))))
-         + f": {shape.get('region')} regions x {shape.get('time')} frames x {shape.get('y')} x "
-           f"{shape.get('x')} cells"],
+        ["data", f"{data_text(data)}: {shape.get('region')} regions x {shape.get('time')} "
+                 f"frames x {shape.get('y')} x {shape.get('x')} cells"],
         ["split", ", ".join(f"{k} {v}" for k, v in videos.items())
          + f" videos of {cut.get('length')} frames, overlap {cut.get('overlap')}, "
            f"{cut.get('blocks')} blocks {md.cell(','.join(cut.get('pattern', [])))}"],
@@ -133,6 +171,7 @@ def skill_section(results: dict, manifest: dict, sources: dict, results_file: st
     info = manifest.get("test_results_info", {})
     source = sources.get(TEST_RESULTS, {})
     same = manifest.get("test_results") == results
+    step = frame_step(manifest)
     out = ["## Skill on the test split", ""]
     if source.get("command"):
         out += [f"Made by {md.code(source['command'])}. {source.get('note', '')}".strip(), ""]
@@ -146,7 +185,8 @@ def skill_section(results: dict, manifest: dict, sources: dict, results_file: st
         f"[calibration](#calibration)); NMPIW divides MPIW by the "
         f"normaliser range ({md.number(info.get('scale'), 4)} °C); CWC uses eta = "
         f"{md.number(info.get('cwc_eta', 50.0))} and mu = {md.number(info.get('cwc_mu', 0.68))}"
-        " (definitions in [design.md](design.md#metrics)). A lead is one frame (6 hours).", ""]
+        " (definitions in [design.md](design.md#metrics)). A lead is one frame"
+        + (f" ({step})." if step else "."), ""]
     for key, heading in PER_LEAD[:1]:
         out += [f"### {heading}", "", per_lead_table(results, key), ""]
     if "persistence" in results:
@@ -227,8 +267,9 @@ def calibration_section(results: dict, manifest: dict, verification: dict | None
            "MPIW and CWC, is the central interval of level 0.68 plus a margin: 1.645 x the "
            "spread of the band's coverage over the calibration videos x sqrt(1 / calibration "
            "videos + 1 / test videos), the largest over leads, so that the band's coverage on "
-           "40 unseen videos stays at or above 0.68 with 95% confidence. Cells of one video "
-           "are not independent, so the videos are the sample size. `python "
+           f"{manifest.get('split', {}).get('videos', {}).get('test', '?')} unseen videos "
+           "stays at or above 0.68 with 95% confidence. Cells of one video are not "
+           "independent, so the videos are the sample size. `python "
            "benchmarks/bench_calibration.py` measures the choice against a Student-t fit and "
            "the Gaussian on held-out validation videos.", ""]
     rows = []
@@ -266,8 +307,8 @@ def u_section(missions: dict[str, dict]) -> list[str]:
             for planner, summary in planners.items():
                 rows.append([md.code(model), md.code(planner),
                              "the forecast's cdf" if u_from == "forecast" else "N(mean, std)",
-                             f"{summary['ratio_mean']:.3f} ± {summary['ratio_sem']:.3f}",
-                             f"{summary['pooled_ratio']:.3f}", md.code(name)])
+                             mean_sem_text(summary, "ratio"),
+                             ratio_text(summary, "pooled_ratio"), md.code(name)])
     return ["### The glider with the calibrated U", "",
             "Score / perfect knowledge (mean ± SEM over videos; pooled) with the planner's "
             "band probability U from the calibrated distribution and from the normal cdf of "
@@ -378,15 +419,23 @@ def ratio_text(summary: dict, key: str) -> str:
     return "–" if value is None else f"{value:.3f}"
 
 
+def mean_sem_text(summary: dict, ratio: str) -> str:
+    """``<ratio>_mean ± <ratio>_sem`` to 3 decimals, "–" where there is no mean (no mission
+    with a perfect score)."""
+    mean, sem = summary.get(f"{ratio}_mean"), summary.get(f"{ratio}_sem")
+    if mean is None:
+        return "–"
+    return f"{mean:.3f} ± {sem:.3f}" if sem is not None else f"{mean:.3f}"
+
+
 def mission_rows(summary: dict) -> list[list[str]]:
     rows = []
     for model, planners in summary.items():
         for planner, s in planners.items():
             rows.append([
                 md.code(model), md.code(planner),
-                f"{s['ratio_mean']:.3f} ± {s['ratio_sem']:.3f}",
-                f"{s['ratio_max5']:.3f}", pooled_text(s),
-                f"{s['ratio_exh_mean']:.3f} ± {s['ratio_exh_sem']:.3f}",
+                mean_sem_text(s, "ratio"), ratio_text(s, "ratio_max5"), pooled_text(s),
+                mean_sem_text(s, "ratio_exh"),
                 pooled_text(s, WHOLE), ratio_text(s, f"ratio{WHOLE}_max5"),
                 str(s["n_zero_perfect"]), str(s["n_videos"])])
     return rows
@@ -432,28 +481,117 @@ def in_source_order(missions: dict[str, dict], sources: dict) -> dict[str, dict]
     return {name: missions[name] for name in listed + [n for n in missions if n not in listed]}
 
 
+@dataclass(frozen=True)
+class StoredBundle:
+    """A bundle's manifest and the stored results of its results folder."""
+
+    results_dir: Path
+    bundle_dir: Path
+    manifest: dict
+    results: dict
+    verification: dict | None
+    sources: dict
+    missions: dict[str, dict]
+
+    @classmethod
+    def read(cls, results_dir: str | Path, bundle_dir: str | Path) -> StoredBundle:
+        results_dir = Path(results_dir)
+        verification = results_dir / TEST_VERIFICATION
+        sources = load_sources(results_dir)
+        return cls(results_dir, Path(bundle_dir), read_manifest(bundle_dir),
+                   read_json(results_dir / TEST_RESULTS),
+                   read_json(verification) if verification.is_file() else None, sources,
+                   in_source_order(load_missions(results_dir), sources))
+
+    def inputs(self) -> list[str]:
+        """The files the bundle's part of the page is made from, as the page names them."""
+        names = [TEST_RESULTS, *([TEST_VERIFICATION] if self.verification else [])]
+        return [*(shown(self.results_dir / n) for n in names),
+                shown(self.bundle_dir / "manifest.json"),
+                *(shown(self.results_dir / n) for n in self.missions)]
+
+    def provenance(self) -> str:
+        """Where the commands and notes come from, when ``sources.json`` says ("" if not)."""
+        if not self.sources.get("provenance"):
+            return ""
+        return (f"The commands and notes come from "
+                f"{md.code(shown(self.results_dir / SOURCES))}: {self.sources['provenance']}")
+
+    def sections(self) -> list[str]:
+        """The bundle, skill, calibration, the manifest's skill and the glider missions."""
+        return [*bundle_section(self.manifest, shown(self.bundle_dir)),
+                *skill_section(self.results, self.manifest, self.sources,
+                               shown(self.results_dir / TEST_RESULTS)),
+                *calibration_section(self.results, self.manifest, self.verification,
+                                     self.missions),
+                *manifest_skill_section(self.manifest),
+                *missions_section(self.missions, self.sources, str(self.results_dir))]
+
+
+def other_bundles(bundle_dir: str | Path) -> list[StoredBundle]:
+    """For the default bundle's page, every other shipped bundle with stored test results in
+    its ``results_folder``; none for the page of any other bundle."""
+    bundle_dir = Path(bundle_dir).resolve()
+    if bundle_dir != paths.DEFAULT_BUNDLE.resolve():
+        return []
+    folders = {b: paths.results_folder(b) for b in paths.shipped_bundles()
+               if b.resolve() != bundle_dir}
+    return [StoredBundle.read(folder, bundle) for bundle, folder in folders.items()
+            if (folder / TEST_RESULTS).is_file()]
+
+
+def bundle_heading(stored: StoredBundle) -> str:
+    """The title of another shipped bundle's section."""
+    return f"Bundle {md.code(shown(stored.bundle_dir))}"
+
+
+def anchor(title: str) -> str:
+    """The anchor GitHub gives the first heading ``title`` (repeats get -1, -2 ...)."""
+    return re.sub(r"[^\w\- ]", "", title.strip().lower()).replace(" ", "-")
+
+
+def bundle_links(others: list[StoredBundle]) -> list[str]:
+    """The link list to the other bundles' sections ([] when there are none)."""
+    if not others:
+        return []
+    return ["", "Other shipped bundles: " + " · ".join(
+        f"[{md.code(shown(o.bundle_dir))}](#{anchor(bundle_heading(o))})" for o in others)]
+
+
+def other_section(stored: StoredBundle) -> list[str]:
+    """Another shipped bundle's part of the page, its headings one level down."""
+    parts = [f"## {bundle_heading(stored)}", "", data_warning(stored.manifest), ""]
+    if stored.provenance():
+        parts += [stored.provenance(), ""]
+    return parts + [CONTENTS, "", *("#" + p if p.startswith("#") else p
+                                    for p in stored.sections())]
+
+
+def own_links(text: str, before: str) -> str:
+    """``text``, a part of the page after ``before``, with its links to its own headings
+    numbered as GitHub numbers the anchors of repeated headings."""
+    earlier = Counter(anchor(title) for title in HEADING.findall(before))
+    own = {anchor(title) for title in HEADING.findall(text)}
+
+    def target(link: re.Match) -> str:
+        name = link[1]
+        return f"](#{name}-{earlier[name]})" if name in own and earlier[name] else link[0]
+    return LOCAL_LINK.sub(target, text)
+
+
 def results_page(results_dir: str | Path = RESULTS_DIR,
                  bundle_dir: str | Path = DEFAULT_BUNDLE) -> str:
-    """``docs/results.md``: the bundle, skill per lead of every model and the glider missions."""
-    manifest = read_manifest(bundle_dir)
-    results_file = Path(results_dir) / TEST_RESULTS
-    results = read_json(results_file)
-    verification_file = Path(results_dir) / TEST_VERIFICATION
-    verification = read_json(verification_file) if verification_file.is_file() else None
-    sources = load_sources(results_dir)
-    missions = in_source_order(load_missions(results_dir), sources)
-    inputs = [shown(results_file), shown(Path(bundle_dir) / "manifest.json")]
-    if verification is not None:
-        inputs.insert(1, shown(verification_file))
-    inputs += [shown(Path(results_dir) / name) for name in missions]
-    parts = ["# Results", "", generated_note(inputs)]
-    if sources.get("provenance"):
-        parts[-1] += (f"\nThe commands and notes come from "
-                      f"{md.code(shown(Path(results_dir) / SOURCES))}: {sources['provenance']}")
-    parts += ["", data_warning(manifest), "", CONTENTS, "",
-             *bundle_section(manifest, shown(bundle_dir)),
-             *skill_section(results, manifest, sources, shown(results_file)),
-             *calibration_section(results, manifest, verification, missions),
-             *manifest_skill_section(manifest),
-             *missions_section(missions, sources, str(results_dir))]
-    return "\n".join(parts).rstrip() + "\n"
+    """``docs/results.md``: the bundle, skill per lead of every model and the glider missions;
+    for the default bundle, then a section for each other shipped bundle with stored results."""
+    stored = StoredBundle.read(results_dir, bundle_dir)
+    others = other_bundles(bundle_dir)
+    parts = ["# Results", "",
+             generated_note([name for s in (stored, *others) for name in s.inputs()])]
+    if stored.provenance():
+        parts[-1] += "\n" + stored.provenance()
+    parts += ["", data_warning(stored.manifest), "", CONTENTS, *bundle_links(others), "",
+              *stored.sections()]
+    page = "\n".join(parts).rstrip()
+    for other in others:
+        page += "\n\n" + own_links("\n".join(other_section(other)).rstrip(), page)
+    return page + "\n"

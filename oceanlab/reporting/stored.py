@@ -1,7 +1,10 @@
 """The figures the repository ships, as JSON under ``assets/results/``: where they live, how
-a benchmark stores its own, and reading them back for the generated docs (``pages``).
+a benchmark stores its own, and reading them back for the generated docs (``pages``). The
+default bundle's are in ``assets/results/``; another shipped bundle's (``assets/bundle-NAME``)
+are the same files, without benchmarks, in ``assets/results/NAME/``
+(``oceanlab.paths.results_folder``).
 
-- ``test_results.json``: ``oceanlab evaluate`` results of the shipped bundle,
+- ``test_results.json``: ``oceanlab evaluate`` results of the bundle,
   ``{model: {metric: [one value per lead], "coverage": {level: [per lead]}}}``;
 - ``test_verification.json``: the same run's verification arrays (``verification.json``:
   widths per level, PIT and rank histograms, the band event's reliability bins);
