@@ -7,6 +7,6 @@ from setuptools import find_packages, setup
 setup(
     packages=[*find_packages(include=["oceanlab", "oceanlab.*"]), "oceanlab.assets"],
     package_dir={"oceanlab.assets": "assets"},
-    package_data={"oceanlab.assets": ["bundle-*/*", "results/*.json"]},
+    package_data={"oceanlab.assets": ["bundle-*/*", "results/*.json", "results/hadisst/*.json"]},
     include_package_data=False,
 )

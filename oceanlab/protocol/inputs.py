@@ -10,6 +10,7 @@ from pathlib import Path
 
 import xarray as xr
 
+from oceanlab.data.sources import source_name
 from oceanlab.data.spec import DataSpec
 from oceanlab.data.videos import SPLITS, VideoSet, make_splits
 from oceanlab.forecast import Forecaster
@@ -65,7 +66,10 @@ class Inputs:
 
     @property
     def data_name(self) -> str:
-        return self.spec.describe() if self.spec.path is None else self.spec.path
+        """The data in results: the source's description for the synthetic ocean and a named
+        source (no machine path), else the file's path."""
+        named = self.spec.path is None or source_name(self.spec.path) is not None
+        return self.spec.describe() if named else self.spec.path
 
     def manifest(self) -> dict:
         return self._checked_bundle().manifest
