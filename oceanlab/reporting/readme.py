@@ -33,8 +33,8 @@ HEADS = "heads"  # benchmark records of the member heads: heads.json, heads_<bud
 def readme_block(results_dir: str | Path = RESULTS_DIR,
                  bundle_dir: str | Path = DEFAULT_BUNDLE) -> str:
     """The README's headline table (``headline``), the glider's planners, the calibration
-    targets and the member heads; then, for the default bundle, the headline table of every
-    other shipped bundle with stored results."""
+    targets and the member families' pilot (or, before it, the member heads); then, for the
+    default bundle, the headline table of every other shipped bundle with stored results."""
     stored = StoredBundle.read(results_dir, bundle_dir)
     results = stored.results
     full = stored.missions.get(FULL_PROTOCOL, {})
@@ -45,9 +45,10 @@ def readme_block(results_dir: str | Path = RESULTS_DIR,
         parts += ["", "Calibration targets on the same inits (the calibrated `ensemble`; "
                   "[docs/results.md](docs/results.md#calibration) has the rest):", "",
                   targets_table(results)]
-    heads = heads_block(load_benchmarks(Path(results_dir) / "benchmarks"))
-    if heads:
-        parts += ["", *heads]
+    benchmarks = load_benchmarks(Path(results_dir) / "benchmarks")
+    members = families_block(benchmarks) or heads_block(benchmarks)  # the newest pilot first
+    if members:
+        parts += ["", *members]
     for other in other_bundles(bundle_dir):
         parts += ["", *other_headline(other)]
     return "\n".join(parts)
@@ -125,6 +126,33 @@ def whole_note(summary: dict[str, dict]) -> str:
         return ""
     return (f"; `{FULL_PROTOCOL}` was made before that yardstick, so its columns are – until "
             "the protocol is rerun")
+
+
+def families_block(benchmarks: dict[str, dict]) -> list[str]:
+    """The member families at equal training wall time (the ``pilot`` record): per run, its
+    budget and the calibrated ensemble's skill at the first and last lead, CRPS and the
+    forecast time per init; the shipped bundle last."""
+    record = benchmarks.get("pilot")
+    if record is None:
+        return []
+    result = record["result"]
+    runs = sorted(result["runs"].items(), key=lambda kv: (kv[1]["budget_minutes"], kv[0]))
+    reference = result["reference"]
+    runs.append((f"shipped ({reference['bundle']['folder']})",
+                 {**reference, "budget_minutes": reference["training_seconds"]["members"] / 60}))
+    rows = [[md.code(name), md.plain(round(run["budget_minutes"], 1)),
+             md.number(run["ensemble"]["ratio_to_persistence"][0]),
+             md.number(run["ensemble"]["ratio_to_persistence"][-1]),
+             md.number(run["ensemble"]["mean_crps"]),
+             f"{run['cost']['ms_per_init']:.0f} ms"] for name, run in runs]
+    return [f"Member families at equal training wall time (`{record['command']}`: the cpu "
+            "preset of each family, its members trained for the same minutes on the 2 cores, "
+            f"scored on every {result['init_stride']}th init of the same "
+            f"{len(result['videos'])} test videos; [docs/benchmarks.md](docs/benchmarks.md#pilot)"
+            " has every figure):", "",
+            md.table(["run", "member minutes", "RMSE / persistence, lead 1",
+                      f"lead {len(reference['ensemble']['rmse'])}", "CRPS (°C)",
+                      "forecast per init"], rows, numeric=False)]
 
 
 def heads_block(benchmarks: dict[str, dict]) -> list[str]:
