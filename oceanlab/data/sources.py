@@ -57,6 +57,18 @@ def named_file(name: str) -> Path:
     return path
 
 
+def portable(path: str) -> str:
+    """How a manifest records a data file: a named source's file by its name (it lies
+    elsewhere on another machine), any other file as its absolute path."""
+    return source_name(path) or str(Path(path).resolve())
+
+
+def local_path(recorded: str) -> str:
+    """The file a manifest's ``portable`` path is on this machine (a name's file, found in
+    its package)."""
+    return str(data_path(recorded).resolve())
+
+
 def data_path(text: str | Path) -> Path:
     """What ``--data TEXT`` reads: the file of a named source (when no file of that name
     exists here), else the path as given."""
@@ -66,9 +78,12 @@ def data_path(text: str | Path) -> Path:
 
 
 def source_name(path: str | Path | None) -> str | None:
-    """The name of the named source whose file ``path`` is (None: none is)."""
+    """The name of the named source whose file ``path`` is, or that ``path`` names (as
+    ``--data hadisst`` and a bundle's manifest do); None: neither."""
     if path is None:
         return None
+    if str(path).strip().lower() in NAMED_SOURCES and not Path(path).exists():
+        return str(path).strip().lower()
     path = Path(path)
     for source in NAMED_SOURCES.values():
         if path.parts[-len(Path(source.resource).parts) - 1:] == (

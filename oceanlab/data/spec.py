@@ -23,7 +23,7 @@ import xarray as xr
 
 from oceanlab.constants import DEFAULT_LEADS, FIRST_INIT
 from oceanlab.data.climate import CLIMATE, climate_split, is_monthly
-from oceanlab.data.sources import source_name
+from oceanlab.data.sources import local_path, portable, source_name
 from oceanlab.data.tiles import describe_tiles, parse_tile
 from oceanlab.data.videos import (
     SPLITS,
@@ -220,8 +220,11 @@ class DataSpec:
                 f"{trained_on.describe()}): train a bundle on it")
 
     def to_dict(self) -> dict:
-        """JSON-ready fields (the split as a dict, "climate" or None)."""
+        """JSON-ready fields (the split as a dict, "climate" or None; a named source's file
+        by its name, ``portable``)."""
         d = asdict(self)
+        if self.path is not None:
+            d["path"] = portable(self.path)
         if isinstance(self.split, SplitConfig):
             d["split"] = {**asdict(self.split), "pattern": list(self.split.pattern),
                           "edges": list(self.split.edges)}
@@ -233,7 +236,8 @@ class DataSpec:
         unknown = set(d) - fields
         if unknown:
             raise ValueError(f"unknown data spec fields {sorted(unknown)}")
-        return cls(**{**d, "split": split_from_dict(d.get("split"))})
+        path = None if d.get("path") is None else local_path(d["path"])
+        return cls(**{**d, "path": path, "split": split_from_dict(d.get("split"))})
 
     @classmethod
     def from_manifest(cls, manifest: dict) -> DataSpec:

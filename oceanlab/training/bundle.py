@@ -12,6 +12,7 @@ from pathlib import Path
 
 import torch
 
+from oceanlab.data.sources import portable
 from oceanlab.data.spec import DataSpec
 from oceanlab.data.videos import Normaliser
 from oceanlab.models.calibrated import COMPONENT as CALIBRATION
@@ -38,7 +39,7 @@ def training_manifest(*, command: str | None, config: TrainConfig, spec: DataSpe
     validation metrics (the ensemble's, and the calibrated baselines' ``calibration`` summary
     when there is one), member selection and check."""
     source = ({"source": "synthetic", "seed": spec.seed} if spec.is_synthetic else
-              {"source": "file", "path": str(Path(spec.path).resolve())})
+              {"source": "file", "path": portable(spec.path)})
     return {
         "created": utc_now(),
         "command": command or "oceanlab.training.train_ensemble (python)",
