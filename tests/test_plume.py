@@ -1,5 +1,7 @@
 """The Nino-3.4 index and plume on a tiny monthly Pacific whose box is built by hand."""
 
+import json
+
 import numpy as np
 import pytest
 import xarray as xr
@@ -225,3 +227,19 @@ def test_the_plume_skill_figure_shows_each_metric_per_lead(ocean):
     for trace, (metric, model) in zip(fig.data, [(m, n) for m in ("rmse", "acc", "coverage")
                                                  for n in ds["model"].values], strict=True):
         np.testing.assert_allclose(trace.y, ds[metric].sel(model=model).values)
+
+
+def test_the_plume_stores_as_plain_rounded_json(ocean):
+    _, _, splits = ocean
+    ds = plume.nino34_plume({"members": Members()}, splits, LEADS, FIRST)
+    stored = json.loads(json.dumps(plume.plume_to_json(ds), allow_nan=False))
+    assert {k: stored[k] for k in ("index", "box", "inits", "first_init", "last_init",
+                                   "test_years", "leads", "band_level")} == {
+        "index": "Nino-3.4", "box": "5S-5N, 170W-120W", "inits": 19, "first_init": "2008-03",
+        "last_init": "2009-09", "test_years": [2008, 2009], "leads": LEADS, "band_level": 0.68}
+    assert list(stored["models"]) == ["index-persistence", "members"]
+    for model, scores in stored["models"].items():
+        for key, digits in plume.SCORE_DIGITS.items():
+            np.testing.assert_allclose(scores[key], ds[key].sel(model=model).values,
+                                       atol=0.5 * 10.0 ** -digits)
+            assert scores[key] == [round(v, digits) for v in scores[key]]

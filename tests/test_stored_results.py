@@ -21,6 +21,9 @@ SCORES = ("rmse", "mae", "picp", "mpiw", "crps", "brier")
 def test_each_stored_file_equals_its_copy_in_the_manifest():
     manifest = read_manifest(DEFAULT_BUNDLE)
     for field, name in stored.SHIPPED_FILES.items():
+        if field not in manifest:  # e.g. no plume: the synthetic grid misses the box
+            assert not (RESULTS_DIR / name).exists(), f"assets/results/{name} has no {field}"
+            continue
         on_disk = json.loads((RESULTS_DIR / name).read_text())
         assert on_disk == manifest[field], f"assets/results/{name} differs from manifest {field}"
 

@@ -4,7 +4,9 @@ The work is one unit per video (every model on it), run in this process, on ``--
 local processes or on a dask cluster (``--executor dask --scheduler ADDRESS``), with the same
 results; finished units are kept in ``--out``/units, so a rerun resumes. The band event of the
 Brier score is 17.0-17.5 degC, or, when the split's videos never reach it, the band
-``oceanlab mission`` takes from the data (``protocol.missions.split_band``).
+``oceanlab mission`` takes from the data (``protocol.missions.split_band``). ``--store``
+records the test results (``protocol.stored``) and, where the grid covers the Nino-3.4 box, the
+skill of the index's plume on the same test videos.
 """
 
 from __future__ import annotations
@@ -40,7 +42,9 @@ def register(subparsers) -> None:
                         help="folder for the results (finished units are kept in OUT/units)")
     parser.add_argument("--store", action="store_true",
                         help="also record the results in the bundle manifest (test_results, "
-                             "test_verification)")
+                             "test_verification, and the Nino-3.4 plume's skill as plume "
+                             "where the data cover the box) and, for a shipped bundle, in its "
+                             "results folder")
     parser.add_argument("--no-cache", action="store_true",
                         help="recompute every forecast instead of reusing cached statistics")
     add_data_options(parser, "the bundle's own data, split and leads")
@@ -60,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
         save_results,
         verification_to_json,
     )
-    from oceanlab.protocol.stored import evaluation_slice, store
+    from oceanlab.protocol.stored import evaluation_slice, store, stored_plume
     from oceanlab.registry import load_bundle
     from oceanlab.viz.skill import summary_table
 
@@ -95,9 +99,11 @@ def run(args: argparse.Namespace) -> int:
         check = evaluation_slice(inputs.forecasters(models), inputs.videos(),
                                  inputs.spec.leads, inputs.spec.first, scale,
                                  ds.attrs["tmin"], ds.attrs["tmax"])
+        plume = stored_plume(inputs, models, indices)
         for path in store(inputs.bundle, command_line(args), store_note(ds, indices),
                           test_results=results_to_json(ds), test_results_info=results_info(ds),
-                          test_verification=verification_to_json(ds), test_slice=check):
+                          test_verification=verification_to_json(ds), test_slice=check,
+                          **({} if plume is None else {"plume": plume})):
             print(f"stored {path}")
     print(summary_table(ds).to_string(float_format=lambda x: f"{x:.4g}"))
     print(f"wrote {args.out / 'results.nc'} and {args.out / 'results.json'}")

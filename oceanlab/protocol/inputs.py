@@ -76,8 +76,11 @@ class Inputs:
 
     def videos(self) -> VideoSet:
         """The split's videos (frames are read from the ocean on demand)."""
-        ocean = _ocean(self.spec, self.data_stamp)
-        return make_splits(ocean, self.spec.split)[self.split]
+        return self.splits()[self.split]
+
+    def splits(self) -> dict[str, VideoSet]:
+        """The videos of every split, by split name."""
+        return make_splits(_ocean(self.spec, self.data_stamp), self.spec.split)
 
     def model_names(self, requested: Sequence[str] | None = None) -> list[str]:
         """``requested`` (checked), or every model the bundle provides."""

@@ -36,6 +36,7 @@ MIN_ACC_SPREAD = 1e-6  # degC: a forecast index steadier than this has no anomal
 PLUME_MODELS = ("ensemble", "persistence", "damped-persistence")  # shown by default, beside
 # index persistence; a bundle trained on data that cover the Nino-3.4 box:
 COVERING_BUNDLE = "python -m oceanlab train --data hadisst --out runs/hadisst"
+SCORE_DIGITS = {"rmse": 4, "acc": 3, "coverage": 3}  # decimals of the stored scores
 
 
 def _region_videos(videos: Iterable[Video], region: str) -> list[Video]:
@@ -266,6 +267,26 @@ def plume_table(ds: xr.Dataset) -> pd.DataFrame:
 def plume_scores(ds: xr.Dataset) -> pd.DataFrame:
     """RMSE (degC), anomaly correlation and band coverage per (model, lead)."""
     return ds[["rmse", "acc", "coverage"]].to_dataframe().reset_index()
+
+
+def plume_to_json(ds: xr.Dataset) -> dict:
+    """The plume's skill as plain JSON: the index, box, region and cells, the number of test
+    inits (first and last init month), the test years, the leads, the band level and per
+    model compared (index persistence first) ``rmse`` (degC, 4 decimals), ``acc`` and
+    ``coverage`` (3 decimals) per lead; NaN becomes null."""
+    months = ds["init"].values.astype("datetime64[M]")
+    years = np.unique(ds["time"].values.astype("datetime64[Y]").astype(int) + 1970)
+    return {"index": ds.attrs["index"], "box": ds.attrs["box"], "region": ds.attrs["region"],
+            "cells": ds.attrs["cells"], "inits": int(months.size), "first_init": str(months[0]),
+            "last_init": str(months[-1]), "test_years": [int(y) for y in years],
+            "leads": ds.sizes["lead"], "band_level": ds.attrs["band_level"],
+            "models": {str(m): {key: _rounded(ds[key].sel(model=m).values, digits)
+                                for key, digits in SCORE_DIGITS.items()}
+                       for m in ds["model"].values}}
+
+
+def _rounded(values: np.ndarray, digits: int) -> list[float | None]:
+    return [round(float(v), digits) if np.isfinite(v) else None for v in values]
 
 
 def describe_plume(ds: xr.Dataset) -> str:

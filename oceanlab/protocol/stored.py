@@ -1,6 +1,7 @@
-"""What ``--store`` records, in one place: a bundle's test results, verification and glider
-benchmark go into its manifest and, for a shipped bundle, into the same JSON files in its
-results folder (``oceanlab.paths.results_folder``: ``assets/results/`` for the default bundle,
+"""What ``--store`` records, in one place: a bundle's test results, verification, Nino-3.4
+plume skill (where its grid covers the box) and glider benchmark go into its manifest and, for
+a shipped bundle, into the same JSON files in its results folder
+(``oceanlab.paths.results_folder``: ``assets/results/`` for the default bundle,
 ``assets/results/NAME/`` for ``assets/bundle-NAME``) that the docs are generated from (so the
 two never differ and nothing is copied by hand); and a small slice of the test evaluation that
 a test recomputes.
@@ -24,6 +25,8 @@ from oceanlab.data.videos import Video, VideoSet
 from oceanlab.forecast import Forecaster
 from oceanlab.paths import results_folder
 from oceanlab.protocol.evaluation import evaluate
+from oceanlab.protocol.inputs import Inputs
+from oceanlab.protocol.plume import PLUME_MODELS, covering_region, nino34_plume, plume_to_json
 from oceanlab.protocol.results import results_to_json
 from oceanlab.registry import update_manifest
 from oceanlab.training import frames_digest
@@ -32,7 +35,7 @@ SLICE_INITS = 3
 # manifest field -> its file in a shipped bundle's results folder
 SHIPPED_FILES = {"test_results": "test_results.json",
                  "test_verification": "test_verification.json",
-                 "missions": "missions_full.json"}
+                 "missions": "missions_full.json", "plume": "plume.json"}
 SOURCES = "sources.json"
 
 
@@ -59,6 +62,21 @@ def store(bundle: str | Path, command: str, note: str, **fields) -> list[Path]:
     if written:
         atomic.write_text(sources_file, json.dumps(sources, indent=2) + "\n")
     return written
+
+
+def stored_plume(inputs: Inputs, models: list[str], indices: list[int]) -> dict | None:
+    """``plume_to_json`` of the Nino-3.4 plume of ``PLUME_MODELS`` among ``models`` on the
+    test videos ``indices`` (the band calibrated on every validation video); None when none of
+    those videos' grids covers the box."""
+    splits = inputs.splits()
+    test = [splits["test"][i] for i in indices]
+    try:
+        covering_region(test)
+    except ValueError:
+        return None
+    names = [m for m in PLUME_MODELS if m in models]
+    return plume_to_json(nino34_plume(inputs.forecasters(names), {**splits, "test": test},
+                                      inputs.spec.leads, inputs.spec.first))
 
 
 def slice_videos(videos: VideoSet, leads: int, first: int) -> tuple[list[int], list[Video]]:

@@ -1,6 +1,7 @@
-"""``docs/results.md``: the bundle, the skill per lead of every model, calibration and the
-glider missions, from the stored test results, verification and mission files; then the same
-for every other shipped bundle with stored results, one section each."""
+"""``docs/results.md``: the bundle, the skill per lead of every model, calibration, the glider
+missions and, where stored, the Nino-3.4 plume's skill, from the stored test results,
+verification, mission and plume files; then the same for every other shipped bundle with
+stored results, one section each."""
 
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from oceanlab.registry import read_manifest
 from oceanlab.reporting import markdown as md
 from oceanlab.reporting.generated import generated_note, shown
 from oceanlab.reporting.stored import (
+    PLUME,
     RESULTS_DIR,
     SOURCES,
     TEST_RESULTS,
@@ -50,6 +52,8 @@ MISSION_COLUMNS = ("model", "planner", "ratio (mean ± SEM)", "max of runs", "po
 WHOLE = "_whole"  # the summaries against the whole mission planned on the truth
 U_FILES = {"forecast": "missions_u_forecast.json", "normal": "missions_u_normal.json"}
 SYNTHETIC_STEP = "6 hours"  # one frame of the synthetic ocean
+PLUME_HEADING = "Nino-3.4 plume"
+PLUME_RIVALS = ("persistence", "damped-persistence")  # the ensemble's RMSE is set against
 HEADING = re.compile(r"^#+ (.+)$", re.MULTILINE)
 LOCAL_LINK = re.compile(r"\]\(#([\w-]+)\)")
 
@@ -475,6 +479,64 @@ def missions_section(missions: dict[str, dict], sources: dict, results_dir: str)
     return out
 
 
+def spans(numbers: list[int]) -> str:
+    """Increasing integers as runs: [1, 2, 3, 5] -> '1-3, 5'."""
+    runs: list[list[int]] = []
+    for n in numbers:
+        if runs and n == runs[-1][1] + 1:
+            runs[-1][1] = n
+        else:
+            runs.append([n, n])
+    return ", ".join(f"{a}-{b}" if b > a else str(a) for a, b in runs)
+
+
+def rival_text(ensemble: list, rival: list, name: str) -> str:
+    """At which leads the ensemble's RMSE is below ``rival``'s, and their ratio's range."""
+    leads = [k + 1 for k, (a, b) in enumerate(zip(ensemble, rival, strict=True))
+             if a is not None and b is not None and a < b]
+    ratios = [a / b for a, b in zip(ensemble, rival, strict=True) if a is not None and b]
+    where = f"at lead{'s' if len(leads) > 1 else ''} {spans(leads)}" if leads else "at no lead"
+    return f"{md.code(name)} {where} (RMSE ratio {min(ratios):.3f}-{max(ratios):.3f})"
+
+
+def beats_line(models: dict) -> list[str]:
+    """One line: at which leads the ensemble's index RMSE beats persistence and damped
+    persistence ([] without the ensemble or both)."""
+    rivals = [m for m in PLUME_RIVALS if m in models]
+    if "ensemble" not in models or not rivals:
+        return []
+    ensemble = models["ensemble"]["rmse"]
+    texts = [rival_text(ensemble, models[m]["rmse"], m) for m in rivals]
+    return [f"On the index's RMSE the `ensemble` beats {' and '.join(texts)}, of leads "
+            f"1-{len(ensemble)}.", ""]
+
+
+def plume_section(plume: dict | None, manifest: dict, sources: dict,
+                  plume_file: str) -> list[str]:
+    """The Nino-3.4 plume's skill per lead and model, from ``plume.json`` ([] without one)."""
+    if not plume:
+        return []
+    source, step = sources.get(PLUME, {}), frame_step(manifest)
+    band = f"{plume['band_level']:.0%}"
+    out = [f"## {PLUME_HEADING}", ""]
+    if source.get("command"):
+        out += [f"Made by {md.code(source['command'])}.", ""]
+    out += [f"{md.code(plume_file)}: the {plume['index']} index ({plume['box']}: the "
+            f"cos(lat)-weighted mean of {plume['cells']} water cells of region "
+            f"{md.code(plume['region'])} minus its monthly climatology of the training years), "
+            f"forecast from {plume['inits']} test inits {plume['first_init']}.."
+            f"{plume['last_init']} (test years {spans(plume['test_years'])}), leads "
+            f"1-{plume['leads']}, by `index-persistence` (the observed anomaly at the init, "
+            f"held) and each model, with its {band} band calibrated per lead on the "
+            "validation videos ([design.md](design.md#the-protocol)). A lead is one frame"
+            + (f" ({step})." if step else "."), "", *beats_line(plume["models"])]
+    for key, heading in (("rmse", "RMSE of the index (°C)"),
+                         ("acc", "Anomaly correlation of the index over inits"),
+                         ("coverage", f"Coverage of the index's {band} band")):
+        out += [f"### {heading}", "", per_lead_table(plume["models"], key), ""]
+    return out
+
+
 def in_source_order(missions: dict[str, dict], sources: dict) -> dict[str, dict]:
     """The mission files in the order ``sources.json`` lists them, then any others."""
     listed = [name for name in sources if name in missions]
@@ -492,20 +554,23 @@ class StoredBundle:
     verification: dict | None
     sources: dict
     missions: dict[str, dict]
+    plume: dict | None
 
     @classmethod
     def read(cls, results_dir: str | Path, bundle_dir: str | Path) -> StoredBundle:
         results_dir = Path(results_dir)
-        verification = results_dir / TEST_VERIFICATION
+        verification, plume = results_dir / TEST_VERIFICATION, results_dir / PLUME
         sources = load_sources(results_dir)
         return cls(results_dir, Path(bundle_dir), read_manifest(bundle_dir),
                    read_json(results_dir / TEST_RESULTS),
                    read_json(verification) if verification.is_file() else None, sources,
-                   in_source_order(load_missions(results_dir), sources))
+                   in_source_order(load_missions(results_dir), sources),
+                   read_json(plume) if plume.is_file() else None)
 
     def inputs(self) -> list[str]:
         """The files the bundle's part of the page is made from, as the page names them."""
-        names = [TEST_RESULTS, *([TEST_VERIFICATION] if self.verification else [])]
+        names = [TEST_RESULTS, *([TEST_VERIFICATION] if self.verification else []),
+                 *([PLUME] if self.plume else [])]
         return [*(shown(self.results_dir / n) for n in names),
                 shown(self.bundle_dir / "manifest.json"),
                 *(shown(self.results_dir / n) for n in self.missions)]
@@ -517,15 +582,24 @@ class StoredBundle:
         return (f"The commands and notes come from "
                 f"{md.code(shown(self.results_dir / SOURCES))}: {self.sources['provenance']}")
 
+    def contents(self) -> str:
+        """The links to the sections, the plume's where there is one."""
+        if not self.plume:
+            return CONTENTS
+        return f"{CONTENTS} · [the {PLUME_HEADING}](#{anchor(PLUME_HEADING)})"
+
     def sections(self) -> list[str]:
-        """The bundle, skill, calibration, the manifest's skill and the glider missions."""
+        """The bundle, skill, calibration, the manifest's skill, the glider missions and the
+        Nino-3.4 plume."""
         return [*bundle_section(self.manifest, shown(self.bundle_dir)),
                 *skill_section(self.results, self.manifest, self.sources,
                                shown(self.results_dir / TEST_RESULTS)),
                 *calibration_section(self.results, self.manifest, self.verification,
                                      self.missions),
                 *manifest_skill_section(self.manifest),
-                *missions_section(self.missions, self.sources, str(self.results_dir))]
+                *missions_section(self.missions, self.sources, str(self.results_dir)),
+                *plume_section(self.plume, self.manifest, self.sources,
+                               shown(self.results_dir / PLUME))]
 
 
 def other_bundles(bundle_dir: str | Path) -> list[StoredBundle]:
@@ -563,7 +637,7 @@ def other_section(stored: StoredBundle) -> list[str]:
     parts = [f"## {bundle_heading(stored)}", "", data_warning(stored.manifest), ""]
     if stored.provenance():
         parts += [stored.provenance(), ""]
-    return parts + [CONTENTS, "", *("#" + p if p.startswith("#") else p
+    return parts + [stored.contents(), "", *("#" + p if p.startswith("#") else p
                                     for p in stored.sections())]
 
 
@@ -589,7 +663,7 @@ def results_page(results_dir: str | Path = RESULTS_DIR,
              generated_note([name for s in (stored, *others) for name in s.inputs()])]
     if stored.provenance():
         parts[-1] += "\n" + stored.provenance()
-    parts += ["", data_warning(stored.manifest), "", CONTENTS, *bundle_links(others), "",
+    parts += ["", data_warning(stored.manifest), "", stored.contents(), *bundle_links(others), "",
               *stored.sections()]
     page = "\n".join(parts).rstrip()
     for other in others:

@@ -8,6 +8,9 @@ are the same files, without benchmarks, in ``assets/results/NAME/``
   ``{model: {metric: [one value per lead], "coverage": {level: [per lead]}}}``;
 - ``test_verification.json``: the same run's verification arrays (``verification.json``:
   widths per level, PIT and rank histograms, the band event's reliability bins);
+- ``plume.json``: the Nino-3.4 plume's skill from ``oceanlab evaluate --store`` (bundles whose
+  grid covers the box), ``{"inits": n, "test_years": [...], ..., "models": {model: {"rmse" |
+  "acc" | "coverage": [per lead]}}}`` (``oceanlab.protocol.plume.plume_to_json``);
 - ``missions_<name>.json``: ``oceanlab mission`` summaries,
   ``{"settings": {...}, "perfect_mean": {planner: score}, "summary": {model: {planner: {...}}}}``;
 - ``sources.json``: for each of those files the ``command`` that made it and a ``note``, and
@@ -34,6 +37,7 @@ ROOT = ASSETS.parent
 BENCHMARKS_DIR = RESULTS_DIR / "benchmarks"
 TEST_RESULTS = "test_results.json"
 TEST_VERIFICATION = "test_verification.json"
+PLUME = "plume.json"
 SOURCES = "sources.json"
 MISSIONS_PREFIX = "missions_"
 

@@ -117,7 +117,7 @@ def recalibrate(out: Path, ocean, command: str | None = None, calib_videos: int 
     if calibration is not None:
         manifest["validation"]["calibration"] = calibration[1]
     manifest["check"] = check
-    for stale in ("test", "test_results", "test_results_info", "test_verification"):
+    for stale in ("test", "test_results", "test_results_info", "test_verification", "plume"):
         manifest.pop(stale, None)  # test figures of the old calibration no longer hold
     manifest["recalibrated"] = {
         "created": utc_now(),
