@@ -40,8 +40,7 @@ def pilot_tables(result: dict) -> list[str]:
     rows.append(pilot_row(f"shipped ({reference['bundle']['folder']})", reference,
                           reference["training_seconds"]["members"] / 60, "–"))
     out = [f"Every run scored on every {result['init_stride']}th init of test videos "
-           f"{result['videos']} "
-           f"({result['data']}); lead columns are the calibrated ensemble's RMSE over "
+           f"{result['videos']} of {result['data']}; lead columns are the calibrated ensemble's RMSE over "
            "persistence, CRPS its mean over leads (°C), 68% columns the band's coverage over "
            "leads, cal err the worst calibrated coverage error over levels and leads, params "
            "the members' and the residual net's, cost per init of the whole forecaster.", "",
