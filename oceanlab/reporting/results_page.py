@@ -133,7 +133,8 @@ def bundle_section(manifest: dict, bundle: str) -> list[str]:
         ["folder", md.code(bundle)],
         ["command", md.code(manifest.get("command", "–"))],
         ["created", manifest.get("created", "–")],
-        ["data", f"{data_text(data)}: {shape.get('region')} regions x {shape.get('time')} "
+        ["data", f"{data_text(data)}: {shape.get('region')} "
+                 f"region{'' if shape.get('region') == 1 else 's'} x {shape.get('time')} "
                  f"frames x {shape.get('y')} x {shape.get('x')} cells"],
         ["split", ", ".join(f"{k} {v}" for k, v in videos.items())
          + f" videos of {cut.get('length')} frames, overlap {cut.get('overlap')}, "
