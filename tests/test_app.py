@@ -693,7 +693,9 @@ def test_the_bundle_picker_lists_every_bundle_and_keeps_choices(app_env, monkeyp
                               for name in (app_env.name, "bundle-hadisst", "other")]
     table = at.dataframe[0].value
     assert list(table.index) == [app_env.name, "bundle-hadisst", "other"]
-    assert {"data", "members", "trained", "rmse first lead", "picp"} <= set(table.columns)
+    assert {"data", "grid", "members", "trained", "rmse first lead", "picp"} <= set(
+        table.columns)
+    assert table.loc["other", "grid"].endswith("cells, 2 regions")
     picker.set_value(str(folder / "other")).run()
     assert not at.exception and not errors(at)
     assert "Bundle: other" in " ".join(c.value for c in at.sidebar.caption)

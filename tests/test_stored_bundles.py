@@ -36,7 +36,8 @@ def assets(tmp_path, monkeypatch, hadisst_bundle):
     ``bundle-hadisst`` (nothing stored for it yet), in place of the real ones."""
     assets = tmp_path / "assets"
     shutil.copytree(DEFAULT_BUNDLE, assets / "bundle-cpu")
-    shutil.copytree(RESULTS_DIR, assets / "results")
+    shutil.copytree(RESULTS_DIR, assets / "results",  # not the shipped HadISST bundle's
+                    ignore=shutil.ignore_patterns("hadisst"))
     shutil.copytree(hadisst_bundle, assets / "bundle-hadisst")
     monkeypatch.setattr(paths, "ASSETS", assets)
     monkeypatch.setattr(paths, "DEFAULT_BUNDLE", assets / "bundle-cpu")
@@ -71,6 +72,7 @@ def test_the_data_warning_says_what_the_data_are():
 def test_a_second_shipped_bundle_stores_and_shows_its_own_results(assets, tmp_path):
     default, bundle = assets / "results", assets / "bundle-hadisst"
     assert results_folder(bundle) == default / "hadisst"
+    own = default / "hadisst"
     before = files(default)
     page_before = results_page(default, assets / "bundle-cpu")
     block_before = readme_block(default, assets / "bundle-cpu")
@@ -80,7 +82,6 @@ def test_a_second_shipped_bundle_stores_and_shows_its_own_results(assets, tmp_pa
                  "--planner", "greedy", "--models", "ensemble",
                  "persistence", "--end", "16", "--tmin", "20", "--tmax", "35", "--store",
                  "--out", str(tmp_path / "missions")]) == 0
-    own = default / "hadisst"
     assert sorted(p.name for p in own.iterdir()) == [
         "missions_full.json", "plume.json", "sources.json", "test_results.json",
         "test_verification.json"]

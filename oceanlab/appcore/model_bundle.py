@@ -49,22 +49,23 @@ def bundle_folders() -> list[Path]:
 
 def bundle_summary(path: str | Path) -> dict:
     """One row of the bundle picker, from the manifest alone: the bundle's folder name, its
-    data, ensemble members, training date, leads and stored test figures of its ensemble (or
-    first model): RMSE at the first and last lead (degC) and PICP averaged over leads; or
-    ``problem`` when the bundle cannot be read."""
+    data and grid, ensemble members, training date, leads and stored test figures of its
+    ensemble (or first model): RMSE at the first and last lead (degC) and PICP averaged over
+    leads; or ``problem`` when the bundle cannot be read."""
     from oceanlab.data.spec import DataSpec
     from oceanlab.registry import BundleError, read_manifest
 
     path = Path(path)
-    row = {"bundle": path.name, "data": "", "members": None, "trained": "", "leads": None,
-           "test model": "", "rmse first lead": None, "rmse last lead": None, "picp": None,
-           "problem": ""}
+    row = {"bundle": path.name, "data": "", "grid": "", "members": None, "trained": "",
+           "leads": None, "test model": "", "rmse first lead": None, "rmse last lead": None,
+           "picp": None, "problem": ""}
     try:
         manifest = read_manifest(path)
         spec = DataSpec.from_manifest(manifest)
     except (BundleError, ValueError, TypeError, OSError) as err:
         return row | {"problem": str(err).replace(str(path), path.name)}
-    row |= {"data": spec.describe(), "leads": spec.leads, "members": _members(manifest),
+    row |= {"data": spec.describe(), "grid": grid_text(manifest), "leads": spec.leads,
+            "members": _members(manifest),
             "trained": str(manifest.get("created", ""))[:16].replace("T", " ")}
     try:
         results = stored_results(manifest)
@@ -79,6 +80,15 @@ def bundle_summary(path: str | Path) -> dict:
         if "picp" in results:
             row["picp"] = round(float(results["picp"].sel(model=model).mean()), 3)
     return row
+
+
+def grid_text(manifest: dict) -> str:
+    """'13x57 cells, 1 region' from the manifest's data shape ('' when it does not say)."""
+    shape = manifest.get("data", {}).get("shape", {})
+    if not {"y", "x", "region"} <= set(shape):
+        return ""
+    regions = shape["region"]
+    return f"{shape['y']}x{shape['x']} cells, {regions} region{'' if regions == 1 else 's'}"
 
 
 def _members(manifest: dict) -> int | None:

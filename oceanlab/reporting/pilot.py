@@ -40,10 +40,11 @@ def pilot_tables(result: dict) -> list[str]:
     rows.append(pilot_row(f"shipped ({reference['bundle']['folder']})", reference,
                           reference["training_seconds"]["members"] / 60, "–"))
     out = [f"Every run scored on every {result['init_stride']}th init of test videos "
-           f"{result['videos']} of {result['data']}; lead columns are the calibrated ensemble's RMSE over "
-           "persistence, CRPS its mean over leads (°C), 68% columns the band's coverage over "
-           "leads, cal err the worst calibrated coverage error over levels and leads, params "
-           "the members' and the residual net's, cost per init of the whole forecaster.", "",
+           f"{result['videos']} of {result['data']}; lead columns are the calibrated "
+           "ensemble's RMSE over persistence, CRPS its mean over leads (°C), 68% columns the "
+           "band's coverage over leads, cal err the worst calibrated coverage error over "
+           "levels and leads, params the members' and the residual net's, cost per init of "
+           "the whole forecaster.", "",
            md.table(HEADER, rows), ""]
     for minutes in sorted({run["budget_minutes"] for _, run in runs}):
         on_budget = [(name, run) for name, run in runs if run["budget_minutes"] == minutes]
