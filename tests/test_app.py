@@ -695,12 +695,21 @@ def test_the_bundle_picker_lists_every_bundle_and_keeps_choices(app_env, monkeyp
     assert list(table.index) == [app_env.name, "bundle-hadisst", "other"]
     assert {"data", "grid", "members", "trained", "rmse first lead", "picp"} <= set(
         table.columns)
-    assert table.loc["other", "grid"].endswith("cells, 2 regions")
     picker.set_value(str(folder / "other")).run()
     assert not at.exception and not errors(at)
     assert "Bundle: other" in " ".join(c.value for c in at.sidebar.caption)
     at.switch_page("pages/1_Forecast_explorer.py").run()
     assert at.multiselect(key="explorer_models").value == ["persistence", "gp"]
+
+
+def test_the_picker_names_each_bundles_grid():
+    from oceanlab.appcore.model_bundle import bundle_summary, grid_text
+    from oceanlab.paths import ASSETS
+
+    assert grid_text({"data": {"shape": {"region": 10, "time": 3104, "y": 50, "x": 50}}}) == (
+        "50x50 cells, 10 regions")
+    assert grid_text({}) == ""
+    assert bundle_summary(ASSETS / "bundle-hadisst")["grid"] == "13x57 cells, 1 region"
 
 
 def test_home_offers_the_results_as_csv(app_env):
