@@ -151,8 +151,10 @@ PRESETS = {
     # 13x57 grid as one region, the climate split). SimVP members (the pilot's winner at equal
     # wall time, docs/benchmarks.md#pilot) read a year of months (12 frames and their
     # day-of-year clock) and write 6 months at once; 15 minutes of member training in 2 groups,
-    # a member's best check on the validation years kept, every init calibrated.
-    "hadisst": TrainConfig(arch="simvp", members=4, objective="rollout", epochs=5000,
+    # a member's best check on the validation years kept, every init calibrated. 15 years of
+    # training months are few: 8 narrow members (16 channels) scored lower validation RMSE at
+    # every lead than 4 of 32 channels, whose members kept checks from epochs 30-160.
+    "hadisst": TrainConfig(arch="simvp", members=8, hidden=16, objective="rollout", epochs=5000,
                            member_minutes=15.0, steps_per_epoch=25, batch=4, window=18,
                            warmup=12, leads=6, crop=0, lr=3e-3, residual_epochs=4,
                            residual_steps_per_epoch=20, calib_videos=2, calib_stride=1,
