@@ -39,6 +39,8 @@ Carlo Tree Search glider).
   for every model on the test set.
 - **Glider mission**: a glider looking for water in a temperature band, replanning every
   step on a fresh forecast, against a glider with perfect knowledge of the future.
+- **ENSO plume**: the Nino-3.4 index forecast from every test init against the observed
+  index, with its skill per lead, on data that cover the Nino-3.4 box (HadISST).
 """
 
 
@@ -117,12 +119,12 @@ def data_section() -> None:
     common.set_source(spec)
     ocean = common.ocean(spec)
     videos = common.test_videos(spec)
-    times = ocean["time"].values
+    times, step, regions = ocean["time"].values, common.time_step(spec), ocean.sizes["region"]
     st.success(
-        f"Using {spec.describe()}: {ocean.sizes['region']} regions of "
+        f"Using {spec.describe()}: {regions} region{'' if regions == 1 else 's'} of "
         f"{ocean.sizes['y']}x{ocean.sizes['x']} cells, {ocean.sizes['time']} "
-        f"{common.time_step(spec).every} frames ({str(times[0])[:10]} to "
-        f"{str(times[-1])[:10]}), {len(videos)} test videos, {spec.leads} leads.")
+        f"{step.every} frames ({step.date(times[0])} to {step.date(times[-1])}), "
+        f"{len(videos)} test videos, {spec.leads} leads.")
     st.caption(f"Split: {spec.split_summary(ocean)}.")
     for notice in (common.not_own_notice(spec),
                    common.withheld_notice(common.withheld_models(spec))):
@@ -189,9 +191,21 @@ def _kept_in(key: str, options: list) -> list:
     return options
 
 
+def reading_changes(values: dict) -> dict:
+    """The ``DataSpec`` reading options of the reading fields' values (widget key -> value,
+    as ``reading_defaults`` gives them)."""
+    var, time, depth, mask = (values[f"data_{name}"] for name in ("var", "time", "depth", "mask"))
+    return {"var": None if var == NONE else var, "time": None if time == NONE else time,
+            "depth": None if depth == NONE else depth, "mask": None if mask == NONE else mask,
+            "no_mask": mask == NONE, "units": values["data_units"],
+            "anomaly": values["data_kind"] == KINDS[1], "tile": values["data_tile"].strip()}
+
+
 def data_fields(base: DataSpec, owner) -> DataSpec | None:
     """``base`` with the reading options and split of the data fields, or None after an
-    error. The fields are filled afresh from each new file (``owner``): what it holds."""
+    error. The fields are filled afresh from each new file (``owner``): what it holds. Left
+    as filled for the bundle's own file, they spell out what its spec leaves to detection:
+    the spec is kept as it is, so the pages know the data for its own (stored results)."""
     changes = {}
     defaults = {"data_split": split_text(base.split)}
     if not base.is_synthetic:
@@ -227,10 +241,11 @@ def data_fields(base: DataSpec, owner) -> DataSpec | None:
                                  help="regions cut from the grid: NxM cells, N (square), "
                                       "whole (the grid as one region) or auto (the whole grid "
                                       "when small, else 50x50)")
-        changes = {"var": None if var == NONE else var, "time": None if time == NONE else time,
-                   "depth": None if depth == NONE else depth,
-                   "mask": None if mask == NONE else mask, "no_mask": mask == NONE,
-                   "units": units, "anomaly": kind == KINDS[1], "tile": tile.strip()}
+        changes = reading_changes({"data_var": var, "data_time": time, "data_depth": depth,
+                                   "data_mask": mask, "data_units": units, "data_kind": kind,
+                                   "data_tile": tile})
+        if owner[0] == "own" and changes == reading_changes(reading_defaults(found, base)):
+            changes = {}
     text = st.text_input("Split", key="data_split",
                          help="how videos are cut: auto (the longest that give every split "
                               "videos), paper (200 frames, 150 shared, 8 blocks) or "

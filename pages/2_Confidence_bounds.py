@@ -118,7 +118,9 @@ with st.expander("Recompute on test videos", expanded=recomputed is None and not
 if recomputed is not None:
     _, n_videos, results = recomputed
     st.info(f"Recomputed on {n_videos} test video(s) of {source.describe()}.")
-    if stored_fits and st.button("Show the bundle's stored results", key="bounds_stored"):
+    has_stored = bool(manifest.get("test_results"))  # what ``stored_results`` reads
+    if stored_fits and has_stored and st.button("Show the bundle's stored results",
+                                                key="bounds_stored"):
         del st.session_state[RECOMPUTED_KEY]
         st.rerun()
 elif not stored_fits:

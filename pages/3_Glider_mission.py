@@ -59,7 +59,8 @@ simulations = row1[5].number_input(
     disabled=planner not in glider.MCTS_PLANNERS, help=f"{lo_sims}..{hi_sims}")
 ny, nx = video.mask.shape
 grid = map_grid(video.mask.shape, video.lat, video.lon)
-pace = glider_pace(video.lat, video.lon, time_step(video.times))
+STEP = time_step(video.times)
+pace = glider_pace(video.lat, video.lon, STEP)
 if pace:
     st.caption(pace)
 row2 = st.columns([2, 1, 1, 1, 3])
@@ -93,7 +94,7 @@ def draw(view: dict, status: str, note: str = "", config=None) -> None:
     if config is not None:
         st.caption(f"Mission {status}: {config.planner} on {config.model}, start "
                    f"{data_source.cell_label(video, *start_cell)}." + (f" {note}" if note else ""))
-    when = np.datetime_as_string(video.times[view["frame"]], unit="h")
+    when = STEP.date(video.times[view["frame"]])  # '2015-07' for a monthly frame
     title = f"frame {view['frame']} ({when}), step {view['step']} of {view['total_steps']}"
     figure = mission_figure(
         view["field"], view["band_probability"], float(tmin), float(tmax), view["path"],

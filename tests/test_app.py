@@ -189,7 +189,7 @@ def test_an_uploaded_netcdf_becomes_the_source_of_every_page(app_env, small_app_
                                           "application/x-netcdf"))
     at.run()
     assert not at.exception and not errors(at), errors(at)
-    assert any("sst.nc" in s.value and "1 regions" in s.value for s in at.success)
+    assert any("sst.nc" in s.value and "1 region of" in s.value for s in at.success)
     at.switch_page("pages/1_Forecast_explorer.py").run()
     assert not at.exception, [e.value for e in at.exception]
     assert at.slider(key="explorer_init").max == 80 - 11  # the auto split: 80-frame videos

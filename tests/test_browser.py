@@ -4,7 +4,8 @@ Opens every page, waits for the app to be idle, plays the forecast animation, ru
 a few steps and fails on any exception shown on a page or error in the browser console.
 Screenshots go to ``test-output/screenshots/``. With ``OCEANLAB_SAVE_SCREENSHOTS=1`` the app
 runs on the shipped bundle and the full synthetic ocean (slower) and the screenshots are
-also copied to ``assets/screenshots/`` for the README. Never runs ``playwright install``.
+also copied to ``assets/screenshots/`` for the README (``KEPT``). Never runs ``playwright
+install``. The other browser tests import the server, the browser and the helpers from here.
 Without chromium or playwright the tests skip, except under CI (``$CI`` set): there they fail.
 """
 
@@ -34,6 +35,7 @@ CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networki
 SHOTS = ROOT / "test-output" / "screenshots"
 README_SHOTS = ROOT / "assets" / "screenshots"
 FOR_README = os.environ.get("OCEANLAB_SAVE_SCREENSHOTS") == "1"
+KEPT = README_SHOTS if FOR_README else None  # where this tour's screenshots are copied
 IDLE_TIMEOUT_S = 300 if FOR_README else 90
 VIEWPORT = {"width": 1400, "height": 1000}
 
@@ -173,19 +175,21 @@ def wait_idle(page, timeout_s: float = IDLE_TIMEOUT_S, quiet_s: float = 1.0) -> 
     raise TimeoutError(f"the app was still running after {timeout_s} s")
 
 
-def check_clean(page, name: str) -> None:
-    """No exception box on the page and no error in the console; then a screenshot."""
+def check_clean(page, name: str, copy_to: Path | None = None, shots: Path = SHOTS) -> None:
+    """No exception box on the page and no error in the console; then a screenshot of the
+    whole page, ``shots/NAME.png``, also copied into the folder ``copy_to`` when one is given
+    (the README's screenshots)."""
     exceptions = page.locator('[data-testid="stException"]')
-    SHOTS.mkdir(parents=True, exist_ok=True)
-    shot = SHOTS / f"{name}.png"
+    shots.mkdir(parents=True, exist_ok=True)
+    shot = shots / f"{name}.png"
     height = page.evaluate("() => document.querySelector('[data-testid=\"stMain\"]')"
                            ".scrollHeight")
     page.set_viewport_size({"width": VIEWPORT["width"], "height": min(max(height, 800), 4000)})
     page.screenshot(path=str(shot))
     page.set_viewport_size(VIEWPORT)
-    if FOR_README:
-        README_SHOTS.mkdir(parents=True, exist_ok=True)
-        shutil.copy(shot, README_SHOTS / shot.name)
+    if copy_to is not None:
+        copy_to.mkdir(parents=True, exist_ok=True)
+        shutil.copy(shot, copy_to / shot.name)
     assert exceptions.count() == 0, exceptions.first.inner_text()
     assert not page.console_errors, page.console_errors
 
@@ -225,11 +229,12 @@ def test_home_page(page, app_data):
     assert page.get_by_text("Bundle:").count() >= 1
     if app_data[1] is not None:  # the tiny bundle has test results (the shipped one may not)
         assert page.get_by_text("Recorded test metrics").count() == 1
-    check_clean(page, "home")
+    check_clean(page, "home", KEPT)
 
 
-def test_forecast_explorer_plays(page):
-    open_page(page, "Forecast explorer")
+def play_to_last_lead(page, leads: int) -> None:
+    """Press Play on the forecast explorer's maps and wait until plotly, which plays the
+    leads in the browser, has drawn the last lead, ``leads`` (its title says 'lead N')."""
     maps = page.locator(".st-key-explorer_maps .js-plotly-plot").first
     maps.wait_for()
     page.set_viewport_size({"width": VIEWPORT["width"], "height": 2400})  # the whole figure
@@ -238,29 +243,36 @@ def test_forecast_explorer_plays(page):
     play = maps.locator(".updatemenu-button").filter(has_text="Play").first.bounding_box()
     page.mouse.click(play["x"] + play["width"] / 2, play["y"] + play["height"] / 2)
     page.wait_for_function(  # plotly plays the leads in the browser: the title follows
-        "() => / lead 10 /.test(document.querySelector("
-        "'.st-key-explorer_maps .js-plotly-plot .gtitle').textContent + ' ')",
+        "n => (document.querySelector('.st-key-explorer_maps .js-plotly-plot .gtitle')"
+        ".textContent + ' ').includes(` lead ${n} `)", arg=leads,
         timeout=IDLE_TIMEOUT_S * 1000, polling=200)
     page.set_viewport_size(VIEWPORT)
     wait_idle(page)
-    check_clean(page, "forecast_explorer")
+
+
+def test_forecast_explorer_plays(page):
+    open_page(page, "Forecast explorer")
+    play_to_last_lead(page, 10)
+    check_clean(page, "forecast_explorer", KEPT)
 
 
 def test_confidence_bounds(page):
     open_page(page, "Confidence bounds")
     if page.get_by_text("no stored test results").count() == 0:  # the shipped bundle may lack them
         assert page.locator(".js-plotly-plot").count() >= 4
-    check_clean(page, "confidence_bounds")
+    check_clean(page, "confidence_bounds", KEPT)
 
 
-def test_glider_runs_live(page, app_data):
-    _, ocean = app_data
-    open_page(page, "Glider mission")
-    if not FOR_README:  # the cheapest model: its forecast of every init takes no time
-        choose(page, "glider_model", "persistence")
-    if ocean is not None:  # a band holding every temperature: each new cell scores
-        set_number(page, "Tmax (°C)", float(np.nanmax(ocean["sst"].values)) + 1)
-        set_number(page, "Tmin (°C)", float(np.nanmin(ocean["sst"].values)) - 1)
+def step_and_run_glider(page, model: str | None = None,
+                        band: tuple[float, float] | None = None) -> int:
+    """On the glider page: pick ``model`` and the band ``(tmin, tmax)`` when given, take two
+    steps one click at a time, run live to step 6 or later, pause and check that the mission
+    stays paused; the steps taken."""
+    if model is not None:
+        choose(page, "glider_model", model)
+    if band is not None:  # Tmax first: a band wider than the old one is valid at each change
+        set_number(page, "Tmax (°C)", band[1])
+        set_number(page, "Tmin (°C)", band[0])
     assert metric_value(page, "Step").startswith("0 /")
     for step in (1, 2):  # each click is one step, once the page has drawn the one before
         click(page, "glider_step")
@@ -279,12 +291,24 @@ def test_glider_runs_live(page, app_data):
     wait_idle(page)
     steps = int(re.match(r"(\d+)", metric_value(page, "Step")).group(1))
     assert steps >= 6
-    if ocean is not None:
-        assert int(metric_value(page, "Score")) > 0
     time.sleep(1.0)  # paused: no more ticks
     assert int(re.match(r"(\d+)", metric_value(page, "Step")).group(1)) == steps
+    return steps
+
+
+def test_glider_runs_live(page, app_data):
+    _, ocean = app_data
+    open_page(page, "Glider mission")
+    # the cheapest model (its forecast of every init takes no time) and a band holding every
+    # temperature (each new cell scores) on the small data
+    step_and_run_glider(
+        page, model=None if FOR_README else "persistence",
+        band=None if ocean is None else (float(np.nanmin(ocean["sst"].values)) - 1,
+                                         float(np.nanmax(ocean["sst"].values)) + 1))
+    if ocean is not None:
+        assert int(metric_value(page, "Score")) > 0
     benchmark = page.get_by_text("This bundle's glider benchmark")  # below the live mission
     assert benchmark.count() == 1
     if FOR_README:  # the shipped bundle has the paper's protocol stored
         assert page.get_by_text("40 test videos × 5 missions").count() == 1
-    check_clean(page, "glider_mission")
+    check_clean(page, "glider_mission", KEPT)

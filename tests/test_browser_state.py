@@ -192,7 +192,7 @@ def test_an_upload_and_every_choice_survive_navigation(browser, setup, tmp_path)
     page = new_user(browser, setup["url"])
     pick_mode(page, "Upload a NetCDF file")
     upload(page, "valid_sst.nc", sst_netcdf(setup["ocean"], 400), tmp_path)
-    assert any("valid_sst.nc" in s and "1 regions" in s for s in alerts(page, "Success")), \
+    assert any("valid_sst.nc" in s and "1 region of" in s for s in alerts(page, "Success")), \
         alerts(page, "Error")
     notice = " ".join(alerts(page, "Warning"))
     assert "Not the bundle's own data" in notice and "valid_sst.nc" in notice

@@ -89,8 +89,8 @@ def test_a_monthly_file_goes_through_every_command(monthly, tmp_path, capsys, mo
     at = AppTest.from_file(APP, default_timeout=60).run()
     assert not at.exception, [e.value for e in at.exception]
     shown, trained_on = at.session_state["source"], DataSpec.from_manifest(manifest)
-    for field in ("path", "tile", "split", "leads", "first"):  # the file's detected names too
-        assert getattr(shown, field) == getattr(trained_on, field), field
+    # the fields as filled (the file's detected names) keep the spec as trained: its own data
+    assert shown == trained_on, (shown, trained_on)
     assert at.number_input(key="data_leads").value == 1
     warnings = [w.value for w in at.warning]  # the bundle has no GP: that is said, no more
     assert not any("own data" in w for w in warnings) and all("gp" in w for w in warnings)
@@ -100,6 +100,10 @@ def test_a_monthly_file_goes_through_every_command(monthly, tmp_path, capsys, mo
         at.switch_page(page).run()
         assert not at.exception, (page, [e.value for e in at.exception])
         assert not at.error, (page, [e.value for e in at.error])
+        if page == "pages/2_Confidence_bounds.py":  # the stored results: of its own data
+            info = [i.value for i in at.info]
+            assert any(i.startswith("Stored test results of the bundle") for i in info), info
+            assert not any("are for its own data" in i for i in info), info
     benchmark = at.dataframe[-1].value  # the stored benchmark, blind planner once
     assert list(benchmark["planner"]) == ["greedy", "lawnmower"]
     assert list(benchmark["model"]) == ["persistence", "(no forecast)"]

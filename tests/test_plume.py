@@ -227,6 +227,8 @@ def test_the_plume_skill_figure_shows_each_metric_per_lead(ocean):
     for trace, (metric, model) in zip(fig.data, [(m, n) for m in ("rmse", "acc", "coverage")
                                                  for n in ds["model"].values], strict=True):
         np.testing.assert_allclose(trace.y, ds[metric].sel(model=model).values)
+    # the leads in the index's months, as on the other pages' lead axes
+    assert [fig.layout[f"xaxis{i}"].title.text for i in ("", 2, 3)] == ["lead (months)"] * 3
 
 
 def test_the_plume_stores_as_plain_rounded_json(ocean):

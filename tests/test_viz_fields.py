@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 
-from oceanlab.data.labels import latitude_text, longitude_text, place_text
+from oceanlab.data.labels import latitude_text, longitude_text, place_text, time_step
 from oceanlab.viz.fields import cell_band_figure, coverage_map, forecast_maps, map_grid
 from oceanlab.viz.mission import MISSION_COLORS, band_region, comparison_bars, mission_figure
 from oceanlab.viz.skill import shared_groups
@@ -50,6 +50,18 @@ def test_places_read_with_their_hemispheres():
     assert place_text(-3.89, -117.18) == "3.89°S 117.18°W"
 
 
+def test_times_read_to_the_precision_of_their_step():
+    """A monthly frame by its month (HadISST stamps mid-month at noon), a daily one by its
+    day, a 6-hourly one by its hour."""
+    months = np.arange("2014-01", "2015-01", dtype="datetime64[M]").astype("datetime64[ns]")
+    mid_month = months + np.timedelta64(15 * 24 + 12, "h")  # 2014-01-16T12, ...
+    assert time_step(mid_month).date(mid_month[6]) == "2014-07"
+    days = np.datetime64("2000-01-01", "ns") + np.arange(5).astype("timedelta64[D]")
+    assert time_step(days).date(days[2]) == "2000-01-03"
+    six_hours = np.datetime64("2000-01-01", "ns") + np.arange(0, 48, 6).astype("timedelta64[h]")
+    assert time_step(six_hours).date(six_hours[3]) == "2000-01-01T18"
+
+
 def test_map_grid_is_geographic_on_a_regular_grid_else_cells():
     lat, lon = grid_lat_lon()
     grid = map_grid(lat.shape, lat, lon)
@@ -58,6 +70,18 @@ def test_map_grid_is_geographic_on_a_regular_grid_else_cells():
     assert grid.scaleratio == pytest.approx(1 / np.cos(np.deg2rad(lat.mean())), rel=1e-3)
     assert grid.cell_name(3, 2) == (f"{lat[3, 0]:.2f}°N {-lon[0, 2]:.2f}°W (y=3, x=2)")
     assert grid.places()[3, 2] == place_text(lat[3, 0], lon[0, 2])
+    # Over the date line (HadISST's 20E..300E as -180..180 longitudes): still geographic,
+    # the longitudes read on eastward, the ticks past 180°E west.
+    lons = np.arange(20.0, 305.0, 5.0)
+    lats = np.repeat(np.arange(-30.0, 31.0, 5.0)[:, None], lons.size, axis=1)
+    wrapped = np.repeat(np.where(lons > 180, lons - 360, lons)[None, :], lats.shape[0], axis=0)
+    pacific = map_grid(lats.shape, lats, wrapped)
+    assert pacific.geographic and pacific.x_title == "longitude"
+    np.testing.assert_allclose(pacific.xs, lons)
+    assert pacific.axis_ticks("x")["ticktext"] == ["100°E", "160°W", "60°W"]
+    assert pacific.axis_ticks("y")["ticktext"] == ["20°S", "0°N", "20°N"]
+    assert pacific.cell_name(6, 33) == "0.00°N 175.00°W (y=6, x=33)"
+    assert pacific.places()[6, 33] == place_text(0.0, -175.0)
     curvilinear = map_grid(lat.shape, lat + lon / 100, lon)
     assert not curvilinear.geographic and curvilinear.x_title == "x (column)"
     np.testing.assert_array_equal(curvilinear.xs, np.arange(9))
@@ -129,6 +153,11 @@ def test_map_ticks_name_the_hemispheres_on_any_grid():
                          np.array([[0, 0]]), grid=grid)
     assert list(fig.layout.xaxis2.ticktext) == x["ticktext"]
     assert list(fig.layout.yaxis.ticktext) == ["10°S", "5°S", "0°N"]
+    # the °C bar stands between the maps: past the left one, clear of the right one's
+    # latitudes (the same as the left's, not written again)
+    [truth] = [t for t in fig.data if t.name == "truth"]
+    assert fig.layout.xaxis.domain[1] < truth.colorbar.x < fig.layout.xaxis2.domain[0]
+    assert fig.layout.yaxis2.showticklabels is False
     for trace in (t for t in fig.data if t.name in ("truth", "band probability")):
         assert trace.hovertemplate.startswith("%{text}<br>")
         assert trace.text[0][20] == "10.00°S 150.00°W"

@@ -91,6 +91,10 @@ def test_log_axes_label_powers_of_ten_so_no_label_stands_for_two_values(results)
     narrow = skill.log_axis(np.array([0.4, 1.8]))  # within a decade: 1-2-5, written out
     assert {"0.5", "1", "2"} <= set(narrow["ticktext"]) and "5" in narrow["ticktext"]
     assert narrow["tickvals"][narrow["ticktext"].index("0.5")] == pytest.approx(0.5)
+    # no minor tick's dash on a labelled value (it ran into '0.2' on HadISST's CWC axis)
+    minor = np.array(narrow["minor"]["tickvals"])
+    assert not np.isclose(minor[:, None], narrow["tickvals"]).any()
+    assert np.isclose(minor, 0.3).any() and not np.isclose(minor, 0.2).any()
     for build in (verification.pit_histogram, verification.spread_skill,
                   verification.brier_per_lead):
         axis = build(results).layout.yaxis

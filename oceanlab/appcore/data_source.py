@@ -30,7 +30,7 @@ import xarray as xr
 
 from oceanlab import atomic
 from oceanlab.constants import DEFAULT_LEADS, FIRST_INIT
-from oceanlab.data.labels import place_text
+from oceanlab.data.labels import place_text, time_step
 from oceanlab.data.spec import DataSpec
 from oceanlab.data.videos import Video, VideoSet
 from oceanlab.forecast import valid_inits
@@ -418,10 +418,12 @@ def test_videos(ocean: xr.Dataset, spec: DataSpec) -> VideoSet:
 
 
 def video_labels(videos: VideoSet) -> list[str]:
-    """One label per video: 'index: region, first day'."""
+    """One label per video: 'index: region, first frame' (its day; its month for monthly
+    frames)."""
     times = videos.ocean["time"].values
     names = videos.ocean["region"].values
-    return [f"{i}: {names[r]}, from {np.datetime_as_string(times[s], unit='D')}"
+    step = time_step(times)
+    return [f"{i}: {names[r]}, from {step.date(times[s])}"
             for i, (r, s) in enumerate(zip(videos.region_index, videos.start, strict=True))]
 
 
@@ -433,7 +435,8 @@ def explorer_inits(video: Video, leads: int = DEFAULT_LEADS, first: int = FIRST_
 
 
 def init_label(video: Video, init: int) -> str:
-    return f"frame {init} ({np.datetime_as_string(video.times[init], unit='h')})"
+    """'frame 12 (2015-01)' for monthly frames, 'frame 10 (2000-01-03T12)' for 6-hourly."""
+    return f"frame {init} ({time_step(video.times).date(video.times[init])})"
 
 
 def default_cell(video: Video) -> tuple[int, int]:

@@ -1,5 +1,6 @@
 """The data in words for figures and pages: places with their hemispheres ('3.89°S',
-'117.18°W') and the time step ('monthly', '6-hourly steps')."""
+'117.18°W'), the time step ('monthly', '6-hourly steps') and times to its precision
+('2015-07' for a monthly frame)."""
 
 from __future__ import annotations
 
@@ -41,6 +42,14 @@ class TimeStep:
     def leads(self, n: int) -> str:
         """'1 lead (monthly)', '10 leads (6-hourly)'."""
         return f"{n} lead{'' if n == 1 else 's'} ({self.every})"
+
+    def date(self, time) -> str:
+        """A frame's time (datetime64) to the precision of the step: '2015-07' for monthly
+        frames (whatever day of the month they are stamped), '2015-07-16' for daily or
+        longer steps, '2015-07-16T12' for shorter ones."""
+        whole_days = self.hours >= 24 and self.hours % 24 == 0
+        unit = "M" if self.unit == "month" else "D" if whole_days else "h"
+        return str(np.datetime_as_string(np.datetime64(time, "ns"), unit=unit))
 
 
 def time_step(times: np.ndarray) -> TimeStep:

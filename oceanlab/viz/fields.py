@@ -101,13 +101,15 @@ def _degree_ticks(lo: float, hi: float, text) -> dict:
 def map_grid(shape: tuple[int, int], lat: np.ndarray | None = None,
              lon: np.ndarray | None = None) -> MapGrid:
     """The MapGrid of a (y, x) grid with 2-D ``lat``/``lon`` (degrees): geographic when
-    latitude varies only along y and longitude only along x (both monotonic), else indices."""
+    latitude varies only along y and longitude only along x (both monotonic, longitudes
+    read on eastward over the date line: 175, -180 as 175, 180), else indices."""
     ny, nx = shape
     index = MapGrid(np.arange(nx, dtype=float), np.arange(ny, dtype=float), "x (column)",
                     "y (row)")
     if lat is None or lon is None or np.shape(lat) != (ny, nx) or min(ny, nx) < 2:
         return index
-    lat, lon = np.asarray(lat, dtype=float), np.asarray(lon, dtype=float)
+    lat = np.asarray(lat, dtype=float)
+    lon = np.unwrap(np.asarray(lon, dtype=float), period=360.0, axis=1)
     ys, xs = lat[:, nx // 2], lon[ny // 2, :]
     regular = (np.allclose(lat, ys[:, None], atol=1e-6) and np.allclose(lon, xs[None, :], atol=1e-6)
                and np.all(np.diff(ys) > 0) and np.all(np.diff(xs) > 0))

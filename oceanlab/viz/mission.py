@@ -58,7 +58,7 @@ def mission_figure(field: np.ndarray, band_probability: np.ndarray | None, tmin:
         fig.add_trace(land_layer(land, grid), row=1, col=col)
     fig.add_trace(go.Heatmap(
         z=field, **grid.heatmap_coords(), colorscale=TEMPERATURE_SCALE, name="truth", text=places,
-        colorbar={"title": {"text": "°C"}, "x": 0.44, "len": 0.9},
+        colorbar={"title": {"text": "°C"}, "x": 0.46, "len": 0.9},  # past the map's end
         hovertemplate=where + "%{z:.2f} °C<extra></extra>"), row=1, col=1)
     fig.add_trace(go.Contour(
         z=band_region(field, tmin, tmax), x=grid.xs, y=grid.ys,
@@ -70,7 +70,7 @@ def mission_figure(field: np.ndarray, band_probability: np.ndarray | None, tmin:
         fig.add_trace(go.Heatmap(
             z=probability, **grid.heatmap_coords(), colorscale=PROBABILITY_SCALE, zmin=0, zmax=1,
             name="band probability", text=places,
-            colorbar={"title": {"text": "P"}, "x": 1.0, "len": 0.9},
+            colorbar={"title": {"text": "P"}, "x": 1.02, "len": 0.9},  # past the map's end
             hovertemplate=where + "P=%{z:.2f}<extra></extra>"), row=1, col=2)
     else:
         fig.add_annotation(text="no forecast yet", showarrow=False, xref="x2 domain",
@@ -117,8 +117,10 @@ def mission_figure(field: np.ndarray, band_probability: np.ndarray | None, tmin:
                      **grid.axis_ticks("x"))
     fig.update_yaxes(range=[grid.ys[0] - dy / 2, grid.ys[-1] + dy / 2], showgrid=False,
                      zeroline=False, constrain="domain", **grid.axis_ticks("y"))
-    # one y title: the right panel has the same latitudes, and its title would sit on the °C bar
+    # one y title and one set of y ticks: the right panel has the same latitudes, and its
+    # title and tick labels would sit on the °C bar (a wide map fills its panel's width)
     fig.update_yaxes(title_text=grid.y_title, row=1, col=1)
+    fig.update_yaxes(showticklabels=False, row=1, col=2)
     for axis in ("yaxis", "yaxis2"):
         fig.layout[axis].scaleanchor = "x" + axis.removeprefix("yaxis")
         fig.layout[axis].scaleratio = grid.scaleratio

@@ -16,7 +16,8 @@ import plotly.graph_objects as go
 import xarray as xr
 from plotly.subplots import make_subplots
 
-from oceanlab.viz.skill import FIGURE_HEIGHT, TARGET_PICP, model_color
+from oceanlab.data.labels import time_step
+from oceanlab.viz.skill import FIGURE_HEIGHT, TARGET_PICP, lead_title, model_color
 
 OBSERVED_COLOR = "#222222"
 CONTEXT_MONTHS = 12  # the observed months shown before the init (the rest is a pan away)
@@ -102,8 +103,9 @@ SKILL_PANELS = (("rmse", "RMSE (°C)"), ("acc", "anomaly correlation"),
 
 def plume_skill(ds: xr.Dataset, models: list[str] | None = None) -> go.Figure:
     """RMSE, anomaly correlation and band coverage of the index per lead, one line per model
-    (the 68% target as a dotted line)."""
+    (the 68% target as a dotted line); leads in the index's steps ('lead (months)')."""
     names = [str(m) for m in ds["model"].values] if models is None else list(models)
+    lead_axis = lead_title(time_step(ds["time"].values).units)
     fig = make_subplots(rows=1, cols=len(SKILL_PANELS),
                         subplot_titles=[label for _, label in SKILL_PANELS])
     leads = ds["lead"].values
@@ -113,7 +115,7 @@ def plume_skill(ds: xr.Dataset, models: list[str] | None = None) -> go.Figure:
                                      mode="lines+markers", name=name, legendgroup=name,
                                      showlegend=col == 1,
                                      line={"color": model_color(name, names)}), row=1, col=col)
-        fig.update_xaxes(title_text="lead", dtick=1, row=1, col=col)
+        fig.update_xaxes(title_text=lead_axis, dtick=1, row=1, col=col)
     fig.add_hline(y=TARGET_PICP, line={"color": "#999999", "dash": "dot"}, row=1, col=3)
     fig.update_layout(title=f"{ds.attrs.get('index', 'index')} skill per lead",
                       height=FIGURE_HEIGHT, template="plotly_white", legend_title_text="model",

@@ -76,14 +76,14 @@ def log_axis(values: np.ndarray) -> dict:
     """A log axis (``update_xaxes`` / ``update_yaxes`` arguments) labelled at the powers of
     ten the positive finite ``values`` span, written 10^k, with unlabelled minor ticks at
     2..9 times each; spanning less than two powers, it is labelled at 1, 2 and 5 times them
-    in plain numbers (0.5, 1, 2), so a label never stands for more than one value."""
+    in plain numbers (0.5, 1, 2), so a label never stands for more than one value (and no
+    minor tick marks a labelled value: its dash would run into the label)."""
     values = np.asarray(values, dtype=float)
     values = values[np.isfinite(values) & (values > 0)]
     if values.size == 0:
         return {"type": "log"}
     low, high = np.floor(np.log10(values.min())), np.ceil(np.log10(values.max()))
     powers = 10.0 ** np.arange(low, high + 1)
-    minor = [d * p for p in powers for d in range(2, 10)]
     inside = powers[(powers >= values.min()) & (powers <= values.max())]
     if inside.size >= 2:
         ticks = list(powers)
@@ -91,6 +91,8 @@ def log_axis(values: np.ndarray) -> dict:
     else:
         ticks = [d * p for p in powers for d in (1, 2, 5)]
         text = [f"{t:g}" for t in ticks]
+    minor = [m for m in (d * p for p in powers for d in range(2, 10))
+             if not np.isclose(ticks, m, rtol=1e-9, atol=0).any()]
     return {"type": "log", "tickvals": ticks, "ticktext": text,
             "minor": {"ticks": "outside", "tickvals": minor, "ticklen": 4, "showgrid": False}}
 
