@@ -30,15 +30,22 @@ def pilot_row(name: str, run: dict, minutes: float, epochs) -> list[str]:
             md.number(run["cost"].get("s_per_video"))]
 
 
+def pilot_runs(result: dict) -> list[tuple[str, dict, float, object]]:
+    """(name, run, member minutes, member epochs) of every run by budget, then the shipped
+    bundle (its minutes from its training seconds, epochs '–')."""
+    runs = sorted(result["runs"].items(), key=lambda kv: (kv[1]["budget_minutes"], kv[0]))
+    reference = result["reference"]
+    return ([(name, run, run["budget_minutes"], run["training_epochs"]["members"])
+             for name, run in runs]
+            + [(f"shipped ({reference['bundle']['folder']})", reference,
+                reference["training_seconds"]["members"] / 60, "–")])
+
+
 def pilot_tables(result: dict) -> list[str]:
     """The pilot's table (runs by budget, then the shipped bundle) and the best run of each
     budget by lead-10 skill, as Markdown lines."""
     runs = sorted(result["runs"].items(), key=lambda kv: (kv[1]["budget_minutes"], kv[0]))
-    rows = [pilot_row(name, run, run["budget_minutes"], run["training_epochs"]["members"])
-            for name, run in runs]
-    reference = result["reference"]
-    rows.append(pilot_row(f"shipped ({reference['bundle']['folder']})", reference,
-                          reference["training_seconds"]["members"] / 60, "–"))
+    rows = [pilot_row(*row) for row in pilot_runs(result)]
     out = [f"Every run scored on every {result['init_stride']}th init of test videos "
            f"{result['videos']} of {result['data']}; lead columns are the calibrated "
            "ensemble's RMSE over persistence, CRPS its mean over leads (°C), 68% columns the "

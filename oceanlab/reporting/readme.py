@@ -9,6 +9,7 @@ from pathlib import Path
 from oceanlab import atomic
 from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.reporting import markdown as md
+from oceanlab.reporting.pilot import pilot_runs
 from oceanlab.reporting.results_page import (
     WHOLE,
     StoredBundle,
@@ -136,15 +137,13 @@ def families_block(benchmarks: dict[str, dict]) -> list[str]:
     if record is None:
         return []
     result = record["result"]
-    runs = sorted(result["runs"].items(), key=lambda kv: (kv[1]["budget_minutes"], kv[0]))
-    reference = result["reference"]
-    runs.append((f"shipped ({reference['bundle']['folder']})",
-                 {**reference, "budget_minutes": reference["training_seconds"]["members"] / 60}))
-    rows = [[md.code(name), md.plain(round(run["budget_minutes"], 1)),
+    rows = [[md.code(name), md.plain(round(minutes, 1)),
              md.number(run["ensemble"]["ratio_to_persistence"][0]),
              md.number(run["ensemble"]["ratio_to_persistence"][-1]),
              md.number(run["ensemble"]["mean_crps"]),
-             f"{run['cost']['ms_per_init']:.0f} ms"] for name, run in runs]
+             f"{run['cost']['ms_per_init']:.0f} ms"] for name, run, minutes, _ in
+            pilot_runs(result)]
+    reference = result["reference"]
     return [f"Member families at equal training wall time (`{record['command']}`: the cpu "
             "preset of each family, its members trained for the same minutes on the 2 cores, "
             f"scored on every {result['init_stride']}th init of the same "
