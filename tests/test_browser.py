@@ -154,17 +154,25 @@ def page(server):
             browser.close()
 
 
+# One read of the page: the script state and the status widget, which may vanish between two
+# separate locator calls.
+IDLE_SCRIPT = """() => {
+    const app = document.querySelector('[data-testid="stApp"]');
+    const status = document.querySelector('[data-testid="stStatusWidget"]');
+    return !!app && app.getAttribute('data-test-script-state') === 'notRunning'
+        && !(status && status.innerText.includes('Running'));
+}"""
+
+
 def wait_idle(page, timeout_s: float = IDLE_TIMEOUT_S, quiet_s: float = 1.0) -> None:
     """Wait until the script has run and stayed not running (no 'Running...' status) for
     ``quiet_s`` seconds."""
     app = page.locator('[data-testid="stApp"]')
     app.wait_for(timeout=timeout_s * 1000)
-    status = page.locator('[data-testid="stStatusWidget"]')
     deadline = time.monotonic() + timeout_s
     quiet_since = None
     while time.monotonic() < deadline:
-        idle = app.get_attribute("data-test-script-state") == "notRunning" and not (
-            status.count() and "Running" in status.first.inner_text())
+        idle = page.evaluate(IDLE_SCRIPT)
         if not idle:
             quiet_since = None
         elif quiet_since is None:
