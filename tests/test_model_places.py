@@ -7,7 +7,7 @@ import xarray as xr
 from oceanlab.models import MODELS, _import_all
 from oceanlab.models.calibrated import CALIBRATED_BASELINES
 from oceanlab.protocol.plume import INDEX_PERSISTENCE
-from oceanlab.reporting import results_page
+from oceanlab.reporting import calibration_sections
 from oceanlab.viz import verification
 from oceanlab.viz.skill import MODEL_COLORS, model_color
 
@@ -44,7 +44,7 @@ def test_calibration_or_forecast_pairs_the_new_baselines_with_their_calibrated_s
                "damped-persistence": model([0.2, 0.3]),
                "damped-persistence-cal": model([0.1, 0.2]),
                "climatology": model([0.4, 0.4]), "climatology-cal": model([0.2, 0.4])}
-    lines = "\n".join(results_page.decomposition_section(results))
+    lines = "\n".join(calibration_sections.decomposition_section(results))
     assert "| `damped-persistence` → `damped-persistence-cal` | -0.500 | -0.333 |" in lines
     assert "| `climatology` → `climatology-cal` | -0.500 | 0.00 |" in lines
     assert "| `damped-persistence-cal` → `ensemble` | -0.400 | -0.550 |" in lines

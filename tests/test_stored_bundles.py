@@ -18,14 +18,10 @@ from oceanlab.protocol.plume import PLUME_MODELS
 from oceanlab.protocol.stored import stored_plume
 from oceanlab.registry import read_manifest
 from oceanlab.reporting import markdown as md
+from oceanlab.reporting.bundle_data import data_warning, frame_step
+from oceanlab.reporting.plume_section import beats_line, spans
 from oceanlab.reporting.readme import readme_block
-from oceanlab.reporting.results_page import (
-    beats_line,
-    data_warning,
-    frame_step,
-    results_page,
-    spans,
-)
+from oceanlab.reporting.results_page import results_page
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -159,8 +159,8 @@ def test_glider_tables_show_the_whole_mission_yardstick_and_read_old_files():
     before them (no ``*_whole`` summaries) still renders, with – there."""
     import copy
 
+    from oceanlab.reporting.mission_sections import mission_rows
     from oceanlab.reporting.readme import FULL_PROTOCOL, planners_block
-    from oceanlab.reporting.results_page import mission_rows
     from oceanlab.reporting.stored import RESULTS_DIR, read_json
 
     old = read_json(RESULTS_DIR / FULL_PROTOCOL)

@@ -9,20 +9,11 @@ from pathlib import Path
 from oceanlab import atomic
 from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.reporting import markdown as md
+from oceanlab.reporting.bundle_data import data_origin, frame_step
+from oceanlab.reporting.calibration_sections import targets_table
+from oceanlab.reporting.mission_sections import WHOLE, mean_sem_text, pooled_text, ratio_text
 from oceanlab.reporting.pilot import pilot_runs
-from oceanlab.reporting.results_page import (
-    WHOLE,
-    StoredBundle,
-    anchor,
-    bundle_heading,
-    data_origin,
-    frame_step,
-    mean_sem_text,
-    other_bundles,
-    pooled_text,
-    ratio_text,
-    targets_table,
-)
+from oceanlab.reporting.results_page import StoredBundle, anchor, bundle_heading, other_bundles
 from oceanlab.reporting.stored import RESULTS_DIR, load_benchmarks
 
 README_BEGIN = "<!-- results:begin -->"
