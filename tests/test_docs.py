@@ -8,11 +8,19 @@ from pathlib import Path
 import pytest
 
 from oceanlab.cli import main
+from oceanlab.paths import DEFAULT_BUNDLE, RESULTS_DIR
 from oceanlab.reporting import markdown as md
 from oceanlab.reporting.benchmarks_page import benchmarks_page
 from oceanlab.reporting.generated import GENERATE_COMMAND
-from oceanlab.reporting.readme import README_BEGIN, README_END
-from oceanlab.reporting.results_page import results_page
+from oceanlab.reporting.mission_sections import pooled_text
+from oceanlab.reporting.readme import FULL_PROTOCOL, README_BEGIN, README_END, readme_block
+from oceanlab.reporting.results_page import (
+    HEADING,
+    StoredBundle,
+    anchor,
+    other_bundles,
+    results_page,
+)
 from oceanlab.reporting.stored import (
     add_out_argument,
     benchmark_path,
@@ -45,6 +53,47 @@ def test_generated_pages_show_sources_and_provenance():
     assert transcribed  # every transcribed record says so on the page
     assert benchmarks.count("**Transcribed, not measured by this code's") == len(transcribed)
     assert "| `mcts_speedup_vs_naive` | 77 | >= 10 | met |" in benchmarks
+
+
+def anchors(text: str) -> set[str]:
+    """The anchors GitHub gives the headings of ``text``: repeats get -1, -2 ..."""
+    seen: dict[str, int] = {}
+    out = set()
+    for title in HEADING.findall(text):
+        name = anchor(title)
+        out.add(f"{name}-{seen[name]}" if seen.get(name) else name)
+        seen[name] = seen.get(name, 0) + 1
+    return out
+
+
+def test_readme_block_is_the_headline_and_links_to_the_rest():
+    """The README's block holds one short table per shipped bundle (skill over persistence,
+    PICP, CRPS, the glider's pooled score) and links to the detailed sections, each to a
+    heading the generated pages have."""
+    block = readme_block()
+    stored = StoredBundle.read(RESULTS_DIR, DEFAULT_BUNDLE)
+    ens, pers = stored.results["ensemble"], stored.results["persistence"]
+    glider = stored.missions[FULL_PROTOCOL]["summary"]["ensemble"]["mcts"]
+    row = [*(md.number(ens["rmse"][k] / pers["rmse"][k]) for k in (0, -1)),
+           md.number(ens["picp"][0]), md.number(ens["picp"][-1]), md.number(ens["crps"][-1]),
+           pooled_text(glider)]
+    assert f"| `ensemble` | {' | '.join(row)} |" in block
+    tables = [line for line in block.splitlines() if line.startswith("|:")]
+    assert len(tables) == 1 + len(other_bundles(DEFAULT_BUNDLE))  # no planner or pilot tables
+    pages = {"docs/results.md": results_page(), "docs/benchmarks.md": benchmarks_page()}
+    links = re.findall(r"\]\((docs/\w+\.md)#([\w-]+)\)", block)
+    assert {page for page, _ in links} == set(pages)
+    assert ("docs/benchmarks.md", "pilot") in links
+    for page, name in links:
+        assert name in anchors(pages[page]), f"the block links to a missing {page}#{name}"
+
+
+def test_the_readmes_links_reach_their_headings():
+    readme = (ROOT / "README.md").read_text()
+    for target, name in re.findall(r"\]\(([^)#\s]+\.md)#([^)\s]+)\)", readme):
+        assert name in anchors((ROOT / target).read_text()), f"README links to {target}#{name}"
+    for name in re.findall(r"\]\(#([^)\s]+)\)", readme):
+        assert name in anchors(readme), f"README links to its own missing #{name}"
 
 
 def test_readme_block_needs_its_markers(tmp_path):

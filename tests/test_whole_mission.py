@@ -155,12 +155,12 @@ def test_bad_input_is_refused():
 
 
 def test_glider_tables_show_the_whole_mission_yardstick_and_read_old_files():
-    """The README's and docs' glider tables gain the whole-mission columns; a stored file made
-    before them (no ``*_whole`` summaries) still renders, with – there."""
+    """The docs' glider tables have the whole-mission columns; a stored file made before them
+    (no ``*_whole`` summaries) still renders, with – there."""
     import copy
 
     from oceanlab.reporting.mission_sections import mission_rows
-    from oceanlab.reporting.readme import FULL_PROTOCOL, planners_block
+    from oceanlab.reporting.readme import FULL_PROTOCOL
     from oceanlab.reporting.stored import RESULTS_DIR, read_json
 
     old = read_json(RESULTS_DIR / FULL_PROTOCOL)
@@ -171,15 +171,6 @@ def test_glider_tables_show_the_whole_mission_yardstick_and_read_old_files():
             s.update(pooled_ratio_whole=0.5 * s["pooled_ratio"], pooled_ratio_whole_sem=0.01,
                      ratio_whole_max5=0.25)
     mcts = new["summary"]["ensemble"]["mcts"]
-    for block, cells in ((planners_block(old), ["–", "–"]),
-                         (planners_block(new), [f"{mcts['pooled_ratio_whole']:.3f} ± 0.010",
-                                                "0.250"])):
-        row = next(line for line in "\n".join(block).splitlines()
-                   if line.startswith("| `mcts`"))
-        values = [v.strip() for v in row.strip("|").split("|")]
-        assert [values[3], values[6]] == cells
-    assert "made before that yardstick" in planners_block(old)[0]
-    assert "made before that yardstick" not in planners_block(new)[0]
     old_rows, new_rows = mission_rows(old["summary"]), mission_rows(new["summary"])
     assert old_rows[0][6:8] == ["–", "–"]
     assert new_rows[0][6:8] == [f"{mcts['pooled_ratio_whole']:.3f} ± 0.010", "0.250"]
