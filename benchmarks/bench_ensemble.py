@@ -28,7 +28,8 @@ from oceanlab.data.videos import SplitConfig, make_splits, spread_indices
 from oceanlab.forecast import band_edges, forecaster_errors, valid_inits
 from oceanlab.metrics import lead_scores
 from oceanlab.models import load_forecasters
-from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, split_members, stack_inputs
+from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, stack_inputs
+from oceanlab.models.member_groups import split_members
 from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.registry import load_bundle, update_manifest
 from oceanlab.reporting.stored import add_out_argument, write_benchmark

@@ -35,9 +35,8 @@ from oceanlab.data.spec import DataSpec
 from oceanlab.data.videos import spread_indices
 from oceanlab.forecast import valid_inits
 from oceanlab.models import load_forecasters
-from oceanlab.models.convlstm import split_members
 from oceanlab.models.ensemble import from_component
-from oceanlab.models.member_groups import join_members
+from oceanlab.models.member_groups import join_members, split_members
 from oceanlab.paths import DEFAULT_BUNDLE
 from oceanlab.protocol.evaluation import evaluate
 from oceanlab.protocol.missions import run_benchmark

@@ -11,10 +11,10 @@ from oceanlab.models.convlstm import (
     ConvLSTMNet,
     masked_mse,
     semi_lagrangian,
-    split_members,
     stack_inputs,
     with_lead,
 )
+from oceanlab.models.member_groups import split_members
 
 torch.set_num_threads(1)
 

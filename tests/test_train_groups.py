@@ -14,9 +14,12 @@ from oceanlab.data.io import write_ocean
 from oceanlab.data.spec import DataSpec
 from oceanlab.data.videos import Normaliser, make_splits
 from oceanlab.models import load_forecasters
-from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, masked_mse, split_members
+from oceanlab.models.archs import ARCHS, build_net
+from oceanlab.models.convlstm import ConvLSTMConfig, ConvLSTMNet, masked_mse
 from oceanlab.models.ensemble import from_component, to_component
-from oceanlab.models.member_groups import group_bounds, join_members
+from oceanlab.models.member_groups import group_bounds, join_members, split_members
+from oceanlab.models.simvp import SimVPConfig
+from oceanlab.models.unet import UNetConfig
 from oceanlab.registry import load_bundle, save_bundle
 from oceanlab.training import (
     Run,
@@ -110,16 +113,77 @@ def test_groups_are_contiguous_and_cover_the_members():
         TrainConfig(members=2, member_groups=3)
 
 
-def test_join_members_is_the_inverse_of_split_members():
-    torch.manual_seed(0)
-    net = ConvLSTMNet(ConvLSTMConfig(filters=(4, 5), members=3, clock=True))
+FAMILY_CONFIGS = {  # a tiny 3-member config of each member family
+    "convlstm": ConvLSTMConfig(filters=(4, 5), members=3, clock=True),
+    "simvp": SimVPConfig(members=3, clock=True, context=4, leads=3, hidden=8, blocks=1,
+                         sst_gain=10.0),
+    "unet": UNetConfig(members=3, clock=True, context=4, leads=3, hidden=8, blocks=1,
+                       sst_gain=10.0),
+}
+
+
+def perturbed_net(config, seed=0):
+    """A net of ``config`` whose weights are moved off their initial values (a direct head
+    starts at zero: every member would forecast persistence)."""
+    torch.manual_seed(seed)
+    net = build_net(config)
+    with torch.no_grad():
+        for p in net.parameters():
+            p.add_(0.1 * torch.randn_like(p))
+    return net.eval()
+
+
+def family_forward(net, members: slice, seed: int = 1) -> torch.Tensor:
+    """The forecasts (N, T or L, B, Y, X) of ``net`` on the ``members`` slice of fixed inputs
+    for 3 members (different for each member), so that a net of some of the members is fed
+    exactly their inputs."""
+    g = torch.Generator().manual_seed(seed)
+    cfg = net.config
+    with torch.no_grad():
+        if isinstance(net, ConvLSTMNet):
+            x = torch.rand(2, 5, 3, 6, 8, 8, generator=g)[:, :, members]  # (N, T, B, C, Y, X)
+            return net(x)[0]
+        frames = torch.rand(2, cfg.context, 3, 9, 10, generator=g)[:, :, members]
+        water = torch.ones(2, 3, 9, 10)[:, members]
+        clock = (torch.rand(2, 3, 4, generator=g) * 2 - 1)[:, members]
+        return net(frames, water, clock)
+
+
+ALL = slice(None)  # every member
+
+
+@pytest.mark.parametrize("arch", sorted(FAMILY_CONFIGS))
+def test_split_members_is_the_inverse_of_join_members_in_every_family(arch):
+    assert sorted(FAMILY_CONFIGS) == sorted(ARCHS)
+    net = perturbed_net(FAMILY_CONFIGS[arch])
+    torch.manual_seed(5)
+    before = torch.rand(3)
+    torch.manual_seed(5)
     singles = split_members(net)
+    assert torch.equal(torch.rand(3), before)  # the global random state is untouched
+    assert [type(one) for one in singles] == [type(net)] * 3
+    assert all(one.config == dataclasses.replace(net.config, members=1) for one in singles)
     for joined in (join_members(singles), join_members([join_members(singles[:2]), singles[2]])):
         assert joined.config == net.config
+        assert joined.state_dict().keys() == net.state_dict().keys()
         for key, value in net.state_dict().items():
             assert torch.equal(joined.state_dict()[key], value), key
-    x = torch.rand(2, 3, 3, 6, 8, 8)
-    assert torch.equal(join_members(singles)(x)[0], net(x)[0])
+        assert torch.equal(family_forward(joined.eval(), ALL), family_forward(net, ALL))
+    grouped = family_forward(net, ALL)
+    for b, one in enumerate(singles):  # each member alone forecasts its slice of the group's
+        torch.testing.assert_close(family_forward(one.eval(), slice(b, b + 1)),
+                                   grouped[:, :, b:b + 1], rtol=1e-5, atol=1e-5)
+    assert not torch.allclose(grouped[:, :, 0], grouped[:, :, 1])  # the members differ
+    for k in (1, 2):  # the first k members of the split are the first k members of the net
+        torch.testing.assert_close(family_forward(join_members(singles[:k]).eval(), slice(k)),
+                                   grouped[:, :, :k], rtol=1e-5, atol=1e-5)
+    halves = split_members(net.to(torch.bfloat16))
+    assert all(next(one.parameters()).dtype == torch.bfloat16 for one in halves)
+
+
+def test_join_members_refuses_nets_of_another_architecture():
+    torch.manual_seed(0)
+    singles = split_members(ConvLSTMNet(ConvLSTMConfig(filters=(4, 5), members=3, clock=True)))
     other = ConvLSTMNet(ConvLSTMConfig(filters=(4, 4), members=1, clock=True))
     with pytest.raises(ValueError, match="architectures"):
         join_members([singles[0], other])

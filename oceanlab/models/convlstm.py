@@ -310,19 +310,3 @@ def clock_features(times: np.ndarray) -> np.ndarray:
 def float32_arrays(net: ConvLSTMNet) -> dict[str, np.ndarray]:
     """The net's weights as float32 CPU arrays (whatever device and dtype it is on)."""
     return {k: v.detach().to("cpu", torch.float32).numpy() for k, v in net.state_dict().items()}
-
-
-def split_members(net: ConvLSTMNet) -> list[ConvLSTMNet]:
-    """The members of a grouped net as separate 1-member nets with the same weights.
-
-    Every parameter's first axis is member-major (grouped convolutions), so member ``b`` owns
-    chunk ``b`` of it.
-    """
-    b = net.config.members
-    single = ConvLSTMConfig(**{**net.config.to_dict(), "members": 1})
-    nets = []
-    for m in range(b):
-        one = ConvLSTMNet(single)
-        one.load_state_dict({k: v.chunk(b, 0)[m].clone() for k, v in net.state_dict().items()})
-        nets.append(one)
-    return nets

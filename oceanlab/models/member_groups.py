@@ -1,9 +1,11 @@
-"""Ensemble members in contiguous groups: the groups' bounds, and joining group nets into one.
+"""Ensemble members in contiguous groups: the groups' bounds, joining group nets into one and
+splitting a net into its members.
 
 A vectorised net of any member family (``oceanlab.models.archs``) holds its members side by
 side: every parameter's first axis is member-major (grouped convolutions, per-member norms), so
 the nets of consecutive member groups concatenate, axis 0 of every parameter, into the net of
-all their members (the inverse of ``convlstm.split_members``).
+all their members (``join_members``), and member ``b`` of a net owns chunk ``b`` of axis 0 of
+every parameter (``split_members``, its inverse).
 """
 
 from __future__ import annotations
@@ -47,3 +49,25 @@ def join_members(nets: list[nn.Module], delta: bool | None = None) -> nn.Module:
     joined.load_state_dict({key: torch.cat([state[key].detach().cpu() for state in states])
                             for key in states[0]})
     return joined.to(next(nets[0].parameters()).dtype)
+
+
+def split_members(net: nn.Module) -> list[nn.Module]:
+    """The members of a net of any member family as separate 1-member nets of its class, with
+    copies of their weights (member ``b``: chunk ``b`` of axis 0 of every parameter and
+    buffer), on the CPU, in the net's dtype; ``join_members`` of them is the net again. The
+    global torch random state is left as it was."""
+    b = net.config.members
+    single = dataclasses.replace(net.config, members=1)
+    state = {key: value.detach().cpu() for key, value in net.state_dict().items()}
+    for key, value in state.items():
+        if value.ndim == 0 or value.shape[0] % b:
+            raise ValueError(f"{key} of shape {tuple(value.shape)} is not member-major over "
+                             f"{b} members")
+    dtype = next(net.parameters()).dtype
+    nets = []
+    for m in range(b):
+        with torch.random.fork_rng(devices=[]):  # its initial weights are replaced at once
+            one = type(net)(single)
+        one.load_state_dict({key: value.chunk(b, 0)[m].clone() for key, value in state.items()})
+        nets.append(one.to(dtype))
+    return nets
