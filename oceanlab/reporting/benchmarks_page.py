@@ -7,6 +7,7 @@ from pathlib import Path
 
 from oceanlab.reporting import markdown as md
 from oceanlab.reporting.generated import generated_note, shown
+from oceanlab.reporting.members import members_tables
 from oceanlab.reporting.pilot import pilot_tables
 from oceanlab.reporting.stored import BENCHMARKS_DIR, load_benchmarks
 from oceanlab.reporting.targets import judge
@@ -17,7 +18,8 @@ def transcribed(record: dict) -> bool:
     return bool(record.get("provenance")) and not record.get("recorded")
 
 
-TABLES = {"pilot": pilot_tables}  # records shown as their own tables, not as flat figures
+# records shown as their own tables, not as flat figures
+TABLES = {"pilot": pilot_tables, "members": members_tables}
 
 
 def benchmark_section(name: str, record: dict, file: str) -> list[str]:
