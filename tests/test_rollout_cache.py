@@ -91,3 +91,14 @@ def test_a_copy_in_another_process_starts_empty():
     copy = pickle.loads(pickle.dumps(cache))
     copy.get(forecaster, video, inits, LEADS)
     assert forecaster.calls == 2
+
+
+def test_a_cleared_cache_computes_the_rollout_again():
+    cache, forecaster = LastRollout(), CountingForecaster()
+    video, inits = constant_video(3.0), np.array([1])
+    cache.get(forecaster, video, inits, LEADS)
+    cache.get(forecaster, video, inits, LEADS)
+    assert forecaster.calls == 1
+    cache.clear()
+    mean, _, _ = cache.get(forecaster, video, inits, LEADS)
+    assert forecaster.calls == 2 and np.all(mean == 3.0)

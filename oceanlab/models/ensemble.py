@@ -266,6 +266,12 @@ class LastRollout:
     def __setstate__(self, state: dict) -> None:
         self.__init__()
 
+    def clear(self) -> None:
+        """Forget the last rollout, so the next ``get`` computes one (a timing of the rollout, or
+        of another ``precision`` or ``chunk``, which the key does not hold)."""
+        with self._lock:
+            self._last = (None, None)
+
     def get(self, forecaster: EnsembleForecaster, video: Video, inits: np.ndarray, leads: int):
         """(mean, member rollouts, residual variance) in the order of ``inits``."""
         digest = hashlib.sha1(np.ascontiguousarray(video.frames).view(np.uint8)).hexdigest()
