@@ -4,11 +4,12 @@ import json
 
 import numpy as np
 import pytest
+from scipy.ndimage import gaussian_filter
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
 from oceanlab.data.videos import Video
-from oceanlab.forecast import Forecaster
+from oceanlab.forecast import Forecaster, valid_inits
 from oceanlab.models import MODELS, gp
 from oceanlab.registry import load_bundle, save_bundle
 
@@ -207,6 +208,156 @@ def test_fit_component_round_trips_through_a_bundle(tmp_path):
     loaded = {name: MODELS[name](bundle) for name in ("gp", "gp-iv")}
     assert loaded["gp"].name == "gp" and loaded["gp-iv"].name == "gp-iv"
     assert loaded["gp"].params == params
-    direct = gp.GPForecaster(params, variance="iv").forecast(videos[0], np.array([15]), LEADS)
+    assert config["target"] == "sst" and loaded["gp"].climatology is None  # 6-hourly frames
+    assert loaded["gp"].min_samples == config["min_samples"] == gp.MIN_SAMPLES
+    direct = gp.GPForecaster(params, variance="iv", min_samples=gp.MIN_SAMPLES).forecast(
+        videos[0], np.array([15]), LEADS)
     via_bundle = loaded["gp-iv"].forecast(videos[0], np.array([15]), LEADS)
     np.testing.assert_array_equal(direct.std, via_bundle.std)
+
+
+def test_sampling_keeps_ten_cells_an_axis_and_every_fifth_on_fifty():
+    # the paper's every fifth cell: fixed (min_samples 0), and kept on a 50-cell axis
+    assert gp.sample_step(50) == gp.sample_step(50, gp.MIN_SAMPLES) == 5
+    np.testing.assert_array_equal(gp.sample_index(50, gp.MIN_SAMPLES), np.arange(2, 50, 5))
+    np.testing.assert_array_equal(gp.sample_index(13), [2, 7, 12])  # 3 of HadISST's 13 rows
+    np.testing.assert_array_equal(gp.sample_index(13, gp.MIN_SAMPLES), np.arange(13))
+    np.testing.assert_array_equal(gp.sample_index(57, gp.MIN_SAMPLES), np.arange(2, 57, 5))
+    assert gp.sample_step(25, gp.MIN_SAMPLES) == 2 and gp.sample_step(200, gp.MIN_SAMPLES) == 5
+    for n in range(4, 120):
+        assert len(gp.sample_index(n, gp.MIN_SAMPLES)) >= min(n, gp.MIN_SAMPLES)
+
+
+MONTHLY_SHAPE = (13, 20)  # a 5-degree grid from 30S to 30N, 20 cells east-west
+
+
+def monthly_ocean(years: int = 16, seed: int = 0) -> dict[str, list[Video]]:
+    """HadISST-like monthly SST on a 13x20 grid: a meridional gradient (28 degC at the
+    equator, 20 at 30 degrees), a seasonal cycle of opposite phase in the two hemispheres
+    (amplitude 0.1 degC per degree of latitude), smooth AR(1) anomalies (0.85 a month) and
+    0.1 degC noise; a land corner. Videos of 30 months a year apart: A, B and test blocks."""
+    rng = np.random.default_rng(seed)
+    ny, nx = MONTHLY_SHAPE
+    n = 12 * years
+    lat = np.repeat(np.linspace(-30, 30, ny)[:, None], nx, axis=1)
+    lon = np.repeat((160.0 + 5.0 * np.arange(nx))[None, :], ny, axis=0)
+    month = (np.arange(n) % 12)[:, None, None]
+    seasonal = 0.1 * lat[None] * np.cos(2 * np.pi * (month - 2) / 12)
+    shocks = 2.0 * gaussian_filter(rng.standard_normal((n, ny, nx)), sigma=(0, 1.5, 4.0),
+                                   mode="nearest")
+    anomaly = np.zeros((n, ny, nx))
+    for t in range(1, n):
+        anomaly[t] = 0.85 * anomaly[t - 1] + shocks[t]
+    frames = 28.0 - 8.0 * (lat / 30) ** 2 + seasonal + anomaly \
+        + 0.1 * rng.standard_normal((n, ny, nx))
+    mask = np.ones((ny, nx), bool)
+    mask[:4, :3] = False
+    frames[:, ~mask] = np.nan
+    times = (np.datetime64("2000-01", "M") + np.arange(n)).astype("datetime64[ns]") \
+        + np.timedelta64(15 * 24 + 12, "h")
+
+    def video(start: int) -> Video:
+        return Video(frames[start:start + 30].astype(np.float32), times[start:start + 30],
+                     mask, lat, lon, "ocean", start)
+
+    return {"A": [video(s) for s in range(0, 84, 12)], "B": [video(s) for s in (96, 108)],
+            "test": [video(s) for s in (144, 156)]}
+
+
+def rmse_per_lead(forecaster, videos: list[Video], leads: int = 6) -> np.ndarray:
+    """RMSE (degC) per lead over water and the inits from 12 of ``videos``."""
+    squares, counts = np.zeros(leads), np.zeros(leads)
+    for video in videos:
+        inits = valid_inits(video.n_frames, leads, 12)
+        truth = video.frames[inits[:, None] + np.arange(1, leads + 1)[None, :]]
+        error = forecaster.forecast(video, inits, leads).mean - truth
+        squares += np.nansum(error ** 2, axis=(0, 2, 3))
+        counts += np.isfinite(error).sum(axis=(0, 2, 3))
+    return np.sqrt(squares / counts)
+
+
+class _Persistence:
+    def forecast(self, video, inits, leads):
+        class F:
+            mean = np.repeat(video.frames[inits][:, None], leads, axis=1)
+        return F
+
+
+def test_monthly_gp_forecasts_anomalies_and_beats_persistence(tmp_path):
+    """On monthly SST with a seasonal cycle, the fitted GP forecasts the anomaly from the
+    training climatology and every row of a 13-row grid: its lead-1 RMSE is well under
+    persistence's (the paper's GP on SST at every fifth cell is 2.7 times persistence's)."""
+    splits = monthly_ocean()
+    config, arrays = gp.fit_component(splits, n_inits=60)
+    save_bundle(tmp_path / "b", {"name": "test"}, {"gp": (config, arrays)})
+    forecaster = MODELS["gp"](load_bundle(tmp_path / "b"))
+    persistence = rmse_per_lead(_Persistence(), splits["test"])
+    rmse = rmse_per_lead(forecaster, splits["test"])
+    assert rmse[0] < 0.8 * persistence[0], (rmse, persistence)
+    assert (rmse < persistence).all(), (rmse, persistence)
+    assert config["target"] == "anomaly" and config["climatology_kind"] == "monthly"
+    assert config["sample_steps"] == [1, 2] and config["climatology_splits"] == ["A", "B"]
+    # the paper's GP on the SST itself at every fifth cell (3 of the 13 rows): far worse
+    paper = gp.GPForecaster.from_component(*gp.fit_component(splits, n_inits=60, target="sst",
+                                                             min_samples=0))
+    assert rmse_per_lead(paper, splits["test"])[0] > 2 * persistence[0]
+    forecast = forecaster.forecast(splits["test"][0], np.arange(12, 24), 6)
+    mask = splits["test"][0].mask
+    assert forecast.attrs["target"] == "anomaly" and forecast.attrs["fallback"] == "False"
+    assert np.isfinite(forecast.mean[:, :, mask]).all()
+    assert np.isfinite(forecast.std[:, :, mask]).all()
+    assert np.isnan(forecast.mean[:, :, ~mask]).all()
+
+
+def test_anomaly_gp_round_trips_uses_only_the_past_and_falls_back_on_unknown_regions(
+        tmp_path):
+    splits = monthly_ocean(years=12)
+    config, arrays = gp.fit_component(splits, n_inits=20)
+    save_bundle(tmp_path / "b", {"name": "test"}, {"gp": (config, arrays)})
+    loaded = MODELS["gp-iv"](load_bundle(tmp_path / "b"))
+    direct = gp.GPForecaster.from_component(config, arrays, variance="iv")
+    video, init = splits["B"][0], 15
+    before = direct.forecast(video, np.array([init]), 6)
+    via_bundle = loaded.forecast(video, np.array([init]), 6)
+    np.testing.assert_array_equal(before.mean, via_bundle.mean)
+    np.testing.assert_array_equal(before.std, via_bundle.std)
+    for frame, should_change in ((init + 1, False), (video.n_frames - 1, False), (init, True)):
+        frames = video.frames.copy()
+        frames[frame] += 1.0
+        changed = Video(frames, video.times, video.mask, video.lat, video.lon, video.region,
+                        video.start)
+        after = direct.forecast(changed, np.array([init]), 6)
+        same = np.array_equal(before.mean, after.mean, equal_nan=True)
+        assert (not same) == should_change, frame
+    unknown = Video(video.frames, video.times, video.mask, video.lat, video.lon, "elsewhere")
+    fallback = direct.forecast(unknown, np.array([init]), 6)
+    assert fallback.attrs["fallback"] == "True" and fallback.attrs["target"] == "sst"
+    paper = gp.predict_both(direct.params, unknown, np.array([init]), 6,
+                            min_samples=gp.MIN_SAMPLES)
+    np.testing.assert_allclose(fallback.mean, paper[0], rtol=1e-6)
+
+
+def test_a_component_from_before_the_choices_is_the_papers_gp():
+    config = {**PARAMS.to_dict(), "history": 10, "step": 5, "n_inits": 200, "seed": 0}
+    forecaster = gp.GPForecaster.from_component(config, {})
+    assert forecaster.min_samples == 0 and forecaster.climatology is None
+    video = make_video(land=True)
+    np.testing.assert_array_equal(
+        forecaster.forecast(video, np.arange(9, 14), LEADS).mean,
+        gp.GPForecaster(PARAMS).forecast(video, np.arange(9, 14), LEADS).mean)
+    with pytest.raises(ValueError, match="target"):
+        gp.GPForecaster.from_component({**config, "target": "nope"}, {})
+
+
+def test_six_hourly_fit_on_fifty_cells_is_the_papers_gp():
+    """Sub-monthly data keeps the paper's GP: SST itself, every fifth cell of 50."""
+    rng = np.random.default_rng(3)
+    yy, xx = np.mgrid[0:50, 0:50]
+    t = np.arange(20)[:, None, None]
+    times = np.datetime64("2015-01-01T03") + np.arange(20) * np.timedelta64(6, "h")
+    videos = [Video((15 + np.sin(0.2 * yy + 0.1 * t + s) + np.cos(0.15 * xx - 0.2 * t)
+                     + 0.05 * rng.standard_normal((20, 50, 50))).astype(np.float32),
+                    times, np.ones((50, 50), bool), yy * 0.03, xx * 0.03) for s in range(2)]
+    config, arrays = gp.fit_component({"B": videos}, n_inits=10)
+    assert config["target"] == "sst" and arrays == {} and config["sample_steps"] == [5, 5]
+    assert gp.GPParams.from_dict(config) == gp.fit_hyperparameters(videos, n_inits=10)

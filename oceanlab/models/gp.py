@@ -6,6 +6,20 @@ sample falls on land). Its target is the value minus the mean of those sampled p
 kernel is a squared-exponential ARD kernel over (time in frames, y in cells, x in cells) plus
 white noise. It is queried at every water cell of frames ``t+1..t+L``.
 
+Two data-dependent choices, made by the fit (``fit_component``) and recorded in the
+component's config; a component without them is the paper's GP as above:
+
+- ``min_samples`` (10): an axis keeps at least 10 sampled cells where it has them, the step
+  being the largest up to 5 that does (``sample_step``): every fifth cell on a 50-cell axis,
+  as in the paper, but every row of HadISST's 13-row 5-degree grid, where every fifth row
+  leaves 3 rows 25 degrees apart and the cells between them revert to the GP's mean.
+- ``target`` ``"anomaly"`` on monthly data (``baselines.is_monthly``): the GP is fitted on
+  and forecasts the anomaly from a climatology of the training sets (``fit_climatology`` on
+  A and B, the baselines' monthly kind), which is added back to the forecast. A 10-month
+  history and 6 monthly leads span more than a year: on SST the seasonal cycle is most of
+  the signal, and a stationary GP reverting to the history's mean forecasts the wrong
+  season. On sub-monthly data (the paper's 6-hourly frames) the target stays ``"sst"``.
+
 Two variance flavours share one fit:
 
 - ``gp``: the GP predictive variance of an *observation*, latent variance plus noise,
@@ -39,10 +53,19 @@ from oceanlab.data.spec import DataSpec
 from oceanlab.data.videos import Video, VideoSet
 from oceanlab.forecast import Forecast
 from oceanlab.models import fits, register
+from oceanlab.models.baselines import (
+    ClimatologyForecaster,
+    fit_climatology,
+    is_monthly,
+    lead_times,
+)
 from oceanlab.registry import Component
 
 HISTORY = 10  # frames t-9..t, the last observed frame included
 STEP = 5  # sample every fifth row and column
+MIN_SAMPLES = 10  # sampled cells an axis keeps where it has them (the paper's 10 of 50)
+TARGETS = ("sst", "anomaly")  # what the GP is fitted on: the values, or their anomalies
+CLIMATOLOGY_SPLITS = ("A", "B")  # the anomaly target's climatology, as the baselines'
 _LOG_2PI = np.log(2.0 * np.pi)
 _INIT_CHUNK = 32  # inits per batched contraction (bounds memory to a few tens of MB)
 
@@ -81,9 +104,20 @@ class GPParams:
 _LOG_BOUNDS = np.log([(1e-4, 1e3), (0.3, 200.0), (0.3, 200.0), (0.3, 200.0), (1e-6, 1e1)])
 
 
-def sample_index(n: int) -> np.ndarray:
-    """Rows (or columns) the GP samples on an axis of ``n`` cells: every STEP-th, centred."""
-    return np.arange(STEP // 2, n, STEP)
+def sample_step(n: int, min_samples: int = 0) -> int:
+    """The step between sampled cells on an axis of ``n`` cells: ``STEP`` (the paper's every
+    fifth cell) when ``min_samples`` is 0, else the largest step up to ``STEP`` that keeps at
+    least ``min_samples`` cells on the axis (1, every cell, on an axis shorter than that)."""
+    if min_samples <= 0:
+        return STEP
+    return max(1, min(STEP, n // min_samples))
+
+
+def sample_index(n: int, min_samples: int = 0) -> np.ndarray:
+    """Rows (or columns) the GP samples on an axis of ``n`` cells: every ``sample_step``-th,
+    centred."""
+    step = sample_step(n, min_samples)
+    return np.arange(step // 2, n, step)
 
 
 def _se(a: np.ndarray, b: np.ndarray, length: float) -> np.ndarray:
@@ -245,9 +279,11 @@ class _History:
     grid: tuple[np.ndarray, np.ndarray]
 
     @classmethod
-    def gather(cls, frames: np.ndarray, inits: np.ndarray) -> _History:
-        """Sample frames (time, y, x) for inits; only frames init-9..init are read."""
-        rows, cols = sample_index(frames.shape[1]), sample_index(frames.shape[2])
+    def gather(cls, frames: np.ndarray, inits: np.ndarray, min_samples: int = 0) -> _History:
+        """Sample frames (time, y, x) for inits (``sample_index`` with ``min_samples``); only
+        frames init-9..init are read."""
+        rows = sample_index(frames.shape[1], min_samples)
+        cols = sample_index(frames.shape[2], min_samples)
         sampled = frames[:, rows][:, :, cols].reshape(frames.shape[0], -1)
         window = inits[:, None] + np.arange(1 - HISTORY, 1)[None, :]
         yy, xx = np.meshgrid(rows, cols, indexing="ij")
@@ -304,9 +340,10 @@ def _group_log_marginal(params: GPParams, values: np.ndarray, sample_yx: np.ndar
     return _dense_log_marginal(params, _dense_points(present, sample_yx), targets[:, present])
 
 
-def log_marginal_likelihood(params: GPParams, video: Video, inits: np.ndarray) -> float:
+def log_marginal_likelihood(params: GPParams, video: Video, inits: np.ndarray,
+                            min_samples: int = 0) -> float:
     """Summed log marginal likelihood of the GP histories of ``inits`` (nats)."""
-    history = _History.gather(video.frames, np.asarray(inits, dtype=np.int64))
+    history = _History.gather(video.frames, np.asarray(inits, dtype=np.int64), min_samples)
     return sum(_group_log_marginal(params, history.values[positions], history.sample_yx,
                                    history.grid) for positions in history.groups())
 
@@ -333,18 +370,19 @@ def _maximise_likelihood(batches: list[tuple[np.ndarray, np.ndarray, tuple]],
 
 
 def fit_hyperparameters(videos: VideoSet | list[Video], n_inits: int = 200,
-                        seed: int = 0) -> GPParams:
+                        seed: int = 0, min_samples: int = 0) -> GPParams:
     """Maximum-likelihood hyperparameters over ``n_inits`` random inits of ``videos``.
 
     Each init contributes the log marginal likelihood of its own 10-frame history (Training
-    Set B in the paper's protocol). A few seconds for 200 inits of 50x50 videos.
+    Set B in the paper's protocol), sampled as ``sample_index`` with ``min_samples``. A few
+    seconds for 200 inits of 50x50 videos.
     """
-    params, _ = _fit_with_score(videos, n_inits, seed)
+    params, _ = _fit_with_score(videos, n_inits, seed, min_samples)
     return params
 
 
 def _fit_with_score(videos: VideoSet | list[Video], n_inits: int,
-                    seed: int) -> tuple[GPParams, float]:
+                    seed: int, min_samples: int = 0) -> tuple[GPParams, float]:
     if len(videos) == 0:
         raise ValueError("cannot fit GP hyperparameters on an empty set of videos")
     rng = np.random.default_rng(seed)
@@ -355,7 +393,7 @@ def _fit_with_score(videos: VideoSet | list[Video], n_inits: int,
         if video.n_frames < HISTORY:
             raise ValueError(f"a GP needs videos of at least {HISTORY} frames")
         inits = rng.integers(HISTORY - 1, video.n_frames, size=int((picks == v).sum()))
-        history = _History.gather(video.frames, inits)
+        history = _History.gather(video.frames, inits, min_samples)
         for positions in history.groups():
             values = history.values[positions]
             key = (video.mask.shape, np.isfinite(values[0]).tobytes())
@@ -371,18 +409,77 @@ def _fit_with_score(videos: VideoSet | list[Video], n_inits: int,
     return _maximise_likelihood(batches, start)
 
 
-def fit_component(splits: dict[str, VideoSet], seed: int = 0,
-                  n_inits: int = 200) -> Component:
+def is_monthly_set(videos: VideoSet | list[Video]) -> bool:
+    """Whether every video of ``videos`` is monthly (``baselines.is_monthly``)."""
+    return all(is_monthly(video.times) for video in videos)
+
+
+def anomalies(video: Video, climatology: ClimatologyForecaster) -> Video:
+    """The video with ``climatology`` (fitted on its region) subtracted from every frame."""
+    frames = video.frames.astype(np.float64) - climatology.climatology(video, video.times)
+    return Video(frames, video.times, video.mask, video.lat, video.lon, video.region,
+                 video.start)
+
+
+def _climatology_config(climatology: ClimatologyForecaster) -> Component:
+    """The anomaly target's climatology as (config entries, arrays) of the component."""
+    config = {"climatology_kind": climatology.kind, "climatology_regions": climatology.regions,
+              "climatology_hours": climatology.hours}
+    arrays = {"climatology_coef": climatology.coef.astype(np.float32)}
+    if climatology.hours:
+        arrays["climatology_diurnal"] = climatology.diurnal.astype(np.float32)
+    return config, arrays
+
+
+def _climatology_of(config: dict, arrays: dict) -> ClimatologyForecaster | None:
+    """The component's climatology (None for the ``"sst"`` target)."""
+    target = config.get("target", "sst")
+    if target not in TARGETS:
+        raise ValueError(f"unknown GP target {target!r}; use {list(TARGETS)}")
+    if target == "sst":
+        return None
+    coef = np.asarray(arrays["climatology_coef"])
+    hours = list(config.get("climatology_hours", []))
+    diurnal = arrays.get("climatology_diurnal",
+                         np.zeros((coef.shape[0], len(hours), *coef.shape[2:])))
+    return ClimatologyForecaster(config["climatology_regions"], coef, diurnal, hours,
+                                 kind=config["climatology_kind"])
+
+
+def fit_component(splits: dict[str, VideoSet], seed: int = 0, n_inits: int = 200,
+                  target: str | None = None, min_samples: int = MIN_SAMPLES) -> Component:
     """The bundle component ``"gp"``: hyperparameters fitted on Training Set B.
 
-    Returns (config, arrays): config holds the GPParams fields plus fit metadata; no arrays.
+    ``target`` None: ``"anomaly"`` when Training Set B is monthly (``is_monthly_set``), else
+    ``"sst"``. For ``"anomaly"`` the climatology (``fit_climatology``, the kind its time step
+    calls for) is fitted on Training Sets A and B (those ``splits`` has) and the GP on B's
+    anomalies from it. ``min_samples``: the sampling of ``sample_index`` (0: every fifth cell
+    whatever the grid). Returns (config, arrays): config holds the GPParams fields plus the
+    target, sampling (``sample_steps``: the rows' and columns' steps on B's grid) and fit
+    metadata; arrays the climatology of the anomaly target (none for ``"sst"``).
     """
     started = time.perf_counter()
-    params, log_lik = _fit_with_score(splits["B"], n_inits, seed)
-    config = {**params.to_dict(), "history": HISTORY, "step": STEP, "n_inits": n_inits,
-              "seed": seed, "log_likelihood_per_point": log_lik,
+    training = splits["B"]
+    if target is None:
+        target = "anomaly" if is_monthly_set(training) else "sst"
+    if target not in TARGETS:
+        raise ValueError(f"unknown GP target {target!r}; use {list(TARGETS)}")
+    extra, arrays = {}, {}
+    if target == "anomaly":
+        fitted = fit_climatology(v for name in CLIMATOLOGY_SPLITS if name in splits
+                                 for v in splits[name])
+        extra, arrays = _climatology_config(fitted)
+        extra["climatology_splits"] = [name for name in CLIMATOLOGY_SPLITS if name in splits]
+        climatology = _climatology_of({"target": target, **extra}, arrays)  # as loaded
+        training = [anomalies(video, climatology) for video in training]
+    params, log_lik = _fit_with_score(training, n_inits, seed, min_samples)
+    steps = [sample_step(n, min_samples) for n in training[0].mask.shape]
+    config = {**params.to_dict(), "target": target, "history": HISTORY, "step": STEP,
+              "min_samples": min_samples, "sample_steps": steps, "n_inits": n_inits,
+              "seed": seed,
+              "log_likelihood_per_point": log_lik, **extra,
               "fit_seconds": round(time.perf_counter() - started, 3)}
-    return config, {}
+    return config, arrays
 
 
 @fits("gp")
@@ -395,16 +492,35 @@ class GPForecaster:
     """A GP baseline forecaster; ``variance`` "gp" (predictive) or "iv" (interpolation).
 
     With ``refit=True`` the hyperparameters are refitted by maximum likelihood on each init's
-    own history (the paper's per-frame refitting), starting from ``params``.
+    own history (the paper's per-frame refitting), starting from ``params``. ``min_samples``:
+    the sampling (``sample_index``; 0, the paper's every fifth cell). ``climatology``: None to
+    forecast the SST itself (the paper), else the GP runs on the anomalies from it and the
+    climatology of the forecast frames is added back; a video of a region it was not fitted
+    on (or of another grid) falls back to the GP on its SST (``attrs["fallback"]``).
     """
 
-    def __init__(self, params: GPParams, variance: str = "gp", refit: bool = False):
+    def __init__(self, params: GPParams, variance: str = "gp", refit: bool = False,
+                 min_samples: int = 0, climatology: ClimatologyForecaster | None = None):
         if variance not in ("gp", "iv"):
             raise ValueError(f"variance must be 'gp' or 'iv', got {variance!r}")
         self.params = params
         self.variance = variance
         self.refit = refit
+        self.min_samples = int(min_samples)
+        self.climatology = climatology
         self.name = "gp" if variance == "gp" else "gp-iv"
+
+    @classmethod
+    def from_component(cls, config: dict, arrays: dict, variance: str = "gp") -> GPForecaster:
+        """The forecaster of a ``"gp"`` component; one without ``target`` / ``min_samples``
+        (made before they existed) is the paper's GP on SST at every fifth cell."""
+        return cls(GPParams.from_dict(config), variance=variance,
+                   min_samples=int(config.get("min_samples", 0)),
+                   climatology=_climatology_of(config, arrays))
+
+    @property
+    def target(self) -> str:
+        return "sst" if self.climatology is None else "anomaly"
 
     def forecast(self, video: Video, inits: np.ndarray, leads: int = DEFAULT_LEADS) -> Forecast:
         both = self.forecast_both(video, inits, leads)
@@ -414,19 +530,29 @@ class GPForecaster:
                       leads: int = DEFAULT_LEADS) -> tuple[Forecast, Forecast]:
         """One GP solve, two forecasts: ("gp", "gp-iv"), same mean, the two variances."""
         inits = np.asarray(inits, dtype=np.int64)
-        mean, std_gp, std_iv = predict_both(self.params, video, inits, leads, self.refit)
+        known = self.climatology is not None and self.climatology.knows(video)
+        source = anomalies(video, self.climatology) if known else video
+        mean, std_gp, std_iv = predict_both(self.params, source, inits, leads, self.refit,
+                                            self.min_samples)
+        if known:
+            mean = mean + self.climatology.climatology(video,
+                                                       lead_times(video.times, inits, leads))
         common = dict(times=video.times, lat=video.lat, lon=video.lon)
+        attrs = {"target": "anomaly" if known else "sst"}
+        if self.climatology is not None:
+            attrs["fallback"] = str(not known)
         return (Forecast(mean, std_gp, inits, "gp", **common,
-                         attrs={"variance": "gp predictive (latent + noise)"}),
+                         attrs={"variance": "gp predictive (latent + noise)", **attrs}),
                 Forecast(mean, std_iv, inits, "gp-iv", **common,
-                         attrs={"variance": "interpolation variance (eq. 18)"}))
+                         attrs={"variance": "interpolation variance (eq. 18)", **attrs}))
 
 
 def predict_both(params: GPParams, video: Video, inits: np.ndarray,
-                 leads: int = DEFAULT_LEADS, refit: bool = False
+                 leads: int = DEFAULT_LEADS, refit: bool = False, min_samples: int = 0
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The GP core in float64: mean, GP std and interpolation std, each (init, lead, y, x)
-    in degC, NaN on land. Uses frames init-9..init of each init only."""
+    in degC, NaN on land. Uses frames init-9..init of each init only, sampled as
+    ``sample_index`` with ``min_samples``."""
     inits = np.asarray(inits, dtype=np.int64)
     if inits.ndim != 1 or inits.size == 0:
         raise ValueError("inits must be a non-empty 1-D array of frame indices")
@@ -438,7 +564,7 @@ def predict_both(params: GPParams, video: Video, inits: np.ndarray,
     ny, nx = video.mask.shape
     water = np.flatnonzero(video.mask.ravel())
     query_yx = np.column_stack(np.unravel_index(water, (ny, nx))).astype(np.float64)
-    history = _History.gather(video.frames, inits)
+    history = _History.gather(video.frames, inits, min_samples)
     mean_water = np.empty((len(inits), leads, len(water)))
     var_gp_water, var_iv_water = np.empty_like(mean_water), np.empty_like(mean_water)
     for group in history.groups():
@@ -462,11 +588,9 @@ def predict_both(params: GPParams, video: Video, inits: np.ndarray,
 
 @register("gp")
 def load_gp(bundle) -> GPForecaster:
-    config, _ = bundle.component("gp")
-    return GPForecaster(GPParams.from_dict(config), variance="gp")
+    return GPForecaster.from_component(*bundle.component("gp"), variance="gp")
 
 
 @register("gp-iv")
 def load_gp_iv(bundle) -> GPForecaster:
-    config, _ = bundle.component("gp")
-    return GPForecaster(GPParams.from_dict(config), variance="iv")
+    return GPForecaster.from_component(*bundle.component("gp"), variance="iv")
