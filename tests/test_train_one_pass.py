@@ -5,6 +5,7 @@ a component that fails to fit is reported and skipped."""
 from __future__ import annotations
 
 import inspect
+import json
 import sys
 
 import pytest
@@ -89,3 +90,22 @@ def test_every_teammate_component_has_one_fit_signature():
     assert sorted(fits) == ["baselines", "gp"]
     for fit in fits.values():
         assert list(inspect.signature(fit).parameters) == ["splits", "spec", "seed"]
+
+
+def test_components_added_later_get_their_calibration_and_stale_figures_go(tmp_path):
+    """A bundle trained with the ensemble alone, then ``--only-components gp,baselines`` (how
+    the HadISST bundle was made): the added baselines are calibrated as in one training run,
+    and test figures stored before the change are dropped from the manifest."""
+    ocean = blob_ocean()
+    out = train(ocean, tmp_path, tiny_config(members=2, epochs=1), components=())
+    assert list(load_bundle(out).arrays) == ["ensemble"]
+    manifest_file = out / "manifest.json"
+    manifest = json.loads(manifest_file.read_text())
+    manifest["test_results"] = {"ensemble": {"rmse": [1.0]}}
+    manifest_file.write_text(json.dumps(manifest))
+    add_components(out, ocean, ["gp", "baselines"])
+    bundle = load_bundle(out)
+    assert list(bundle.arrays) == ["ensemble", "gp", "baselines", "calibration"]
+    assert {"gp-cal", "persistence-cal"} <= set(bundle.component("calibration")[0]["models"])
+    assert "calibration" in bundle.manifest["validation"]
+    assert "test_results" not in bundle.manifest

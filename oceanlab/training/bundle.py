@@ -18,11 +18,15 @@ from oceanlab.data.videos import Normaliser
 from oceanlab.models.calibrated import COMPONENT as CALIBRATION
 from oceanlab.models.ensemble import COMPONENT as ENSEMBLE
 from oceanlab.models.ensemble import from_component
-from oceanlab.registry import BundleError, load_bundle, save_bundle
+from oceanlab.registry import Bundle, BundleError, load_bundle, save_bundle
 from oceanlab.training.calibration import calibrated_component
 from oceanlab.training.components import fit_calibration, fit_components
 from oceanlab.training.config import TrainConfig
 from oceanlab.training.runtime import Precision
+
+# The manifest's test figures (``oceanlab evaluate --store``), stale once a component changes.
+STALE_TEST_FIGURES = ("test", "test_results", "test_results_info", "test_verification",
+                      "test_slice", "plume", "missions")
 
 
 def utc_now() -> str:
@@ -64,20 +68,33 @@ def training_manifest(*, command: str | None, config: TrainConfig, spec: DataSpe
 
 def add_components(out: Path, ocean, names, command: str | None = None) -> Path:
     """Fit components into an existing bundle, on ``ocean`` (None: the data its manifest
-    names) cut by the bundle's split, for the bundle's leads."""
+    names) cut by the bundle's split, for the bundle's leads; then refit the baselines'
+    ``calibration`` component, which depends on them (as ``oceanlab train`` fits it), and drop
+    the manifest's test figures, which no longer hold."""
     bundle = load_bundle(out)
     manifest = {k: v for k, v in bundle.manifest.items()
                 if k not in ("format", "version", "components")}
     try:
         spec = DataSpec.from_manifest(manifest)
-        seed = int(manifest["config"]["seed"])
+        config = TrainConfig.from_dict(manifest["config"])
     except (KeyError, TypeError, ValueError) as err:
         raise BundleError(f"{out}: the manifest lacks its data spec or config ({err})") from None
     ocean = spec.open(progress=True) if ocean is None else ocean
     splits = spec.splits(ocean)
     seconds = dict(manifest.get("training_seconds", {}))
     existing = {name: bundle.component(name) for name in bundle.arrays}
-    existing.update(fit_components(splits, names, spec, seed, seconds))
+    existing.update(fit_components(splits, names, spec, config.seed, seconds))
+    existing.pop(CALIBRATION, None)
+    started = time.perf_counter()
+    calibration = fit_calibration(Bundle.held(out, existing), splits, config, spec.first,
+                                  selection_of(manifest))
+    manifest.setdefault("validation", {}).pop("calibration", None)
+    if calibration is not None:
+        existing[CALIBRATION] = calibration[0]
+        manifest["validation"]["calibration"] = calibration[1]
+        seconds["calibration_baselines"] = round(time.perf_counter() - started, 1)
+    for stale in STALE_TEST_FIGURES:
+        manifest.pop(stale, None)
     manifest["training_seconds"] = seconds
     if command:
         manifest.setdefault("component_commands", []).append(command)
@@ -118,8 +135,8 @@ def recalibrate(out: Path, ocean, command: str | None = None, calib_videos: int 
     if calibration is not None:
         manifest["validation"]["calibration"] = calibration[1]
     manifest["check"] = check
-    for stale in ("test", "test_results", "test_results_info", "test_verification", "plume"):
-        manifest.pop(stale, None)  # test figures of the old calibration no longer hold
+    for stale in STALE_TEST_FIGURES:  # test figures of the old calibration no longer hold
+        manifest.pop(stale, None)
     manifest["recalibrated"] = {
         "created": utc_now(),
         "command": command or "oceanlab.training.recalibrate (python)",
