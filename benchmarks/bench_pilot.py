@@ -8,11 +8,11 @@ prints one JSON object.
 
 A variant is a family, optionally with fields of ``TrainConfig`` after a colon
 (``simvp:hidden=64,blocks=8``, ``unet:warmup=4``, ``simvp:delta=0``). Each is the cpu preset
-of that family (4 members in 2 groups, one per worker, one torch thread each: the shipped
-bundle's ``oceanlab train --preset cpu --workers 2 --threads 1``) with ``member_minutes`` set
+of that family (4 members in 2 groups, one per worker, one torch thread each:
+``oceanlab train --preset cpu --workers 2 --threads 1``) with ``member_minutes`` set
 to the budget (``oceanlab train --minutes``): the members stop after the epoch that ends past
 it and their cosine learning rate ends there. The ConvLSTM's next-frame warm start keeps the
-preset's share of its run (20 of 360 epochs, 56 minutes for the shipped bundle). The residual
+preset's share of its run (20 of 360 epochs, 56 minutes for the ConvLSTM cpu bundle). The residual
 net and calibration are the preset's. Each run's bundle stays in ``--runs`` and a run already
 scored there is not trained again (the pilot resumes where it stopped), and the record holds
 every run scored there, of this call and earlier ones.
@@ -21,8 +21,9 @@ Scored for each run on every ``--stride``-th init of ``--videos`` test videos sp
 split (the same for every run), the calibrated and raw ensembles: RMSE per lead and its ratio
 to persistence, CRPS, the 68% band's coverage (PICP) per lead, calibrated coverage error over
 the levels; parameters, FLOPs and milliseconds of one init's forecast (members, residual net and
-calibration), a whole video's forecast seconds, training seconds and epochs. The shipped
-bundle is scored the same way (``--reference``), its training time from its manifest.
+calibration), a whole video's forecast seconds, training seconds and epochs. The reference
+bundle (``--reference``, the shipped one) is scored the same way, its training time and
+family from its manifest.
 """
 
 from __future__ import annotations
@@ -47,8 +48,8 @@ from oceanlab.registry import load_bundle, read_manifest
 from oceanlab.reporting.stored import add_out_argument, bundle_reference, write_benchmark
 from oceanlab.training import Run, TrainConfig, preset, train_ensemble
 
-SHIPPED_MINUTES = 56.0  # the shipped bundle's member training (manifest: 3372 s)
-SHIPPED_EPOCHS, SHIPPED_WARM = 360, 20
+CONVLSTM_MINUTES = 56.0  # the ConvLSTM cpu bundle's member training (manifest: 3372 s)
+CONVLSTM_WARM = 20  # of its 360 epochs
 FIELDS = {f.name: f.type for f in dataclasses.fields(TrainConfig)}
 
 
@@ -75,7 +76,7 @@ def pilot_config(variant: str, minutes: float) -> TrainConfig:
     """The cpu preset of ``variant``'s family and fields, its members on a ``minutes`` budget
     (at most 100000 epochs; the ConvLSTM's warm start the preset's share of the budget)."""
     arch, overrides = parse_variant(variant)
-    warm = max(1, round(SHIPPED_WARM * minutes / SHIPPED_MINUTES))
+    warm = max(1, round(CONVLSTM_WARM * minutes / CONVLSTM_MINUTES))
     return preset("cpu", arch=arch, member_minutes=minutes, epochs=100_000,
                   next_frame_epochs=warm, **overrides)
 
@@ -153,7 +154,8 @@ def main() -> None:
     parser.add_argument("--runs", type=Path, default=Path("runs/pilot"),
                         help="folder of each run's bundle and score (the pilot resumes there)")
     parser.add_argument("--reference", type=Path, default=DEFAULT_BUNDLE,
-                        help="the shipped bundle, whose data and split every run trains on")
+                        help="the reference bundle (default: the shipped one), whose data and "
+                             "split every run trains on")
     add_out_argument(parser, "pilot")
     args = parser.parse_args()
     torch.set_num_threads(2)
@@ -169,6 +171,7 @@ def main() -> None:
         manifest = read_manifest(args.reference)
         reference_file.write_text(json.dumps({
             "bundle": str(args.reference), "training_seconds": manifest["training_seconds"],
+            "family": TrainConfig.from_dict(manifest["config"]).arch,
             **score(args.reference, test, video_ids, spec, persistence, args.stride)}))
     for minutes in args.budgets:
         for variant in args.variants:

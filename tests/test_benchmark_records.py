@@ -86,7 +86,8 @@ def test_the_pilot_shows_one_row_per_run_and_the_best_run_of_each_budget(tmp_pat
     page = benchmarks_page(tmp_path)
     assert "| simvp@5min | 5 | 7 | 0.500 | 0.500 | 0.700 | 0.200 | 0.50-0.90 | 0.66-0.70 |" \
         in page
-    assert "| shipped (assets/bundle-cpu) | 56 | – | 0.500 | 0.500 | 0.800 |" in page
+    assert ("| reference (assets/bundle-cpu as shipped then) | 56 | – | 0.500 | 0.500 | 0.800 |"
+            in page)
     assert "- Best at 5 member minutes by the last lead's skill: `simvp@5min` (0.700x" in page
     assert "- Best at 20 member minutes by the last lead's skill: `unet@20min`" in page
     assert "| `runs." not in page  # the runs are tables, not flat figures

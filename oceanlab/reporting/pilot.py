@@ -30,19 +30,26 @@ def pilot_row(name: str, run: dict, minutes: float, epochs) -> list[str]:
             md.number(run["cost"].get("s_per_video"))]
 
 
+def reference_name(reference: dict) -> str:
+    """The reference row's name: its folder as shipped then, and its family when recorded."""
+    family = f", {reference['family']}" if reference.get("family") else ""
+    return f"reference ({reference['bundle']['folder']} as shipped then{family})"
+
+
 def pilot_runs(result: dict) -> list[tuple[str, dict, float, object]]:
-    """(name, run, member minutes, member epochs) of every run by budget, then the shipped
-    bundle (its minutes from its training seconds, epochs '–')."""
+    """(name, run, member minutes, member epochs) of every run by budget, then the reference
+    bundle, the one shipped when the pilot ran (its minutes from its training seconds, epochs
+    '–')."""
     runs = sorted(result["runs"].items(), key=lambda kv: (kv[1]["budget_minutes"], kv[0]))
     reference = result["reference"]
     return ([(name, run, run["budget_minutes"], run["training_epochs"]["members"])
              for name, run in runs]
-            + [(f"shipped ({reference['bundle']['folder']})", reference,
+            + [(reference_name(reference), reference,
                 reference["training_seconds"]["members"] / 60, "–")])
 
 
 def pilot_tables(result: dict) -> list[str]:
-    """The pilot's table (runs by budget, then the shipped bundle) and the best run of each
+    """The pilot's table (runs by budget, then the reference bundle) and the best run of each
     budget by lead-10 skill, as Markdown lines."""
     runs = sorted(result["runs"].items(), key=lambda kv: (kv[1]["budget_minutes"], kv[0]))
     rows = [pilot_row(*row) for row in pilot_runs(result)]
