@@ -133,8 +133,10 @@ class TrainConfig:
 
 
 PRESETS = {
-    # The shipped bundle, trained on 2 CPU cores (README: what goes beyond the paper, and why):
-    # 4 members of 3x8 filters with clock inputs on 24x24 crops, in 2 groups (one per core).
+    # 2 CPU cores (README: what goes beyond the paper, and why): 4 ConvLSTM members of 3x8
+    # filters with clock inputs on 24x24 crops, in 2 groups (one per core). The shipped
+    # synthetic-ocean bundle is this preset with `--arch simvp --members 20 --epochs 100000
+    # --minutes 55 --residual-epochs 16` (the pilot's family at the paper's B; its manifest).
     # The SST channel enters as (sst - 0.5) * 10: normalised SST changes little between frames
     # against the scale the cells' initial weights and gates work at. Next-frame MSE first (a
     # warm start that learns the diurnal cycle and the short leads), then rollouts (8 true
