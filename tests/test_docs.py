@@ -47,7 +47,9 @@ def test_committed_docs_are_what_the_stored_results_generate(tmp_path):
 def test_generated_pages_show_sources_and_provenance():
     results = results_page()
     assert "Synthetic data" in results and "`assets/results/test_results.json`" in results
-    assert "0.819 ± 0.011" in results  # the shipped ensemble's pooled MCTS score, fig. 6
+    fig6 = json.loads((RESULTS_DIR / "missions_full.json").read_text())["summary"]
+    mcts = fig6["ensemble"]["mcts"]  # the shipped ensemble's pooled MCTS score, fig. 6
+    assert f"{mcts['pooled_ratio']:.3f} ± {mcts['pooled_ratio_sem']:.3f}" in results
     benchmarks = benchmarks_page()
     transcribed = [r for r in load_benchmarks().values() if r.get("provenance")]
     assert transcribed  # every transcribed record says so on the page
