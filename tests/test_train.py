@@ -173,7 +173,8 @@ def test_only_components_adds_to_an_existing_bundle(tiny_data, tmp_path):
     assert main(["train", "--out", str(out), "--only-components", "baselines", "--quiet"]) == 0
     after = load_bundle(out)
     assert after.component("baselines")[0]["leads"] == 10
-    assert sorted(after.arrays) == ["baselines", "ensemble"]
+    # the baselines come with their calibration, refitted beside the ensemble's
+    assert sorted(after.arrays) == ["baselines", "calibration", "ensemble"]
     assert after.manifest["check"] == before.manifest["check"]
     for key, value in before.component("ensemble")[1].items():
         np.testing.assert_array_equal(after.component("ensemble")[1][key], value)

@@ -163,9 +163,12 @@ def test_glider_tables_show_the_whole_mission_yardstick_and_read_old_files():
     from oceanlab.reporting.readme import FULL_PROTOCOL
     from oceanlab.reporting.stored import RESULTS_DIR, read_json
 
-    old = read_json(RESULTS_DIR / FULL_PROTOCOL)
-    assert "pooled_ratio_whole" not in old["summary"]["ensemble"]["mcts"]
-    new = copy.deepcopy(old)
+    stored = read_json(RESULTS_DIR / FULL_PROTOCOL)
+    old, new = copy.deepcopy(stored), copy.deepcopy(stored)
+    for planners in old["summary"].values():
+        for s in planners.values():
+            for key in [k for k in s if "_whole" in k]:
+                del s[key]
     for planners in new["summary"].values():
         for s in planners.values():
             s.update(pooled_ratio_whole=0.5 * s["pooled_ratio"], pooled_ratio_whole_sem=0.01,
