@@ -1,15 +1,16 @@
-"""A residual net that knows the lead against the paper's one-step net rolled on the mean: both
-trained the same way on the shipped bundle's own members, scored on the same test inits;
-prints one JSON object.
+"""Residual nets of several recipes, each trained the same way on the shipped bundle's own
+members and scored on the same test inits; prints one JSON object.
 
     .venv/bin/python benchmarks/bench_residual.py [--epochs 4] [--steps 20] [--videos 8]
-        [--stride 9] [--out [FILE]]
+        [--stride 9] [--variants rolled lead-aware total] [--out [FILE]]
 
 The members stay as shipped. Each residual net starts from the same initial weights and is
 trained on Training Set B by the bundle's own rollout windows (true frames, then the members'
 mean fed back, the loss of paper eq. 17 on every step), ``--epochs`` x ``--steps`` optimiser
 steps: ``rolled`` is the paper's net (it cannot tell lead 2 from lead 10), ``lead-aware`` has
-the lead of each output as one more input channel (``TrainConfig.lead_residual``). Scored with
+the lead of each output as one more input channel (``TrainConfig.lead_residual``), ``total`` is
+the paper's net fitted to the band's whole variance, spread + s^2, rather than to the error's
+excess over the spread (``TrainConfig.residual_target``). Scored with
 the raw ensemble (no calibration) on every ``--stride``-th init of ``--videos`` test videos:
 raw PICP of mean +/- std per lead, the mean predicted std against the RMSE per lead, and the
 same for the bundle's own residual net.
@@ -44,7 +45,10 @@ from oceanlab.training.loop import Stage, train_epochs
 from oceanlab.training.losses import residual_loss
 from oceanlab.training.runtime import pick_precision
 
-VARIANTS = {"rolled": False, "lead-aware": True}
+# variant -> the TrainConfig fields it changes from the bundle's own
+VARIANTS = {"rolled": {"lead_residual": False, "residual_target": "excess"},
+            "lead-aware": {"lead_residual": True, "residual_target": "excess"},
+            "total": {"lead_residual": False, "residual_target": "total"}}
 
 
 def train_residual(members, config: TrainConfig, data: SplitArrays, n_videos: int):
@@ -67,6 +71,7 @@ def main() -> None:
     parser.add_argument("--videos", type=int, default=8, help="test videos scored")
     parser.add_argument("--stride", type=int, default=9, help="every n-th init scored")
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--variants", nargs="+", choices=sorted(VARIANTS), default=list(VARIANTS))
     add_out_argument(parser, "residual")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
@@ -85,8 +90,8 @@ def main() -> None:
     result = {"bundle": str(DEFAULT_BUNDLE), "epochs": args.epochs, "steps": args.steps,
               "videos": video_ids, "inits": inits.tolist(),
               "shipped": raw_skill(shipped, test, video_ids, inits, spec.leads)}
-    for name, lead_aware in VARIANTS.items():
-        variant = dataclasses.replace(config, lead_residual=lead_aware)
+    for name in args.variants:
+        variant = dataclasses.replace(config, **VARIANTS[name])
         started = time.perf_counter()
         residual = train_residual(members, variant, data, len(splits["B"]))
         trained = round(time.perf_counter() - started, 1)

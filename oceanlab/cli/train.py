@@ -15,6 +15,7 @@ from oceanlab.training import (
     OBJECTIVES,
     PRECISIONS,
     PRESETS,
+    RESIDUAL_TARGETS,
     Run,
     Stopped,
     add_components,
@@ -98,6 +99,10 @@ def register(subparsers) -> None:
     p.add_argument("--lead-residual", action="store_true", default=None,
                    help="tell the residual net the lead of each forecast (one more input "
                         "channel), so its variance can grow with the lead")
+    p.add_argument("--residual-target", choices=RESIDUAL_TARGETS,
+                   help="fit the residual variance to the error's excess over the members' "
+                        "spread (excess: the paper's eq. 17, default) or the band's whole "
+                        "variance, spread + residual, to the error (total)")
     p.add_argument("--calib-videos", type=int, help="validation videos for calibration")
     p.add_argument("--calib-stride", type=int, help="every n-th valid init for calibration")
     p.add_argument("--components", default=",".join(COMPONENTS),
@@ -200,7 +205,8 @@ def run(args) -> int:
                     select_every=args.select_every, select_starts=args.select_starts,
                     sst_gain=args.sst_gain, leads=spec.leads,
                     advect=None if args.head is None else args.head == "advect",
-                    lead_residual=args.lead_residual, dilations=args.dilations)
+                    lead_residual=args.lead_residual, residual_target=args.residual_target,
+                    dilations=args.dilations)
     components = tuple(c for c in parse_components(args.components) if c != "ensemble")
     try:
         path = train_ensemble(ocean, config, run_, spec, components,

@@ -49,7 +49,7 @@ from oceanlab.training.calibration import (
     skill,
     slice_rmse,
 )
-from oceanlab.training.config import OBJECTIVES, PRESETS, TrainConfig, preset
+from oceanlab.training.config import OBJECTIVES, PRESETS, RESIDUAL_TARGETS, TrainConfig, preset
 from oceanlab.training.groups import train_group
 from oceanlab.training.initial import initial_members, initial_residual, resamples
 from oceanlab.training.losses import member_mse
@@ -64,11 +64,10 @@ from oceanlab.training.selection import (
 from oceanlab.training.windows import SplitArrays, sample_windows, warmup_of, window_streams
 
 __all__ = [
-    "OBJECTIVES", "PRECISIONS", "PRESETS", "Precision", "Run", "Selection", "SplitArrays",
-    "Stopped", "TrainConfig", "add_components", "calibration_videos", "evaluation_inits",
-    "forecast_errors", "frames_digest", "initial_members", "initial_residual", "member_mse",
-    "preset",
-    "recalibrate", "resamples", "rollout_scores", "sample_windows", "selection_videos",
-    "selection_windows", "skill", "slice_rmse", "train_ensemble", "train_group", "warmup_of",
-    "window_streams",
+    "OBJECTIVES", "PRECISIONS", "PRESETS", "RESIDUAL_TARGETS", "Precision", "Run", "Selection",
+    "SplitArrays", "Stopped", "TrainConfig", "add_components", "calibration_videos",
+    "evaluation_inits", "forecast_errors", "frames_digest", "initial_members", "initial_residual",
+    "member_mse", "preset", "recalibrate", "resamples", "rollout_scores", "sample_windows",
+    "selection_videos", "selection_windows", "skill", "slice_rmse", "train_ensemble",
+    "train_group", "warmup_of", "window_streams",
 ]

@@ -10,6 +10,8 @@ from oceanlab.models.convlstm import ConvLSTMConfig
 from oceanlab.models.member_groups import group_bounds
 
 OBJECTIVES = ("next-frame", "rollout")
+# what the residual net's variance s^2 is fitted to (``oceanlab.training.losses.residual_loss``)
+RESIDUAL_TARGETS = ("excess", "total")
 
 
 @dataclass(frozen=True)
@@ -49,6 +51,7 @@ class TrainConfig:
     crop: int = 32  # spatial crop (0: whole frames)
     lr: float = 2e-3
     residual_epochs: int = 4
+    residual_target: str = "excess"  # "excess": paper eq. 17; "total": spread + s^2 is the NLL's
     residual_steps_per_epoch: int = 40
     resample_fraction: float = 5 / 8  # the paper's "50 of 80" videos per member
     leads: int = 10
@@ -67,6 +70,9 @@ class TrainConfig:
     def __post_init__(self):
         if self.objective not in OBJECTIVES:
             raise ValueError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
+        if self.residual_target not in RESIDUAL_TARGETS:
+            raise ValueError(f"residual_target must be one of {RESIDUAL_TARGETS}, got "
+                             f"{self.residual_target!r}")
         if self.objective == "rollout" and not 1 <= self.warmup < self.window - 1:
             raise ValueError(f"rollout needs 1 <= warmup < window - 1, got {self.warmup}, "
                              f"{self.window}")
