@@ -28,6 +28,7 @@ from oceanlab.data.synthetic import load_synthetic
 from oceanlab.data.videos import Video, make_splits
 from oceanlab.forecast import valid_inits
 from oceanlab.models import baselines, gp
+from oceanlab.models.gp_solver import sample_index
 from oceanlab.reporting.stored import add_out_argument, write_benchmark
 
 LEADS = 10
@@ -46,8 +47,8 @@ def seconds(fn, repeats: int = 1) -> tuple[float, object]:
 def sklearn_predict(params: gp.GPParams, video: Video, init: int) -> dict:
     """scikit-learn on the same 1000 points and water queries: fit and predict times, and
     its mean/std as (lead, y, x) for comparison."""
-    rows = gp.sample_index(video.mask.shape[0])
-    cols = gp.sample_index(video.mask.shape[1])
+    rows = sample_index(video.mask.shape[0])
+    cols = sample_index(video.mask.shape[1])
     tt, yy, xx = np.meshgrid(np.arange(-9, 1), rows, cols, indexing="ij")
     values = video.frames[init - 9:init + 1][:, rows][:, :, cols].astype(np.float64).ravel()
     points = np.column_stack([tt.ravel(), yy.ravel(), xx.ravel()]).astype(np.float64)
@@ -114,8 +115,8 @@ def run(args: argparse.Namespace) -> dict:
 
     # one init of a test video whose 1000 sample points are all water (Kronecker 3-factor path)
     test = splits["test"]
-    full = [i for i in range(len(test)) if test[i].mask[gp.sample_index(50)][:, gp.sample_index(
-        50)].all()]
+    full = [i for i in range(len(test))
+            if test[i].mask[sample_index(50)][:, sample_index(50)].all()]
     video = test[full[0]]
     init = 100
     forecaster = gp.GPForecaster(params)

@@ -80,6 +80,7 @@ def test_readme_block_is_the_headline_and_links_to_the_rest():
            md.number(ens["picp"][0]), md.number(ens["picp"][-1]), md.number(ens["crps"][-1]),
            pooled_text(glider)]
     assert f"| `ensemble` | {' | '.join(row)} |" in block
+    assert "| `gp-cal` |" not in block and "calibrated baselines (`gp-cal`" in block
     tables = [line for line in block.splitlines() if line.startswith("|:")]
     assert len(tables) == 1 + len(other_bundles(DEFAULT_BUNDLE))  # no planner or pilot tables
     pages = {"docs/results.md": results_page(), "docs/benchmarks.md": benchmarks_page()}

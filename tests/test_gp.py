@@ -10,7 +10,8 @@ from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
 from oceanlab.data.videos import Video
 from oceanlab.forecast import Forecaster, valid_inits
-from oceanlab.models import MODELS, gp
+from oceanlab.models import MODELS, gp, gp_solver
+from oceanlab.models.gp_solver import sample_index
 from oceanlab.registry import load_bundle, save_bundle
 
 PARAMS = gp.GPParams(signal_var=0.8, length_t=3.0, length_y=4.0, length_x=6.0, noise_var=0.02)
@@ -38,8 +39,8 @@ def history_points(video: Video, init: int):
     """(t, y, x) points and values of the GP's training set, built naively."""
     points, values = [], []
     for dt in range(-9, 1):
-        for r in gp.sample_index(SIZE):
-            for c in gp.sample_index(SIZE):
+        for r in sample_index(SIZE):
+            for c in sample_index(SIZE):
                 value = video.frames[init + dt, r, c]
                 if np.isfinite(value):
                     points.append([dt, r, c])
@@ -106,7 +107,7 @@ def test_agrees_with_sklearn_and_eq18(case, monkeypatch):
     np.testing.assert_allclose(mean[0][:, water], ref_mean, atol=1e-6)
     np.testing.assert_allclose(std_gp[0][:, water], ref_std, atol=1e-6)
     np.testing.assert_allclose(std_iv[0][:, water] ** 2, eq18_reference(video, init), atol=1e-6)
-    log_lik = gp.log_marginal_likelihood(PARAMS, video, np.array([init]))
+    log_lik = gp_solver.log_marginal_likelihood(PARAMS, video, np.array([init]))
     assert log_lik == pytest.approx(ref_log_lik, abs=1e-6)
 
 
@@ -219,13 +220,13 @@ def test_fit_component_round_trips_through_a_bundle(tmp_path):
 def test_sampling_keeps_ten_cells_an_axis_and_every_fifth_on_fifty():
     # the paper's every fifth cell: fixed (min_samples 0), and kept on a 50-cell axis
     assert gp.sample_step(50) == gp.sample_step(50, gp.MIN_SAMPLES) == 5
-    np.testing.assert_array_equal(gp.sample_index(50, gp.MIN_SAMPLES), np.arange(2, 50, 5))
-    np.testing.assert_array_equal(gp.sample_index(13), [2, 7, 12])  # 3 of HadISST's 13 rows
-    np.testing.assert_array_equal(gp.sample_index(13, gp.MIN_SAMPLES), np.arange(13))
-    np.testing.assert_array_equal(gp.sample_index(57, gp.MIN_SAMPLES), np.arange(2, 57, 5))
+    np.testing.assert_array_equal(sample_index(50, gp.MIN_SAMPLES), np.arange(2, 50, 5))
+    np.testing.assert_array_equal(sample_index(13), [2, 7, 12])  # 3 of HadISST's 13 rows
+    np.testing.assert_array_equal(sample_index(13, gp.MIN_SAMPLES), np.arange(13))
+    np.testing.assert_array_equal(sample_index(57, gp.MIN_SAMPLES), np.arange(2, 57, 5))
     assert gp.sample_step(25, gp.MIN_SAMPLES) == 2 and gp.sample_step(200, gp.MIN_SAMPLES) == 5
     for n in range(4, 120):
-        assert len(gp.sample_index(n, gp.MIN_SAMPLES)) >= min(n, gp.MIN_SAMPLES)
+        assert len(sample_index(n, gp.MIN_SAMPLES)) >= min(n, gp.MIN_SAMPLES)
 
 
 MONTHLY_SHAPE = (13, 20)  # a 5-degree grid from 30S to 30N, 20 cells east-west

@@ -218,6 +218,11 @@ class ClimatologyForecaster:
         weights = np.concatenate([self.coef[r], self.diurnal[r]]).reshape(design.shape[1], -1)
         return (design @ weights).reshape(*times.shape, *self.coef.shape[2:])
 
+    def anomaly(self, video: Video) -> np.ndarray:
+        """Every frame of a video of a fitted region minus its climatology: (time, y, x)
+        float64 degC."""
+        return video.frames.astype(np.float64) - self.climatology(video, video.times)
+
     def forecast(self, video: Video, inits: np.ndarray, leads: int = DEFAULT_LEADS) -> Forecast:
         inits = _check_inits(video, inits, leads)
         if self.knows(video):
@@ -385,7 +390,7 @@ def fit_rho(climatology: ClimatologyForecaster, videos: Iterable[Video]) -> np.n
         done = seen.setdefault(video.region, set())
         new = np.array([video.start + i not in done for i in range(video.n_frames - 1)])
         done.update(video.start + np.flatnonzero(new))
-        anomaly = video.frames.astype(np.float64) - climatology.climatology(video, video.times)
+        anomaly = climatology.anomaly(video)
         heads, tails = anomaly[:-1][new], anomaly[1:][new]
         valid = np.isfinite(heads) & np.isfinite(tails)
         heads, tails = np.where(valid, heads, 0.0), np.where(valid, tails, 0.0)
@@ -410,6 +415,35 @@ def fit_damped_persistence(climatology: ClimatologyForecaster, videos: Iterable[
     return damped
 
 
+# where a component's config keeps a climatology's fields: the baselines' names, and the
+# GP's (its anomaly target's climatology), prefixed so they cannot clash with its own
+BASELINE_KEYS = {"regions": "regions", "hours": "hours", "kind": "climatology_kind"}
+GP_KEYS = {"regions": "climatology_regions", "hours": "climatology_hours",
+           "kind": "climatology_kind"}
+
+
+def climatology_entries(climatology: ClimatologyForecaster, keys: dict[str, str]) -> Component:
+    """A climatology as (config entries named by ``keys``, arrays) of a bundle component."""
+    config = {keys["regions"]: climatology.regions, keys["hours"]: climatology.hours,
+              keys["kind"]: climatology.kind}
+    arrays = {"climatology_coef": climatology.coef.astype(np.float32),
+              "climatology_diurnal": climatology.diurnal.astype(np.float32)}
+    return config, arrays
+
+
+def climatology_from_entries(config: dict, arrays: dict, keys: dict[str, str],
+                             rms_per_lead: np.ndarray | None = None) -> ClimatologyForecaster:
+    """The climatology ``climatology_entries`` wrote; one without its diurnal array (the GP's
+    before it kept one) has no hourly offsets, one without a kind is harmonic (older
+    bundles)."""
+    coef = np.asarray(arrays["climatology_coef"])
+    hours = list(config.get(keys["hours"], []))
+    diurnal = arrays.get("climatology_diurnal",
+                         np.zeros((coef.shape[0], len(hours), *coef.shape[2:])))
+    return ClimatologyForecaster(config[keys["regions"]], coef, diurnal, hours, rms_per_lead,
+                                 config.get(keys["kind"], "harmonic"))
+
+
 def fit_component(splits: dict[str, VideoSet], leads: int = DEFAULT_LEADS,
                   climatology_splits: tuple[str, ...] = ("A", "B"), first: int = FIRST_INIT
                   ) -> Component:
@@ -428,15 +462,12 @@ def fit_component(splits: dict[str, VideoSet], leads: int = DEFAULT_LEADS,
     clim = fit_climatology(training(), leads, validation=splits["val"], first=first)
     damped = fit_damped_persistence(clim, training(), leads, validation=splits["val"],
                                     first=first)
+    clim_config, arrays = climatology_entries(clim, BASELINE_KEYS)
     config = {"leads": leads, "first": first, "persistence_rms": persistence.rms_per_lead.tolist(),
-              "climatology_rms": clim.rms_per_lead.tolist(), "regions": clim.regions,
-              "hours": clim.hours, "climatology_splits": list(climatology_splits),
-              "climatology_kind": clim.kind,
+              "climatology_rms": clim.rms_per_lead.tolist(), **clim_config,
+              "climatology_splits": list(climatology_splits),
               "damped_persistence_rms": damped.rms_per_lead.tolist()}
-    arrays = {"climatology_coef": clim.coef.astype(np.float32),
-              "climatology_diurnal": clim.diurnal.astype(np.float32),
-              "damped_rho": damped.rho.astype(np.float32)}
-    return config, arrays
+    return config, {**arrays, "damped_rho": damped.rho.astype(np.float32)}
 
 
 @fits("baselines")
@@ -455,10 +486,8 @@ def load_persistence(bundle) -> PersistenceForecaster:
 @register("climatology")
 def load_climatology(bundle) -> ClimatologyForecaster:
     config, arrays = bundle.component("baselines")
-    return ClimatologyForecaster(config["regions"], arrays["climatology_coef"],
-                                 arrays["climatology_diurnal"], config["hours"],
-                                 np.array(config["climatology_rms"]),
-                                 config.get("climatology_kind", "harmonic"))
+    return climatology_from_entries(config, arrays, BASELINE_KEYS,
+                                    np.array(config["climatology_rms"]))
 
 
 @register("damped-persistence")

@@ -19,6 +19,7 @@ README_END = "<!-- results:end -->"
 FULL_PROTOCOL = "missions_full.json"  # the paper's fig. 6 protocol: 40 test videos x 5 runs
 HEADS = "heads"  # benchmark records of the member heads: heads.json, heads_<budget>.json
 PILOT = "pilot"  # the benchmark record of the member families at equal training wall time
+CALIBRATED = "-cal"  # a baseline with the ensemble's calibration (models.calibrated; no torch here)
 
 
 def readme_block(results_dir: str | Path = RESULTS_DIR,
@@ -37,9 +38,10 @@ def readme_block(results_dir: str | Path = RESULTS_DIR,
 
 
 def headline(stored: StoredBundle) -> list[str]:
-    """Per model, RMSE over persistence's and the 68% band's PICP at the first and last lead,
-    CRPS at the last and the MCTS glider's pooled score over perfect knowledge at the full
-    protocol (``FULL_PROTOCOL``, when stored); then the data and the glider's protocol."""
+    """Per base model (the calibrated baselines are left to docs/results.md), RMSE over
+    persistence's and the 68% band's PICP at the first and last lead, CRPS at the last and the
+    MCTS glider's pooled score over perfect knowledge at the full protocol (``FULL_PROTOCOL``,
+    when stored); then the data and the glider's protocol."""
     results, info = stored.results, stored.manifest.get("test_results_info", {})
     full = stored.missions.get(FULL_PROTOCOL, {})
     missions, settings = full.get("summary", {}), full.get("settings", {})
@@ -50,7 +52,10 @@ def headline(stored: StoredBundle) -> list[str]:
         """RMSE over persistence's at ``lead`` (an index), "–" without persistence."""
         return md.number(r["rmse"][lead] / persistence[lead]) if persistence else "–"
     rows = []
+    calibrated = [model for model in results if model.endswith(CALIBRATED)]
     for model, r in results.items():
+        if model in calibrated:
+            continue
         glider = missions.get(model, {}).get("mcts")
         rows.append([md.code(model), skill(r, 0), skill(r, -1), md.number(r["picp"][0]),
                      md.number(r["picp"][-1]), md.number(r["crps"][-1]),
@@ -64,7 +69,9 @@ def headline(stored: StoredBundle) -> list[str]:
     return [md.table(header, rows), "",
             f"Data: {info.get('data', '?')}; {info.get('n_videos', '?')} "
             f"{info.get('split', 'test')} videos, {info.get('n_inits', '?')} inits, leads of "
-            f"{frame_step(stored.manifest) or 'one frame'}. PICP: the 68% band.{glider}"]
+            f"{frame_step(stored.manifest) or 'one frame'}. PICP: the 68% band.{glider}"
+            + (f" The calibrated baselines ({', '.join(md.code(m) for m in calibrated)}) are "
+               f"in docs/results.md." if calibrated else "")]
 
 
 def other_headline(stored: StoredBundle) -> list[str]:
