@@ -98,7 +98,7 @@ def _forbid(name):
 def test_agrees_with_sklearn_and_eq18(case, monkeypatch):
     video = make_video(land=case == "land", gap=case == "gap")
     # full grid and a static land mask take the Kronecker path; a one-frame gap the dense one
-    monkeypatch.setattr(gp, "_kron_predict" if case == "gap" else "_dense_predict",
+    monkeypatch.setattr(gp_solver, "_kron_predict" if case == "gap" else "_dense_predict",
                         _forbid(case))
     init = 12
     mean, std_gp, std_iv = gp.predict_both(PARAMS, video, np.array([init]), LEADS)
