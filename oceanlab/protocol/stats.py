@@ -94,7 +94,8 @@ def _crps(forecast: Forecast, truth: np.ndarray, u: np.ndarray, abs_err: np.ndar
         return metrics.crps_gaussian_array(truth, forecast.mean, forecast.std)
     std = forecast.std
     crps = np.stack([forecast.errors.crps(u[:, k], k) for k in range(forecast.leads)], axis=1)
-    return np.where(std > 0, std * crps, abs_err)
+    with np.errstate(invalid="ignore"):  # std 0 gives 0 * inf where abs_err is taken instead
+        return np.where(std > 0, std * crps, abs_err)
 
 
 def _inside_counts(u: np.ndarray, scored: np.ndarray, levels: Sequence[float],

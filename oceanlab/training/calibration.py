@@ -74,7 +74,8 @@ def fit_errors(err: list[np.ndarray], std: list[np.ndarray], unseen_videos: int)
     """The calibrated distribution of standardised errors ``(truth - mean) / std`` from per-video
     errors and std (lists of (lead, cell), as ``forecast_errors`` gives), with a band margin
     for calibrating on these videos and scoring ``unseen_videos`` others."""
-    u = np.concatenate([-e / s for e, s in zip(err, std, strict=True)], 1)
+    with np.errstate(divide="ignore", invalid="ignore"):  # std 0: left out by the fit
+        u = np.concatenate([-e / s for e, s in zip(err, std, strict=True)], 1)
     videos = np.concatenate([np.full(e.shape[1], i) for i, e in enumerate(err)])
     return fit_quantile_map(u, videos, unseen_videos=unseen_videos)
 
