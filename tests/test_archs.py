@@ -10,7 +10,6 @@ import torch
 from test_ensemble import blob_video
 from tiny_training import SPLIT, blob_ocean, tiny_config
 from tiny_training import train as train_tiny
-from torch import nn
 
 from oceanlab.appcore.model_bundle import load_models
 from oceanlab.cli import main
@@ -20,7 +19,6 @@ from oceanlab.forecast import truth_cube, valid_inits
 from oceanlab.models import load_forecasters
 from oceanlab.models.archs import ARCHS, arch_of, build_net, is_direct
 from oceanlab.models.convlstm import ConvLSTMConfig
-from oceanlab.models.direct import grouped_pointwise
 from oceanlab.models.ensemble import EnsembleForecaster, from_component, to_component
 from oceanlab.models.member_groups import join_members
 from oceanlab.registry import BundleError, load_bundle
@@ -305,17 +303,3 @@ def test_cli_trains_a_direct_family(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["train", "--arch", "resnet", "--out", str(tmp_path / "never")])
     assert "invalid choice: 'resnet'" in capsys.readouterr().err
-
-
-@pytest.mark.parametrize("bias", [True, False])
-def test_grouped_pointwise_is_the_grouped_1x1_conv(bias):
-    """The heads' batched matrix product gives the grouped 1x1 conv's numbers, member by
-    member (a member's outputs read its own inputs only)."""
-    torch.manual_seed(0)
-    conv = nn.Conv2d(3 * 5, 3 * 4, 1, groups=3, bias=bias)
-    x = torch.randn(2, 3 * 5, 7, 6)
-    torch.testing.assert_close(grouped_pointwise(conv, x, 3), conv(x), rtol=1e-5, atol=1e-6)
-    moved = x.clone()
-    moved[:, 5:10] += 1.0  # member 1's inputs only
-    changed = (grouped_pointwise(conv, moved, 3) - grouped_pointwise(conv, x, 3)).abs()
-    assert changed[:, 4:8].amax() > 0 and changed[:, :4].amax() == changed[:, 8:].amax() == 0

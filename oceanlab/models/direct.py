@@ -87,21 +87,6 @@ def grouped_conv(members: int, cin: int, cout: int, kernel: int = 3, stride: int
                      padding=dilation * (kernel // 2), dilation=dilation, groups=groups)
 
 
-def grouped_pointwise(conv: nn.Conv2d, x: torch.Tensor, members: int) -> torch.Tensor:
-    """``conv(x)`` for a 1x1 conv grouped by member, as one batched matrix product: x (N, B *
-    Cin, Y, X) -> (N, B * Cout, Y, X). The same numbers as the conv, but PyTorch's CPU grouped
-    1x1 conv is pathological for some channel counts (the head's 10 outputs per member from
-    16 inputs at 50x50 cells: about 100 times slower than this; benchmarks/bench_ensemble)."""
-    n, _, ny, nx = x.shape
-    cout, cin = conv.out_channels // members, conv.in_channels // members
-    weight = conv.weight.view(members, cout, cin)
-    by_member = x.view(n, members, cin, ny * nx).permute(1, 2, 0, 3).reshape(members, cin, -1)
-    out = torch.bmm(weight, by_member)  # (B, Cout, N * Y * X)
-    if conv.bias is not None:
-        out = out + conv.bias.view(members, cout, 1)
-    return out.view(members, cout, n, ny * nx).permute(2, 0, 1, 3).reshape(n, -1, ny, nx)
-
-
 def member_norm(members: int, channels: int) -> nn.GroupNorm:
     """Per-member normalisation over each member's channels and cells (a layer norm)."""
     return nn.GroupNorm(members, members * channels)
@@ -178,8 +163,7 @@ class DirectNet(nn.Module):
             raise ValueError(f"this net takes feed: {cfg.fed}, clock: {cfg.clock}")
         x = self.inputs(frames, water, clock, feed)
         pad_y, pad_x = -ny % self.stride, -nx % self.stride
-        features = self.body(F.pad(x, (0, pad_x, 0, pad_y)))[..., :ny, :nx]
-        out = grouped_pointwise(self.head, features.contiguous(), b)
+        out = self.head(self.body(F.pad(x, (0, pad_x, 0, pad_y))))[..., :ny, :nx]
         out = out.reshape(n, b, cfg.leads, cfg.head_outputs, ny, nx).transpose(1, 2)
         last = frames[:, -1:]  # (N, 1, B, Y, X)
         if cfg.advect:
