@@ -19,6 +19,7 @@ from oceanlab.forecast import truth_cube, valid_inits
 from oceanlab.models import load_forecasters
 from oceanlab.models.archs import ARCHS, arch_of, build_net, is_direct
 from oceanlab.models.convlstm import ConvLSTMConfig
+from oceanlab.models.direct import PhaseDilatedConv2d, grouped_conv
 from oceanlab.models.ensemble import EnsembleForecaster, from_component, to_component
 from oceanlab.models.member_groups import join_members
 from oceanlab.registry import BundleError, load_bundle
@@ -303,3 +304,22 @@ def test_cli_trains_a_direct_family(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["train", "--arch", "resnet", "--out", str(tmp_path / "never")])
     assert "invalid choice: 'resnet'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("grid", [(13, 17), (12, 12), (4, 5)])
+def test_the_phase_dilated_conv_is_the_dilated_conv(grid):
+    """The translator's dilated depthwise conv, run on its phase sub-grids, gives the dilated
+    conv's outputs and gradients on any grid, with the same parameters."""
+    torch.manual_seed(0)
+    fast = grouped_conv(2, 3, 3, 7, dilation=3, depthwise=True)
+    plain = torch.nn.Conv2d(6, 6, 7, padding=9, dilation=3, groups=6)
+    assert isinstance(fast, PhaseDilatedConv2d)
+    plain.load_state_dict(fast.state_dict())
+    x = torch.randn(2, 6, *grid, requires_grad=True)
+    x_plain = x.detach().clone().requires_grad_()
+    out, out_plain = fast(x), plain(x_plain)
+    torch.testing.assert_close(out, out_plain, rtol=1e-5, atol=1e-5)
+    out.square().sum().backward()
+    out_plain.square().sum().backward()
+    torch.testing.assert_close(x.grad, x_plain.grad, rtol=1e-4, atol=1e-4)
+    torch.testing.assert_close(fast.weight.grad, plain.weight.grad, rtol=1e-4, atol=1e-4)

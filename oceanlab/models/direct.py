@@ -78,13 +78,33 @@ class DirectConfig:
         return cls(**d)
 
 
+class PhaseDilatedConv2d(nn.Conv2d):
+    """A 'same'-padded, stride-1 dilated depthwise conv computed as an undilated one on each of
+    the dilation^2 phase sub-grids (cells ``(i, j)`` with the same ``(i mod d, j mod d)``):
+    the same numbers and parameters as ``nn.Conv2d``, but PyTorch's CPU dilated depthwise
+    kernel is slow: 89 against 36 ms for the 7x7 dilated 3 of 20 SimVP members on 8 inits of
+    25x25 half-resolution cells (2 cores; no gain for the 12x12 of training crops)."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        d, n, c, ny, nx = self.dilation[0], *x.shape
+        pad_y, pad_x = -ny % d, -nx % d  # zeros past the edge, as the 'same' padding's
+        sy, sx = (ny + pad_y) // d, (nx + pad_x) // d
+        phases = (F.pad(x, (0, pad_x, 0, pad_y)).view(n, c, sy, d, sx, d)
+                  .permute(0, 3, 5, 1, 2, 4).reshape(n * d * d, c, sy, sx))
+        out = F.conv2d(phases, self.weight, self.bias, padding=self.kernel_size[0] // 2,
+                       groups=self.groups)
+        out = out.view(n, d, d, c, sy, sx).permute(0, 3, 4, 1, 5, 2)
+        return out.reshape(n, c, sy * d, sx * d)[:, :, :ny, :nx]
+
+
 def grouped_conv(members: int, cin: int, cout: int, kernel: int = 3, stride: int = 1,
                  dilation: int = 1, depthwise: bool = False) -> nn.Conv2d:
     """A 'same'-padded conv of ``cin`` -> ``cout`` channels per member for ``members`` members
-    (depthwise: one group per channel, ``cout == cin``)."""
+    (depthwise: one group per channel, ``cout == cin``; dilated, as ``PhaseDilatedConv2d``)."""
     groups = members * cin if depthwise else members
-    return nn.Conv2d(members * cin, members * cout, kernel, stride=stride,
-                     padding=dilation * (kernel // 2), dilation=dilation, groups=groups)
+    kind = PhaseDilatedConv2d if depthwise and dilation > 1 and stride == 1 else nn.Conv2d
+    return kind(members * cin, members * cout, kernel, stride=stride,
+                padding=dilation * (kernel // 2), dilation=dilation, groups=groups)
 
 
 def member_norm(members: int, channels: int) -> nn.GroupNorm:
