@@ -131,6 +131,7 @@ def test_confidence_bounds_in_months(page, manifest):
         page.get_by_text("Recompute on test videos").click()
         models = page.locator(".st-key-bounds_models")
         models.get_by_role("button", name="Clear all").click()
+        wait_idle(page)  # the rerun of Clear all would close a list opened during it
         models.locator("[role='combobox']").click()
         page.get_by_role("option", name=CHEAP, exact=True).click()
         page.keyboard.press("Escape")

@@ -1,5 +1,5 @@
 """The ensemble-size benchmark's table (``oceanlab.reporting.members``): one row per subset,
-"–" for what a record lacks, the stored (pilot) record rendered as well as the --bundle one."""
+"–" for what a record lacks, and the stored record (the shipped bundle's subsets) rendered."""
 
 from oceanlab.reporting.benchmarks_page import TABLES, benchmarks_page
 from oceanlab.reporting.members import lead_columns, members_tables
@@ -64,7 +64,11 @@ def test_the_stored_record_renders_and_the_page_shows_it_as_a_table():
     lines = members_tables(record["result"])
     rows = lines[2].splitlines()[2:]
     assert len(rows) == len(record["result"]["subsets"])
-    glider = record["result"]["subsets"]["8"]["mission"]["pooled_ratio"]
-    assert rows[-1].startswith("| 8 | – | – | – |") and rows[-1].endswith(f"| {glider:.3f} |")
+    largest = max(record["result"]["subsets"], key=int)
+    subset = record["result"]["subsets"][largest]
+    skill = subset["calibrated"]["ratio_to_persistence"]
+    glider = subset["mission"]["pooled_ratio"]
+    assert rows[-1].startswith(f"| {largest} | {skill[0]:.3f} |")
+    assert rows[-1].endswith(f"| {glider:.3f} |")
     page = benchmarks_page()
     assert lines[2] in page and "`subsets.1.raw.rmse`" not in page
