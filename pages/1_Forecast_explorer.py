@@ -15,6 +15,7 @@ DEFAULT_MODELS = ("ensemble", "gp", "gp-iv")
 PICK_KEY = "explorer_last_pick"  # (y, x, lead) of the last cell clicked on the maps
 DEFER_SECONDS = 3.0  # background forecasting pauses this long after each run of the page
 STD_SCALES = ("one per model", "one for all models")
+STD_SCALES_KEY = "explorer_std_ranges"  # the std colour scales kept in the session
 
 N_LEADS = common.leads()
 st.title("Forecast explorer")
@@ -163,13 +164,16 @@ def explorer() -> None:
 
 def std_scales(forecasts: dict, per_model: bool) -> dict[str, tuple[float, float]]:
     """Std colour scale per model, fixed for the video: from the video's first and last
-    init (all leads), per model or one over all the chosen models."""
-    ends = [common.forecasts_at(video_index, chosen, int(t)) for t in (inits[0], inits[-1])]
-    own = {name: scores.std_scale([end[name][1] for end in ends]) for name in forecasts}
-    if per_model:
-        return own
-    shared_range = scores.std_scale([end[name][1] for end in ends for name in forecasts])
-    return {name: shared_range for name in forecasts}
+    init (all leads), per model or one over all the chosen models; kept in the session per
+    data, bundle, video and models (a redraw does not recompute it)."""
+    kept = st.session_state.setdefault(STD_SCALES_KEY, {})
+    key = (common.source_key(), common.bundle_key(), video_index, tuple(forecasts), per_model)
+    if key not in kept:
+        ends = [common.forecasts_at(video_index, chosen, int(t)) for t in (inits[0], inits[-1])]
+        own = {name: scores.std_scale([end[name][1] for end in ends]) for name in forecasts}
+        shared_range = scores.std_scale([end[name][1] for end in ends for name in forecasts])
+        kept[key] = own if per_model else {name: shared_range for name in forecasts}
+    return kept[key]
 
 
 if not chosen:

@@ -174,9 +174,14 @@ def test_the_shared_mean_note_sits_in_its_own_panel():
                         {"gp": (0.0, 1.0), "gp-iv": (0.0, 2.0)}, shared_means={"gp-iv": "gp"})
     note = next(a for a in fig.layout.annotations if a.text.startswith("same mean as"))
     assert (note.xref, note.yref) == ("paper", "paper")
-    panel = fig.get_subplot(2, 2)
-    assert panel.xaxis.domain[0] < note.x < panel.xaxis.domain[1]
-    assert panel.yaxis.domain[0] < note.y < panel.yaxis.domain[1]
+    title = next(a for a in fig.layout.annotations if a.text == "gp-iv mean = gp mean")
+    assert note.x == pytest.approx(title.x)  # under the panel's own title
+    row = next(t for t in fig.data if t.name == "gp-iv std")  # a map of the same row
+    y_domain = fig.layout["yaxis" + row.yaxis.removeprefix("y")].domain
+    assert y_domain[0] < note.y < y_domain[1]
+    left_map = next(t for t in fig.data if t.name == "gp mean")  # the column above it
+    x_domain = fig.layout["xaxis" + left_map.xaxis.removeprefix("x")].domain
+    assert x_domain[0] < note.x < x_domain[1]
     assert fig.layout.height < 2 * 250 + 300  # rows of a wide map are not square-high
 
 
@@ -261,3 +266,17 @@ def test_comparison_bars_are_shares_of_one_yardstick():
     np.testing.assert_allclose(fig.data[0].y, [0.75, 0.25])
     assert "exact planner" in fig.layout.annotations[0].text
     assert np.isnan(comparison_bars(["mcts"], [3], 0).data[0].y[0])  # no yardstick: no ratio
+
+
+def test_the_maps_draw_once_in_the_browser():
+    """The colour bars stand inside the paper, right of the maps, and the margins are fixed:
+    a colour bar past the paper makes plotly push the margins and draw the figure twice."""
+    truth, mean, std = fields()
+    fig = forecast_maps(truth, {"ensemble": (mean, std), "gp": (mean + 1, std)},
+                        map_grid(truth.shape[1:]), (10.0, 20.0),
+                        {"ensemble": (0.0, 1.0), "gp": (0.0, 2.0)})
+    assert fig.layout.margin.autoexpand is False
+    bars = [fig.layout[key].colorbar for key in fig.layout if key.startswith("coloraxis")]
+    assert len(bars) == 4  # temperature, coverage and two std ranges
+    map_right = max(fig.layout[key].domain[1] for key in fig.layout if key.startswith("xaxis"))
+    assert all(map_right < bar.x < 1 for bar in bars)

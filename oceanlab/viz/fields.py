@@ -11,6 +11,8 @@ click on a map selects the cell (``st.plotly_chart(on_select=...)`` reports its
 
 from __future__ import annotations
 
+import copy
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -125,9 +127,14 @@ LAND_NAME = "land"
 def land_layer(land: np.ndarray, grid: MapGrid) -> go.Heatmap:
     """Land cells (``land``: (y, x) bool) drawn grey, water left transparent: put it under a
     field's heatmap (the plot background stays white, so a rounding margin is not grey)."""
-    return go.Heatmap(z=np.where(land, 1.0, np.nan).astype(np.float32), **grid.heatmap_coords(),
-                      colorscale=[[0, LAND_GREY], [1, LAND_GREY]], showscale=False,
-                      name=LAND_NAME, hoverinfo="skip")
+    return go.Heatmap(land_spec(land, grid))
+
+
+def land_spec(land: np.ndarray, grid: MapGrid) -> dict:
+    """``land_layer`` as a plain trace dict."""
+    return {"type": "heatmap", "z": np.where(land, 1.0, np.nan).astype(np.float32),
+            **grid.heatmap_coords(), "colorscale": [[0, LAND_GREY], [1, LAND_GREY]],
+            "showscale": False, "name": LAND_NAME, "hoverinfo": "skip"}
 
 
 def coverage_map(truth: np.ndarray, mean: np.ndarray, std: np.ndarray,
@@ -203,23 +210,30 @@ def forecast_maps(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.n
             out += [std, coverage_map(truth[k], mean, std, tuple(band[name][k]))]
         return [np.asarray(a, dtype=np.float32) for a in out]
 
-    fig = _map_panels(names, grid, lead_maps(start - 1), truth[0].shape, water,
-                      temperature_range, std_ranges, shared_means, chosen)
-    dynamic = [i for i, t in enumerate(fig.data) if t.meta == DYNAMIC]
-    fig.frames = [go.Frame(name=str(k + 1), traces=dynamic,
-                           layout={"title": {"text": titles[k]}},
-                           data=[go.Scatter(customdata=a) if i == MARKERS else go.Heatmap(z=a)
-                                 for i, a in enumerate(lead_maps(k))])
-                  for k in range(n_leads)]
-    fig.update_layout(title=titles[start - 1], updatemenus=[_play_buttons()],
-                      sliders=[_lead_slider(n_leads, start)])
-    return fig
+    data, layout = _map_panels(names, grid, lead_maps(start - 1), truth[0].shape, water,
+                               temperature_range, std_ranges, shared_means, chosen)
+    dynamic = [i for i, t in enumerate(data) if t.get("meta") == DYNAMIC]
+    frames = [{"name": str(k + 1), "traces": dynamic, "layout": {"title": {"text": titles[k]}},
+               "data": [{"type": "scatter", "customdata": a} if i == MARKERS
+                        else {"type": "heatmap", "z": a} for i, a in enumerate(lead_maps(k))]}
+              for k in range(n_leads)]
+    layout.update(title={"text": titles[start - 1]}, updatemenus=[_play_buttons()],
+                  sliders=[_lead_slider(n_leads, start)])
+    # One construction from plain dicts: building it by add_trace / update_layout took
+    # 0.4 s of a 0.5 s figure (plotly validates each call).
+    return go.Figure(data=data, layout=layout, frames=frames)
 
 
 DYNAMIC = "per lead"  # the ``meta`` of the traces each frame redraws
 MARKERS = 1  # in a lead's drawn arrays: the truth map's cell markers' customdata
 FRAME_MS = 800  # one lead per 0.8 s while playing
-CONTROLS_PX = 90  # below the maps: the play buttons and the lead slider
+CONTROLS_PX = 115  # below the maps: the play buttons and the lead slider
+# The maps fill the paper's left MAPS_RIGHT; the colour bars stand right of them, inside the
+# paper, and the margins are fixed (no autoexpand): a colour bar past the paper made plotly
+# push the margins and draw the whole figure twice, half the browser's drawing time.
+MAPS_RIGHT = 0.81
+COLORBAR_X = {"temperature": 0.83, "std": 0.895, "coverage": 0.955}
+MARGIN = {"l": 30, "r": 90, "t": 70, "b": CONTROLS_PX, "autoexpand": False}
 
 
 def _play_buttons() -> dict:
@@ -250,79 +264,104 @@ def _map_panels(names: list[str], grid: MapGrid, maps: list[np.ndarray],
                 shape: tuple[int, int], water: np.ndarray,
                 temperature_range: tuple[float, float],
                 std_ranges: dict[str, tuple[float, float]], shared_means: dict[str, str],
-                chosen: tuple[int, int] | None) -> go.Figure:
-    """The grid of map panels drawn with one lead's ``maps`` (``forecast_maps``'s
-    ``lead_maps``); the traces the frames redraw have ``meta`` ``DYNAMIC``."""
+                chosen: tuple[int, int] | None) -> tuple[list[dict], dict]:
+    """The traces and layout (plain dicts) of the grid of map panels drawn with one lead's
+    ``maps`` (``forecast_maps``'s ``lead_maps``); the traces the frames redraw have ``meta``
+    ``DYNAMIC``."""
     rows = len(names)
-    specs = [[{} for _ in range(4)] for _ in range(rows)]
-    for r in range(1, rows):
-        specs[r][0] = None
     titles = ["truth"]
     for name in names:
         mean_title = (f"{name} mean = {shared_means[name]} mean" if name in shared_means
                       else f"{name} mean")
         titles += [mean_title, f"{name} std", f"{name} coverage"]
-    fig = make_subplots(rows=rows, cols=4, specs=specs, subplot_titles=titles,
-                        horizontal_spacing=0.065, vertical_spacing=0.16 / max(rows, 1) + 0.04)
+    skeleton, axes = _subplot_grid(rows, tuple(titles))
+    layout = copy.deepcopy(skeleton)
     std_axes = _std_axes(names, std_ranges)
     land = np.ones(shape, dtype=bool)
     land[water[:, 0], water[:, 1]] = False
+    land_trace = land_spec(land, grid)
+    coords = grid.heatmap_coords()
     places = grid.places() if grid.geographic else None
     queue = iter(maps)
+    data = []
 
     def add_map(coloraxis, label, unit, row, col, clickable=False) -> None:
-        z = next(queue)
-        fig.add_trace(land_layer(land, grid), row=row, col=col)
-        fig.add_trace(go.Heatmap(z=z, **grid.heatmap_coords(), coloraxis=coloraxis, name=label,
-                                 meta=DYNAMIC, text=places,
-                                 hovertemplate=_map_hover(grid, label, unit)),
-                      row=row, col=col)
+        x, y = axes[row, col]
+        data.append({**land_trace, "xaxis": x, "yaxis": y})
+        data.append({"type": "heatmap", "z": next(queue), **coords, "coloraxis": coloraxis,
+                     "name": label, "meta": DYNAMIC, "text": places,
+                     "hovertemplate": _map_hover(grid, label, unit), "xaxis": x, "yaxis": y})
         if clickable:  # one invisible SVG marker per cell: costly in the browser, so one map
-            fig.add_trace(_cell_markers(next(queue), grid, places, label, unit),
-                          row=row, col=col)
+            data.append({**_cell_markers(next(queue), grid, places, label, unit),
+                         "xaxis": x, "yaxis": y})
         if chosen is not None:
             cx, cy = grid.cell_xy(np.array([chosen]))
-            fig.add_trace(go.Scatter(x=cx, y=cy, mode="markers", name="chosen cell",
-                                     marker={"symbol": "square-open", "size": 9,
-                                             "color": "black", "line": {"width": 2}},
-                                     hoverinfo="skip", showlegend=False), row=row, col=col)
+            data.append({"type": "scatter", "x": cx, "y": cy, "mode": "markers",
+                         "name": "chosen cell", "hoverinfo": "skip", "showlegend": False,
+                         "marker": {"symbol": "square-open", "size": 9, "color": "black",
+                                    "line": {"width": 2}}, "xaxis": x, "yaxis": y})
 
     add_map("coloraxis", "truth", "°C", 1, 1, clickable=True)
     for r, name in enumerate(names, start=1):
         if name in shared_means:  # in paper coordinates: an axis with no trace is not drawn,
             # and a note placed on it may land on the first map instead
-            panel = fig.get_subplot(r, 2)
-            fig.add_annotation(text=f"same mean as<br>{shared_means[name]}", showarrow=False,
-                               xref="paper", yref="paper", x=sum(panel.xaxis.domain) / 2,
-                               y=sum(panel.yaxis.domain) / 2, font={"size": 13})
+            x, y = (layout[f"{a}axis{axes[r, 2][i][1:]}"]["domain"] for i, a in enumerate("xy"))
+            layout["annotations"].append(
+                {"text": f"same mean as<br>{shared_means[name]}", "showarrow": False,
+                 "xref": "paper", "yref": "paper", "x": sum(x) / 2, "y": sum(y) / 2,
+                 "font": {"size": 13}})
         else:
             add_map("coloraxis", f"{name} mean", "°C", r, 2)
         add_map(std_axes[name], f"{name} std", "°C", r, 3)
         add_map("coloraxis2", f"{name} coverage", "", r, 4)
 
+    def row_centre(row: int) -> float:  # the paper y of the middle of a row of maps
+        lo, hi = layout[f"yaxis{axes[row, 2][1][1:]}"]["domain"]
+        return (lo + hi) / 2
+
     t_lo, t_hi = temperature_range
-    layout = {
-        "coloraxis": {"colorscale": TEMPERATURE_SCALE, "cmin": t_lo, "cmax": t_hi,
-                      "colorbar": _colorbar("°C", 1.01, _row_centre(fig, 1))},
-        "coloraxis2": {"colorscale": COVERAGE_SCALE, "cmin": 0, "cmax": 1,
-                       "colorbar": {**_colorbar(COVERAGE_TITLE, 1.17, _row_centre(fig, rows)),
-                                    "tickvals": [0.25, 0.75], "ticktext": ["no", "yes"]}},
-    }
-    placed = set()
+    layout["coloraxis"] = {"colorscale": TEMPERATURE_SCALE, "cmin": t_lo, "cmax": t_hi,
+                           "colorbar": _colorbar("°C", COLORBAR_X["temperature"], row_centre(1))}
+    layout["coloraxis2"] = {"colorscale": COVERAGE_SCALE, "cmin": 0, "cmax": 1,
+                            "colorbar": {**_colorbar(COVERAGE_TITLE, COLORBAR_X["coverage"],
+                                                   row_centre(rows)),
+                                         "tickvals": [0.25, 0.75], "ticktext": ["no", "yes"]}}
     for r, name in enumerate(names, start=1):
         axis = std_axes[name]
-        if axis in placed:
-            continue
-        placed.add(axis)
-        lo, hi = std_ranges[name]
-        layout[axis] = {"colorscale": STD_SCALE, "cmin": lo, "cmax": hi,
-                        "colorbar": _colorbar("std °C", 1.09, _row_centre(fig, r))}
-    fig.update_layout(height=_row_px(grid, shape) * rows + 120 + CONTROLS_PX,
-                      plot_bgcolor="white",
-                      margin={"l": 10, "r": 10, "t": 70, "b": CONTROLS_PX},
-                      showlegend=False, hovermode="closest", **layout)
-    _map_axes(fig, grid, shape)
-    return fig
+        if axis not in layout:
+            lo, hi = std_ranges[name]
+            layout[axis] = {"colorscale": STD_SCALE, "cmin": lo, "cmax": hi,
+                            "colorbar": _colorbar("std °C", COLORBAR_X["std"], row_centre(r))}
+    layout.update(height=_row_px(grid, shape) * rows + 120 + CONTROLS_PX,
+                  plot_bgcolor="white", margin=MARGIN,
+                  showlegend=False, hovermode="closest")
+    _map_axes(layout, grid, shape)
+    return data, layout
+
+
+@functools.lru_cache(maxsize=16)
+def _subplot_grid(rows: int, titles: tuple[str, ...]) -> tuple[dict, dict]:
+    """``make_subplots``' layout (axis domains, the panel titles) of ``rows`` rows of 4 maps,
+    the truth alone in the first column, and each panel's trace axes by (row, col), e.g.
+    ``("x3", "y3")``. Cached: the layout is copied before use."""
+    specs = [[{} for _ in range(4)] for _ in range(rows)]
+    for r in range(1, rows):
+        specs[r][0] = None
+    fig = make_subplots(rows=rows, cols=4, specs=specs, subplot_titles=titles,
+                        horizontal_spacing=0.065, vertical_spacing=0.16 / max(rows, 1) + 0.04)
+    layout = fig.layout.to_plotly_json()
+    for key, axis in layout.items():  # the maps in the paper's left MAPS_RIGHT
+        if key.startswith("xaxis"):
+            axis["domain"] = [v * MAPS_RIGHT for v in axis["domain"]]
+    for note in layout["annotations"]:  # the panel titles over them
+        note["x"] *= MAPS_RIGHT
+    axes = {}
+    for r in range(1, rows + 1):
+        for c in range(1 if r == 1 else 2, 5):
+            panel = fig.get_subplot(r, c)
+            axes[r, c] = (panel.xaxis.plotly_name.replace("axis", ""),
+                          panel.yaxis.plotly_name.replace("axis", ""))
+    return layout, axes
 
 
 def _std_axes(names: list[str], std_ranges: dict[str, tuple[float, float]]) -> dict[str, str]:
@@ -353,12 +392,6 @@ def _colorbar(title: str, x: float, y: float) -> dict:
             "lenmode": "pixels", "len": COLORBAR_PX, "thickness": 14, "nticks": 6}
 
 
-def _row_centre(fig: go.Figure, row: int) -> float:
-    """The paper y of the middle of a row of subplots."""
-    lo, hi = fig.get_subplot(row, 2).yaxis.domain
-    return (lo + hi) / 2
-
-
 def _map_hover(grid: MapGrid, label: str, unit: str) -> str:
     """A heatmap's hover: the map, where (its ``text``, the places, on a geographic grid)
     and the value (coverage as 1 = yes / 0 = no)."""
@@ -368,7 +401,7 @@ def _map_hover(grid: MapGrid, label: str, unit: str) -> str:
 
 
 def _cell_markers(custom: np.ndarray, grid: MapGrid, places: np.ndarray | None, label: str,
-                  unit: str) -> go.Scatter:
+                  unit: str) -> dict:
     """Invisible markers on the water cells (``custom``: (n, 4) float32 ``[y, x, value,
     lead]`` per cell; ``places``: the grid's, or None): they carry the hover text and make a
     click select a cell."""
@@ -377,33 +410,30 @@ def _cell_markers(custom: np.ndarray, grid: MapGrid, places: np.ndarray | None, 
     text = None if places is None else places[cells[:, 0], cells[:, 1]]
     where = "" if text is None else "%{text}<br>"
     value = "%{customdata[2]:.2f} " + unit if unit else "%{customdata[2]:.0f} (1 = yes)"
-    return go.Scatter(
-        x=x.astype(np.float32), y=y.astype(np.float32), mode="markers", name=CELL_TRACE,
-        marker={"size": 6, "opacity": 0}, customdata=custom, text=text, showlegend=False,
-        meta=DYNAMIC,
-        hovertemplate=(f"{label}<br>{where}y=%{{customdata[0]:.0f}} x=%{{customdata[1]:.0f}}"
-                       f"<br>{value}<extra></extra>"))
+    return {"type": "scatter", "x": x.astype(np.float32), "y": y.astype(np.float32),
+            "mode": "markers", "name": CELL_TRACE, "marker": {"size": 6, "opacity": 0},
+            "customdata": custom, "text": text, "showlegend": False, "meta": DYNAMIC,
+            "hovertemplate": (f"{label}<br>{where}y=%{{customdata[0]:.0f}} "
+                              f"x=%{{customdata[1]:.0f}}<br>{value}<extra></extra>")}
 
 
-def _map_axes(fig: go.Figure, grid: MapGrid, shape: tuple[int, int]) -> None:
-    """Ticks in degrees (or cells) on every map, equal aspect, the grid's extent."""
+def _map_axes(layout: dict, grid: MapGrid, shape: tuple[int, int]) -> None:
+    """Ticks in degrees (or cells) on every map of ``layout`` (a plain dict, updated), equal
+    aspect, the grid's extent."""
     ny, nx = shape
     dx = float(grid.xs[1] - grid.xs[0]) if nx > 1 else 1.0
     dy = float(grid.ys[1] - grid.ys[0]) if ny > 1 else 1.0
     common = {"showgrid": False, "zeroline": False, "constrain": "domain", "nticks": 4,
               "tickfont": {"size": 9}}
     x_ticks, y_ticks = grid.axis_ticks("x"), grid.axis_ticks("y")
-    updates = {}  # one layout update (per-axis property sets are slow in plotly)
-    for key in fig.layout:
+    for key, axis in layout.items():
         if key.startswith("xaxis"):
-            updates[key] = {**common, "range": [grid.xs[0] - dx / 2, grid.xs[-1] + dx / 2],
-                            **x_ticks}
+            axis.update({**common, "range": [grid.xs[0] - dx / 2, grid.xs[-1] + dx / 2],
+                         **x_ticks})
         elif key.startswith("yaxis"):
-            updates[key] = {**common, "range": [grid.ys[0] - dy / 2, grid.ys[-1] + dy / 2],
-                            **y_ticks,
-                            "scaleanchor": "x" + key.removeprefix("yaxis"),
-                            "scaleratio": grid.scaleratio}
-    fig.update_layout(updates)
+            axis.update({**common, "range": [grid.ys[0] - dy / 2, grid.ys[-1] + dy / 2],
+                         **y_ticks, "scaleanchor": "x" + key.removeprefix("yaxis"),
+                         "scaleratio": grid.scaleratio})
 
 
 def cell_band_figure(truth: np.ndarray, forecasts: dict[str, tuple[np.ndarray, np.ndarray]],
