@@ -13,8 +13,9 @@ synthetic ocean):
   ``background_fill_s``: until the background thread has forecast every init of the video
   for the three default models, then ``explorer_init_change_filled_s``: a change after that;
 - ``glider_first_step_s``: the first step of a mission (it forecasts the first chunk of
-  inits), then ``glider_steps_per_s``: steps per second while it runs live (target >= 2;
-  the forecast of later inits is computed as the mission reaches them, unless cached on disk
+  inits), then ``glider_steps_per_s``: steps per second while it runs live, over 10 s or up
+  to the mission's last step when it ends sooner (target >= 2; the forecast of later inits
+  is computed as the mission reaches them, unless cached on disk
   from an earlier complete run), beside ``glider_step_compute_s``: one step's planning outside
   the app (plan + perfect knowledge) and ``forecast_per_init_s``: the default model's
   forecast cost per init, the two costs a live step can wait for;
@@ -82,9 +83,12 @@ def idle_time(page, since: float, quiet_s: float = 0.5) -> float:
     return time.monotonic() - since - quiet_s
 
 
-def steps_shown(page) -> int:
+def steps_shown(page) -> tuple[int, int]:
+    """The mission's (step, total steps) as its Step metric shows them ('12 / 40')."""
     box = page.locator('[data-testid="stMetric"]').filter(has_text="Step").first
-    return int(re.match(r"\d+", box.locator('[data-testid="stMetricValue"]').inner_text()).group())
+    text = box.locator('[data-testid="stMetricValue"]').inner_text()
+    step, total = re.match(r"(\d+)\s*/\s*(\d+)", text).groups()
+    return int(step), int(total)
 
 
 def own_data():
@@ -119,14 +123,24 @@ def prefill_forecasts(videos: list[int]) -> float:
     return time.perf_counter() - started
 
 
-def steps_per_s(pages: list) -> list[float]:
-    """Steps per second of each page's live mission over ``LIVE_SECONDS``, measured at once."""
-    first = [steps_shown(p) for p in pages]
+def steps_per_s(pages: list) -> list[float | None]:
+    """Steps per second of each page's live mission, measured at once over ``LIVE_SECONDS``
+    or, for a mission that ends sooner (a HadISST mission is 12 steps), from the first
+    reading to the moment its last step was seen; None for a mission that had ended before."""
+    first = [steps_shown(p)[0] for p in pages]
     t0 = time.monotonic()
-    time.sleep(LIVE_SECONDS)
-    last = [steps_shown(p) for p in pages]
-    t1 = time.monotonic()
-    return [round((b - a) / (t1 - t0), 2) for a, b in zip(first, last, strict=True)]
+    last, last_at, ended = list(first), [t0] * len(pages), [False] * len(pages)
+    while time.monotonic() - t0 < LIVE_SECONDS and not all(ended):
+        for i, page in enumerate(pages):
+            if not ended[i]:
+                step, total = steps_shown(page)
+                if step != last[i]:
+                    last[i], last_at[i] = step, time.monotonic()
+                ended[i] = step == total
+        time.sleep(0.1)
+    now = time.monotonic()
+    return [None if b == a else round((b - a) / ((at if done else now) - t0), 2)
+            for a, b, at, done in zip(first, last, last_at, ended, strict=True)]
 
 
 def fly(page, video: int) -> None:

@@ -280,3 +280,17 @@ def test_the_maps_draw_once_in_the_browser():
     assert len(bars) == 4  # temperature, coverage and two std ranges
     map_right = max(fig.layout[key].domain[1] for key in fig.layout if key.startswith("xaxis"))
     assert all(map_right < bar.x < 1 for bar in bars)
+
+
+def test_a_mission_map_draws_once_in_the_browser():
+    """A live mission redraws its map every step: its colour bars stand inside the paper,
+    each right of its own map, and the margins are fixed (nothing pushes them, which made
+    plotly draw each step twice)."""
+    field = np.linspace(15.0, 19.0, 12 * 16).reshape(12, 16)
+    fig = mission_figure(field, np.full(field.shape, 0.5), 16.0, 18.0,
+                         np.array([[3, 3], [3, 4]]), planned=np.array([[4, 4]]))
+    assert fig.layout.margin.autoexpand is False
+    bars = [t.colorbar.x for t in fig.data if t.type == "heatmap" and t.name != "land"]
+    assert len(bars) == 2
+    for x, axis in zip(bars, ("xaxis", "xaxis2"), strict=True):
+        assert fig.layout[axis].domain[1] < x < 1

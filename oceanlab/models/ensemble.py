@@ -165,7 +165,7 @@ class EnsembleForecaster:
         frames = torch.as_tensor(self.normaliser.transform(video.frames[used]), device=device)
         clock = self.clock(video.times[used])  # (1, T, 1, 4) or None
         step = frame_step(video.times)
-        rollouts = []
+        member_preds = resid = None  # (init, member, lead, y, x), (init, lead, y, x)
         for first in range(0, inits.size, self.chunk):
             chunk, chunk_starts = inits[first:first + self.chunk], starts[first:first + self.chunk]
             future = video.times[chunk][:, None] + step * np.arange(1, leads)
@@ -179,14 +179,14 @@ class EnsembleForecaster:
                                             + np.arange(length), device=device)
                 window_clock = None if clock is None else torch.cat(
                     [clock[0, frame_ids, 0], clock_f[torch.as_tensor(rows, device=device)]], 1)
-                member_preds, log_var = core.forecast_normalised(frames[frame_ids], water,
-                                                                 window_clock, leads)
-                rollouts.append((first + rows,
-                                 member_preds.float().transpose(1, 2).cpu().numpy(),
-                                 residual_variance(log_var).cpu().numpy()))
-        order = np.argsort(np.concatenate([rows for rows, _, _ in rollouts]), kind="stable")
-        member_preds = np.ascontiguousarray(np.concatenate([p for _, p, _ in rollouts])[order])
-        resid = np.concatenate([var for _, _, var in rollouts])[order]
+                preds, log_var = core.forecast_normalised(frames[frame_ids], water,
+                                                          window_clock, leads)
+                preds = preds.float().transpose(1, 2).cpu().numpy()
+                if member_preds is None:  # written in place: one copy of the largest array
+                    member_preds = np.empty((inits.size, *preds.shape[1:]), np.float32)
+                    resid = np.empty((inits.size, *preds.shape[2:]), np.float32)
+                member_preds[first + rows] = preds
+                resid[first + rows] = residual_variance(log_var).cpu().numpy()
         return member_preds.mean(1), member_preds, resid
 
 

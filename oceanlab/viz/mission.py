@@ -1,7 +1,7 @@
 """Plotly figures of a glider mission: the field it flies over, its path and plan, and scores.
 
 Maps are drawn on lat/lon axes (``oceanlab.viz.fields.MapGrid``; cell indices where the grid
-is not regular); land (NaN) is grey in both panels (``land_layer``). Each
+is not regular); land (NaN) is grey in both panels (``land_spec``). Each
 thing on the map has its own colour (``MISSION_COLORS``).
 """
 
@@ -10,9 +10,8 @@ from __future__ import annotations
 import numpy as np
 import plotly.graph_objects as go
 import xarray as xr
-from plotly.subplots import make_subplots
 
-from oceanlab.viz.fields import TEMPERATURE_SCALE, MapGrid, land_layer, map_grid
+from oceanlab.viz.fields import TEMPERATURE_SCALE, MapGrid, land_spec, map_grid
 
 PROBABILITY_SCALE = "Blues"
 MISSION_COLORS = {
@@ -31,13 +30,21 @@ def band_region(field: np.ndarray, tmin: float, tmax: float) -> np.ndarray:
     return np.where(np.isfinite(field), inside.astype(np.float32), np.nan)
 
 
+MISSION_PANELS = ([0.0, 0.4], [0.5, 0.9])  # paper x of the two maps; their colour bars
+COLORBAR_X = (0.41, 0.91)  # right of each map, inside the paper
+# Fixed margins (no autoexpand) that hold the legend and the axes' titles: a colour bar or
+# legend pushing the margins made plotly draw each live tick twice (40% of its time).
+MISSION_MARGIN = {"l": 60, "r": 50, "t": 60, "b": 95, "autoexpand": False}
+
+
 def mission_figure(field: np.ndarray, band_probability: np.ndarray | None, tmin: float,
                    tmax: float, path: np.ndarray, planned: np.ndarray | None = None,
                    perfect_path: np.ndarray | None = None, grid: MapGrid | None = None,
                    title: str = "") -> go.Figure:
     """Two panels: the true field with the band region outlined, and the forecast's band
     probability (grey on land); both carry the start, the path so far, the planned next steps
-    and, when given, perfect knowledge's path.
+    and, when given, perfect knowledge's path. Built from plain dicts in one construction (a
+    live mission draws one per step).
 
     field: (y, x) degC at the current frame. band_probability: (y, x) in [0, 1] at lead 1,
     or None before any forecast (the right panel then says so).
@@ -49,85 +56,88 @@ def mission_figure(field: np.ndarray, band_probability: np.ndarray | None, tmin:
     grid = grid or map_grid(field.shape)
     places = grid.places() if grid.geographic else None  # the heatmaps' hover text
     where = "%{text}<br>" if grid.geographic else "y=%{y} x=%{x}<br>"
-    fig = make_subplots(rows=1, cols=2, horizontal_spacing=0.1, subplot_titles=(
-        f"true temperature, band {tmin:g}–{tmax:g} °C outlined in green",
-        "forecast P(Tmin ≤ T ≤ Tmax), lead 1"))
     field = np.asarray(field, dtype=np.float32)
-    land = ~np.isfinite(field)
-    for col in (1, 2):
-        fig.add_trace(land_layer(land, grid), row=1, col=col)
-    fig.add_trace(go.Heatmap(
-        z=field, **grid.heatmap_coords(), colorscale=TEMPERATURE_SCALE, name="truth", text=places,
-        colorbar={"title": {"text": "°C"}, "x": 0.46, "len": 0.9},  # past the map's end
-        hovertemplate=where + "%{z:.2f} °C<extra></extra>"), row=1, col=1)
-    fig.add_trace(go.Contour(
-        z=band_region(field, tmin, tmax), x=grid.xs, y=grid.ys,
-        contours={"start": 0.5, "end": 0.5, "size": 1, "coloring": "none"},
-        line={"color": MISSION_COLORS["band"], "width": 2.5}, showscale=False,
-        name="band region", showlegend=True, hoverinfo="skip"), row=1, col=1)
+    land = land_spec(~np.isfinite(field), grid)
+    coords = grid.heatmap_coords()
+    left, right = {"xaxis": "x", "yaxis": "y"}, {"xaxis": "x2", "yaxis": "y2"}
+    data = [{**land, **left}, {**land, **right},
+            {"type": "heatmap", "z": field, **coords, "colorscale": TEMPERATURE_SCALE,
+             "name": "truth", "text": places, **left,
+             "colorbar": {"title": {"text": "°C"}, "x": COLORBAR_X[0], "len": 0.9},
+             "hovertemplate": where + "%{z:.2f} °C<extra></extra>"},
+            {"type": "contour", "z": band_region(field, tmin, tmax), "x": grid.xs,
+             "y": grid.ys, "contours": {"start": 0.5, "end": 0.5, "size": 1,
+                                        "coloring": "none"},
+             "line": {"color": MISSION_COLORS["band"], "width": 2.5}, "showscale": False,
+             "name": "band region", "showlegend": True, "hoverinfo": "skip", **left}]
+    titles = [f"true temperature, band {tmin:g}–{tmax:g} °C outlined in green",
+              "forecast P(Tmin ≤ T ≤ Tmax), lead 1"]
+    notes = [{"text": text, "showarrow": False, "xref": "paper", "yref": "paper",
+              "x": sum(panel) / 2, "y": 1.0, "xanchor": "center", "yanchor": "bottom",
+              "font": {"size": 16}} for text, panel in zip(titles, MISSION_PANELS, strict=True)]
     if band_probability is not None:
         probability = np.where(np.isfinite(field), band_probability, np.nan).astype(np.float32)
-        fig.add_trace(go.Heatmap(
-            z=probability, **grid.heatmap_coords(), colorscale=PROBABILITY_SCALE, zmin=0, zmax=1,
-            name="band probability", text=places,
-            colorbar={"title": {"text": "P"}, "x": 1.02, "len": 0.9},  # past the map's end
-            hovertemplate=where + "P=%{z:.2f}<extra></extra>"), row=1, col=2)
+        data.append({"type": "heatmap", "z": probability, **coords,
+                     "colorscale": PROBABILITY_SCALE, "zmin": 0, "zmax": 1,
+                     "name": "band probability", "text": places, **right,
+                     "colorbar": {"title": {"text": "P"}, "x": COLORBAR_X[1], "len": 0.9},
+                     "hovertemplate": where + "P=%{z:.2f}<extra></extra>"})
     else:
-        fig.add_annotation(text="no forecast yet", showarrow=False, xref="x2 domain",
-                           yref="y2 domain", x=0.5, y=0.5, font={"size": 16})
+        notes.append({"text": "no forecast yet", "showarrow": False, "xref": "x2 domain",
+                      "yref": "y2 domain", "x": 0.5, "y": 0.5, "font": {"size": 16}})
     path = np.asarray(path, dtype=int).reshape(-1, 2)
-    for col in (1, 2):
-        first = col == 1
+    x, y = grid.cell_xy(path)
+    for axes in (left, right):
+        first = axes is left
         if perfect_path is not None and len(perfect_path):
             px, py = grid.cell_xy(perfect_path)
-            fig.add_trace(go.Scatter(x=px, y=py, mode="lines", name="perfect knowledge",
-                                     line={"color": MISSION_COLORS["perfect"], "width": 2.5,
-                                           "dash": "dash"}, showlegend=first,
-                                     legendgroup="perfect", hoverinfo="skip"), row=1, col=col)
-        x, y = grid.cell_xy(path)
-        fig.add_trace(go.Scatter(x=x, y=y, mode="lines", name="path",
-                                 line={"color": MISSION_COLORS["path"], "width": 3},
-                                 showlegend=first, legendgroup="path", hoverinfo="skip"),
-                      row=1, col=col)
+            data.append({"type": "scatter", "x": px, "y": py, "mode": "lines",
+                         "name": "perfect knowledge", "showlegend": first,
+                         "line": {"color": MISSION_COLORS["perfect"], "width": 2.5,
+                                  "dash": "dash"},
+                         "legendgroup": "perfect", "hoverinfo": "skip", **axes})
+        data.append({"type": "scatter", "x": x, "y": y, "mode": "lines", "name": "path",
+                     "line": {"color": MISSION_COLORS["path"], "width": 3},
+                     "showlegend": first, "legendgroup": "path", "hoverinfo": "skip", **axes})
         if planned is not None and len(planned):
             plan = np.vstack([path[-1:], np.asarray(planned, dtype=int).reshape(-1, 2)])
             qx, qy = grid.cell_xy(plan)
-            fig.add_trace(go.Scatter(x=qx, y=qy, mode="lines+markers", name="planned",
-                                     line={"color": MISSION_COLORS["planned"], "dash": "dot",
-                                           "width": 2}, marker={"size": 5},
-                                     showlegend=first, legendgroup="planned",
-                                     hoverinfo="skip"), row=1, col=col)
-        fig.add_trace(go.Scatter(x=x[:1], y=y[:1], mode="markers", name="start",
-                                 marker={"color": MISSION_COLORS["start"], "size": 15,
-                                         "symbol": "star", "line": {"color": "black",
-                                                                    "width": 1.5}},
-                                 showlegend=first, legendgroup="start",
-                                 hovertemplate="start<extra></extra>"), row=1, col=col)
-        fig.add_trace(go.Scatter(x=x[-1:], y=y[-1:], mode="markers", name="glider",
-                                 marker={"color": MISSION_COLORS["glider"], "size": 12,
-                                         "symbol": "diamond",
-                                         "line": {"color": "black", "width": 2}},
-                                 showlegend=first, legendgroup="glider",
-                                 hovertemplate="glider<extra></extra>"), row=1, col=col)
+            data.append({"type": "scatter", "x": qx, "y": qy, "mode": "lines+markers",
+                         "name": "planned", "marker": {"size": 5}, "showlegend": first,
+                         "line": {"color": MISSION_COLORS["planned"], "dash": "dot",
+                                  "width": 2},
+                         "legendgroup": "planned", "hoverinfo": "skip", **axes})
+        data.append({"type": "scatter", "x": x[:1], "y": y[:1], "mode": "markers",
+                     "name": "start", "showlegend": first, "legendgroup": "start",
+                     "marker": {"color": MISSION_COLORS["start"], "size": 15, "symbol": "star",
+                                "line": {"color": "black", "width": 1.5}},
+                     "hovertemplate": "start<extra></extra>", **axes})
+        data.append({"type": "scatter", "x": x[-1:], "y": y[-1:], "mode": "markers",
+                     "name": "glider", "showlegend": first, "legendgroup": "glider",
+                     "marker": {"color": MISSION_COLORS["glider"], "size": 12,
+                                "symbol": "diamond", "line": {"color": "black", "width": 2}},
+                     "hovertemplate": "glider<extra></extra>", **axes})
     ny, nx = field.shape
     dx = float(grid.xs[1] - grid.xs[0]) if nx > 1 else 1.0
     dy = float(grid.ys[1] - grid.ys[0]) if ny > 1 else 1.0
-    fig.update_xaxes(range=[grid.xs[0] - dx / 2, grid.xs[-1] + dx / 2], showgrid=False,
-                     zeroline=False, constrain="domain", title_text=grid.x_title,
-                     **grid.axis_ticks("x"))
-    fig.update_yaxes(range=[grid.ys[0] - dy / 2, grid.ys[-1] + dy / 2], showgrid=False,
-                     zeroline=False, constrain="domain", **grid.axis_ticks("y"))
+    x_axis = {"range": [grid.xs[0] - dx / 2, grid.xs[-1] + dx / 2], "showgrid": False,
+              "zeroline": False, "constrain": "domain", "title": {"text": grid.x_title},
+              **grid.axis_ticks("x")}
+    y_axis = {"range": [grid.ys[0] - dy / 2, grid.ys[-1] + dy / 2], "showgrid": False,
+              "zeroline": False, "constrain": "domain", "scaleratio": grid.scaleratio,
+              "domain": [0.0, 1.0], **grid.axis_ticks("y")}
     # one y title and one set of y ticks: the right panel has the same latitudes, and its
     # title and tick labels would sit on the °C bar (a wide map fills its panel's width)
-    fig.update_yaxes(title_text=grid.y_title, row=1, col=1)
-    fig.update_yaxes(showticklabels=False, row=1, col=2)
-    for axis in ("yaxis", "yaxis2"):
-        fig.layout[axis].scaleanchor = "x" + axis.removeprefix("yaxis")
-        fig.layout[axis].scaleratio = grid.scaleratio
-    fig.update_layout(title=title or None, height=500, plot_bgcolor="white",
-                      legend={"orientation": "h", "y": -0.15},
-                      margin={"l": 10, "r": 10, "t": 60, "b": 10})
-    return fig
+    layout = {
+        "xaxis": {**x_axis, "anchor": "y", "domain": MISSION_PANELS[0]},
+        "xaxis2": {**x_axis, "anchor": "y2", "domain": MISSION_PANELS[1]},
+        "yaxis": {**y_axis, "anchor": "x", "scaleanchor": "x",
+                  "title": {"text": grid.y_title}},
+        "yaxis2": {**y_axis, "anchor": "x2", "scaleanchor": "x2", "showticklabels": False},
+        "annotations": notes, "title": {"text": title} if title else None, "height": 500,
+        "plot_bgcolor": "white", "legend": {"orientation": "h", "y": -0.15},
+        "margin": MISSION_MARGIN}
+    return go.Figure(data=data, layout=layout)
 
 
 def score_trace_figure(running: np.ndarray, perfect: np.ndarray | None = None) -> go.Figure:
