@@ -85,7 +85,7 @@ class EnsembleForecaster:
     ConvLSTM)."""
 
     def __init__(self, members: nn.Module, residual: nn.Module, normaliser: Normaliser,
-                 calibration: np.ndarray | None, name: str = "ensemble", chunk: int = 8,
+                 calibration: np.ndarray | None, name: str = "ensemble", chunk: int = 4,
                  context: int | None = DEFAULT_CONTEXT, precision: str = "fp32",
                  errors: QuantileMap | None = None):
         if precision not in PRECISIONS:
@@ -95,7 +95,7 @@ class EnsembleForecaster:
         self.normaliser = normaliser
         self.calibration = None if calibration is None else np.asarray(calibration, np.float32)
         self.name = name
-        self.chunk = chunk  # inits per batch (32 ran slowest on 2 CPU cores: bench_ensemble)
+        self.chunk = chunk  # inits per batch (4 ran fastest on 2 CPU cores: bench_ensemble)
         # true frames up to each init it starts from (None: all)
         self.context = members.config.context if isinstance(members, DirectNet) else context
         self.precision = precision
