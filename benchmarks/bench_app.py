@@ -13,15 +13,16 @@ synthetic ocean):
   ``background_fill_s``: until the background thread has forecast every init of the video
   for the three default models, then ``explorer_init_change_filled_s``: a change after that;
 - ``glider_first_step_s``: the first step of a mission (it forecasts the first chunk of
-  inits), then ``glider_steps_per_s``: steps per second while it runs live, over 10 s or up
-  to the mission's last step when it ends sooner (target >= 2; the forecast of later inits
-  is computed as the mission reaches them, unless cached on disk
-  from an earlier complete run), beside ``glider_step_compute_s``: one step's planning outside
-  the app (plan + perfect knowledge) and ``forecast_per_init_s``: the default model's
-  forecast cost per init, the two costs a live step can wait for;
+  inits), then ``glider_steps_per_s``: steps per second while it runs live, watched for 10 s
+  or up to the mission's last step, from the first step change seen to the last (target
+  >= 2; the forecast of later inits is computed as the mission reaches them, unless cached
+  on disk from an earlier complete run), beside ``glider_step_compute_s``: one step's
+  planning outside the app (plan + perfect knowledge) and ``forecast_per_init_s``: the
+  default model's forecast cost per init, the two costs a live step can wait for;
 - ``glider_steps_per_s_3_users``: steps per second of each of three browser sessions flying
-  a mission at once, each on its own test video (target >= 1 each), their forecasts computed
-  beforehand (``three_users_prefill_s``, not timed) so that the users share only the server.
+  a mission at once (each readied, then all started together), each on its own test video
+  (target >= 1 each), their forecasts computed beforehand (``three_users_prefill_s``, not
+  timed) so that the users share only the server.
 
 The synthetic set is generated into the cache first if missing (reported, not timed); the
 app's whole-video forecast caches (``app-forecasts``) are cleared first, so every number but
@@ -124,27 +125,31 @@ def prefill_forecasts(videos: list[int]) -> float:
 
 
 def steps_per_s(pages: list) -> list[float | None]:
-    """Steps per second of each page's live mission, measured at once over ``LIVE_SECONDS``
-    or, for a mission that ends sooner (a HadISST mission is 12 steps), from the first
-    reading to the moment its last step was seen; None for a mission that had ended before."""
-    first = [steps_shown(p)[0] for p in pages]
+    """Steps per second of each page's live mission, all watched at once for ``LIVE_SECONDS``
+    (or until every mission has ended: a HadISST mission is 12 steps): the steps between the
+    first and the last step change seen, over the time between them (counting whole steps
+    over the window instead would drop the step in progress at its end, up to one step in
+    ten); None for a mission with fewer than two changes in the window."""
+    seen = [[] for _ in pages]  # per page: (time, step) at each change of its step
+    shown = [steps_shown(p)[0] for p in pages]
+    ended = [False] * len(pages)
     t0 = time.monotonic()
-    last, last_at, ended = list(first), [t0] * len(pages), [False] * len(pages)
     while time.monotonic() - t0 < LIVE_SECONDS and not all(ended):
         for i, page in enumerate(pages):
             if not ended[i]:
                 step, total = steps_shown(page)
-                if step != last[i]:
-                    last[i], last_at[i] = step, time.monotonic()
+                if step != shown[i]:
+                    shown[i] = step
+                    seen[i].append((time.monotonic(), step))
                 ended[i] = step == total
-        time.sleep(0.1)
-    now = time.monotonic()
-    return [None if b == a else round((b - a) / ((at if done else now) - t0), 2)
-            for a, b, at, done in zip(first, last, last_at, ended, strict=True)]
+        time.sleep(0.05)
+    return [None if len(changes) < 2 else
+            round((changes[-1][1] - changes[0][1]) / (changes[-1][0] - changes[0][0]), 2)
+            for changes in seen]
 
 
-def fly(page, video: int) -> None:
-    """On the glider page: pick test video ``video``, take the first step, start the mission."""
+def ready_mission(page, video: int) -> None:
+    """On the glider page: pick test video ``video`` and take the mission's first step."""
     page.get_by_role("link", name="Glider mission").first.click()
     page.locator(".st-key-glider_step button").wait_for(timeout=600_000)
     wait_idle(page)
@@ -156,7 +161,6 @@ def fly(page, video: int) -> None:
         "() => [...document.querySelectorAll('[data-testid=\"stMetric\"]')]"
         ".some(m => m.innerText.includes('1 /'))", timeout=600_000)
     wait_idle(page)
-    page.locator(".st-key-glider_start button").click()
 
 
 def offline_costs(n_steps: int = 20) -> dict:
@@ -284,7 +288,7 @@ def main() -> int:
                 ".some(m => m.innerText.includes('1 /'))", timeout=600_000)
             result["glider_first_step_s"] = round(idle_time(page, started), 2)
             page.locator(".st-key-glider_start button").click()
-            time.sleep(2.0)  # let the ticks settle
+            time.sleep(1.0)  # let the ticks settle
             result["glider_steps_per_s"] = steps_per_s([page])[0]
             page.locator(".st-key-glider_pause button").click()
             wait_idle(page)
@@ -297,8 +301,10 @@ def main() -> int:
                 user.goto(url)
                 wait_idle(user)
             for video, user in enumerate(users):
-                fly(user, video)
-            time.sleep(2.0)
+                ready_mission(user, video)
+            for user in users:  # started together: a short mission would end before the rest
+                user.locator(".st-key-glider_start button").click()
+            time.sleep(1.0)
             result["glider_steps_per_s_3_users"] = steps_per_s(users)
         finally:
             browser.close()
