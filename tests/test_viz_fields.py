@@ -183,6 +183,10 @@ def test_the_shared_mean_note_sits_in_its_own_panel():
     x_domain = fig.layout["xaxis" + left_map.xaxis.removeprefix("x")].domain
     assert x_domain[0] < note.x < x_domain[1]
     assert fig.layout.height < 2 * 250 + 300  # rows of a wide map are not square-high
+    bars = [fig.layout[key].colorbar for key in ("coloraxis3", "coloraxis4")]  # one per row
+    plot_px = fig.layout.height - fig.layout.margin.t - fig.layout.margin.b
+    gap_px = abs(bars[0].y - bars[1].y) * plot_px
+    assert all(gap_px > bar.len + 20 for bar in bars)  # each bar and its title in its own row
 
 
 def test_maps_refuse_mismatched_shapes():

@@ -233,7 +233,7 @@ CONTROLS_PX = 115  # below the maps: the play buttons and the lead slider
 # push the margins and draw the whole figure twice, half the browser's drawing time.
 MAPS_RIGHT = 0.81
 COLORBAR_X = {"temperature": 0.83, "std": 0.895, "coverage": 0.955}
-MARGIN = {"l": 30, "r": 90, "t": 70, "b": CONTROLS_PX, "autoexpand": False}
+MARGIN = {"l": 55, "r": 90, "t": 70, "b": CONTROLS_PX, "autoexpand": False}
 
 
 def _play_buttons() -> dict:
@@ -319,11 +319,18 @@ def _map_panels(names: list[str], grid: MapGrid, maps: list[np.ndarray],
         lo, hi = layout[f"yaxis{axes[row, 2][1][1:]}"]["domain"]
         return (lo + hi) / 2
 
+    row_px = _row_px(grid, shape)
+    bar_px = min(COLORBAR_PX, row_px - 10)  # a bar and its title clear of the next row's
+
+    def colorbar(title: str, x: float, y: float) -> dict:
+        return {"title": {"text": title}, "x": x, "y": y, "yanchor": "middle",
+                "lenmode": "pixels", "len": bar_px, "thickness": 14, "nticks": 6}
+
     t_lo, t_hi = temperature_range
     layout["coloraxis"] = {"colorscale": TEMPERATURE_SCALE, "cmin": t_lo, "cmax": t_hi,
-                           "colorbar": _colorbar("°C", COLORBAR_X["temperature"], row_centre(1))}
+                           "colorbar": colorbar("°C", COLORBAR_X["temperature"], row_centre(1))}
     layout["coloraxis2"] = {"colorscale": COVERAGE_SCALE, "cmin": 0, "cmax": 1,
-                            "colorbar": {**_colorbar(COVERAGE_TITLE, COLORBAR_X["coverage"],
+                            "colorbar": {**colorbar(COVERAGE_TITLE, COLORBAR_X["coverage"],
                                                    row_centre(rows)),
                                          "tickvals": [0.25, 0.75], "ticktext": ["no", "yes"]}}
     for r, name in enumerate(names, start=1):
@@ -331,8 +338,8 @@ def _map_panels(names: list[str], grid: MapGrid, maps: list[np.ndarray],
         if axis not in layout:
             lo, hi = std_ranges[name]
             layout[axis] = {"colorscale": STD_SCALE, "cmin": lo, "cmax": hi,
-                            "colorbar": _colorbar("std °C", COLORBAR_X["std"], row_centre(r))}
-    layout.update(height=_row_px(grid, shape) * rows + 120 + CONTROLS_PX,
+                            "colorbar": colorbar("std °C", COLORBAR_X["std"], row_centre(r))}
+    layout.update(height=row_px * rows + 120 + CONTROLS_PX,
                   plot_bgcolor="white", margin=MARGIN,
                   showlegend=False, hovermode="closest")
     _map_axes(layout, grid, shape)
@@ -385,11 +392,6 @@ def _row_px(grid: MapGrid, shape: tuple[int, int]) -> int:
 def _step(coords: np.ndarray) -> float:
     """The spacing of evenly spaced plot coordinates (1 for a single one)."""
     return float(coords[1] - coords[0]) if coords.size > 1 else 1.0
-
-
-def _colorbar(title: str, x: float, y: float) -> dict:
-    return {"title": {"text": title}, "x": x, "y": y, "yanchor": "middle",
-            "lenmode": "pixels", "len": COLORBAR_PX, "thickness": 14, "nticks": 6}
 
 
 def _map_hover(grid: MapGrid, label: str, unit: str) -> str:
