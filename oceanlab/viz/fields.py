@@ -4,7 +4,7 @@
 mean, std and coverage map (truth inside mean +/- std or not), one plotly frame per lead,
 animated in the browser by plotly's own Play / Pause buttons and lead slider. Maps are drawn on
 lat/lon axes (``MapGrid``; cell indices where the grid is not regular), land (NaN) grey
-(``land_layer``). Every water cell carries an invisible marker, so a
+(``land_spec``). Every water cell carries an invisible marker, so a
 click on a map selects the cell (``st.plotly_chart(on_select=...)`` reports its
 ``customdata`` ``[y, x, value, lead]``); the markers also give the hover text.
 """
@@ -53,9 +53,15 @@ class MapGrid:
         """Heatmap placement as ``x0, dx, y0, dy``: even cells, which plotly draws as one
         image filling the axes (an ``x`` array draws cells rounded to whole pixels, leaving
         a margin of the background)."""
-        dx = float(self.xs[1] - self.xs[0]) if self.xs.size > 1 else 1.0
-        dy = float(self.ys[1] - self.ys[0]) if self.ys.size > 1 else 1.0
-        return {"x0": float(self.xs[0]), "dx": dx, "y0": float(self.ys[0]), "dy": dy}
+        return {"x0": float(self.xs[0]), "dx": _step(self.xs), "y0": float(self.ys[0]),
+                "dy": _step(self.ys)}
+
+    def extent(self, axis: str) -> list[float]:
+        """[lo, hi] plot coordinates of the ``axis`` ('x' or 'y'): the outer edges of its
+        first and last cells (an axis range that shows every cell whole)."""
+        coords = self.xs if axis == "x" else self.ys
+        half = _step(coords) / 2
+        return [float(coords[0]) - half, float(coords[-1]) + half]
 
     def cell_xy(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Plot coordinates (x, y) of cells given as (n, 2) int (y, x)."""
@@ -80,9 +86,7 @@ class MapGrid:
         hemispheres on a geographic grid (``_degree_ticks``), else plotly's own."""
         if not self.geographic:
             return {}
-        coords, text = (self.xs, longitude_text) if axis == "x" else (self.ys, latitude_text)
-        half = _step(coords) / 2
-        return _degree_ticks(float(coords[0]) - half, float(coords[-1]) + half, text)
+        return _degree_ticks(*self.extent(axis), longitude_text if axis == "x" else latitude_text)
 
 
 MAP_TICKS = 4  # about this many ticks on each axis of a map
@@ -124,14 +128,10 @@ def map_grid(shape: tuple[int, int], lat: np.ndarray | None = None,
 LAND_NAME = "land"
 
 
-def land_layer(land: np.ndarray, grid: MapGrid) -> go.Heatmap:
-    """Land cells (``land``: (y, x) bool) drawn grey, water left transparent: put it under a
-    field's heatmap (the plot background stays white, so a rounding margin is not grey)."""
-    return go.Heatmap(land_spec(land, grid))
-
-
 def land_spec(land: np.ndarray, grid: MapGrid) -> dict:
-    """``land_layer`` as a plain trace dict."""
+    """The trace (a plain dict) drawing land cells (``land``: (y, x) bool) grey, water left
+    transparent: put it under a field's heatmap (the plot background stays white, so a
+    rounding margin is not grey)."""
     return {"type": "heatmap", "z": np.where(land, 1.0, np.nan).astype(np.float32),
             **grid.heatmap_coords(), "colorscale": [[0, LAND_GREY], [1, LAND_GREY]],
             "showscale": False, "name": LAND_NAME, "hoverinfo": "skip"}
@@ -285,6 +285,9 @@ def _map_panels(names: list[str], grid: MapGrid, maps: list[np.ndarray],
     queue = iter(maps)
     data = []
 
+    def domain(ref: str) -> list[float]:  # a trace's axis ('x3', 'y3') -> its paper domain
+        return layout[f"{ref[0]}axis{ref[1:]}"]["domain"]
+
     def add_map(coloraxis, label, unit, row, col, clickable=False) -> None:
         x, y = axes[row, col]
         data.append({**land_trace, "xaxis": x, "yaxis": y})
@@ -305,7 +308,7 @@ def _map_panels(names: list[str], grid: MapGrid, maps: list[np.ndarray],
     for r, name in enumerate(names, start=1):
         if name in shared_means:  # in paper coordinates: an axis with no trace is not drawn,
             # and a note placed on it may land on the first map instead
-            x, y = (layout[f"{a}axis{axes[r, 2][i][1:]}"]["domain"] for i, a in enumerate("xy"))
+            x, y = (domain(ref) for ref in axes[r, 2])
             layout["annotations"].append(
                 {"text": f"same mean as<br>{shared_means[name]}", "showarrow": False,
                  "xref": "paper", "yref": "paper", "x": sum(x) / 2, "y": sum(y) / 2,
@@ -316,7 +319,7 @@ def _map_panels(names: list[str], grid: MapGrid, maps: list[np.ndarray],
         add_map("coloraxis2", f"{name} coverage", "", r, 4)
 
     def row_centre(row: int) -> float:  # the paper y of the middle of a row of maps
-        lo, hi = layout[f"yaxis{axes[row, 2][1][1:]}"]["domain"]
+        lo, hi = domain(axes[row, 2][1])
         return (lo + hi) / 2
 
     row_px = _row_px(grid, shape)
@@ -342,7 +345,7 @@ def _map_panels(names: list[str], grid: MapGrid, maps: list[np.ndarray],
     layout.update(height=row_px * rows + 120 + CONTROLS_PX,
                   plot_bgcolor="white", margin=MARGIN,
                   showlegend=False, hovermode="closest")
-    _map_axes(layout, grid, shape)
+    _map_axes(layout, grid)
     return data, layout
 
 
@@ -419,22 +422,18 @@ def _cell_markers(custom: np.ndarray, grid: MapGrid, places: np.ndarray | None, 
                               f"x=%{{customdata[1]:.0f}}<br>{value}<extra></extra>")}
 
 
-def _map_axes(layout: dict, grid: MapGrid, shape: tuple[int, int]) -> None:
+def _map_axes(layout: dict, grid: MapGrid) -> None:
     """Ticks in degrees (or cells) on every map of ``layout`` (a plain dict, updated), equal
     aspect, the grid's extent."""
-    ny, nx = shape
-    dx = float(grid.xs[1] - grid.xs[0]) if nx > 1 else 1.0
-    dy = float(grid.ys[1] - grid.ys[0]) if ny > 1 else 1.0
     common = {"showgrid": False, "zeroline": False, "constrain": "domain", "nticks": 4,
               "tickfont": {"size": 9}}
-    x_ticks, y_ticks = grid.axis_ticks("x"), grid.axis_ticks("y")
+    x_axis = {**common, "range": grid.extent("x"), **grid.axis_ticks("x")}
+    y_axis = {**common, "range": grid.extent("y"), **grid.axis_ticks("y")}
     for key, axis in layout.items():
         if key.startswith("xaxis"):
-            axis.update({**common, "range": [grid.xs[0] - dx / 2, grid.xs[-1] + dx / 2],
-                         **x_ticks})
+            axis.update(x_axis)
         elif key.startswith("yaxis"):
-            axis.update({**common, "range": [grid.ys[0] - dy / 2, grid.ys[-1] + dy / 2],
-                         **y_ticks, "scaleanchor": "x" + key.removeprefix("yaxis"),
+            axis.update({**y_axis, "scaleanchor": "x" + key.removeprefix("yaxis"),
                          "scaleratio": grid.scaleratio})
 
 

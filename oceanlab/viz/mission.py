@@ -117,13 +117,9 @@ def mission_figure(field: np.ndarray, band_probability: np.ndarray | None, tmin:
                      "marker": {"color": MISSION_COLORS["glider"], "size": 12,
                                 "symbol": "diamond", "line": {"color": "black", "width": 2}},
                      "hovertemplate": "glider<extra></extra>", **axes})
-    ny, nx = field.shape
-    dx = float(grid.xs[1] - grid.xs[0]) if nx > 1 else 1.0
-    dy = float(grid.ys[1] - grid.ys[0]) if ny > 1 else 1.0
-    x_axis = {"range": [grid.xs[0] - dx / 2, grid.xs[-1] + dx / 2], "showgrid": False,
-              "zeroline": False, "constrain": "domain", "title": {"text": grid.x_title},
-              **grid.axis_ticks("x")}
-    y_axis = {"range": [grid.ys[0] - dy / 2, grid.ys[-1] + dy / 2], "showgrid": False,
+    x_axis = {"range": grid.extent("x"), "showgrid": False, "zeroline": False,
+              "constrain": "domain", "title": {"text": grid.x_title}, **grid.axis_ticks("x")}
+    y_axis = {"range": grid.extent("y"), "showgrid": False,
               "zeroline": False, "constrain": "domain", "scaleratio": grid.scaleratio,
               "domain": [0.0, 1.0], **grid.axis_ticks("y")}
     # one y title and one set of y ticks: the right panel has the same latitudes, and its
